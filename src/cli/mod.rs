@@ -1,0 +1,72 @@
+//! The `dexmanip` command line: one module per subcommand.
+//!
+//! Every subcommand returns `Result<(), CliError>`; [`main`] prints the error and maps it to the
+//! exit code: 2 for bad input (as clap does for bad usage), 1 for a failure while running.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+pub mod grasp;
+
+/// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
+#[derive(Debug, Parser)]
+#[command(name = "dexmanip", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The grasp frame, contact triangle and virtual radius of three contact points.
+    Grasp(grasp::Args),
+}
+
+/// Why a subcommand failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum CliError {
+    /// The user's input was wrong (exit code 2).
+    #[error("{0}")]
+    BadInput(String),
+    /// Running failed (exit code 1).
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl CliError {
+    /// The process exit code for this error.
+    #[must_use]
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::BadInput(_) => 2,
+            CliError::Failed(_) => 1,
+        }
+    }
+}
+
+/// Runs a parsed command line.
+///
+/// # Errors
+/// The subcommand's [`CliError`].
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Grasp(args) => grasp::run(&args),
+    }
+}
+
+/// Parses the process's arguments, runs them and returns the exit code.
+#[must_use]
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::from(err.exit_code())
+        }
+    }
+}

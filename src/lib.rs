@@ -1,0 +1,6 @@
+//! `dexmanip`: the command-line program and the end-to-end pipelines of the workspace.
+//!
+//! The crates do the work (`grasp-frame` and the crates that later issues add); this library holds
+//! the command line ([`cli`]) so that integration tests can drive it in-process.
+
+pub mod cli;
