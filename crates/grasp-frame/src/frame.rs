@@ -76,7 +76,7 @@ pub(crate) fn validate_contacts(p: [&Point3<f64>; 3]) -> Result<()> {
     }
     let twice_area = (p[1] - p[0]).cross(&(p[2] - p[1])).norm();
     let ratio = twice_area / (longest * longest);
-    if !(ratio >= COLLINEAR_TOLERANCE) {
+    if ratio.is_nan() || ratio < COLLINEAR_TOLERANCE {
         return Err(GraspError::CollinearContacts {
             ratio,
             tolerance: COLLINEAR_TOLERANCE,
