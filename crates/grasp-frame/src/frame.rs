@@ -202,7 +202,7 @@ mod tests {
                 .unwrap_err();
         assert!(
             matches!(err, GraspError::NonFiniteContact { index: 3, x, y, z }
-            if x == 0.0 && y == 1.0 && z.is_nan())
+            if x.to_bits() == 0.0f64.to_bits() && y.to_bits() == 1.0f64.to_bits() && z.is_nan())
         );
     }
 
