@@ -232,6 +232,9 @@ mod tests {
         let err = serde_json::from_str::<ContactTriangle>("[1.0, 1.0, 3.0]").unwrap_err();
         assert!(err.to_string().contains("do not form a triangle"), "{err}");
         let t: ContactTriangle = serde_json::from_str("[0.07, 0.08, 0.075]").expect("valid");
-        assert_eq!(t.sides().map(f64::to_bits), [0.07, 0.08, 0.075].map(f64::to_bits));
+        assert_eq!(
+            t.sides().map(f64::to_bits),
+            [0.07, 0.08, 0.075].map(f64::to_bits)
+        );
     }
 }
