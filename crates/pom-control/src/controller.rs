@@ -1,0 +1,512 @@
+//! Alg. 1 (POM Control) as [`PomController`].
+
+use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
+use nalgebra::{Isometry3, Point3, Vector3};
+
+use crate::error::{ControlError, Result};
+use crate::hand::Hand;
+use crate::map::TransitionMap;
+use crate::tracker::{Observation, Tracker};
+
+/// The parameters of Alg. 1 and of its Cartesian velocity reference `carVel`.
+///
+/// `carVel(X, X_g)` is the translation from X to X_g (the goal keeps X's orientation, so the
+/// rotation part is zero), scaled to length
+///
+/// ```text
+/// |Ẋ| = speed · clamp(distance / slow_radius, min_fraction, 1)
+/// ```
+///
+/// i.e. `speed` metres per iteration far from the goal, slowing linearly inside `slow_radius` (the
+/// scaling Sec. V-B suggests to reduce waypoint error) but never below `min_fraction · speed`, so
+/// the POM does not stall short of the threshold d.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ControllerParams {
+    /// The goal threshold d, m (paper: 1 mm in Table I, 2 mm in the handwriting task).
+    pub tolerance: f64,
+    /// The iteration budget `iter` (paper: 100 or 300; one iteration is 1/30 s).
+    pub max_iterations: usize,
+    /// Length of the Cartesian velocity reference far from the goal, m per iteration.
+    pub speed: f64,
+    /// Distance inside which the reference shrinks linearly, m.
+    pub slow_radius: f64,
+    /// Smallest fraction of `speed` the reference shrinks to.
+    pub min_fraction: f64,
+    /// Consecutive failed observations tolerated (the hand holds still) before giving up.
+    pub tracker_retries: usize,
+}
+
+impl Default for ControllerParams {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-3,
+            max_iterations: 300,
+            speed: 1e-3,
+            slow_radius: 4e-3,
+            min_fraction: 0.3,
+            tracker_retries: 3,
+        }
+    }
+}
+
+impl ControllerParams {
+    /// The defaults: d = 1 mm, 300 iterations, 1 mm per iteration, slowing inside 4 mm to no less
+    /// than 0.3 mm per iteration, three tracker retries.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Sets d, m.
+    #[must_use]
+    pub fn tolerance(mut self, d: f64) -> Self {
+        self.tolerance = d;
+        self
+    }
+
+    /// Sets the iteration budget.
+    #[must_use]
+    pub fn max_iterations(mut self, n: usize) -> Self {
+        self.max_iterations = n;
+        self
+    }
+
+    /// Sets the reference length far from the goal, m per iteration.
+    #[must_use]
+    pub fn speed(mut self, speed: f64) -> Self {
+        self.speed = speed;
+        self
+    }
+
+    /// Sets the slowing radius, m.
+    #[must_use]
+    pub fn slow_radius(mut self, r: f64) -> Self {
+        self.slow_radius = r;
+        self
+    }
+
+    /// Sets the smallest fraction of the speed.
+    #[must_use]
+    pub fn min_fraction(mut self, f: f64) -> Self {
+        self.min_fraction = f;
+        self
+    }
+
+    /// Sets the tolerated consecutive tracker failures.
+    #[must_use]
+    pub fn tracker_retries(mut self, n: usize) -> Self {
+        self.tracker_retries = n;
+        self
+    }
+
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let positive = |name, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(ControlError::InvalidParameter {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                })
+            }
+        };
+        positive("tolerance", self.tolerance)?;
+        positive("speed", self.speed)?;
+        positive("slow_radius", self.slow_radius)?;
+        if !(self.min_fraction > 0.0 && self.min_fraction <= 1.0) {
+            return Err(ControlError::InvalidParameter {
+                name: "min_fraction",
+                value: self.min_fraction,
+                reason: "must lie in (0, 1]",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(ControlError::InvalidParameter {
+                name: "max_iterations",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// Alg. 1 `carVel`: the Cartesian velocity reference from X towards X_g.
+    #[must_use]
+    pub fn car_vel(&self, grasp: &GraspFrame, goal: &GraspFrame) -> Twist {
+        let delta: Vector3<f64> = goal.origin() - grasp.origin();
+        let distance = delta.norm();
+        if distance <= f64::EPSILON {
+            return Twist::zero();
+        }
+        let fraction = (distance / self.slow_radius).clamp(self.min_fraction, 1.0);
+        let length = (self.speed * fraction).min(distance);
+        Twist::new(delta * (length / distance), Vector3::zeros())
+    }
+}
+
+/// Why Alg. 1 stopped.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum Termination {
+    /// ε < d: the POM reached the goal.
+    Reached,
+    /// The iteration budget ran out.
+    IterationLimit,
+    /// The hand reported that the grasp was lost.
+    GraspLost,
+    /// The tracker failed more than `tracker_retries` times in a row, or saw a degenerate grasp.
+    TrackerFailure(String),
+    /// The hand faulted.
+    HandFault(String),
+    /// The transition map could not answer.
+    MapFailure(String),
+}
+
+/// The result of driving the POM to one goal.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outcome {
+    /// ε: the final distance from the POM to the goal, m (the last one observed).
+    pub error: f64,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Length of the POM's path, m.
+    pub traveled: f64,
+}
+
+impl Outcome {
+    /// Whether the goal was reached.
+    #[must_use]
+    pub fn reached(&self) -> bool {
+        self.termination == Termination::Reached
+    }
+}
+
+/// Watches Alg. 1 run; every method has a no-op default.
+pub trait ControlObserver {
+    /// Called with every observed POM position (the first before any step), palm frame.
+    fn on_pom(&mut self, _iteration: usize, _pom: &Point3<f64>, _error: f64) {}
+    /// Called with every command sent to the hand (already clamped), rad.
+    fn on_command(&mut self, _iteration: usize, _step: &[f64]) {}
+    /// Called when a goal is finished.
+    fn on_outcome(&mut self, _goal: &Point3<f64>, _outcome: &Outcome) {}
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoObserver;
+
+impl ControlObserver for NoObserver {}
+
+/// An observer that records the POM path.
+#[derive(Debug, Default, Clone)]
+pub struct PathRecorder {
+    /// Every POM position observed, palm frame.
+    pub path: Vec<Point3<f64>>,
+}
+
+impl ControlObserver for PathRecorder {
+    fn on_pom(&mut self, _iteration: usize, pom: &Point3<f64>, _error: f64) {
+        self.path.push(*pom);
+    }
+}
+
+/// Alg. 1: drives the point of manipulation M to goals by querying a [`TransitionMap`] and
+/// commanding a [`Hand`], observing through a [`Tracker`].
+///
+/// Every line of Alg. 1 is in [`PomController::reach`]. One deliberate deviation: line 4
+/// (X_g ← invTrans(M_g, t)) is repeated after line 12 in every iteration, because t is recomputed
+/// there; with the paper's single X_g, a contact change (Sec. V-C, t changes) would steer the grasp
+/// frame to a goal that no longer puts the POM on M_g.
+#[derive(Debug)]
+pub struct PomController<H, T, M> {
+    hand: H,
+    tracker: T,
+    map: M,
+    params: ControllerParams,
+    positions: Vec<f64>,
+    step: Vec<f64>,
+}
+
+enum Seen {
+    Ok(Observation),
+    Failed(String),
+}
+
+impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
+    /// A controller for a hand, a tracker and a map.
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] for bad parameters, [`ControlError::ActuatorCount`] when
+    /// the map and the hand disagree on the number of actuators.
+    pub fn new(hand: H, tracker: T, map: M, params: ControllerParams) -> Result<Self> {
+        params.validate()?;
+        let n = hand.limits().len();
+        if map.actuators() != n {
+            return Err(ControlError::ActuatorCount {
+                expected: n,
+                found: map.actuators(),
+            });
+        }
+        Ok(Self {
+            hand,
+            tracker,
+            map,
+            params,
+            positions: vec![0.0; n],
+            step: vec![0.0; n],
+        })
+    }
+
+    /// The parameters.
+    #[must_use]
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// Replaces the parameters.
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidParameter`] for bad parameters (the old ones are kept).
+    pub fn set_params(&mut self, params: ControllerParams) -> Result<()> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    /// The hand.
+    pub fn hand_mut(&mut self) -> &mut H {
+        &mut self.hand
+    }
+
+    /// The tracker.
+    pub fn tracker_mut(&mut self) -> &mut T {
+        &mut self.tracker
+    }
+
+    /// The map.
+    pub fn map(&self) -> &M {
+        &self.map
+    }
+
+    /// Takes the parts back.
+    pub fn into_parts(self) -> (H, T, M) {
+        (self.hand, self.tracker, self.map)
+    }
+
+    fn observe(&mut self) -> Seen {
+        let mut failures = 0;
+        loop {
+            match self.tracker.observe() {
+                Ok(o) => return Seen::Ok(o),
+                Err(e) => {
+                    failures += 1;
+                    if failures > self.params.tracker_retries {
+                        return Seen::Failed(e.to_string());
+                    }
+                }
+            }
+        }
+    }
+
+    /// Alg. 1 for one POM goal position `m_goal` (palm frame): returns ε, the iterations, the path
+    /// length and why it stopped. Never panics and never commands a step outside the hand's limits.
+    ///
+    /// # Errors
+    /// [`ControlError::NonFiniteGoal`] for a NaN or infinite goal (nothing is commanded).
+    pub fn reach(
+        &mut self,
+        m_goal: &Point3<f64>,
+        observer: &mut impl ControlObserver,
+    ) -> Result<Outcome> {
+        if !m_goal.coords.iter().all(|c| c.is_finite()) {
+            return Err(ControlError::NonFiniteGoal {
+                x: m_goal.x,
+                y: m_goal.y,
+                z: m_goal.z,
+            });
+        }
+        let d = self.params.tolerance;
+        let mut traveled = 0.0;
+        let untracked = |e: String, observer: &mut dyn ControlObserver| {
+            // Nothing was seen, so ε is unknown: report it as infinite rather than NaN.
+            let o = Outcome {
+                error: f64::INFINITY,
+                iterations: 0,
+                termination: Termination::TrackerFailure(e),
+                traveled: 0.0,
+            };
+            observer.on_outcome(m_goal, &o);
+            Ok(o)
+        };
+        // 1–3: T ← Camera.calcT(); M ← Camera.readPOM(); t ← calcTrans(T, M)
+        let first = match self.observe() {
+            Seen::Ok(o) => o,
+            Seen::Failed(e) => return untracked(e, observer),
+        };
+        let (mut triangle, mut m, mut t) = match calc(&first) {
+            Ok(v) => v,
+            Err(e) => return untracked(e, observer),
+        };
+        let mut epsilon = (pos(&m) - m_goal).norm();
+        observer.on_pom(0, &pos(&m), epsilon);
+        if epsilon < d {
+            let o = Outcome {
+                error: epsilon,
+                iterations: 0,
+                termination: Termination::Reached,
+                traveled,
+            };
+            observer.on_outcome(m_goal, &o);
+            return Ok(o);
+        }
+        let mut termination = Termination::IterationLimit;
+        let mut iterations = 0;
+        // 5: for i = 1 to iter
+        for i in 1..=self.params.max_iterations {
+            iterations = i;
+            // 6: X ← invTrans(M, t)
+            let x = match t.inv_trans(&m) {
+                Ok(x) => x,
+                Err(e) => {
+                    termination = Termination::TrackerFailure(e.to_string());
+                    break;
+                }
+            };
+            // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t), keeping X's orientation
+            let x_goal = match t.inv_trans_position(m_goal, &x) {
+                Ok(x) => x,
+                Err(e) => {
+                    termination = Termination::TrackerFailure(e.to_string());
+                    break;
+                }
+            };
+            // 7: Ẋ ← carVel(X, X_g)
+            let x_dot = self.params.car_vel(&x, &x_goal);
+            // 8: ȧ ← h(X, Ẋ, T)
+            if let Err(e) = self.map.actuation(&x, &x_dot, &triangle, &mut self.step) {
+                termination = Termination::MapFailure(e.to_string());
+                break;
+            }
+            // 9: Hand.execute(ȧ), clamped to the hand's limits
+            if let Err(e) = self.hand.read_actuators(&mut self.positions) {
+                termination = if H::grasp_lost(&e) {
+                    Termination::GraspLost
+                } else {
+                    Termination::HandFault(e.to_string())
+                };
+                break;
+            }
+            for ((s, p), l) in self
+                .step
+                .iter_mut()
+                .zip(&self.positions)
+                .zip(self.hand.limits())
+            {
+                *s = l.clamp_step(*p, *s);
+            }
+            observer.on_command(i, &self.step);
+            if let Err(e) = self.hand.execute(&self.step) {
+                termination = if H::grasp_lost(&e) {
+                    Termination::GraspLost
+                } else {
+                    Termination::HandFault(e.to_string())
+                };
+                break;
+            }
+            // 10–12: T ← calcT(); M ← readPOM(); t ← calcTrans(T, M)
+            let seen = match self.observe() {
+                Seen::Ok(o) => o,
+                Seen::Failed(e) => {
+                    termination = Termination::TrackerFailure(e);
+                    break;
+                }
+            };
+            let previous = pos(&m);
+            match calc(&seen) {
+                Ok((tri, pom, trans)) => {
+                    triangle = tri;
+                    m = pom;
+                    t = trans;
+                }
+                Err(e) => {
+                    termination = Termination::TrackerFailure(e);
+                    break;
+                }
+            }
+            traveled += (pos(&m) - previous).norm();
+            // 13: ε ← dist(M, M_g)
+            epsilon = (pos(&m) - m_goal).norm();
+            observer.on_pom(i, &pos(&m), epsilon);
+            // 14–15: if ε < d then break
+            if epsilon < d {
+                termination = Termination::Reached;
+                break;
+            }
+        }
+        let o = Outcome {
+            error: epsilon,
+            iterations,
+            termination,
+            traveled,
+        };
+        observer.on_outcome(m_goal, &o);
+        Ok(o)
+    }
+
+    /// Runs a waypoint sequence as the paper does: the next waypoint starts where the last one
+    /// ended, reached or not. Stops early on a grasp loss, a tracker failure or a hand fault.
+    ///
+    /// # Errors
+    /// [`ControlError::NonFiniteGoal`] for a NaN or infinite waypoint (checked before moving).
+    pub fn run_waypoints(
+        &mut self,
+        waypoints: &[Point3<f64>],
+        observer: &mut impl ControlObserver,
+    ) -> Result<Vec<Outcome>> {
+        if let Some(w) = waypoints
+            .iter()
+            .find(|w| !w.coords.iter().all(|c| c.is_finite()))
+        {
+            return Err(ControlError::NonFiniteGoal {
+                x: w.x,
+                y: w.y,
+                z: w.z,
+            });
+        }
+        let mut outcomes = Vec::with_capacity(waypoints.len());
+        for w in waypoints {
+            let o = self.reach(w, observer)?;
+            let stop = !matches!(
+                o.termination,
+                Termination::Reached | Termination::IterationLimit
+            );
+            outcomes.push(o);
+            if stop {
+                break;
+            }
+        }
+        Ok(outcomes)
+    }
+}
+
+fn pos(m: &Isometry3<f64>) -> Point3<f64> {
+    Point3::from(m.translation.vector)
+}
+
+/// Alg. 1 `calcT`, `readPOM` and `calcTrans` for one observation.
+fn calc(
+    o: &Observation,
+) -> std::result::Result<(ContactTriangle, Isometry3<f64>, PomTransform), String> {
+    let [p1, p2, p3] = o.contacts;
+    let triangle = ContactTriangle::from_contacts(p1, p2, p3).map_err(|e| e.to_string())?;
+    let grasp = GraspFrame::from_contacts(p1, p2, p3).map_err(|e| e.to_string())?;
+    let t = PomTransform::calc_trans(&grasp, &o.pom).map_err(|e| e.to_string())?;
+    Ok((triangle, o.pom, t))
+}

@@ -1,0 +1,123 @@
+//! The `Hand` seam: what Alg. 1 commands (`Hand.execute(ȧ)`).
+
+use crate::error::{ControlError, Result};
+
+/// Limits of one actuator, in radians of actuator rotation.
+///
+/// `min ≤ position ≤ max` always, and no single command moves the actuator by more than `max_step`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ActuatorLimits {
+    /// Lowest position, rad.
+    pub min: f64,
+    /// Highest position, rad.
+    pub max: f64,
+    /// Largest step of one command, rad (the servo speed cap times one control period).
+    pub max_step: f64,
+}
+
+impl ActuatorLimits {
+    /// Validated limits: finite, `min < max`, `max_step > 0`.
+    ///
+    /// # Errors
+    /// [`ControlError::InvalidLimits`] otherwise.
+    pub fn new(min: f64, max: f64, max_step: f64) -> Result<Self> {
+        let ok = min.is_finite()
+            && max.is_finite()
+            && max_step.is_finite()
+            && min < max
+            && max_step > 0.0;
+        if !ok {
+            return Err(ControlError::InvalidLimits { min, max, max_step });
+        }
+        Ok(Self { min, max, max_step })
+    }
+
+    /// The step actually allowed from `position` for a requested `step`: cut to ±`max_step`, then
+    /// so that `position + step` stays within `[min, max]`. A NaN request gives 0.
+    #[must_use]
+    pub fn clamp_step(&self, position: f64, step: f64) -> f64 {
+        if !step.is_finite() || !position.is_finite() {
+            return 0.0;
+        }
+        let step = step.clamp(-self.max_step, self.max_step);
+        let target = (position + step).clamp(self.min, self.max);
+        target - position
+    }
+
+    /// Whether `position` lies within `[min, max]`.
+    #[must_use]
+    pub fn contains(&self, position: f64) -> bool {
+        position >= self.min && position <= self.max
+    }
+}
+
+/// A hand that Alg. 1 can drive: the simulated hand, the physical Model O over Dynamixel servos,
+/// or your own.
+///
+/// The controller calls [`Hand::read_actuators`] then [`Hand::execute`] once per iteration, with a
+/// step it has already clamped so that each actuator moves by at most `max_step` and stays within
+/// `[min, max]`. A hand must still refuse anything outside its limits with an error and move
+/// nothing.
+pub trait Hand {
+    /// Why reading or commanding failed.
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// Per-actuator limits; the length is the number of actuators the map commands.
+    fn limits(&self) -> &[ActuatorLimits];
+
+    /// Present actuator positions, rad, written into `positions` (length = `limits().len()`).
+    ///
+    /// # Errors
+    /// The hand's error when the positions cannot be read.
+    fn read_actuators(&mut self, positions: &mut [f64]) -> std::result::Result<(), Self::Error>;
+
+    /// Moves each actuator by `step[i]` rad from its present position.
+    ///
+    /// # Errors
+    /// The hand's error when the step is refused or the hand faults.
+    fn execute(&mut self, step: &[f64]) -> std::result::Result<(), Self::Error>;
+
+    /// Whether an error means the grasp was lost (rather than a hand fault). Default: `false`.
+    fn grasp_lost(_error: &Self::Error) -> bool {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn limits_are_validated() {
+        assert_eq!(
+            ActuatorLimits::new(1.0, 0.0, 0.1).unwrap_err(),
+            ControlError::InvalidLimits {
+                min: 1.0,
+                max: 0.0,
+                max_step: 0.1
+            }
+        );
+        assert_eq!(
+            ActuatorLimits::new(0.0, 1.0, 0.0).unwrap_err(),
+            ControlError::InvalidLimits {
+                min: 0.0,
+                max: 1.0,
+                max_step: 0.0
+            }
+        );
+        assert!(matches!(
+            ActuatorLimits::new(f64::NAN, 1.0, 0.1).unwrap_err(),
+            ControlError::InvalidLimits { min, .. } if min.is_nan()
+        ));
+    }
+
+    #[test]
+    fn steps_are_clamped_to_speed_and_range() {
+        let l = ActuatorLimits::new(0.0, 1.0, 0.1).expect("valid");
+        assert!((l.clamp_step(0.5, 0.3) - 0.1).abs() < 1e-15);
+        assert!((l.clamp_step(0.5, -0.3) + 0.1).abs() < 1e-15);
+        assert!((l.clamp_step(0.95, 0.1) - 0.05).abs() < 1e-15);
+        assert!((l.clamp_step(0.02, -0.1) + 0.02).abs() < 1e-15);
+        assert!(l.clamp_step(0.5, f64::NAN).abs() < 1e-300);
+    }
+}

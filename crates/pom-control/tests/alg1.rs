@@ -1,0 +1,409 @@
+//! Alg. 1 against test doubles of `Hand`, `Tracker` and `TransitionMap`.
+//!
+//! The plant double is linear: the grasp frame translates by `GAIN · J · a` from a start pose, with
+//! the contacts of a fixed triangle rigidly attached; the POM sits 5 cm along the grasp frame's z.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use pom_control::{
+    ActuatorLimits, ControlError, ControlObserver, ControllerParams, Hand, NoObserver, Observation,
+    Outcome, PathRecorder, PomController, Termination, Tracker, TransitionMap,
+};
+use proptest::prelude::*;
+
+#[derive(Debug, thiserror::Error)]
+enum DoubleError {
+    #[error("hand fault: overload")]
+    Fault,
+    #[error("grasp lost")]
+    Lost,
+    #[error("tracker dropped a frame")]
+    Dropout,
+    #[error("map cannot answer")]
+    Map,
+    #[error("hand refused a step outside its limits: {0}")]
+    OutOfLimits(f64),
+}
+
+#[derive(Debug)]
+struct Plant {
+    a: [f64; 3],
+    j: Matrix3<f64>,
+    pom_offset: f64,
+    fail_hand_at: Option<(usize, bool)>,
+    drop_frames: usize,
+    commands: usize,
+    worst_violation: f64,
+}
+
+type Shared = Rc<RefCell<Plant>>;
+
+fn plant(j: Matrix3<f64>) -> Shared {
+    Rc::new(RefCell::new(Plant {
+        a: [0.0; 3],
+        j,
+        pom_offset: 0.05,
+        fail_hand_at: None,
+        drop_frames: 0,
+        commands: 0,
+        worst_violation: 0.0,
+    }))
+}
+
+#[derive(Debug)]
+struct DoubleHand(Shared, Vec<ActuatorLimits>);
+
+impl Hand for DoubleHand {
+    type Error = DoubleError;
+    fn limits(&self) -> &[ActuatorLimits] {
+        &self.1
+    }
+    fn read_actuators(&mut self, out: &mut [f64]) -> Result<(), DoubleError> {
+        out.copy_from_slice(&self.0.borrow().a);
+        Ok(())
+    }
+    #[allow(clippy::needless_range_loop)] // three parallel arrays
+    fn execute(&mut self, step: &[f64]) -> Result<(), DoubleError> {
+        let mut p = self.0.borrow_mut();
+        p.commands += 1;
+        if let Some((at, lost)) = p.fail_hand_at
+            && p.commands >= at
+        {
+            return Err(if lost {
+                DoubleError::Lost
+            } else {
+                DoubleError::Fault
+            });
+        }
+        for i in 0..3 {
+            let l = self.1[i];
+            let next = p.a[i] + step[i];
+            let violation = (step[i].abs() - l.max_step)
+                .max(l.min - next)
+                .max(next - l.max);
+            p.worst_violation = p.worst_violation.max(violation);
+            if violation > 1e-12 {
+                return Err(DoubleError::OutOfLimits(violation));
+            }
+        }
+        for (a, s) in p.a.iter_mut().zip(step) {
+            *a += s;
+        }
+        Ok(())
+    }
+    fn grasp_lost(e: &DoubleError) -> bool {
+        matches!(e, DoubleError::Lost)
+    }
+}
+
+const GAIN: f64 = 0.01;
+
+fn grasp_pose(p: &Plant) -> Isometry3<f64> {
+    let d = p.j * Vector3::from(p.a) * GAIN;
+    Isometry3::new(
+        Vector3::new(0.0, 0.0, 0.1) + d,
+        Vector3::new(0.1, -0.2, 0.3),
+    )
+}
+
+#[derive(Debug)]
+struct DoubleTracker(Shared, ContactTriangle);
+
+impl Tracker for DoubleTracker {
+    type Error = DoubleError;
+    fn observe(&mut self) -> Result<Observation, DoubleError> {
+        let mut p = self.0.borrow_mut();
+        if p.drop_frames > 0 {
+            p.drop_frames -= 1;
+            return Err(DoubleError::Dropout);
+        }
+        let x = grasp_pose(&p);
+        let contacts = self.1.canonical_contacts().map(|c| x * c);
+        Ok(Observation {
+            contacts,
+            pom: x * Isometry3::translation(0.0, 0.0, p.pom_offset),
+        })
+    }
+}
+
+/// The exact inverse of the plant, optionally amplified to provoke clamping.
+#[derive(Debug)]
+struct DoubleMap {
+    j_inv: Matrix3<f64>,
+    gain: f64,
+    fail: bool,
+}
+
+impl TransitionMap for DoubleMap {
+    type Error = DoubleError;
+    fn actuators(&self) -> usize {
+        3
+    }
+    fn actuation(
+        &self,
+        _x: &GraspFrame,
+        step: &Twist,
+        _t: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), DoubleError> {
+        if self.fail {
+            return Err(DoubleError::Map);
+        }
+        let a = self.j_inv * step.translation / GAIN * self.gain;
+        out.copy_from_slice(a.as_slice());
+        Ok(())
+    }
+}
+
+fn jacobian() -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.2, -0.1, 0.1, 0.9, 0.3, -0.2, 0.1, 1.1)
+}
+
+fn setup(
+    limits: ActuatorLimits,
+    map_gain: f64,
+    params: ControllerParams,
+) -> (Shared, PomController<DoubleHand, DoubleTracker, DoubleMap>) {
+    let j = jacobian();
+    let shared = plant(j);
+    let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
+    let j_inv = j.try_inverse().expect("invertible");
+    let c = PomController::new(
+        DoubleHand(shared.clone(), vec![limits; 3]),
+        DoubleTracker(shared.clone(), t),
+        DoubleMap {
+            j_inv,
+            gain: map_gain,
+            fail: false,
+        },
+        params,
+    )
+    .expect("valid controller");
+    (shared, c)
+}
+
+fn start_pom(shared: &Shared) -> Point3<f64> {
+    let p = shared.borrow();
+    Point3::from(
+        (grasp_pose(&p) * Isometry3::translation(0.0, 0.0, p.pom_offset))
+            .translation
+            .vector,
+    )
+}
+
+fn wide() -> ActuatorLimits {
+    ActuatorLimits::new(-5.0, 5.0, 0.2).expect("valid")
+}
+
+#[test]
+fn reaches_a_goal_and_reports_the_path() {
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
+    let goal = start_pom(&shared) + Vector3::new(0.012, -0.005, 0.003);
+    let mut path = PathRecorder::default();
+    let o = c.reach(&goal, &mut path).expect("finite goal");
+    assert_eq!(o.termination, Termination::Reached);
+    assert!(o.error < 1e-3, "{o:?}");
+    // 13.3 mm at 1 mm per iteration, slower inside 4 mm: between 13 and 25 iterations.
+    assert!((13..=25).contains(&o.iterations), "{o:?}");
+    assert_eq!(path.path.len(), o.iterations + 1);
+    let last = path.path.last().expect("non-empty");
+    assert!((last - goal).norm() < 1e-3);
+    // The exact map moves the POM straight: the path is barely longer than the distance.
+    assert!(o.traveled < 0.0134 + 1e-3, "{o:?}");
+}
+
+#[test]
+fn a_goal_out_of_reach_ends_at_the_iteration_limit_within_limits() {
+    let limits = ActuatorLimits::new(-0.5, 0.5, 0.05).expect("valid");
+    let (shared, mut c) = setup(limits, 1.0, ControllerParams::new().max_iterations(100));
+    let goal = start_pom(&shared) + Vector3::new(0.2, 0.0, 0.0);
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(o.termination, Termination::IterationLimit);
+    assert_eq!(o.iterations, 100);
+    assert!(o.error > 0.1);
+    let p = shared.borrow();
+    assert!(p.worst_violation <= 1e-12, "{}", p.worst_violation);
+    assert!(p.a.iter().all(|a| a.abs() <= 0.5 + 1e-12), "{:?}", p.a);
+}
+
+#[test]
+fn hand_faults_and_grasp_losses_are_terminations() {
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
+    shared.borrow_mut().fail_hand_at = Some((3, false));
+    let goal = start_pom(&shared) + Vector3::new(0.01, 0.0, 0.0);
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(
+        o.termination,
+        Termination::HandFault("hand fault: overload".into())
+    );
+    assert_eq!(o.iterations, 3);
+
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
+    shared.borrow_mut().fail_hand_at = Some((2, true));
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(o.termination, Termination::GraspLost);
+}
+
+#[test]
+fn tracker_dropouts_are_retried_then_reported() {
+    let params = ControllerParams::new().tracker_retries(2);
+    let (shared, mut c) = setup(wide(), 1.0, params);
+    let goal = start_pom(&shared) + Vector3::new(0.005, 0.0, 0.0);
+    shared.borrow_mut().drop_frames = 2; // within the retries
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(o.termination, Termination::Reached);
+
+    let (shared, mut c) = setup(wide(), 1.0, params);
+    shared.borrow_mut().drop_frames = 3; // one more than allowed, before anything is seen
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(
+        o.termination,
+        Termination::TrackerFailure("tracker dropped a frame".into())
+    );
+    assert_eq!(o.iterations, 0);
+    assert!(o.error.is_infinite());
+    assert_eq!(shared.borrow().commands, 0);
+}
+
+#[test]
+fn map_failures_and_bad_goals() {
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
+    let goal = start_pom(&shared) + Vector3::new(0.005, 0.0, 0.0);
+    let bad = Point3::new(f64::NAN, 0.0, 0.0);
+    assert!(matches!(
+        c.reach(&bad, &mut NoObserver),
+        Err(ControlError::NonFiniteGoal { .. })
+    ));
+    assert!(matches!(
+        c.run_waypoints(&[goal, bad], &mut NoObserver),
+        Err(ControlError::NonFiniteGoal { .. })
+    ));
+    assert_eq!(
+        shared.borrow().commands,
+        0,
+        "nothing moves before the waypoints are checked"
+    );
+    let (_, _, map) = c.into_parts();
+    let shared = plant(jacobian());
+    let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
+    let mut c = PomController::new(
+        DoubleHand(shared.clone(), vec![wide(); 3]),
+        DoubleTracker(shared.clone(), t),
+        DoubleMap { fail: true, ..map },
+        ControllerParams::new(),
+    )
+    .expect("valid");
+    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(
+        o.termination,
+        Termination::MapFailure("map cannot answer".into())
+    );
+}
+
+#[test]
+fn parameters_are_validated() {
+    let check = |p: ControllerParams, name: &str| {
+        let shared = plant(jacobian());
+        let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
+        let err = PomController::new(
+            DoubleHand(shared.clone(), vec![wide(); 3]),
+            DoubleTracker(shared, t),
+            DoubleMap {
+                j_inv: Matrix3::identity(),
+                gain: 1.0,
+                fail: false,
+            },
+            p,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(err, ControlError::InvalidParameter { name: n, .. } if n == name),
+            "{err:?}"
+        );
+    };
+    check(ControllerParams::new().tolerance(0.0), "tolerance");
+    check(ControllerParams::new().speed(f64::NAN), "speed");
+    check(ControllerParams::new().slow_radius(-1.0), "slow_radius");
+    check(ControllerParams::new().min_fraction(1.5), "min_fraction");
+    check(ControllerParams::new().max_iterations(0), "max_iterations");
+
+    let shared = plant(jacobian());
+    let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
+    let err = PomController::new(
+        DoubleHand(shared.clone(), vec![wide(); 2]),
+        DoubleTracker(shared, t),
+        DoubleMap {
+            j_inv: Matrix3::identity(),
+            gain: 1.0,
+            fail: false,
+        },
+        ControllerParams::new(),
+    )
+    .unwrap_err();
+    assert_eq!(
+        err,
+        ControlError::ActuatorCount {
+            expected: 2,
+            found: 3
+        }
+    );
+}
+
+#[test]
+fn a_contact_change_mid_run_still_reaches_the_goal() {
+    // The object slips down in the grasp halfway (Sec. V-C): t changes, and Alg. 1 recomputes it.
+    #[derive(Debug)]
+    struct Slip<'a>(&'a Shared, usize);
+    impl ControlObserver for Slip<'_> {
+        fn on_command(&mut self, i: usize, _step: &[f64]) {
+            if i == self.1 {
+                self.0.borrow_mut().pom_offset = 0.03;
+            }
+        }
+    }
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
+    let goal = start_pom(&shared) + Vector3::new(0.01, 0.01, 0.0);
+    let o = c.reach(&goal, &mut Slip(&shared, 5)).expect("finite goal");
+    assert_eq!(o.termination, Termination::Reached, "{o:?}");
+}
+
+#[test]
+fn waypoints_continue_from_where_the_last_ended() {
+    let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new().max_iterations(300));
+    let s = start_pom(&shared);
+    let w = [
+        s + Vector3::new(0.01, 0.0, 0.0),
+        s + Vector3::new(0.01, 0.01, 0.0),
+        s,
+    ];
+    let mut path = PathRecorder::default();
+    let out = c.run_waypoints(&w, &mut path).expect("finite");
+    assert_eq!(out.len(), 3);
+    assert!(out.iter().all(Outcome::reached), "{out:?}");
+    let first_of_second = path.path[out[0].iterations + 1];
+    let last_of_first = path.path[out[0].iterations];
+    assert!((first_of_second - last_of_first).norm() < 1e-15);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Whatever the goal and however wrong the map, no command leaves the hand's limits.
+    #[test]
+    fn commands_never_leave_the_limits(
+        dx in -0.1..0.1f64, dy in -0.1..0.1f64, dz in -0.1..0.1f64,
+        gain in prop_oneof![Just(1.0), -5.0..5.0f64, Just(1e6)],
+    ) {
+        let limits = ActuatorLimits::new(-0.8, 0.6, 0.03).expect("valid");
+        let (shared, mut c) = setup(limits, gain, ControllerParams::new().max_iterations(60));
+        let goal = start_pom(&shared) + Vector3::new(dx, dy, dz);
+        let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+        prop_assert!(matches!(o.termination, Termination::Reached | Termination::IterationLimit), "{o:?}");
+        prop_assert!(o.error.is_finite());
+        let p = shared.borrow();
+        prop_assert!(p.worst_violation <= 1e-12, "{}", p.worst_violation);
+    }
+}
