@@ -3,6 +3,7 @@
 mod controller;
 mod error;
 mod hand;
+pub mod letters;
 mod map;
 mod tracker;
 

@@ -1,0 +1,235 @@
+//! Capital letters as POM waypoints for the handwriting task (Sec. V-B, Fig. 5).
+
+use nalgebra::{Point3, Vector3};
+
+/// The paper's letters A–E: (letter, waypoints, point-to-point length in m) from the table under
+/// Fig. 5.
+pub const PAPER_LETTERS: [(char, usize, f64); 5] = [
+    ('A', 7, 0.0392),
+    ('B', 7, 0.0442),
+    ('C', 4, 0.0191),
+    ('D', 5, 0.0368),
+    ('E', 7, 0.0285),
+];
+
+/// The height of letters F–Z, m (A–E are scaled to the paper's point-to-point lengths).
+pub const LETTER_HEIGHT: f64 = 0.015;
+
+/// Strokes in a unit box (u right, v up), in writing order; the POM visits each point in turn.
+fn unit_strokes(c: char) -> Option<&'static [(f64, f64)]> {
+    Some(match c {
+        'A' => &[
+            (0.0, 0.0),
+            (0.25, 0.5),
+            (0.5, 1.0),
+            (0.75, 0.5),
+            (1.0, 0.0),
+            (0.75, 0.5),
+            (0.25, 0.5),
+        ],
+        'B' => &[
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (0.6, 0.85),
+            (0.55, 0.55),
+            (0.0, 0.5),
+            (0.7, 0.25),
+            (0.0, 0.0),
+        ],
+        'C' => &[(1.0, 1.0), (0.0, 1.0), (0.0, 0.0), (1.0, 0.0)],
+        'D' => &[(0.0, 0.0), (0.0, 1.0), (0.7, 0.75), (0.7, 0.25), (0.0, 0.0)],
+        'E' => &[
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.5),
+            (0.7, 0.5),
+            (0.0, 0.5),
+            (0.0, 0.0),
+            (1.0, 0.0),
+        ],
+        'F' => &[
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.5),
+            (0.7, 0.5),
+            (0.0, 0.5),
+            (0.0, 0.0),
+        ],
+        'G' => &[
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.0, 0.5),
+            (0.5, 0.5),
+        ],
+        'H' => &[
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (0.0, 0.5),
+            (1.0, 0.5),
+            (1.0, 1.0),
+            (1.0, 0.0),
+        ],
+        'I' => &[(0.5, 1.0), (0.5, 0.5), (0.5, 0.0)],
+        'J' => &[(1.0, 1.0), (1.0, 0.0), (0.0, 0.0), (0.0, 0.3)],
+        'K' => &[
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (0.0, 0.5),
+            (1.0, 1.0),
+            (0.0, 0.5),
+            (1.0, 0.0),
+        ],
+        'L' => &[(0.0, 1.0), (0.0, 0.0), (1.0, 0.0)],
+        'M' => &[(0.0, 0.0), (0.0, 1.0), (0.5, 0.5), (1.0, 1.0), (1.0, 0.0)],
+        'N' => &[(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)],
+        'O' => &[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.0), (0.0, 0.0)],
+        'P' => &[(0.0, 0.0), (0.0, 1.0), (1.0, 1.0), (1.0, 0.5), (0.0, 0.5)],
+        'Q' => &[
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (0.6, 0.4),
+        ],
+        'R' => &[
+            (0.0, 0.0),
+            (0.0, 1.0),
+            (1.0, 1.0),
+            (1.0, 0.5),
+            (0.0, 0.5),
+            (1.0, 0.0),
+        ],
+        'S' => &[
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 0.5),
+            (1.0, 0.5),
+            (1.0, 0.0),
+            (0.0, 0.0),
+        ],
+        'T' => &[
+            (0.0, 1.0),
+            (0.5, 1.0),
+            (1.0, 1.0),
+            (0.5, 1.0),
+            (0.5, 0.5),
+            (0.5, 0.0),
+        ],
+        'U' => &[(0.0, 1.0), (0.0, 0.0), (1.0, 0.0), (1.0, 1.0)],
+        'V' => &[(0.0, 1.0), (0.25, 0.5), (0.5, 0.0), (0.75, 0.5), (1.0, 1.0)],
+        'W' => &[(0.0, 1.0), (0.25, 0.0), (0.5, 0.6), (0.75, 0.0), (1.0, 1.0)],
+        'X' => &[
+            (0.0, 1.0),
+            (0.5, 0.5),
+            (1.0, 0.0),
+            (0.5, 0.5),
+            (1.0, 1.0),
+            (0.5, 0.5),
+            (0.0, 0.0),
+        ],
+        'Y' => &[(0.0, 1.0), (0.5, 0.5), (1.0, 1.0), (0.5, 0.5), (0.5, 0.0)],
+        'Z' => &[(0.0, 1.0), (1.0, 1.0), (0.0, 0.0), (1.0, 0.0)],
+        _ => return None,
+    })
+}
+
+/// A capital letter as a polyline of waypoints in the writing plane, m, with its bounding box
+/// centred on the origin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Letter {
+    /// The character.
+    pub letter: char,
+    /// Waypoints (u, v) in the writing plane, m.
+    pub waypoints: Vec<[f64; 2]>,
+}
+
+impl Letter {
+    /// The letter `c` (case-insensitive), or `None` for anything but A–Z. A–E are scaled so their
+    /// point-to-point length equals the paper's; the others are [`LETTER_HEIGHT`] tall.
+    #[must_use]
+    pub fn new(c: char) -> Option<Self> {
+        let c = c.to_ascii_uppercase();
+        let unit = unit_strokes(c)?;
+        let unit_ptp = ptp(unit.iter().map(|&(u, v)| [u, v]));
+        let scale = PAPER_LETTERS
+            .iter()
+            .find(|(l, _, _)| *l == c)
+            .map_or(LETTER_HEIGHT, |(_, _, length)| length / unit_ptp);
+        let (umax, vmax) = unit
+            .iter()
+            .fold((0.0f64, 0.0f64), |(a, b), &(u, v)| (a.max(u), b.max(v)));
+        let waypoints = unit
+            .iter()
+            .map(|&(u, v)| [(u - umax / 2.0) * scale, (v - vmax / 2.0) * scale])
+            .collect();
+        Some(Self {
+            letter: c,
+            waypoints,
+        })
+    }
+
+    /// The point-to-point length: the sum of the distances between consecutive waypoints, m.
+    #[must_use]
+    pub fn ptp_length(&self) -> f64 {
+        ptp(self.waypoints.iter().copied())
+    }
+
+    /// The waypoints in space: the writing plane is parallel to the palm (palm x → u, palm y → v)
+    /// through `centre`.
+    #[must_use]
+    pub fn waypoints_at(&self, centre: &Point3<f64>) -> Vec<Point3<f64>> {
+        self.waypoints
+            .iter()
+            .map(|w| centre + Vector3::new(w[0], w[1], 0.0))
+            .collect()
+    }
+}
+
+fn ptp(points: impl Iterator<Item = [f64; 2]>) -> f64 {
+    let mut length = 0.0;
+    let mut last: Option<[f64; 2]> = None;
+    for p in points {
+        if let Some(q) = last {
+            length += ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt();
+        }
+        last = Some(p);
+    }
+    length
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_letters_have_the_papers_waypoints_and_lengths() {
+        for (c, n, length) in PAPER_LETTERS {
+            let l = Letter::new(c).expect("defined");
+            assert_eq!(l.waypoints.len(), n, "{c}");
+            assert!(
+                (l.ptp_length() - length).abs() <= 0.1 * length,
+                "{c}: {}",
+                l.ptp_length()
+            );
+        }
+    }
+
+    #[test]
+    fn every_capital_is_defined_with_distinct_consecutive_waypoints() {
+        for c in 'A'..='Z' {
+            let l = Letter::new(c).unwrap_or_else(|| panic!("{c} is missing"));
+            assert!(l.waypoints.len() >= 3, "{c}");
+            for w in l.waypoints.windows(2) {
+                let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+                assert!(d > 2e-3, "{c}: waypoints {d} m apart");
+            }
+            // Every letter fits in the paper's 2.5 cm-radius workspace around its centre.
+            assert!(l.waypoints.iter().all(|w| w[0].hypot(w[1]) < 0.025), "{c}");
+        }
+        assert_eq!(Letter::new('a').map(|l| l.letter), Some('A'));
+        assert!(Letter::new('1').is_none());
+    }
+}
