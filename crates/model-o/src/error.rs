@@ -1,0 +1,240 @@
+//! The crate's one error type.
+
+use crate::status::StatusError;
+
+/// Everything that can go wrong talking to Dynamixel servos, from a bad byte to a refused goal.
+///
+/// Every variant carries the values involved, so a caller can report them or recover. Transport
+/// failures carry the [`std::io::ErrorKind`] and message rather than the `io::Error` itself, so the
+/// type stays `Clone + PartialEq` and tests can assert errors exactly.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An ID that cannot be used here (0–252 address one servo, 254 is broadcast).
+    #[error("invalid servo id {id}: {reason}")]
+    InvalidId {
+        /// The ID given.
+        id: u8,
+        /// Why it is refused.
+        reason: &'static str,
+    },
+    /// A packet whose LEN field would exceed the limit.
+    #[error("packet too long: LEN {length} > maximum {max}")]
+    TooLong {
+        /// The LEN field (instruction, parameters and CRC, after stuffing).
+        length: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// A received LEN field smaller than the minimum for the packet kind.
+    #[error("packet LEN {length} is shorter than the minimum {min}")]
+    TooShort {
+        /// The LEN field received.
+        length: usize,
+        /// The minimum.
+        min: usize,
+    },
+    /// The CRC of a received packet does not match its bytes.
+    #[error("CRC mismatch: computed {computed:#06x}, received {received:#06x}")]
+    Crc {
+        /// CRC computed over the received bytes.
+        computed: u16,
+        /// CRC carried by the packet.
+        received: u16,
+    },
+    /// A received packet breaks the byte-stuffing rule (FF FF FD not followed by FD).
+    #[error("byte stuffing violated at parameter offset {offset}")]
+    Stuffing {
+        /// Offset, in the stuffed instruction + parameter bytes, of the byte that should be FD.
+        offset: usize,
+    },
+    /// A packet's parameters do not fit the instruction.
+    #[error("malformed {instruction} packet: {reason}")]
+    Malformed {
+        /// The instruction's name.
+        instruction: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An instruction byte no instruction has.
+    #[error("unknown instruction byte {byte:#04x}")]
+    UnknownInstruction {
+        /// The byte.
+        byte: u8,
+    },
+    /// A reply came from another servo than the one asked.
+    #[error("reply from id {found}, expected id {expected}")]
+    UnexpectedId {
+        /// The ID asked.
+        expected: u8,
+        /// The ID that answered.
+        found: u8,
+    },
+    /// A reply carried another amount of data than asked.
+    #[error("id {id} replied with {found} data bytes, expected {expected}")]
+    ReplyLength {
+        /// The servo.
+        id: u8,
+        /// Bytes asked.
+        expected: usize,
+        /// Bytes received.
+        found: usize,
+    },
+    /// No (complete) reply before the deadline.
+    #[error("id {id}: no reply within {timeout_us} µs ({received} bytes received)")]
+    Timeout {
+        /// The servo waited for (254 for a broadcast transaction).
+        id: u8,
+        /// The time waited, µs.
+        timeout_us: u64,
+        /// Bytes received (and not decoded into the reply) meanwhile.
+        received: usize,
+    },
+    /// The servo answered with an error in its status byte.
+    #[error("id {id} reported {error}")]
+    Status {
+        /// The servo.
+        id: u8,
+        /// Its error byte, typed.
+        error: StatusError,
+    },
+    /// The transport (serial port, pseudo-terminal) failed.
+    #[error("transport: {message} ({kind:?})")]
+    Io {
+        /// The I/O error's kind.
+        kind: std::io::ErrorKind,
+        /// Its message.
+        message: String,
+    },
+    /// A value outside the range of a control-table item; nothing was sent.
+    #[error("{item} = {value} is outside {min}..={max}")]
+    OutOfRange {
+        /// The item's name.
+        item: &'static str,
+        /// The value refused.
+        value: i64,
+        /// The smallest value allowed.
+        min: i64,
+        /// The largest value allowed.
+        max: i64,
+    },
+    /// A write to a read-only item; nothing was sent.
+    #[error("{item} is read-only")]
+    ReadOnly {
+        /// The item's name.
+        item: &'static str,
+    },
+    /// An EEPROM write while torque is (or may be) on; nothing was sent.
+    #[error("id {id}: {item} is in EEPROM and torque is on (or unknown): turn torque off first")]
+    TorqueOn {
+        /// The servo.
+        id: u8,
+        /// The item's name.
+        item: &'static str,
+    },
+    /// A servo of another model than the one expected.
+    #[error("id {id} is model {found}, expected {expected}")]
+    WrongModel {
+        /// The servo.
+        id: u8,
+        /// Model number expected.
+        expected: u16,
+        /// Model number reported.
+        found: u16,
+    },
+    /// A configuration value (builder argument, CLI argument, fault spec) is invalid.
+    #[error("invalid {name} = {value}: {reason}")]
+    InvalidConfig {
+        /// What was configured.
+        name: &'static str,
+        /// The value, as text.
+        value: String,
+        /// Why it is refused.
+        reason: &'static str,
+    },
+    /// A command for a hand actuator outside its limits; nothing was sent.
+    #[error("actuator {actuator}: {what} {value} outside {min}..={max}")]
+    ActuatorLimit {
+        /// Index of the actuator.
+        actuator: usize,
+        /// `"position"` (rad) or `"step"` (rad).
+        what: &'static str,
+        /// The refused value, rad (NaN when the command was not finite).
+        value: f64,
+        /// Lower limit, rad.
+        min: f64,
+        /// Upper limit, rad.
+        max: f64,
+    },
+    /// A slice of the wrong length.
+    #[error("{what}: expected {expected} values, found {found}")]
+    SizeMismatch {
+        /// What the slice is.
+        what: &'static str,
+        /// Length expected.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// A servo raised its hardware alert (overload, overheating, …) and recovery failed or was
+    /// not allowed.
+    #[error("id {id}: hardware error status {hardware_error:#04x} ({})", crate::control_table::describe_hardware_error(*hardware_error))]
+    HardwareAlert {
+        /// The servo.
+        id: u8,
+        /// Its Hardware Error Status (address 70) bits.
+        hardware_error: u8,
+    },
+}
+
+impl Error {
+    /// Wraps an I/O error.
+    #[must_use]
+    pub fn io(err: &std::io::Error) -> Self {
+        Error::Io {
+            kind: err.kind(),
+            message: err.to_string(),
+        }
+    }
+
+    /// Whether the error is a communication failure (timeout, corrupt or unexpected reply)
+    /// that a retry may cure, as opposed to a refusal or a device-reported error.
+    #[must_use]
+    pub fn is_communication(&self) -> bool {
+        matches!(
+            self,
+            Error::Crc { .. }
+                | Error::Stuffing { .. }
+                | Error::Timeout { .. }
+                | Error::UnexpectedId { .. }
+                | Error::ReplyLength { .. }
+                | Error::TooLong { .. }
+                | Error::TooShort { .. }
+                | Error::Malformed { .. }
+        )
+    }
+}
+
+impl From<std::io::Error> for Error {
+    fn from(err: std::io::Error) -> Self {
+        Error::io(&err)
+    }
+}
+
+impl From<serialport::Error> for Error {
+    fn from(err: serialport::Error) -> Self {
+        let kind = match err.kind {
+            serialport::ErrorKind::NoDevice => std::io::ErrorKind::NotFound,
+            serialport::ErrorKind::InvalidInput => std::io::ErrorKind::InvalidInput,
+            serialport::ErrorKind::Io(kind) => kind,
+            _ => std::io::ErrorKind::Other,
+        };
+        Error::Io {
+            kind,
+            message: err.description,
+        }
+    }
+}
+
+/// The crate's result type.
+pub type Result<T> = std::result::Result<T, Error>;
