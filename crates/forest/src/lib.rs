@@ -1,0 +1,18 @@
+#![doc = include_str!("../README.md")]
+
+mod data;
+mod error;
+mod eval;
+mod forest;
+mod io;
+mod layout;
+mod params;
+mod predict;
+mod tree;
+
+pub use data::{Dataset, Matrix};
+pub use error::{ForestError, Result};
+pub use eval::{CvReport, R2, cross_validate, r2_score};
+pub use forest::{Forest, MAX_FEATURES};
+pub use io::{FORMAT_VERSION, MAGIC};
+pub use params::{ForestParams, MaxFeatures};
