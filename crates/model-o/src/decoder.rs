@@ -191,7 +191,7 @@ impl Decoder {
             packet.params.extend_from_slice(body);
             Ok(())
         } else {
-            stuffing::unstuff_into(body, &mut packet.params)
+            stuffing::unstuff_after(usize::from(instruction == 0xFF), body, &mut packet.params)
         };
         self.start += total;
         Some(result)

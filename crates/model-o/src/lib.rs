@@ -2,16 +2,21 @@
 
 pub mod control_table;
 pub mod crc;
+mod bus;
 mod decoder;
+pub mod emulator;
 mod error;
 pub mod fast;
 pub mod instruction;
 pub mod packet;
 mod status;
 pub mod stuffing;
+mod transport;
 
+pub use bus::{Bus, BusStats, PingInfo};
 pub use decoder::Decoder;
 pub use error::{Error, Result};
 pub use instruction::{BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry};
 pub use packet::{BROADCAST_ID, MAX_ID, Packet};
 pub use status::{ErrorNumber, StatusError};
+pub use transport::{Transport, byte_time};

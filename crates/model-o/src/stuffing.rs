@@ -58,8 +58,17 @@ pub fn stuffed_len(original: &[u8]) -> usize {
 /// # Errors
 /// [`Error::Stuffing`] when an FF FF FD is not followed by the stuffing FD (including at the end).
 pub fn unstuff_into(stuffed: &[u8], out: &mut Vec<u8>) -> Result<()> {
+    unstuff_after(0, stuffed, out)
+}
+
+/// Like [`unstuff_into`] for bytes that follow `ff_run` consecutive FF bytes of the same stuffed
+/// stream (a packet's parameters follow its instruction byte, which counts).
+///
+/// # Errors
+/// [`Error::Stuffing`], with the offset relative to `stuffed`.
+pub fn unstuff_after(ff_run: usize, stuffed: &[u8], out: &mut Vec<u8>) -> Result<()> {
     out.reserve(stuffed.len());
-    let mut ff_run = 0usize;
+    let mut ff_run = ff_run;
     let mut i = 0;
     while i < stuffed.len() {
         let byte = stuffed[i];

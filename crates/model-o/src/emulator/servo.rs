@@ -1,0 +1,381 @@
+//! One emulated XM430-W350: its control table and how it reacts to instructions.
+
+use crate::control_table::{self as ct, Access, Area, ITEMS, Item, TABLE_SIZE};
+use crate::instruction::{BackupOp, ResetScope};
+use crate::status::ErrorNumber;
+
+/// An emulated XM430-W350-R in position control mode.
+///
+/// Semantics kept from the e-manual: EEPROM items (addresses < 64) are written only while Torque
+/// Enable is 0, read-only items refuse writes ([`ErrorNumber::Access`]); a value outside an
+/// item's range is [`ErrorNumber::DataRange`]; a write covering part of an item is
+/// [`ErrorNumber::DataLength`]; a goal position outside the position limits (in position mode) is
+/// [`ErrorNumber::DataLimit`]. With torque on, Present Position moves to Goal Position at Profile
+/// Velocity (or Velocity Limit when that is 0). A hardware error whose bit is set in Shutdown
+/// switches torque off and sets the alert bit of every status packet until a reboot. Emulator
+/// policy (not specified by the e-manual): turning torque on sets Goal Position to Present
+/// Position, so a servo never jumps to a stale goal.
+#[derive(Debug, Clone)]
+pub struct VirtualServo {
+    table: [u8; TABLE_SIZE],
+    backup: Option<[u8; TABLE_SIZE]>,
+    registered: Option<(u16, Vec<u8>)>,
+    position: f64,
+    tick_ms: f64,
+    /// Lowest and highest goal positions ever accepted, ticks.
+    goal_range: Option<(i64, i64)>,
+}
+
+impl VirtualServo {
+    /// A servo with factory settings, the given ID, and its shaft at `position` ticks.
+    #[must_use]
+    pub fn new(id: u8, position: i64) -> Self {
+        let mut s = Self {
+            table: [0; TABLE_SIZE],
+            backup: None,
+            registered: None,
+            position: position as f64,
+            tick_ms: 0.0,
+            goal_range: None,
+        };
+        for item in ITEMS {
+            s.set(item, item.initial);
+        }
+        s.set(&ct::ID, i64::from(id));
+        s.set(&ct::GOAL_POSITION, position);
+        s.sync_present();
+        s
+    }
+
+    /// The value of an item.
+    #[must_use]
+    pub fn get(&self, item: &Item) -> i64 {
+        let r = item.range();
+        item.decode(&self.table[usize::from(r.start)..usize::from(r.end)])
+            .unwrap_or_default()
+    }
+
+    fn set(&mut self, item: &Item, value: i64) {
+        let r = item.range();
+        let bytes = value.to_le_bytes();
+        self.table[usize::from(r.start)..usize::from(r.end)]
+            .copy_from_slice(&bytes[..usize::from(item.size)]);
+    }
+
+    /// The servo's ID.
+    #[must_use]
+    pub fn id(&self) -> u8 {
+        self.get(&ct::ID) as u8
+    }
+
+    /// The Status Return Level.
+    #[must_use]
+    pub fn status_return_level(&self) -> u8 {
+        self.get(&ct::STATUS_RETURN_LEVEL) as u8
+    }
+
+    /// The Return Delay Time, s.
+    #[must_use]
+    pub fn return_delay(&self) -> f64 {
+        self.get(&ct::RETURN_DELAY_TIME) as f64 * ct::units::RETURN_DELAY_UNIT_S
+    }
+
+    /// Whether the alert bit is set (a hardware error is latched).
+    #[must_use]
+    pub fn alert(&self) -> bool {
+        self.get(&ct::HARDWARE_ERROR_STATUS) != 0
+    }
+
+    /// The lowest and highest goal positions ever accepted, ticks.
+    #[must_use]
+    pub fn goal_range(&self) -> Option<(i64, i64)> {
+        self.goal_range
+    }
+
+    /// The shaft position, ticks (fractional).
+    #[must_use]
+    pub fn position(&self) -> f64 {
+        self.position
+    }
+
+    /// Moves the shaft by hand (torque off) or by an external load.
+    pub fn set_position(&mut self, ticks: f64) {
+        self.position = ticks;
+        self.sync_present();
+    }
+
+    /// Latches a hardware error (e.g. [`ct::hardware_error::OVERLOAD`]); torque goes off when
+    /// the bit is in Shutdown.
+    pub fn trip(&mut self, bits: u8) {
+        let status = self.get(&ct::HARDWARE_ERROR_STATUS) as u8 | bits;
+        self.set(&ct::HARDWARE_ERROR_STATUS, i64::from(status));
+        if self.get(&ct::SHUTDOWN) as u8 & bits != 0 {
+            self.set(&ct::TORQUE_ENABLE, 0);
+        }
+    }
+
+    fn sync_present(&mut self) {
+        self.set(&ct::PRESENT_POSITION, self.position.round() as i64);
+        self.set(&ct::POSITION_TRAJECTORY, self.get(&ct::GOAL_POSITION));
+        self.set(&ct::REALTIME_TICK, (self.tick_ms as i64) % 32768);
+    }
+
+    /// Advances the servo's time by `dt` seconds.
+    pub fn advance(&mut self, dt: f64) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        self.tick_ms += dt * 1e3;
+        let mut moving = false;
+        if self.get(&ct::TORQUE_ENABLE) == 1 {
+            let goal = self.get(&ct::GOAL_POSITION) as f64;
+            let profile = self.get(&ct::PROFILE_VELOCITY);
+            let limit = self.get(&ct::VELOCITY_LIMIT);
+            let v_units = if profile > 0 { profile } else { limit };
+            let error = goal - self.position;
+            let step = if v_units == 0 {
+                error
+            } else {
+                let ticks_per_s = v_units as f64 * ct::units::RPM_PER_UNIT / 60.0 * ct::units::TICKS_PER_REV;
+                error.clamp(-ticks_per_s * dt, ticks_per_s * dt)
+            };
+            self.position += step;
+            moving = step.abs() > 1e-9;
+            let vel = if dt > 0.0 { step / dt } else { 0.0 };
+            let vel_units = vel * 60.0 / ct::units::TICKS_PER_REV / ct::units::RPM_PER_UNIT;
+            self.set(&ct::PRESENT_VELOCITY, vel_units.round() as i64);
+        } else {
+            self.set(&ct::PRESENT_VELOCITY, 0);
+        }
+        self.set(&ct::MOVING, i64::from(moving));
+        self.sync_present();
+    }
+
+    /// Executes Read.
+    ///
+    /// # Errors
+    /// [`ErrorNumber::Access`] past the end of the table.
+    pub fn read(&self, address: u16, length: u16) -> Result<Vec<u8>, ErrorNumber> {
+        let (a, n) = (usize::from(address), usize::from(length));
+        if n == 0 || a + n > TABLE_SIZE {
+            return Err(ErrorNumber::Access);
+        }
+        Ok(self.table[a..a + n].to_vec())
+    }
+
+    /// Checks a write without applying it.
+    ///
+    /// # Errors
+    /// The error number the servo would reply with.
+    pub fn check_write(&self, address: u16, data: &[u8]) -> Result<(), ErrorNumber> {
+        let start = usize::from(address);
+        let end = start + data.len();
+        if data.is_empty() || end > TABLE_SIZE {
+            return Err(ErrorNumber::Access);
+        }
+        let torque_on = self.get(&ct::TORQUE_ENABLE) == 1;
+        let mut new_table = self.table;
+        new_table[start..end].copy_from_slice(data);
+        for item in ITEMS {
+            let (is, ie) = (usize::from(item.address), usize::from(item.range().end));
+            if ie <= start || is >= end {
+                continue;
+            }
+            if is < start || ie > end {
+                return Err(ErrorNumber::DataLength);
+            }
+            if item.access == Access::R {
+                return Err(ErrorNumber::Access);
+            }
+            // Torque Enable may be cleared in the same write as the EEPROM bytes only when it
+            // comes first; the e-manual requires torque off beforehand.
+            if item.area == Area::Eeprom && torque_on {
+                return Err(ErrorNumber::Access);
+            }
+            let value = item.decode(&new_table[is..ie]).map_err(|_| ErrorNumber::DataLength)?;
+            if value < item.min || value > item.max {
+                return Err(ErrorNumber::DataRange);
+            }
+            if item.address == ct::TORQUE_ENABLE.address && value == 1 && self.alert() {
+                return Err(ErrorNumber::ResultFail);
+            }
+            if item.address == ct::GOAL_POSITION.address
+                && self.get(&ct::OPERATING_MODE) == 3
+                && (value < self.get(&ct::MIN_POSITION_LIMIT) || value > self.get(&ct::MAX_POSITION_LIMIT))
+            {
+                return Err(ErrorNumber::DataLimit);
+            }
+        }
+        Ok(())
+    }
+
+    /// Executes Write (checked first: nothing changes on error).
+    ///
+    /// # Errors
+    /// As [`check_write`](Self::check_write).
+    pub fn write(&mut self, address: u16, data: &[u8]) -> Result<(), ErrorNumber> {
+        self.check_write(address, data)?;
+        let torque_was = self.get(&ct::TORQUE_ENABLE);
+        let start = usize::from(address);
+        self.table[start..start + data.len()].copy_from_slice(data);
+        let touches = |item: &Item| item.range().start < address + data.len() as u16 && item.range().end > address;
+        if touches(&ct::GOAL_POSITION) {
+            let g = self.get(&ct::GOAL_POSITION);
+            self.goal_range = Some(match self.goal_range {
+                None => (g, g),
+                Some((lo, hi)) => (lo.min(g), hi.max(g)),
+            });
+        }
+        if torque_was == 0 && self.get(&ct::TORQUE_ENABLE) == 1 && !touches(&ct::GOAL_POSITION) {
+            self.set(&ct::GOAL_POSITION, self.position.round() as i64);
+        }
+        self.sync_present();
+        Ok(())
+    }
+
+    /// Executes Reg Write (checked now, applied by [`action`](Self::action)).
+    ///
+    /// # Errors
+    /// As [`check_write`](Self::check_write).
+    pub fn reg_write(&mut self, address: u16, data: &[u8]) -> Result<(), ErrorNumber> {
+        self.check_write(address, data)?;
+        self.registered = Some((address, data.to_vec()));
+        self.table[usize::from(ct::REGISTERED_INSTRUCTION.address)] = 1;
+        Ok(())
+    }
+
+    /// Executes Action.
+    ///
+    /// # Errors
+    /// [`ErrorNumber::Instruction`] when nothing is registered, or the write's error.
+    pub fn action(&mut self) -> Result<(), ErrorNumber> {
+        let (address, data) = self.registered.take().ok_or(ErrorNumber::Instruction)?;
+        self.table[usize::from(ct::REGISTERED_INSTRUCTION.address)] = 0;
+        self.write(address, &data)
+    }
+
+    /// Executes Reboot: RAM back to its initial values, hardware error cleared, torque off.
+    pub fn reboot(&mut self) {
+        for item in ITEMS.iter().filter(|i| i.area == Area::Ram) {
+            self.set(item, item.initial);
+        }
+        self.registered = None;
+        self.set(&ct::GOAL_POSITION, self.position.round() as i64);
+        self.sync_present();
+    }
+
+    /// Executes Factory Reset.
+    pub fn factory_reset(&mut self, scope: ResetScope) {
+        let (id, baud) = (self.get(&ct::ID), self.get(&ct::BAUD_RATE));
+        for item in ITEMS {
+            self.set(item, item.initial);
+        }
+        match scope {
+            ResetScope::All => {}
+            ResetScope::ExceptId => self.set(&ct::ID, id),
+            ResetScope::ExceptIdAndBaud => {
+                self.set(&ct::ID, id);
+                self.set(&ct::BAUD_RATE, baud);
+            }
+        }
+        self.set(&ct::GOAL_POSITION, self.position.round() as i64);
+        self.sync_present();
+    }
+
+    /// Executes Clear (multi-turn): the position is brought within one turn.
+    pub fn clear_multi_turn(&mut self) {
+        self.position = self.position.rem_euclid(ct::units::TICKS_PER_REV);
+        self.sync_present();
+    }
+
+    /// Executes Control Table Backup.
+    ///
+    /// # Errors
+    /// [`ErrorNumber::Access`] while torque is on; [`ErrorNumber::ResultFail`] when restoring
+    /// without a backup.
+    pub fn backup(&mut self, op: BackupOp) -> Result<(), ErrorNumber> {
+        if self.get(&ct::TORQUE_ENABLE) == 1 {
+            return Err(ErrorNumber::Access);
+        }
+        match op {
+            BackupOp::Store => self.backup = Some(self.table),
+            BackupOp::Restore => {
+                let saved = self.backup.ok_or(ErrorNumber::ResultFail)?;
+                for item in ITEMS.iter().filter(|i| i.access == Access::RW) {
+                    let r = item.range();
+                    let (a, b) = (usize::from(r.start), usize::from(r.end));
+                    self.table[a..b].copy_from_slice(&saved[a..b]);
+                }
+                self.set(&ct::TORQUE_ENABLE, 0);
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bytes(item: &Item, v: i64) -> Vec<u8> {
+        item.encode(v).unwrap()
+    }
+
+    #[test]
+    fn eeprom_needs_torque_off_and_ranges_are_checked() {
+        let mut s = VirtualServo::new(1, 2048);
+        assert_eq!(s.write(9, &[0]), Ok(()));
+        assert_eq!(s.write(64, &[1]), Ok(()));
+        assert_eq!(s.write(9, &[10]), Err(ErrorNumber::Access));
+        assert_eq!(s.write(0, &[1, 2]), Err(ErrorNumber::Access));
+        assert_eq!(s.write(64, &[2]), Err(ErrorNumber::DataRange));
+        assert_eq!(s.write(117, &[0]), Err(ErrorNumber::DataLength));
+        assert_eq!(s.write(116, &bytes(&ct::GOAL_POSITION, 5000)), Err(ErrorNumber::DataLimit));
+        assert_eq!(s.write(146, &[0, 0]), Err(ErrorNumber::Access));
+        assert_eq!(s.read(140, 10), Err(ErrorNumber::Access));
+        assert_eq!(s.get(&ct::RETURN_DELAY_TIME), 0);
+    }
+
+    #[test]
+    fn moves_at_the_velocity_limit_and_trips() {
+        let mut s = VirtualServo::new(1, 2048);
+        s.write(64, &[1]).unwrap();
+        assert_eq!(s.get(&ct::GOAL_POSITION), 2048);
+        s.write(116, &bytes(&ct::GOAL_POSITION, 3048)).unwrap();
+        // 200 × 0.229 rpm = 45.8 rpm = 3126.6 ticks/s.
+        s.advance(0.1);
+        assert!((s.position() - 2048.0 - 312.66).abs() < 0.1, "{}", s.position());
+        assert_eq!(s.get(&ct::MOVING), 1);
+        s.advance(1.0);
+        assert_eq!(s.get(&ct::PRESENT_POSITION), 3048);
+        s.trip(ct::hardware_error::OVERLOAD);
+        assert!(s.alert());
+        assert_eq!(s.get(&ct::TORQUE_ENABLE), 0);
+        assert_eq!(s.write(64, &[1]), Err(ErrorNumber::ResultFail));
+        s.reboot();
+        assert!(!s.alert());
+        assert_eq!(s.write(64, &[1]), Ok(()));
+        assert_eq!(s.goal_range(), Some((3048, 3048)));
+    }
+
+    #[test]
+    fn reg_write_action_backup_reset() {
+        let mut s = VirtualServo::new(3, 100);
+        s.reg_write(65, &[1]).unwrap();
+        assert_eq!(s.get(&ct::REGISTERED_INSTRUCTION), 1);
+        assert_eq!(s.get(&ct::LED), 0);
+        s.action().unwrap();
+        assert_eq!(s.get(&ct::LED), 1);
+        assert_eq!(s.action(), Err(ErrorNumber::Instruction));
+        assert_eq!(s.backup(BackupOp::Restore), Err(ErrorNumber::ResultFail));
+        s.write(9, &[7]).unwrap();
+        s.backup(BackupOp::Store).unwrap();
+        s.write(9, &[9]).unwrap();
+        s.backup(BackupOp::Restore).unwrap();
+        assert_eq!(s.get(&ct::RETURN_DELAY_TIME), 7);
+        s.factory_reset(ResetScope::ExceptId);
+        assert_eq!((s.id(), s.get(&ct::RETURN_DELAY_TIME)), (3, 250));
+        s.factory_reset(ResetScope::All);
+        assert_eq!(s.id(), 1);
+    }
+}
