@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod forest;
 pub mod grasp;
 
 /// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
@@ -23,6 +24,8 @@ pub struct Cli {
 pub enum Command {
     /// The grasp frame, contact triangle and virtual radius of three contact points.
     Grasp(grasp::Args),
+    /// Random-forest regression on CSV files: fit, predict, info.
+    Forest(forest::Args),
 }
 
 /// Why a subcommand failed.
@@ -55,6 +58,7 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Grasp(args) => grasp::run(&args),
+        Command::Forest(args) => forest::run(&args),
     }
 }
 

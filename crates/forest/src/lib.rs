@@ -8,6 +8,7 @@ mod io;
 mod layout;
 mod params;
 mod predict;
+pub mod synthetic;
 mod tree;
 
 pub use data::{Dataset, Matrix};

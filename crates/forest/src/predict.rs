@@ -17,7 +17,7 @@ use crate::layout::LEAF;
 const LANES: usize = 8;
 
 /// Rows per block in batch prediction: each tree's nodes are reused across a block.
-const BLOCK: usize = 64;
+const BLOCK: usize = 1024;
 
 impl Forest {
     /// Predicts one row into `out` (length [`n_outputs`](Forest::n_outputs)), allocating nothing

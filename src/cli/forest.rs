@@ -1,0 +1,520 @@
+//! `dexmanip forest`: fit, query and describe random-forest models on any numeric CSV file with a
+//! header row.
+//!
+//! - `dexmanip forest fit --csv train.csv --targets y0,y1,y2 [--features a,b] [--trees N]
+//!   [--depth D] [--seed S] [--threads T] [--cv K] --out model.bin` fits the paper's forest
+//!   (200 trees, depth 30 unless told otherwise) on the named targets and every other column (or
+//!   `--features`), printing the seeded K-fold R² first with `--cv`.
+//! - `dexmanip forest predict model.bin --csv rows.csv --out pred.csv` matches the model's
+//!   features by name (other columns are ignored) and writes one row of predictions per input row
+//!   under a header of the target names.
+//! - `dexmanip forest info model.bin` prints the model's shape, parameters and importances.
+//!
+//! A missing column, a non-numeric or non-finite cell or a ragged row is bad input (exit code 2)
+//! with a message naming the file, the row (1-based, and its line) and the column.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use forest::{Dataset, Forest, ForestParams, Matrix, cross_validate};
+
+use super::CliError;
+
+/// Arguments of `dexmanip forest`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: ForestCommand,
+}
+
+/// The `forest` subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum ForestCommand {
+    /// Fit a forest to a CSV file and write the model.
+    Fit(FitArgs),
+    /// Predict the rows of a CSV file with a model.
+    Predict(PredictArgs),
+    /// Describe a model file.
+    Info(InfoArgs),
+}
+
+/// Arguments of `dexmanip forest fit`.
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    /// The training CSV (header row, numeric cells).
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// The target columns, comma-separated.
+    #[arg(long)]
+    pub targets: String,
+    /// The feature columns, comma-separated (default: every column that is not a target).
+    #[arg(long)]
+    pub features: Option<String>,
+    /// The number of trees.
+    #[arg(long, default_value_t = 200)]
+    pub trees: usize,
+    /// The maximum tree depth (0: unlimited).
+    #[arg(long, default_value_t = 30)]
+    pub depth: usize,
+    /// The master seed (of the trees and of the folds).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Training threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print the K-fold cross-validated R² before fitting on all rows.
+    #[arg(long)]
+    pub cv: Option<usize>,
+    /// Where to write the model.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `dexmanip forest predict`.
+#[derive(Debug, clap::Args)]
+pub struct PredictArgs {
+    /// The model file.
+    pub model: PathBuf,
+    /// The rows to predict (header row; the model's features are matched by name).
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// Where to write the predictions (CSV with a header of target names).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `dexmanip forest info`.
+#[derive(Debug, clap::Args)]
+pub struct InfoArgs {
+    /// The model file.
+    pub model: PathBuf,
+}
+
+/// Runs `dexmanip forest`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for bad CSV, columns, parameters or model files;
+/// [`CliError::Failed`] when writing fails.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    match &args.command {
+        ForestCommand::Fit(a) => fit(a),
+        ForestCommand::Predict(a) => predict(a),
+        ForestCommand::Info(a) => info(a),
+    }
+}
+
+/// A CSV file's header and its cells, still as text.
+#[derive(Debug)]
+pub struct Table {
+    path: String,
+    header: Vec<String>,
+    rows: Vec<(u64, Vec<String>)>,
+}
+
+impl Table {
+    /// Reads a CSV file with a header row; every row must have as many cells as the header.
+    ///
+    /// # Errors
+    /// [`CliError::BadInput`] for an unreadable file, an empty header, duplicate column names, a
+    /// ragged row or no data rows.
+    pub fn read(path: &Path) -> Result<Self, CliError> {
+        let name = path.display().to_string();
+        let bad = |m: String| CliError::BadInput(format!("{name}: {m}"));
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .map_err(|e| bad(e.to_string()))?;
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| bad(e.to_string()))?
+            .iter()
+            .map(str::to_owned)
+            .collect();
+        if header.is_empty() || header.iter().all(String::is_empty) {
+            return Err(bad("no header row".into()));
+        }
+        for (i, h) in header.iter().enumerate() {
+            if header[..i].contains(h) {
+                return Err(bad(format!("column {h:?} appears twice in the header")));
+            }
+        }
+        let mut rows = Vec::new();
+        for (i, rec) in reader.records().enumerate() {
+            let rec = rec.map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+            let line = rec.position().map_or(0, csv::Position::line);
+            if rec.len() != header.len() {
+                return Err(bad(format!(
+                    "row {} (line {line}) has {} cells, the header has {}",
+                    i + 1,
+                    rec.len(),
+                    header.len()
+                )));
+            }
+            rows.push((line, rec.iter().map(str::to_owned).collect()));
+        }
+        if rows.is_empty() {
+            return Err(bad("no data rows".into()));
+        }
+        Ok(Self {
+            path: name,
+            header,
+            rows,
+        })
+    }
+
+    /// The column index of each name.
+    ///
+    /// # Errors
+    /// [`CliError::BadInput`] naming the first missing column.
+    pub fn columns(&self, names: &[String], role: &str) -> Result<Vec<usize>, CliError> {
+        names
+            .iter()
+            .map(|n| {
+                self.header.iter().position(|h| h == n).ok_or_else(|| {
+                    CliError::BadInput(format!(
+                        "{}: {role} column {n:?} is not in the header ({})",
+                        self.path,
+                        self.header.join(",")
+                    ))
+                })
+            })
+            .collect()
+    }
+
+    /// The numeric matrix of the given columns, in that order.
+    ///
+    /// # Errors
+    /// [`CliError::BadInput`] naming the row, line and column of a cell that is not a finite
+    /// number.
+    pub fn matrix(&self, cols: &[usize]) -> Result<Matrix, CliError> {
+        let mut data = Vec::with_capacity(self.rows.len() * cols.len());
+        for (r, (line, cells)) in self.rows.iter().enumerate() {
+            for &c in cols {
+                let cell = &cells[c];
+                match cell.parse::<f64>() {
+                    Ok(v) if v.is_finite() && (v as f32).is_finite() => data.push(v),
+                    _ => {
+                        return Err(CliError::BadInput(format!(
+                            "{}: row {} (line {line}), column {:?}: {cell:?} is not a finite number",
+                            self.path,
+                            r + 1,
+                            self.header[c]
+                        )));
+                    }
+                }
+            }
+        }
+        Matrix::new(self.rows.len(), cols.len(), data)
+            .map_err(|e| CliError::BadInput(format!("{}: {e}", self.path)))
+    }
+}
+
+fn split_names(list: &str) -> Vec<String> {
+    list.split(',')
+        .map(|s| s.trim().to_owned())
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+fn bad(e: forest::ForestError) -> CliError {
+    CliError::BadInput(e.to_string())
+}
+
+fn fit(a: &FitArgs) -> Result<(), CliError> {
+    let table = Table::read(&a.csv)?;
+    let targets = split_names(&a.targets);
+    if targets.is_empty() {
+        return Err(CliError::BadInput("--targets names no column".into()));
+    }
+    let target_cols = table.columns(&targets, "target")?;
+    let features: Vec<String> = match &a.features {
+        Some(list) => split_names(list),
+        None => table
+            .header
+            .iter()
+            .filter(|h| !targets.contains(h))
+            .cloned()
+            .collect(),
+    };
+    if features.is_empty() {
+        return Err(CliError::BadInput(format!(
+            "{}: no feature columns besides the targets",
+            table.path
+        )));
+    }
+    if let Some(t) = features.iter().find(|f| targets.contains(f)) {
+        return Err(CliError::BadInput(format!(
+            "column {t:?} is both a feature and a target"
+        )));
+    }
+    let feature_cols = table.columns(&features, "feature")?;
+    let x = table.matrix(&feature_cols)?;
+    let y = table.matrix(&target_cols)?;
+    let data = Dataset::new(x, y)
+        .and_then(|d| d.with_feature_names(features.iter().cloned()))
+        .and_then(|d| d.with_target_names(targets.iter().cloned()))
+        .map_err(bad)?;
+    let params = ForestParams::paper()
+        .n_trees(a.trees)
+        .max_depth((a.depth > 0).then_some(a.depth))
+        .seed(a.seed)
+        .n_threads(a.threads);
+    params.validate().map_err(bad)?;
+    println!(
+        "{}: {} rows, {} features -> {} targets ({})",
+        table.path,
+        data.n_rows(),
+        data.n_features(),
+        data.n_outputs(),
+        targets.join(",")
+    );
+    if let Some(k) = a.cv {
+        let t = Instant::now();
+        let report = cross_validate(&data, &params, k, a.seed).map_err(bad)?;
+        println!(
+            "{k}-fold cross-validation (seed {}, {:.1} s):",
+            a.seed,
+            t.elapsed().as_secs_f64()
+        );
+        for (i, f) in report.folds.iter().enumerate() {
+            println!(
+                "  fold {}: R² {:.4}  per target {}",
+                i + 1,
+                f.mean,
+                fmt_r2(&f.per_output, &targets)
+            );
+        }
+        println!(
+            "  mean  : R² {:.4}  per target {}",
+            report.mean.mean,
+            fmt_r2(&report.mean.per_output, &targets)
+        );
+    }
+    let t = Instant::now();
+    let model = params.fit(&data).map_err(bad)?;
+    println!(
+        "fitted {} trees (depth ≤ {}) in {:.2} s: {} leaves, {:.1} MiB in memory",
+        model.n_trees(),
+        a.depth,
+        t.elapsed().as_secs_f64(),
+        model.n_leaves(),
+        model.memory_bytes() as f64 / 1_048_576.0
+    );
+    model
+        .save(&a.out)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn fmt_r2(values: &[f64], names: &[String]) -> String {
+    values
+        .iter()
+        .zip(names)
+        .map(|(v, n)| format!("{n}={v:.4}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn load(path: &Path) -> Result<Forest, CliError> {
+    Forest::load(path).map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))
+}
+
+fn predict(a: &PredictArgs) -> Result<(), CliError> {
+    let model = load(&a.model)?;
+    let table = Table::read(&a.csv)?;
+    let cols = match model.feature_names() {
+        Some(names) => table.columns(names, "feature")?,
+        None if table.header.len() == model.n_features() => (0..model.n_features()).collect(),
+        None => {
+            return Err(CliError::BadInput(format!(
+                "{}: the model has no feature names, so the CSV must have exactly its {} columns (it has {})",
+                table.path,
+                model.n_features(),
+                table.header.len()
+            )));
+        }
+    };
+    let x = table.matrix(&cols)?;
+    let pred = model.predict_par(&x).map_err(bad)?;
+    let names: Vec<String> = model.target_names().map_or_else(
+        || (0..model.n_outputs()).map(|j| format!("y{j}")).collect(),
+        <[String]>::to_vec,
+    );
+    let mut text = names.join(",");
+    text.push('\n');
+    for row in pred.iter_rows() {
+        let cells: Vec<String> = row.iter().map(f64::to_string).collect();
+        let _ = writeln!(text, "{}", cells.join(","));
+    }
+    std::fs::write(&a.out, text)
+        .map_err(|e| CliError::Failed(format!("{}: {e}", a.out.display())))?;
+    println!(
+        "predicted {} rows of {} -> {}",
+        pred.rows(),
+        table.path,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn info(a: &InfoArgs) -> Result<(), CliError> {
+    let model = load(&a.model)?;
+    let size = std::fs::metadata(&a.model).map_or(0, |m| m.len());
+    let p = model.params();
+    let names: Vec<String> = model.feature_names().map_or_else(
+        || (0..model.n_features()).map(|j| format!("x{j}")).collect(),
+        <[String]>::to_vec,
+    );
+    println!("model {} ({size} bytes)", a.model.display());
+    println!(
+        "  {} features -> {} outputs{}",
+        model.n_features(),
+        model.n_outputs(),
+        model
+            .target_names()
+            .map_or(String::new(), |t| format!(" ({})", t.join(",")))
+    );
+    println!(
+        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, seed {}",
+        model.n_trees(),
+        p.get_max_depth()
+            .map_or("unlimited".to_string(), |d| d.to_string()),
+        p.get_min_samples_split(),
+        p.get_min_samples_leaf(),
+        p.get_max_features(),
+        p.get_bootstrap(),
+        p.get_seed()
+    );
+    println!(
+        "  trained on {} rows; {} internal nodes, {} leaves, deepest leaf at depth {}; {:.1} MiB in memory",
+        model.n_train_rows(),
+        model.n_internal_nodes(),
+        model.n_leaves(),
+        model.max_tree_depth(),
+        model.memory_bytes() as f64 / 1_048_576.0
+    );
+    if let Some(oob) = model.oob_r2() {
+        println!("  out-of-bag R² {:.4}", oob.mean);
+    }
+    let mut order: Vec<usize> = (0..model.n_features()).collect();
+    let imp = model.feature_importances();
+    order.sort_by(|&i, &j| imp[j].total_cmp(&imp[i]));
+    println!("  feature importances:");
+    for i in order {
+        println!("    {:>24}  {:.4}", names[i], imp[i]);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn train_csv(dir: &Path) -> PathBuf {
+        let mut text = String::from("a,b,noise,y0,y1\n");
+        for i in 0..120 {
+            let a = f64::from(i) / 120.0;
+            let b = f64::from((i * 37) % 120) / 120.0;
+            let _ = writeln!(text, "{a},{b},{},{},{}", (i % 3), 2.0 * a + b, a * b);
+        }
+        write(dir, "train.csv", &text)
+    }
+
+    fn fit_args(csv: PathBuf, out: PathBuf) -> FitArgs {
+        FitArgs {
+            csv,
+            targets: "y0,y1".into(),
+            features: None,
+            trees: 10,
+            depth: 30,
+            seed: 1,
+            threads: Some(1),
+            cv: Some(3),
+            out,
+        }
+    }
+
+    #[test]
+    fn fit_predict_info_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let model = dir.path().join("m.bin");
+        fit(&fit_args(train_csv(dir.path()), model.clone())).unwrap();
+        // Extra and reordered columns are fine: features are matched by name.
+        let rows = write(
+            dir.path(),
+            "rows.csv",
+            "id,noise,b,a\nfirst,0,0.5,0.5\nsecond,1,0.25,0.75\n",
+        );
+        let out = dir.path().join("pred.csv");
+        predict(&PredictArgs {
+            model: model.clone(),
+            csv: rows,
+            out: out.clone(),
+        })
+        .unwrap();
+        let text = std::fs::read_to_string(&out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "y0,y1");
+        assert_eq!(lines.len(), 3);
+        let first: Vec<f64> = lines[1].split(',').map(|c| c.parse().unwrap()).collect();
+        assert!((first[0] - 1.5).abs() < 0.15, "{first:?}");
+        info(&InfoArgs { model }).unwrap();
+    }
+
+    fn bad_input(r: Result<(), CliError>) -> String {
+        match r {
+            Err(CliError::BadInput(m)) => m,
+            other => panic!("expected bad input, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_csv_names_row_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("m.bin");
+        let csv = write(dir.path(), "t.csv", "a,b,y0,y1\n1,2,3,4\n1,x,3,4\n");
+        let m = bad_input(fit(&fit_args(csv, out.clone())));
+        assert!(m.contains("row 2 (line 3)") && m.contains("\"b\""), "{m}");
+        let csv = write(dir.path(), "r.csv", "a,b,y0,y1\n1,2,3,4\n1,2,3\n");
+        let m = bad_input(fit(&fit_args(csv, out.clone())));
+        assert!(m.contains("row 2 (line 3) has 3 cells, the header has 4"), "{m}");
+        let csv = write(dir.path(), "n.csv", "a,b,y0\n1,2,3\n");
+        let m = bad_input(fit(&fit_args(csv, out.clone())));
+        assert!(m.contains("target column \"y1\""), "{m}");
+        let csv = write(dir.path(), "nan.csv", "a,b,y0,y1\n1,NaN,3,4\n");
+        let m = bad_input(fit(&fit_args(csv, out.clone())));
+        assert!(m.contains("row 1 (line 2)") && m.contains("\"b\""), "{m}");
+        let csv = write(dir.path(), "empty.csv", "a,b,y0,y1\n");
+        assert!(bad_input(fit(&fit_args(csv, out.clone()))).contains("no data rows"));
+        let csv = write(dir.path(), "dup.csv", "a,a,y0,y1\n1,2,3,4\n");
+        assert!(bad_input(fit(&fit_args(csv, out.clone()))).contains("appears twice"));
+        // Predict: a missing feature column.
+        let model = dir.path().join("good.bin");
+        fit(&fit_args(train_csv(dir.path()), model.clone())).unwrap();
+        let rows = write(dir.path(), "rows.csv", "a,noise\n1,2\n");
+        let m = bad_input(predict(&PredictArgs {
+            model,
+            csv: rows,
+            out: dir.path().join("p.csv"),
+        }));
+        assert!(m.contains("feature column \"b\""), "{m}");
+        // A corrupt model file.
+        let junk = write(dir.path(), "junk.bin", "not a model at all, clearly");
+        assert!(bad_input(info(&InfoArgs { model: junk })).contains("not a forest model"));
+        // A bad hyper-parameter.
+        let mut a = fit_args(train_csv(dir.path()), out);
+        a.trees = 0;
+        assert!(bad_input(fit(&a)).contains("n_trees"));
+    }
+}
