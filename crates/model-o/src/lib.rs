@@ -3,20 +3,28 @@
 pub mod control_table;
 pub mod crc;
 mod bus;
+mod calibration;
 mod decoder;
 pub mod emulator;
 mod error;
 pub mod fast;
+#[cfg(feature = "hand")]
+mod hand;
 pub mod instruction;
 pub mod packet;
+mod serial;
 mod status;
 pub mod stuffing;
 mod transport;
 
 pub use bus::{Bus, BusStats, PingInfo};
+pub use calibration::{Calibration, ServoCalibration};
 pub use decoder::Decoder;
 pub use error::{Error, Result};
 pub use instruction::{BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry};
 pub use packet::{BROADCAST_ID, MAX_ID, Packet};
+pub use serial::{SerialConfig, SerialTransport, set_usb_low_latency};
 pub use status::{ErrorNumber, StatusError};
 pub use transport::{Transport, byte_time};
+#[cfg(feature = "hand")]
+pub use hand::{HandStats, ModelOHand, ModelOParams};

@@ -12,9 +12,8 @@ use crate::status::ErrorNumber;
 /// [`ErrorNumber::DataLength`]; a goal position outside the position limits (in position mode) is
 /// [`ErrorNumber::DataLimit`]. With torque on, Present Position moves to Goal Position at Profile
 /// Velocity (or Velocity Limit when that is 0). A hardware error whose bit is set in Shutdown
-/// switches torque off and sets the alert bit of every status packet until a reboot. Emulator
-/// policy (not specified by the e-manual): turning torque on sets Goal Position to Present
-/// Position, so a servo never jumps to a stale goal.
+/// switches torque off and sets the alert bit of every status packet until a reboot. On reboot
+/// and factory reset Goal Position is set to Present Position.
 #[derive(Debug, Clone)]
 pub struct VirtualServo {
     table: [u8; TABLE_SIZE],
@@ -215,7 +214,6 @@ impl VirtualServo {
     /// As [`check_write`](Self::check_write).
     pub fn write(&mut self, address: u16, data: &[u8]) -> Result<(), ErrorNumber> {
         self.check_write(address, data)?;
-        let torque_was = self.get(&ct::TORQUE_ENABLE);
         let start = usize::from(address);
         self.table[start..start + data.len()].copy_from_slice(data);
         let touches = |item: &Item| item.range().start < address + data.len() as u16 && item.range().end > address;
@@ -225,9 +223,6 @@ impl VirtualServo {
                 None => (g, g),
                 Some((lo, hi)) => (lo.min(g), hi.max(g)),
             });
-        }
-        if torque_was == 0 && self.get(&ct::TORQUE_ENABLE) == 1 && !touches(&ct::GOAL_POSITION) {
-            self.set(&ct::GOAL_POSITION, self.position.round() as i64);
         }
         self.sync_present();
         Ok(())
@@ -340,7 +335,6 @@ mod tests {
     fn moves_at_the_velocity_limit_and_trips() {
         let mut s = VirtualServo::new(1, 2048);
         s.write(64, &[1]).unwrap();
-        assert_eq!(s.get(&ct::GOAL_POSITION), 2048);
         s.write(116, &bytes(&ct::GOAL_POSITION, 3048)).unwrap();
         // 200 × 0.229 rpm = 45.8 rpm = 3126.6 ticks/s.
         s.advance(0.1);

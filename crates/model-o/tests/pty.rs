@@ -1,0 +1,39 @@
+//! The serial transport against the emulator over a real pseudo-terminal.
+
+use std::time::Duration;
+
+use model_o::control_table as ct;
+use model_o::emulator::{Emulator, PtyEmulator};
+use model_o::{Bus, Error, SerialConfig, SerialTransport};
+
+fn open(pty: &PtyEmulator) -> Bus<SerialTransport> {
+    let config = SerialConfig::new(1_000_000)
+        .latency(Duration::from_millis(1))
+        .return_delay(Duration::ZERO)
+        .margin(Duration::from_millis(20));
+    Bus::new(SerialTransport::open(pty.path(), config).expect("serialport 4.10 opens a pty slave"))
+}
+
+#[test]
+fn serial_transport_talks_to_the_emulator_over_a_pty() {
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2, 3, 4])).unwrap();
+    let mut bus = open(&pty);
+    for id in 1..=4 {
+        assert_eq!(bus.ping(id).unwrap().model, ct::XM430_W350_MODEL);
+    }
+    assert_eq!(bus.broadcast_ping().unwrap().len(), 4);
+    assert!(matches!(bus.ping(9), Err(Error::Timeout { id: 9, .. })));
+    for id in 1..=4 {
+        bus.write_item(id, &ct::RETURN_DELAY_TIME, 0).unwrap();
+        bus.write_item(id, &ct::TORQUE_ENABLE, 1).unwrap();
+    }
+    let goals: Vec<[u8; 4]> = (0..4).map(|i| (1000 + 100 * i as i32).to_le_bytes()).collect();
+    let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (i as u8 + 1, &goals[i][..])).collect();
+    bus.sync_write(ct::GOAL_POSITION.address, 4, &entries).unwrap();
+    let r = bus.fast_sync_read(ct::GOAL_POSITION.address, 4, &[1, 2, 3, 4]).unwrap();
+    for (i, r) in r.iter().enumerate() {
+        assert_eq!(r.as_deref().unwrap(), &goals[i][..]);
+    }
+    let emu = pty.stop();
+    assert_eq!(emu.servo(3).unwrap().get(&ct::GOAL_POSITION), 1200);
+}
