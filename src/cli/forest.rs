@@ -488,7 +488,10 @@ mod tests {
         assert!(m.contains("row 2 (line 3)") && m.contains("\"b\""), "{m}");
         let csv = write(dir.path(), "r.csv", "a,b,y0,y1\n1,2,3,4\n1,2,3\n");
         let m = bad_input(fit(&fit_args(csv, out.clone())));
-        assert!(m.contains("row 2 (line 3) has 3 cells, the header has 4"), "{m}");
+        assert!(
+            m.contains("row 2 (line 3) has 3 cells, the header has 4"),
+            "{m}"
+        );
         let csv = write(dir.path(), "n.csv", "a,b,y0\n1,2,3\n");
         let m = bad_input(fit(&fit_args(csv, out.clone())));
         assert!(m.contains("target column \"y1\""), "{m}");

@@ -1,0 +1,162 @@
+//! The forest against scikit-learn 1.9.1 (`tests/peers/forest_sklearn.py`) on the same data.
+//!
+//! Sizes are kept small because CI runs these in debug mode; the full-size comparison (29,000 ×
+//! 15 → 3, 200 trees, depth 30) is the `forest_vs_sklearn` bench program.
+
+use std::path::Path;
+
+use dexmanip::peers;
+use forest::{Dataset, ForestParams, Matrix, r2_score, synthetic::regression_15x3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::json;
+
+/// Writes a matrix as raw little-endian f64, row-major.
+fn write_matrix(path: &Path, m: &Matrix) {
+    let bytes: Vec<u8> = m.as_slice().iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(path, bytes).unwrap();
+}
+
+fn read_matrix(path: &Path, rows: usize, cols: usize) -> Matrix {
+    let bytes = std::fs::read(path).unwrap();
+    let data: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    Matrix::new(rows, cols, data).unwrap()
+}
+
+/// Fits scikit-learn's `model` ("forest" or "tree") on `train` and returns its test predictions.
+fn sklearn_predict(
+    model: &str,
+    train: &Dataset,
+    test: &Matrix,
+    params: serde_json::Value,
+) -> Matrix {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n);
+    write_matrix(&p("x.bin"), train.x());
+    write_matrix(&p("y.bin"), train.y());
+    write_matrix(&p("xt.bin"), test);
+    let req = json!({
+        "model": model,
+        "train_x": p("x.bin"), "train_y": p("y.bin"), "test_x": p("xt.bin"),
+        "n_train": train.n_rows(), "n_test": test.rows(),
+        "n_features": train.n_features(), "n_outputs": train.n_outputs(),
+        "params": params, "pred_out": p("pred.bin"),
+    });
+    peers::run_json("forest_sklearn.py", &req).expect("the scikit-learn peer runs");
+    read_matrix(&p("pred.bin"), test.rows(), train.n_outputs())
+}
+
+/// The test R² of our forest is not below scikit-learn's by more than 0.002: 50 trees of depth
+/// ≤ 30 on 4,000 rows of the synthetic 15 → 3 set, averaged over the seeds 1, 2, 3 on both sides.
+///
+/// Why averaged, and why 20,000 test rows: at this size the test R² of one 50-tree forest moves by
+/// about ±0.0015 from seed to seed (measured on both sides: ours 0.7999–0.8020, scikit-learn's
+/// 0.8005–0.8026 over seeds 1–5), so a single pair of seeds could differ by more than 0.002 with
+/// two equally good learners; the mean of three halves that spread, and a large test set removes
+/// the test sample's own noise. The seeds are fixed, so the test is deterministic.
+#[test]
+#[ignore = "needs the peers venv: tests/peers/setup.sh"]
+fn test_r2_is_not_below_sklearn() {
+    let train = regression_15x3(4_000, 11).unwrap();
+    let test = regression_15x3(20_000, 12).unwrap();
+    let seeds = [1u64, 2, 3];
+    let (mut ours, mut theirs) = (0.0, 0.0);
+    for seed in seeds {
+        let forest = ForestParams::new()
+            .n_trees(50)
+            .max_depth(Some(30))
+            .seed(seed)
+            .fit(&train)
+            .unwrap();
+        let a = r2_score(test.y(), &forest.predict_par(test.x()).unwrap()).unwrap();
+        let p = sklearn_predict(
+            "forest",
+            &train,
+            test.x(),
+            json!({"n_estimators": 50, "max_depth": 30, "random_state": seed, "n_jobs": 2}),
+        );
+        let b = r2_score(test.y(), &p).unwrap();
+        println!("seed {seed}: test R² ours {:.5} {:?}", a.mean, a.per_output);
+        println!("        scikit-learn {:.5} {:?}", b.mean, b.per_output);
+        ours += a.mean / seeds.len() as f64;
+        theirs += b.mean / seeds.len() as f64;
+    }
+    println!("mean test R²: ours {ours:.5}, scikit-learn {theirs:.5}");
+    assert!(
+        ours >= theirs - 0.002,
+        "ours {ours} < scikit-learn {theirs} - 0.002"
+    );
+}
+
+/// Independent continuous features (no ties, no redundancy) and two smooth noisy outputs.
+fn continuous(n: usize, seed: u64) -> Dataset {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = Vec::with_capacity(n * 6);
+    let mut y = Vec::with_capacity(n * 2);
+    for _ in 0..n {
+        let r: [f64; 6] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        x.extend_from_slice(&r);
+        y.push((2.0 * r[0]).sin() + r[1] * r[2] + 0.1 * rng.random_range(-1.0..1.0));
+        y.push(r[3] * r[3] - r[4] + 0.5 * r[5] + 0.1 * rng.random_range(-1.0..1.0));
+    }
+    Dataset::new(Matrix::new(n, 6, x).unwrap(), Matrix::new(n, 2, y).unwrap()).unwrap()
+}
+
+fn max_abs_diff(a: &Matrix, b: &Matrix) -> f64 {
+    a.as_slice()
+        .iter()
+        .zip(b.as_slice())
+        .map(|(p, q)| (p - q).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Bootstrap off, all features, continuous features: one tree predicts exactly what
+/// scikit-learn's `DecisionTreeRegressor` predicts, on held-out rows (same splits, same
+/// thresholds, same leaf means up to rounding).
+///
+/// Leaves hold at least 20 samples: two features then never induce the same partition, so the
+/// best split is unique and the order the features are drawn in (which differs: the generators
+/// differ) cannot matter. The fully grown tree is compared on its training rows too.
+#[test]
+#[ignore = "needs the peers venv: tests/peers/setup.sh"]
+fn single_tree_equals_sklearn_tree() {
+    let train = continuous(3_000, 21);
+    let test = continuous(2_000, 22);
+    for (depth, leaf) in [(Some(8), 20), (None, 20), (Some(4), 1)] {
+        let ours = ForestParams::new()
+            .n_trees(1)
+            .bootstrap(false)
+            .max_depth(depth)
+            .min_samples_leaf(leaf)
+            .fit(&train)
+            .unwrap();
+        let p_ours = ours.predict(test.x()).unwrap();
+        let p_theirs = sklearn_predict(
+            "tree",
+            &train,
+            test.x(),
+            json!({"max_depth": depth, "min_samples_leaf": leaf, "random_state": 0}),
+        );
+        let d = max_abs_diff(&p_ours, &p_theirs);
+        println!("depth {depth:?} min_samples_leaf {leaf}: max |ours - sklearn| = {d:e}");
+        assert!(
+            d < 1e-9,
+            "depth {depth:?} leaf {leaf}: predictions differ by {d}"
+        );
+    }
+    // Fully grown: every leaf holds one sample, both interpolate the training set exactly.
+    let ours = ForestParams::new()
+        .n_trees(1)
+        .bootstrap(false)
+        .fit(&train)
+        .unwrap();
+    let p_theirs = sklearn_predict("tree", &train, train.x(), json!({"random_state": 0}));
+    let d = max_abs_diff(&ours.predict(train.x()).unwrap(), &p_theirs);
+    assert!(
+        d < 1e-12,
+        "fully grown trees differ on training rows by {d}"
+    );
+}
