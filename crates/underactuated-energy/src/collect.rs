@@ -1,0 +1,408 @@
+//! Data collection (Sec. IV-B): random actuation steps over many random contact triangles,
+//! recording (X, Ẋ, T) → ȧ.
+//!
+//! For each triangle k (its own ChaCha8 stream `k` of the seed, so the result is the same for any
+//! number of threads): a random valid grasp ([`Grasp::random`], which defines T), then random
+//! steps. Each step Δa has a direction uniform on the unit sphere and a Euclidean size uniform in
+//! [`CollectParams::step_size`] (default 0.01–0.03 rad of actuator rotation: for the Model O this
+//! moves a POM 5 cm above the grasp frame by about 0.5–1.5 mm, the paper's per-iteration motion).
+//! A step that loses the grasp (an invalid equilibrium, a joint or actuator limit, a failed solve)
+//! is not recorded and the walk restarts from the triangle's initial grasp; after
+//! `max_consecutive_failures` such restarts in a row the triangle is re-drawn.
+
+use std::sync::Arc;
+
+use grasp_frame::features;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::Dataset;
+use crate::error::{EnergyError, Result};
+use crate::grasp::{Grasp, GraspSettings};
+use crate::init::RandomGraspParams;
+use crate::model::HandModel;
+
+/// The parameters of a collection, validated by [`collect`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CollectParams {
+    pairs: usize,
+    triangles: usize,
+    seed: u64,
+    step: (f64, f64),
+    grasp: RandomGraspParams,
+    settings: GraspSettings,
+    max_consecutive_failures: usize,
+}
+
+impl Default for CollectParams {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl CollectParams {
+    /// The paper's collection: 29 000 pairs over 500 triangles, seed 0, steps of 0.01–0.03 rad,
+    /// virtual radius 3.5–5.5 cm.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            pairs: 29_000,
+            triangles: 500,
+            seed: 0,
+            step: (0.01, 0.03),
+            grasp: RandomGraspParams::new(),
+            settings: GraspSettings::default(),
+            max_consecutive_failures: 50,
+        }
+    }
+
+    /// The number of pairs (split evenly over the triangles, the first ones taking the rest).
+    #[must_use]
+    pub fn pairs(mut self, n: usize) -> Self {
+        self.pairs = n;
+        self
+    }
+
+    /// The number of contact triangles.
+    #[must_use]
+    pub fn triangles(mut self, n: usize) -> Self {
+        self.triangles = n;
+        self
+    }
+
+    /// The seed.
+    #[must_use]
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// The range of each step's Euclidean size |Δa|, rad.
+    #[must_use]
+    pub fn step_size(mut self, min: f64, max: f64) -> Self {
+        self.step = (min, max);
+        self
+    }
+
+    /// How initial grasps are drawn (virtual radius range, spread).
+    #[must_use]
+    pub fn grasp(mut self, grasp: RandomGraspParams) -> Self {
+        self.grasp = grasp;
+        self
+    }
+
+    /// Solver and validity settings.
+    #[must_use]
+    pub fn settings(mut self, settings: GraspSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+
+    /// Restarts in a row after which a triangle is re-drawn (≥ 1).
+    #[must_use]
+    pub fn max_consecutive_failures(mut self, n: usize) -> Self {
+        self.max_consecutive_failures = n;
+        self
+    }
+
+    fn validate(&self) -> Result<()> {
+        let bad = |name, value: f64, reason| {
+            Err(EnergyError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if self.triangles == 0 {
+            return bad("triangles", 0.0, "must be at least 1");
+        }
+        if self.pairs < self.triangles {
+            return bad(
+                "pairs",
+                self.pairs as f64,
+                "must be at least the number of triangles",
+            );
+        }
+        if u32::try_from(self.triangles).is_err() {
+            return bad("triangles", self.triangles as f64, "must fit in u32");
+        }
+        let (lo, hi) = self.step;
+        if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+            return bad(
+                "step_size",
+                if lo > 0.0 { hi } else { lo },
+                "need 0 < min ≤ max < ∞",
+            );
+        }
+        if self.max_consecutive_failures == 0 {
+            return bad("max_consecutive_failures", 0.0, "must be at least 1");
+        }
+        self.grasp.validate()
+    }
+}
+
+/// Progress of a collection, with no-op defaults.
+pub trait Observer {
+    /// Called once before the work starts.
+    fn started(&mut self, triangles: usize, pairs: usize) {
+        let _ = (triangles, pairs);
+    }
+    /// Called as triangles complete (in order, in batches).
+    fn progress(&mut self, triangles_done: usize, pairs_done: usize) {
+        let _ = (triangles_done, pairs_done);
+    }
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// How well the steps spread over each triangle's workspace (in the spirit of the paper's
+/// nearest-neighbour check).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Coverage {
+    /// Mean over triangles of the RMS distance of the visited grasp-frame origins from their
+    /// mean, m.
+    pub mean_spread: f64,
+    /// The least such spread, m.
+    pub min_spread: f64,
+    /// Mean over triangles of the mean nearest-neighbour distance between visited origins, m.
+    pub mean_neighbour_distance: f64,
+    /// Mean over triangles of the distance in T-space (max-norm of the sides) to the nearest
+    /// other triangle, m: how densely the collection samples object geometries.
+    pub mean_triangle_neighbour: f64,
+    /// Mean ratio of each triangle's spread to its T-space nearest neighbour's (1 = similar
+    /// triangles are explored alike).
+    pub mean_neighbour_spread_ratio: f64,
+}
+
+/// What a collection did.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct CollectReport {
+    /// Pairs recorded.
+    pub pairs: usize,
+    /// Triangles used (including re-drawn ones).
+    pub triangles: usize,
+    /// Random initial grasps rejected (radius out of range or invalid).
+    pub rejected_grasps: usize,
+    /// Steps that lost the grasp (not recorded).
+    pub lost_steps: usize,
+    /// Triangles re-drawn after too many failures in a row.
+    pub redrawn_triangles: usize,
+    /// Mean |Δp| of the recorded steps, m.
+    pub mean_step_translation: f64,
+    /// Mean |Δφ| of the recorded steps, rad.
+    pub mean_step_rotation: f64,
+    /// The coverage report.
+    pub coverage: Coverage,
+}
+
+struct TriangleRun {
+    data: Dataset,
+    sides: [f64; 3],
+    rejected: usize,
+    lost: usize,
+    redrawn: usize,
+    spread: f64,
+    neighbour: f64,
+    translation_sum: f64,
+    rotation_sum: f64,
+}
+
+/// Collects `params.pairs` action–reaction pairs over `params.triangles` random triangles on
+/// `model`, in parallel over triangles, reporting progress to `observer`.
+///
+/// # Errors
+/// [`EnergyError::InvalidParameter`] for bad parameters, [`EnergyError::NoGraspFound`] when a
+/// triangle's initial grasp cannot be drawn.
+pub fn collect(
+    model: &HandModel,
+    params: &CollectParams,
+    observer: &mut impl Observer,
+) -> Result<(Dataset, CollectReport)> {
+    params.validate()?;
+    params.settings.validity.validate()?;
+    let model = Arc::new(model.clone());
+    let n = params.triangles;
+    observer.started(n, params.pairs);
+    let base = params.pairs / n;
+    let extra = params.pairs % n;
+    const BATCH: usize = 32;
+    let mut runs: Vec<TriangleRun> = Vec::with_capacity(n);
+    let mut pairs_done = 0;
+    for start in (0..n).step_by(BATCH) {
+        let end = (start + BATCH).min(n);
+        let batch: Vec<Result<TriangleRun>> = (start..end)
+            .into_par_iter()
+            .map(|k| run_triangle(&model, params, k, base + usize::from(k < extra)))
+            .collect();
+        for r in batch {
+            let r = r?;
+            pairs_done += r.data.len();
+            runs.push(r);
+        }
+        observer.progress(end, pairs_done);
+    }
+    let mut data = Dataset::new();
+    let mut report = CollectReport {
+        triangles: n,
+        ..CollectReport::default()
+    };
+    let (mut tsum, mut rsum) = (0.0, 0.0);
+    for r in &runs {
+        report.rejected_grasps += r.rejected;
+        report.lost_steps += r.lost;
+        report.redrawn_triangles += r.redrawn;
+        tsum += r.translation_sum;
+        rsum += r.rotation_sum;
+    }
+    report.triangles += report.redrawn_triangles;
+    report.coverage = coverage(&runs);
+    for r in runs {
+        data.append(r.data);
+    }
+    report.pairs = data.len();
+    report.mean_step_translation = tsum / data.len() as f64;
+    report.mean_step_rotation = rsum / data.len() as f64;
+    Ok((data, report))
+}
+
+fn run_triangle(
+    model: &Arc<HandModel>,
+    params: &CollectParams,
+    k: usize,
+    pairs: usize,
+) -> Result<TriangleRun> {
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    rng.set_stream(k as u64);
+    let (mut init, mut rejected) =
+        Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;
+    let mut data = Dataset::new();
+    let mut cur = init.clone();
+    let (mut lost, mut redrawn, mut fails) = (0, 0, 0);
+    let (mut tsum, mut rsum) = (0.0, 0.0);
+    let mut origins: Vec<nalgebra::Point3<f64>> = Vec::with_capacity(pairs + 1);
+    origins.push(init.frame().origin());
+    let tri = k as u32;
+    while data.len() < pairs {
+        let da = sample_step(&mut rng, params.step);
+        match cur.step(&da) {
+            Ok((next, twist)) => {
+                let f = features::encode(&cur.frame(), &twist, &cur.triangle());
+                data.push(&f, &da, tri)?;
+                tsum += twist.translation.norm();
+                rsum += twist.rotation.norm();
+                origins.push(next.frame().origin());
+                cur = next;
+                fails = 0;
+            }
+            Err(_) => {
+                lost += 1;
+                fails += 1;
+                if fails >= params.max_consecutive_failures {
+                    let (g, r) =
+                        Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;
+                    rejected += r;
+                    redrawn += 1;
+                    init = g;
+                    fails = 0;
+                }
+                cur = init.clone();
+            }
+        }
+    }
+    let (spread, neighbour) = spread(&origins);
+    Ok(TriangleRun {
+        data,
+        sides: init.triangle().sides(),
+        rejected,
+        lost,
+        redrawn,
+        spread,
+        neighbour,
+        translation_sum: tsum,
+        rotation_sum: rsum,
+    })
+}
+
+fn sample_step(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> [f64; 3] {
+    loop {
+        let v: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        let r = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if r > 0.05 && r <= 1.0 {
+            let size = if hi > lo {
+                rng.random_range(lo..hi)
+            } else {
+                lo
+            };
+            return v.map(|c| c / r * size);
+        }
+    }
+}
+
+fn spread(points: &[nalgebra::Point3<f64>]) -> (f64, f64) {
+    let n = points.len() as f64;
+    let mean = points
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |s, p| s + p.coords)
+        / n;
+    let rms = (points
+        .iter()
+        .map(|p| (p.coords - mean).norm_squared())
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    if points.len() < 2 {
+        return (rms, 0.0);
+    }
+    let mut nn = 0.0;
+    for (i, p) in points.iter().enumerate() {
+        let d = points
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, q)| (p - q).norm())
+            .fold(f64::INFINITY, f64::min);
+        nn += d;
+    }
+    (rms, nn / n)
+}
+
+fn coverage(runs: &[TriangleRun]) -> Coverage {
+    let n = runs.len() as f64;
+    let mut c = Coverage {
+        min_spread: f64::INFINITY,
+        ..Coverage::default()
+    };
+    for (i, r) in runs.iter().enumerate() {
+        c.mean_spread += r.spread / n;
+        c.min_spread = c.min_spread.min(r.spread);
+        c.mean_neighbour_distance += r.neighbour / n;
+        let mut best = (f64::INFINITY, i);
+        for (j, s) in runs.iter().enumerate() {
+            if j != i {
+                let d = (0..3)
+                    .map(|k| (r.sides[k] - s.sides[k]).abs())
+                    .fold(0.0, f64::max);
+                if d < best.0 {
+                    best = (d, j);
+                }
+            }
+        }
+        if best.0.is_finite() {
+            c.mean_triangle_neighbour += best.0 / n;
+            let other = runs[best.1].spread;
+            if other > 0.0 {
+                c.mean_neighbour_spread_ratio += r.spread / other / n;
+            }
+        }
+    }
+    if !c.min_spread.is_finite() {
+        c.min_spread = 0.0;
+    }
+    c
+}

@@ -1,0 +1,395 @@
+//! The action–reaction dataset (Sec. IV-B): features (X, Ẋ, T) and targets ȧ, with a checked
+//! binary file format and CSV export.
+//!
+//! File layout (all integers little-endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `DXMPAIRS` |
+//! | 4 | format version (u32, currently 1) |
+//! | 8 | rows (u64) |
+//! | 4 | feature columns (u32, 18) |
+//! | 4 | target columns (u32, 3) |
+//! | 8 | payload length in bytes (u64) |
+//! | 4 | CRC-32 (IEEE) of the payload (u32) |
+//! | … | payload: bincode 2 (standard config) of the serde struct `{features, targets, triangles}` |
+
+use std::io::Write;
+use std::path::Path;
+
+use grasp_frame::{FEATURE_COUNT, FEATURE_NAMES};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{EnergyError, Result};
+
+/// The dataset file's magic bytes.
+pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
+/// The dataset file format version this code writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// The target names: the actuation step of each actuator, rad.
+pub const TARGET_NAMES: [&str; 3] = ["da_1", "da_2", "da_3"];
+/// The number of targets.
+pub const TARGET_COUNT: usize = 3;
+const HEADER_LEN: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
+
+/// Action–reaction pairs: row i holds the features `grasp_frame::features::encode(X, Ẋ, T)`
+/// (18 columns named [`FEATURE_NAMES`]) and the targets ȧ (3 columns named [`TARGET_NAMES`]),
+/// plus the index of the contact triangle the pair was collected on (for grouped
+/// cross-validation).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Dataset {
+    features: Vec<f64>,
+    targets: Vec<f64>,
+    triangles: Vec<u32>,
+}
+
+impl Dataset {
+    /// An empty dataset.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Appends a row.
+    ///
+    /// # Errors
+    /// [`EnergyError::NonFinite`] for a NaN or infinite value.
+    pub fn push(
+        &mut self,
+        features: &[f64; FEATURE_COUNT],
+        targets: &[f64; TARGET_COUNT],
+        triangle: u32,
+    ) -> Result<()> {
+        if !features.iter().chain(targets).all(|v| v.is_finite()) {
+            return Err(EnergyError::NonFinite {
+                what: "dataset row",
+            });
+        }
+        self.features.extend_from_slice(features);
+        self.targets.extend_from_slice(targets);
+        self.triangles.push(triangle);
+        Ok(())
+    }
+
+    pub(crate) fn append(&mut self, other: Dataset) {
+        self.features.extend(other.features);
+        self.targets.extend(other.targets);
+        self.triangles.extend(other.triangles);
+    }
+
+    /// The number of rows.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// True when there are no rows.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.triangles.is_empty()
+    }
+
+    /// Row i's features (18 values); panics if i ≥ len, like slice indexing.
+    #[must_use]
+    pub fn features(&self, i: usize) -> &[f64] {
+        &self.features[i * FEATURE_COUNT..(i + 1) * FEATURE_COUNT]
+    }
+
+    /// Row i's targets ȧ (3 values, rad).
+    #[must_use]
+    pub fn targets(&self, i: usize) -> &[f64] {
+        &self.targets[i * TARGET_COUNT..(i + 1) * TARGET_COUNT]
+    }
+
+    /// Row i's triangle index.
+    #[must_use]
+    pub fn triangle(&self, i: usize) -> u32 {
+        self.triangles[i]
+    }
+
+    /// All features, row-major (len × 18).
+    #[must_use]
+    pub fn feature_matrix(&self) -> &[f64] {
+        &self.features
+    }
+
+    /// All targets, row-major (len × 3).
+    #[must_use]
+    pub fn target_matrix(&self) -> &[f64] {
+        &self.targets
+    }
+
+    /// All triangle indices.
+    #[must_use]
+    pub fn triangle_indices(&self) -> &[u32] {
+        &self.triangles
+    }
+
+    /// The feature names.
+    #[must_use]
+    pub fn feature_names() -> [&'static str; FEATURE_COUNT] {
+        FEATURE_NAMES
+    }
+
+    /// The target names.
+    #[must_use]
+    pub fn target_names() -> [&'static str; TARGET_COUNT] {
+        TARGET_NAMES
+    }
+
+    /// The file bytes: header and bincode payload.
+    #[must_use]
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
+            .expect("a Dataset of plain vectors always encodes");
+        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(self.len() as u64).to_le_bytes());
+        out.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
+        out.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out
+    }
+
+    /// Reads the file bytes, checking magic, version, length, checksum and shape.
+    ///
+    /// # Errors
+    /// [`EnergyError::BadMagic`], [`EnergyError::UnsupportedVersion`], [`EnergyError::Truncated`],
+    /// [`EnergyError::ChecksumMismatch`], [`EnergyError::CorruptDataset`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
+        if bytes.len() < 8 || bytes[..8] != MAGIC {
+            return Err(EnergyError::BadMagic);
+        }
+        if bytes.len() < HEADER_LEN {
+            return Err(EnergyError::Truncated {
+                expected: HEADER_LEN,
+                found: bytes.len(),
+            });
+        }
+        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(EnergyError::UnsupportedVersion {
+                found: version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let rows = u64_at(12);
+        let (fc, tc) = (u32_at(20), u32_at(24));
+        let len = u64_at(28);
+        let crc = u32_at(36);
+        let expected = usize::try_from(len)
+            .ok()
+            .and_then(|l| l.checked_add(HEADER_LEN))
+            .ok_or(EnergyError::CorruptDataset {
+                message: format!("payload length {len} is impossible"),
+            })?;
+        if bytes.len() < expected {
+            return Err(EnergyError::Truncated {
+                expected,
+                found: bytes.len(),
+            });
+        }
+        if bytes.len() > expected {
+            return Err(EnergyError::CorruptDataset {
+                message: format!("{} trailing bytes", bytes.len() - expected),
+            });
+        }
+        let payload = &bytes[HEADER_LEN..];
+        let found = crc32fast::hash(payload);
+        if found != crc {
+            return Err(EnergyError::ChecksumMismatch {
+                expected: crc,
+                found,
+            });
+        }
+        if fc as usize != FEATURE_COUNT || tc as usize != TARGET_COUNT {
+            return Err(EnergyError::CorruptDataset {
+                message: format!(
+                    "shape {fc} features + {tc} targets, expected {FEATURE_COUNT} + {TARGET_COUNT}"
+                ),
+            });
+        }
+        let (data, used): (Dataset, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(
+                |e| EnergyError::CorruptDataset {
+                    message: e.to_string(),
+                },
+            )?;
+        if used != payload.len()
+            || data.len() as u64 != rows
+            || data.features.len() != data.len() * FEATURE_COUNT
+            || data.targets.len() != data.len() * TARGET_COUNT
+        {
+            return Err(EnergyError::CorruptDataset {
+                message: format!("payload does not match the header's {rows} rows"),
+            });
+        }
+        if !data
+            .features
+            .iter()
+            .chain(&data.targets)
+            .all(|v| v.is_finite())
+        {
+            return Err(EnergyError::CorruptDataset {
+                message: "non-finite value".into(),
+            });
+        }
+        Ok(data)
+    }
+
+    /// Writes the dataset file.
+    ///
+    /// # Errors
+    /// [`EnergyError::Io`].
+    pub fn save(&self, path: &Path) -> Result<()> {
+        std::fs::write(path, self.to_bytes()).map_err(|e| io_error(path, &e))
+    }
+
+    /// Reads a dataset file.
+    ///
+    /// # Errors
+    /// [`EnergyError::Io`] and the errors of [`Dataset::from_bytes`].
+    pub fn load(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+        Self::from_bytes(&bytes)
+    }
+
+    /// Writes CSV: a header row naming every column (the 18 features, `da_1..da_3`, then
+    /// `triangle`), SI units (m, rad), one row per pair.
+    ///
+    /// # Errors
+    /// [`EnergyError::Io`].
+    pub fn write_csv<W: Write>(&self, writer: W) -> Result<()> {
+        let mut w = csv::Writer::from_writer(writer);
+        let err = |e: csv::Error| EnergyError::Io {
+            path: "<csv>".into(),
+            message: e.to_string(),
+        };
+        let mut header: Vec<&str> = FEATURE_NAMES.to_vec();
+        header.extend(TARGET_NAMES);
+        header.push("triangle");
+        w.write_record(&header).map_err(err)?;
+        let mut record = Vec::with_capacity(header.len());
+        for i in 0..self.len() {
+            record.clear();
+            record.extend(
+                self.features(i)
+                    .iter()
+                    .chain(self.targets(i))
+                    .map(|v| format!("{v:e}")),
+            );
+            record.push(self.triangles[i].to_string());
+            w.write_record(&record).map_err(err)?;
+        }
+        w.flush().map_err(|e| EnergyError::Io {
+            path: "<csv>".into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Writes CSV to a file (see [`Dataset::write_csv`]).
+    ///
+    /// # Errors
+    /// [`EnergyError::Io`].
+    pub fn to_csv(&self, path: &Path) -> Result<()> {
+        let file = std::fs::File::create(path).map_err(|e| io_error(path, &e))?;
+        self.write_csv(std::io::BufWriter::new(file))
+            .map_err(|e| match e {
+                EnergyError::Io { message, .. } => EnergyError::Io {
+                    path: path.display().to_string(),
+                    message,
+                },
+                other => other,
+            })
+    }
+}
+
+fn io_error(path: &Path, e: &std::io::Error) -> EnergyError {
+    EnergyError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Dataset {
+        let mut d = Dataset::new();
+        for i in 0..5 {
+            let f: [f64; 18] = std::array::from_fn(|k| (i * 18 + k) as f64 * 1e-3);
+            d.push(&f, &[0.01 * i as f64, -0.02, 0.003], i as u32 / 2)
+                .expect("finite");
+        }
+        d
+    }
+
+    #[test]
+    fn round_trips_and_rejects_bad_files() {
+        let d = sample();
+        let bytes = d.to_bytes();
+        assert_eq!(Dataset::from_bytes(&bytes).expect("own bytes"), d);
+        assert_eq!(
+            Dataset::from_bytes(b"NOTADATASET").unwrap_err(),
+            EnergyError::BadMagic
+        );
+        let mut v = bytes.clone();
+        v[8] = 9;
+        assert_eq!(
+            Dataset::from_bytes(&v).unwrap_err(),
+            EnergyError::UnsupportedVersion {
+                found: 9,
+                supported: 1
+            }
+        );
+        let short = &bytes[..bytes.len() - 3];
+        assert_eq!(
+            Dataset::from_bytes(short).unwrap_err(),
+            EnergyError::Truncated {
+                expected: bytes.len(),
+                found: bytes.len() - 3
+            }
+        );
+        let mut v = bytes.clone();
+        let last = v.len() - 1;
+        v[last] ^= 0xff;
+        let expected = crc32fast::hash(&bytes[HEADER_LEN..]);
+        let found = crc32fast::hash(&v[HEADER_LEN..]);
+        assert_eq!(
+            Dataset::from_bytes(&v).unwrap_err(),
+            EnergyError::ChecksumMismatch { expected, found }
+        );
+        let mut v = bytes.clone();
+        v[20] = 17;
+        assert!(matches!(
+            Dataset::from_bytes(&v).unwrap_err(),
+            EnergyError::CorruptDataset { .. }
+        ));
+        let mut d2 = Dataset::new();
+        assert_eq!(
+            d2.push(&[f64::NAN; 18], &[0.0; 3], 0).unwrap_err(),
+            EnergyError::NonFinite {
+                what: "dataset row"
+            }
+        );
+    }
+
+    #[test]
+    fn csv_has_a_header_row() {
+        let d = sample();
+        let mut out = Vec::new();
+        d.write_csv(&mut out).expect("in memory");
+        let text = String::from_utf8(out).expect("utf-8");
+        let mut lines = text.lines();
+        let header = lines.next().expect("header");
+        assert!(header.starts_with("x_ox,x_oy,x_oz"));
+        assert!(header.ends_with("t_12,t_23,t_31,da_1,da_2,da_3,triangle"));
+        assert_eq!(lines.count(), 5);
+    }
+}

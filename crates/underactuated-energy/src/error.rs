@@ -1,0 +1,198 @@
+//! The crate's one error type.
+
+use grasp_frame::GraspError;
+
+use crate::validity::Invalidity;
+
+/// Why a model, a solve, a grasp or a dataset operation refused its input or failed.
+///
+/// Every variant carries the values involved.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EnergyError {
+    /// A model field is out of its domain. `field` is the path of the field in the model file,
+    /// e.g. `fingers[1].joints[0].stiffness`.
+    #[error("invalid model field {field} = {value}: {reason}")]
+    InvalidModel {
+        /// The path of the field.
+        field: String,
+        /// Its value (NaN when the problem is a count).
+        value: f64,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// A model file is not valid JSON or does not match the schema (serde's message names the
+    /// field, line and column).
+    #[error("model file: {message}")]
+    ModelFile {
+        /// The parser's message.
+        message: String,
+    },
+    /// A parameter of a solver, a validity check or a collection is out of its domain.
+    #[error("invalid parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// The parameter's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+    /// A slice had the wrong length.
+    #[error("{what}: expected {expected} values, found {found}")]
+    DimensionMismatch {
+        /// What was passed.
+        what: &'static str,
+        /// The length needed.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// An input value is NaN or infinite.
+    #[error("{what} is not finite")]
+    NonFinite {
+        /// What was passed.
+        what: &'static str,
+    },
+    /// A contact point is not in its finger's plane, so the finger cannot reach it.
+    #[error(
+        "contact {finger} is {distance:e} m out of finger {finger}'s plane (tolerance {tolerance:e} m)"
+    )]
+    OutOfPlane {
+        /// The finger (0-based; finger i holds contact p(i+1)).
+        finger: usize,
+        /// The distance to the plane, m.
+        distance: f64,
+        /// The tolerance, m.
+        tolerance: f64,
+    },
+    /// A contact point is out of a finger's reach.
+    #[error(
+        "contact {finger} is {distance} m from the finger base, outside its reach [{min}, {max}] m"
+    )]
+    Unreachable {
+        /// The finger (0-based).
+        finger: usize,
+        /// The distance from the proximal pivot to the wrist of the fingertip, m.
+        distance: f64,
+        /// The shortest reach, m.
+        min: f64,
+        /// The longest reach, m.
+        max: f64,
+    },
+    /// A joint angle is outside its limits (inverse kinematics, or an equilibrium that would need
+    /// the joint beyond its stop while every constraint stays active).
+    #[error(
+        "finger {finger} joint {joint} at {angle} rad is outside its limits [{lower}, {upper}] rad"
+    )]
+    JointLimit {
+        /// The finger (0-based).
+        finger: usize,
+        /// The joint within the finger (0 = proximal).
+        joint: usize,
+        /// The angle, rad.
+        angle: f64,
+        /// The lower limit, rad.
+        lower: f64,
+        /// The upper limit, rad.
+        upper: f64,
+    },
+    /// Inverse kinematics from contact points is closed-form for two-joint fingers only.
+    #[error(
+        "finger {finger} has {joints} joints: inverse kinematics from a contact point needs two"
+    )]
+    UnsupportedInverseKinematics {
+        /// The finger.
+        finger: usize,
+        /// Its number of joints.
+        joints: usize,
+    },
+    /// An actuator position is outside the range that the joint limits allow.
+    #[error("actuator {actuator} at {value} rad is outside [{min}, {max}] rad")]
+    ActuationOutOfRange {
+        /// The actuator (0-based, = finger).
+        actuator: usize,
+        /// The requested position, rad.
+        value: f64,
+        /// The lowest position, rad.
+        min: f64,
+        /// The highest position, rad.
+        max: f64,
+    },
+    /// The minimiser did not reach the tolerance.
+    #[error(
+        "the equilibrium solve did not converge in {iterations} iterations (residual {residual:e})"
+    )]
+    NotConverged {
+        /// Iterations used.
+        iterations: usize,
+        /// The last KKT residual (max-norm of constraint and stationarity residuals).
+        residual: f64,
+    },
+    /// The KKT matrix became singular (a singular configuration, e.g. a fully stretched finger
+    /// or contacts whose constraint gradients are dependent).
+    #[error("singular KKT system at iteration {iteration}")]
+    Singular {
+        /// The iteration at which the factorisation failed.
+        iteration: usize,
+    },
+    /// The equilibrium was found but the grasp is not valid.
+    #[error("invalid grasp: {reason}")]
+    InvalidGrasp {
+        /// Which check failed, with its values.
+        reason: Invalidity,
+    },
+    /// A random grasp could not be found.
+    #[error("no valid random grasp in {attempts} attempts")]
+    NoGraspFound {
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// A triangle or frame error from `grasp-frame` (impossible triangle, degenerate contacts).
+    #[error(transparent)]
+    Grasp(#[from] GraspError),
+    /// A dataset file does not start with the dataset magic.
+    #[error("not a dexmanip dataset file (bad magic)")]
+    BadMagic,
+    /// A dataset file has a format version this code does not read.
+    #[error("dataset format version {found} is not supported (this code reads {supported})")]
+    UnsupportedVersion {
+        /// The version in the file.
+        found: u32,
+        /// The version this code reads.
+        supported: u32,
+    },
+    /// A dataset file is shorter than its header says.
+    #[error("dataset file truncated: expected {expected} bytes, found {found}")]
+    Truncated {
+        /// Bytes expected.
+        expected: usize,
+        /// Bytes present.
+        found: usize,
+    },
+    /// The payload's CRC-32 does not match the header.
+    #[error("dataset checksum mismatch: header {expected:#010x}, payload {found:#010x}")]
+    ChecksumMismatch {
+        /// The checksum in the header.
+        expected: u32,
+        /// The checksum of the payload.
+        found: u32,
+    },
+    /// The payload does not decode or does not match the header's shape.
+    #[error("corrupt dataset: {message}")]
+    CorruptDataset {
+        /// What is wrong.
+        message: String,
+    },
+    /// An I/O error (reading or writing a file).
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+}
+
+/// The crate's result type.
+pub type Result<T> = std::result::Result<T, EnergyError>;

@@ -1,0 +1,245 @@
+//! The grasp state: an equilibrium of the hand holding an object at three contacts, and the step
+//! Δa → new equilibrium → new grasp frame → Ẋ.
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{EnergyError, Result};
+use crate::model::HandModel;
+use crate::solver::{Equilibrium, SolveOptions, Workspace, solve_with};
+use crate::validity::{ValidityParams, ValidityReport, multipliers, report};
+
+/// The solver options and validity thresholds a grasp uses for its steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct GraspSettings {
+    /// Options of every equilibrium solve.
+    pub solve: SolveOptions,
+    /// Thresholds of every validity check.
+    pub validity: ValidityParams,
+}
+
+thread_local! {
+    static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
+}
+
+/// Runs `f` with this thread's solver workspace (so that steps allocate no KKT buffers).
+pub(crate) fn with_workspace<T>(f: impl FnOnce(&mut Workspace) -> T) -> T {
+    WORKSPACE.with(|w| match w.try_borrow_mut() {
+        Ok(mut ws) => f(&mut ws),
+        Err(_) => f(&mut Workspace::default()),
+    })
+}
+
+/// A valid grasp: the hand `model` at equilibrium q* (Eq. 9) holding an object with contact
+/// triangle T at actuation a, with its multipliers, contacts, grasp frame X (Eq. 7) and validity.
+///
+/// A `Grasp` is only ever constructed valid; [`Grasp::step`] returns a new one or a typed error.
+#[derive(Debug, Clone)]
+pub struct Grasp {
+    pub(crate) model: Arc<HandModel>,
+    pub(crate) triangle: ContactTriangle,
+    pub(crate) actuation: [f64; 3],
+    pub(crate) equilibrium: Equilibrium,
+    pub(crate) contacts: [Point3<f64>; 3],
+    pub(crate) frame: GraspFrame,
+    pub(crate) validity: ValidityReport,
+    pub(crate) settings: GraspSettings,
+}
+
+impl Grasp {
+    /// Solves for the equilibrium at actuation `a` and triangle `triangle` from `start`, checks
+    /// it, and builds the grasp.
+    ///
+    /// # Errors
+    /// The solver's errors ([`crate::solve`]) and [`EnergyError::InvalidGrasp`].
+    pub fn solve(
+        model: impl Into<Arc<HandModel>>,
+        triangle: ContactTriangle,
+        a: [f64; 3],
+        start: &[f64],
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let model = model.into();
+        settings.validity.validate()?;
+        let t = triangle.sides();
+        let eq = with_workspace(|ws| solve_with(&model, &a, &t, start, &settings.solve, ws, None))?;
+        Self::finish(model, triangle, a, eq, settings)
+    }
+
+    pub(crate) fn finish(
+        model: Arc<HandModel>,
+        triangle: ContactTriangle,
+        a: [f64; 3],
+        eq: Equilibrium,
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let t = triangle.sides();
+        let mu = multipliers(&eq);
+        let validity = with_workspace(|ws| {
+            ws.ev
+                .eval(&model, &eq.joint_angles, &a, &t, &eq.taut, Some(&mu));
+            report(&model, &eq, &ws.ev, &mu, &settings.validity)
+        });
+        let validity = validity.into_result()?;
+        let contacts = model.contacts(&eq.joint_angles)?;
+        let frame = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2])?;
+        Ok(Self {
+            model,
+            triangle,
+            actuation: a,
+            equilibrium: eq,
+            contacts,
+            frame,
+            validity,
+            settings,
+        })
+    }
+
+    /// Applies the actuation step `delta_a` (rad per actuator): solves for the new equilibrium
+    /// warm-started from this one, checks it, and returns the new grasp with the grasp frame's
+    /// motion Ẋ = [`Twist::between`] the old and new frames.
+    ///
+    /// # Errors
+    /// [`EnergyError::DimensionMismatch`]/[`EnergyError::NonFinite`] for a bad step,
+    /// [`EnergyError::ActuationOutOfRange`] beyond the actuator limits, and — when the grasp is
+    /// lost — the solver's errors or [`EnergyError::InvalidGrasp`].
+    pub fn step(&self, delta_a: &[f64]) -> Result<(Self, Twist)> {
+        if delta_a.len() != 3 {
+            return Err(EnergyError::DimensionMismatch {
+                what: "actuation step",
+                expected: 3,
+                found: delta_a.len(),
+            });
+        }
+        if !delta_a.iter().all(|v| v.is_finite()) {
+            return Err(EnergyError::NonFinite {
+                what: "actuation step",
+            });
+        }
+        let a = [0, 1, 2].map(|i| self.actuation[i] + delta_a[i]);
+        let limits = self.model.actuator_limits();
+        for i in 0..3 {
+            let (min, max) = limits[i];
+            if !(a[i] >= min && a[i] <= max) {
+                return Err(EnergyError::ActuationOutOfRange {
+                    actuator: i,
+                    value: a[i],
+                    min,
+                    max,
+                });
+            }
+        }
+        let t = self.triangle.sides();
+        let eq = with_workspace(|ws| {
+            solve_with(
+                &self.model,
+                &a,
+                &t,
+                &self.equilibrium.joint_angles,
+                &self.settings.solve,
+                ws,
+                Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
+            )
+        })?;
+        let next = Self::finish(Arc::clone(&self.model), self.triangle, a, eq, self.settings)?;
+        let twist = Twist::between(self.frame.pose(), next.frame.pose());
+        Ok((next, twist))
+    }
+
+    /// Solves the equilibrium at actuation `a` warm-started from this grasp without the validity
+    /// check (what the solver benchmark times).
+    ///
+    /// # Errors
+    /// The solver's errors.
+    pub fn solve_warm(&self, a: &[f64; 3]) -> Result<Equilibrium> {
+        let t = self.triangle.sides();
+        with_workspace(|ws| {
+            solve_with(
+                &self.model,
+                a,
+                &t,
+                &self.equilibrium.joint_angles,
+                &self.settings.solve,
+                ws,
+                Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
+            )
+        })
+    }
+
+    /// The hand model.
+    #[must_use]
+    pub fn model(&self) -> &HandModel {
+        &self.model
+    }
+
+    /// The shared hand model.
+    #[must_use]
+    pub fn model_arc(&self) -> &Arc<HandModel> {
+        &self.model
+    }
+
+    /// The contacts p1, p2, p3 in the palm frame, m.
+    #[must_use]
+    pub fn contacts(&self) -> [Point3<f64>; 3] {
+        self.contacts
+    }
+
+    /// The grasp frame X (Eq. 7).
+    #[must_use]
+    pub fn frame(&self) -> GraspFrame {
+        self.frame
+    }
+
+    /// The contact triangle T (constant along a grasp's steps).
+    #[must_use]
+    pub fn triangle(&self) -> ContactTriangle {
+        self.triangle
+    }
+
+    /// The actuator positions a, rad of actuator rotation.
+    #[must_use]
+    pub fn actuation(&self) -> [f64; 3] {
+        self.actuation
+    }
+
+    /// The actuator ranges `[(min, max); 3]` that the joint limits allow, rad.
+    #[must_use]
+    pub fn actuator_limits(&self) -> [(f64, f64); 3] {
+        self.model.actuator_limits()
+    }
+
+    /// q*, rad.
+    #[must_use]
+    pub fn joint_angles(&self) -> &[f64] {
+        &self.equilibrium.joint_angles
+    }
+
+    /// The equilibrium with its multipliers, iterations and residuals.
+    #[must_use]
+    pub fn equilibrium(&self) -> &Equilibrium {
+        &self.equilibrium
+    }
+
+    /// The validity check's quantities (always valid for a constructed grasp).
+    #[must_use]
+    pub fn validity(&self) -> &ValidityReport {
+        &self.validity
+    }
+
+    /// The settings used for steps.
+    #[must_use]
+    pub fn settings(&self) -> &GraspSettings {
+        &self.settings
+    }
+
+    /// The same grasp with other settings for its later steps.
+    #[must_use]
+    pub fn with_settings(mut self, settings: GraspSettings) -> Self {
+        self.settings = settings;
+        self
+    }
+}

@@ -1,0 +1,287 @@
+//! Grasp initialisation: from joint angles, from three contacts (inverse kinematics), from a
+//! contact triangle at a grasp-frame pose, for a given triangle near the nominal pose, and at
+//! random (the paper's re-initialisation of q, which defines T).
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame};
+use nalgebra::{DMatrix, DVector, Point3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{EnergyError, Result};
+use crate::grasp::{Grasp, GraspSettings};
+use crate::model::HandModel;
+use crate::solver::{Evaluation, PAIRS};
+
+/// How random initial grasps are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RandomGraspParams {
+    radius: (f64, f64),
+    spread: f64,
+    max_attempts: usize,
+}
+
+impl Default for RandomGraspParams {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl RandomGraspParams {
+    /// Defaults: virtual radius in [3.5, 5.5] cm (Sec. IV-B), each joint uniform within ±0.25 rad
+    /// of its nominal angle (clipped to the limits), at most 10 000 attempts.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            radius: (0.035, 0.055),
+            spread: 0.25,
+            max_attempts: 10_000,
+        }
+    }
+
+    /// The admissible virtual-radius range, m.
+    #[must_use]
+    pub fn radius(mut self, min: f64, max: f64) -> Self {
+        self.radius = (min, max);
+        self
+    }
+
+    /// The half-width of each joint's uniform distribution around its nominal angle, rad.
+    #[must_use]
+    pub fn spread(mut self, spread: f64) -> Self {
+        self.spread = spread;
+        self
+    }
+
+    /// The attempt limit (≥ 1).
+    #[must_use]
+    pub fn max_attempts(mut self, n: usize) -> Self {
+        self.max_attempts = n;
+        self
+    }
+
+    /// The virtual-radius range, m.
+    #[must_use]
+    pub fn radius_range(&self) -> (f64, f64) {
+        self.radius
+    }
+
+    pub(crate) fn validate(&self) -> Result<()> {
+        let (lo, hi) = self.radius;
+        if !(lo > 0.0 && hi.is_finite() && hi > lo) {
+            return Err(EnergyError::InvalidParameter {
+                name: "radius",
+                value: if lo > 0.0 { hi } else { lo },
+                reason: "need 0 < min < max < ∞",
+            });
+        }
+        if !(self.spread > 0.0 && self.spread.is_finite()) {
+            return Err(EnergyError::InvalidParameter {
+                name: "spread",
+                value: self.spread,
+                reason: "must be finite and positive",
+            });
+        }
+        if self.max_attempts == 0 {
+            return Err(EnergyError::InvalidParameter {
+                name: "max_attempts",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Grasp {
+    /// The grasp at joint angles `q` (rad): T is the triangle of the fingertips and a the
+    /// actuation that keeps the tendons taut there; for models with freedom the equilibrium at
+    /// that a and T is then solved from q.
+    ///
+    /// # Errors
+    /// [`EnergyError::JointLimit`] for an angle outside the limits, the triangle errors of
+    /// degenerate contacts, the solver's errors, [`EnergyError::InvalidGrasp`].
+    pub fn from_joint_angles(
+        model: impl Into<Arc<HandModel>>,
+        q: &[f64],
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let model = model.into();
+        model.check_q(q)?;
+        let (lo, hi) = model.joint_limits();
+        for j in 0..q.len() {
+            if !(q[j] >= lo[j] && q[j] <= hi[j]) {
+                let (finger, joint) = crate::solver::locate(&model, j);
+                return Err(EnergyError::JointLimit {
+                    finger,
+                    joint,
+                    angle: q[j],
+                    lower: lo[j],
+                    upper: hi[j],
+                });
+            }
+        }
+        let p = model.contacts(q)?;
+        let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
+        let a = model.actuation_for(q);
+        Self::solve(model, triangle, a, q, settings)
+    }
+
+    /// The grasp with its contacts at `contacts` (palm frame, m): per-finger inverse kinematics
+    /// choosing the elbow branch inside the joint limits, actuation from the tendon equation,
+    /// then the validity check. Two-joint fingers only.
+    ///
+    /// # Errors
+    /// [`EnergyError::OutOfPlane`] (a point off its finger's plane), [`EnergyError::Unreachable`],
+    /// [`EnergyError::JointLimit`], [`EnergyError::UnsupportedInverseKinematics`], and the errors of
+    /// [`Grasp::from_joint_angles`].
+    pub fn from_contacts(
+        model: impl Into<Arc<HandModel>>,
+        contacts: [Point3<f64>; 3],
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let model = model.into();
+        for p in &contacts {
+            if !p.coords.iter().all(|c| c.is_finite()) {
+                return Err(EnergyError::NonFinite { what: "contact" });
+            }
+        }
+        let mut q = Vec::with_capacity(model.joint_count());
+        for (i, f) in model.fingers().iter().enumerate() {
+            if f.joint_count() != 2 {
+                return Err(EnergyError::UnsupportedInverseKinematics {
+                    finger: i,
+                    joints: f.joint_count(),
+                });
+            }
+            q.extend_from_slice(&f.inverse_2r(i, &contacts[i])?);
+        }
+        Self::from_joint_angles(model, &q, settings)
+    }
+
+    /// The grasp realising `triangle` at grasp-frame pose `frame` (its canonical contacts placed
+    /// at the pose, [`ContactTriangle::canonical_contacts`]).
+    ///
+    /// # Errors
+    /// As [`Grasp::from_contacts`]: most poses put some contact off its finger's plane.
+    pub fn at_pose(
+        model: impl Into<Arc<HandModel>>,
+        triangle: &ContactTriangle,
+        frame: &GraspFrame,
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let c = triangle.canonical_contacts().map(|p| frame.to_palm(&p));
+        Self::from_contacts(model, c, settings)
+    }
+
+    /// A grasp of `triangle` near the nominal pose: the joint angles closest to the nominal pose
+    /// (least squares) whose fingertip distances are T, by Gauss–Newton steps on the minimum-norm
+    /// correction, then the grasp there.
+    ///
+    /// # Errors
+    /// [`EnergyError::NotConverged`] when no such pose is found (the triangle is too large or too
+    /// small for the hand), and the errors of [`Grasp::from_joint_angles`].
+    pub fn for_triangle(
+        model: impl Into<Arc<HandModel>>,
+        triangle: &ContactTriangle,
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let model = model.into();
+        let q = pose_for_triangle(&model, &triangle.sides(), &model.nominal_pose())?;
+        Self::from_joint_angles(model, &q, settings)
+    }
+
+    /// A random valid grasp: joint angles uniform around the nominal pose until the fingertips'
+    /// triangle has a virtual radius in range and the grasp is valid. Returns the grasp and the
+    /// number of rejected draws.
+    ///
+    /// # Errors
+    /// [`EnergyError::InvalidParameter`] for bad parameters, [`EnergyError::NoGraspFound`].
+    pub fn random<R: Rng>(
+        model: impl Into<Arc<HandModel>>,
+        rng: &mut R,
+        params: &RandomGraspParams,
+        settings: GraspSettings,
+    ) -> Result<(Self, usize)> {
+        params.validate()?;
+        let model = model.into();
+        let nominal = model.nominal_pose();
+        let (lo, hi) = model.joint_limits();
+        let mut q = nominal.clone();
+        for attempt in 0..params.max_attempts {
+            for j in 0..q.len() {
+                let u: f64 = rng.random_range(-1.0..1.0);
+                q[j] = (nominal[j] + params.spread * u).clamp(lo[j], hi[j]);
+            }
+            let Ok(p) = model.contacts(&q) else { continue };
+            let Ok(t) = ContactTriangle::from_contacts(p[0], p[1], p[2]) else {
+                continue;
+            };
+            let r = t.virtual_radius();
+            if !(r >= params.radius.0 && r <= params.radius.1) {
+                continue;
+            }
+            if let Ok(g) = Self::from_joint_angles(Arc::clone(&model), &q, settings) {
+                return Ok((g, attempt));
+            }
+        }
+        Err(EnergyError::NoGraspFound {
+            attempts: params.max_attempts,
+        })
+    }
+
+    /// [`Grasp::random`] with a seeded ChaCha8 generator.
+    ///
+    /// # Errors
+    /// As [`Grasp::random`].
+    pub fn random_seeded(
+        model: impl Into<Arc<HandModel>>,
+        seed: u64,
+        params: &RandomGraspParams,
+        settings: GraspSettings,
+    ) -> Result<Self> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        Self::random(model, &mut rng, params, settings).map(|(g, _)| g)
+    }
+}
+
+/// Joint angles near `start` whose fingertip distances are `t`: Gauss–Newton on
+/// min ½|q − start|² s.t. g(q) = t, each step the minimum-norm correction.
+pub(crate) fn pose_for_triangle(
+    model: &HandModel,
+    t: &[f64; 3],
+    start: &[f64],
+) -> Result<Vec<f64>> {
+    let n = model.joint_count();
+    let mut q = start.to_vec();
+    let mut ev = Evaluation::default();
+    let mut residual = f64::INFINITY;
+    const ITERATIONS: usize = 50;
+    for _ in 0..ITERATIONS {
+        ev.eval(model, &q, &[0.0; 3], t, &[false; 3], None);
+        let g = DVector::from_column_slice(&ev.h);
+        residual = g.amax();
+        let jac = DMatrix::from_row_slice(3, n, &ev.jac);
+        let dev = DVector::from_iterator(n, q.iter().zip(start).map(|(a, b)| b - a));
+        // dq = dev − Jᵀ (J Jᵀ)⁻¹ (g + J dev)
+        let jjt = &jac * jac.transpose();
+        let Some(inv) = jjt.try_inverse() else {
+            return Err(EnergyError::Singular { iteration: 0 });
+        };
+        let dq = &dev - jac.transpose() * (inv * (&g + &jac * &dev));
+        let step = dq.amax();
+        for j in 0..n {
+            q[j] += dq[j].clamp(-0.3, 0.3);
+        }
+        if residual < 1e-13 && step < 1e-10 {
+            return Ok(q);
+        }
+    }
+    let _ = PAIRS;
+    Err(EnergyError::NotConverged {
+        iterations: ITERATIONS,
+        residual,
+    })
+}

@@ -1,0 +1,325 @@
+//! Forward kinematics of the planar fingers, analytic Jacobians and second derivatives, and the
+//! closed-form inverse kinematics of two-joint fingers.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Matrix3xX, Point3, Vector3};
+
+use crate::error::{EnergyError, Result};
+use crate::model::{FingerModel, HandModel};
+
+/// The most joints a finger may have (models are validated against it).
+pub(crate) const MAX_JOINTS: usize = 8;
+
+/// The kinematic state of one finger at given joint angles.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FingerKin {
+    /// The contact point, palm frame.
+    pub(crate) tip: Point3<f64>,
+    /// The fingertip's outward unit normal at the contact, palm frame.
+    pub(crate) normal: Vector3<f64>,
+    /// The pivots, palm frame.
+    pub(crate) pivots: [Point3<f64>; MAX_JOINTS],
+    /// ∂tip/∂θ_j.
+    pub(crate) jac: [Vector3<f64>; MAX_JOINTS],
+    pub(crate) n: usize,
+}
+
+impl FingerKin {
+    /// ∂²tip/∂θ_j∂θ_k = ω × (ω × (tip − pivot_max(j,k))).
+    pub(crate) fn second(&self, axis: &Vector3<f64>, j: usize, k: usize) -> Vector3<f64> {
+        let r = self.tip - self.pivots[j.max(k)];
+        axis.cross(&axis.cross(&r))
+    }
+}
+
+pub(crate) fn finger_kin(f: &FingerModel, angles: &[f64]) -> FingerKin {
+    let n = f.joints.len();
+    let mut pivots = [Point3::origin(); MAX_JOINTS];
+    let mut jac = [Vector3::zeros(); MAX_JOINTS];
+    let mut pos = f.base;
+    let mut phi = 0.0;
+    let mut d = f.x_axis;
+    for (j, joint) in f.joints.iter().enumerate() {
+        phi += angles[j];
+        pivots[j] = pos;
+        let (s, c) = phi.sin_cos();
+        d = f.x_axis * c + f.z_axis * s;
+        pos += d * joint.link_length;
+    }
+    let (s, c) = phi.sin_cos();
+    let nrm = f.z_axis * c - f.x_axis * s;
+    let tip = pos + d * f.tip_offset[0] + nrm * f.tip_offset[1];
+    let (sp, cp) = f.contact_normal_angle.sin_cos();
+    let normal = d * cp + nrm * sp;
+    for j in 0..n {
+        jac[j] = f.axis.cross(&(tip - pivots[j]));
+    }
+    FingerKin {
+        tip,
+        normal,
+        pivots,
+        jac,
+        n,
+    }
+}
+
+impl FingerModel {
+    /// The contact point (fingertip) in the palm frame at joint angles `angles`, m.
+    ///
+    /// # Errors
+    /// [`EnergyError::DimensionMismatch`] for the wrong number of angles,
+    /// [`EnergyError::NonFinite`] for a NaN or infinite angle.
+    pub fn fingertip(&self, angles: &[f64]) -> Result<Point3<f64>> {
+        self.check_angles(angles)?;
+        Ok(finger_kin(self, angles).tip)
+    }
+
+    /// The fingertip's outward unit surface normal at the contact, palm frame.
+    ///
+    /// # Errors
+    /// As [`FingerModel::fingertip`].
+    pub fn contact_normal(&self, angles: &[f64]) -> Result<Vector3<f64>> {
+        self.check_angles(angles)?;
+        Ok(finger_kin(self, angles).normal)
+    }
+
+    /// The analytic Jacobian ∂p/∂θ (3 × joints) of the fingertip, m/rad: column j is
+    /// ω × (p − pivot_j) with ω the joint axis.
+    ///
+    /// # Errors
+    /// As [`FingerModel::fingertip`].
+    pub fn jacobian(&self, angles: &[f64]) -> Result<Matrix3xX<f64>> {
+        self.check_angles(angles)?;
+        let k = finger_kin(self, angles);
+        Ok(Matrix3xX::from_columns(&k.jac[..k.n]))
+    }
+
+    fn check_angles(&self, angles: &[f64]) -> Result<()> {
+        if angles.len() != self.joints.len() {
+            return Err(EnergyError::DimensionMismatch {
+                what: "finger joint angles",
+                expected: self.joints.len(),
+                found: angles.len(),
+            });
+        }
+        if !angles.iter().all(|a| a.is_finite()) {
+            return Err(EnergyError::NonFinite {
+                what: "joint angle",
+            });
+        }
+        Ok(())
+    }
+
+    /// Closed-form inverse kinematics of a two-joint finger: the joint angles that put the contact
+    /// at `target` (palm frame), choosing the elbow branch inside the joint limits (the one closer
+    /// to the nominal pose if both are).
+    ///
+    /// `finger` only labels errors.
+    pub(crate) fn inverse_2r(&self, finger: usize, target: &Point3<f64>) -> Result<[f64; 2]> {
+        const PLANE_TOLERANCE: f64 = 1e-9;
+        let rel = target - self.base;
+        let off_plane = rel.dot(&self.axis);
+        if off_plane.abs() > PLANE_TOLERANCE {
+            return Err(EnergyError::OutOfPlane {
+                finger,
+                distance: off_plane.abs(),
+                tolerance: PLANE_TOLERANCE,
+            });
+        }
+        let (x, z) = (rel.dot(&self.x_axis), rel.dot(&self.z_axis));
+        let l1 = self.joints[0].link_length;
+        let a = self.joints[1].link_length + self.tip_offset[0];
+        let b = self.tip_offset[1];
+        let l2 = a.hypot(b);
+        let beta = b.atan2(a);
+        let r = x.hypot(z);
+        let (min, max) = ((l1 - l2).abs(), l1 + l2);
+        if !(r >= min && r <= max) {
+            return Err(EnergyError::Unreachable {
+                finger,
+                distance: r,
+                min,
+                max,
+            });
+        }
+        let c2 = ((r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
+        let mut best: Option<([f64; 2], f64)> = None;
+        let mut first_violation = None;
+        for sign in [1.0, -1.0] {
+            let t2p = sign * c2.acos();
+            let t1 = z.atan2(x) - (l2 * t2p.sin()).atan2(l1 + l2 * t2p.cos());
+            let t = [
+                wrap_into(t1, self.joints[0].lower, self.joints[0].upper),
+                wrap_into(t2p - beta, self.joints[1].lower, self.joints[1].upper),
+            ];
+            let mut ok = true;
+            for (j, tj) in t.iter().enumerate() {
+                let jm = &self.joints[j];
+                if *tj < jm.lower - 1e-12 || *tj > jm.upper + 1e-12 {
+                    ok = false;
+                    first_violation.get_or_insert(EnergyError::JointLimit {
+                        finger,
+                        joint: j,
+                        angle: *tj,
+                        lower: jm.lower,
+                        upper: jm.upper,
+                    });
+                    break;
+                }
+            }
+            if ok {
+                let t = [
+                    t[0].clamp(self.joints[0].lower, self.joints[0].upper),
+                    t[1].clamp(self.joints[1].lower, self.joints[1].upper),
+                ];
+                let dist = (t[0] - self.joints[0].nominal).powi(2)
+                    + (t[1] - self.joints[1].nominal).powi(2);
+                if best.is_none_or(|(_, d)| dist < d) {
+                    best = Some((t, dist));
+                }
+            }
+        }
+        match (best, first_violation) {
+            (Some((t, _)), _) => Ok(t),
+            (None, Some(e)) => Err(e),
+            (None, None) => unreachable!("a branch is either valid or records its violation"),
+        }
+    }
+}
+
+/// The representative of `angle` modulo 2π closest to the interval [lo, hi].
+fn wrap_into(angle: f64, lo: f64, hi: f64) -> f64 {
+    let mid = 0.5 * (lo + hi);
+    let mut a = angle;
+    while a - mid > PI {
+        a -= 2.0 * PI;
+    }
+    while a - mid < -PI {
+        a += 2.0 * PI;
+    }
+    a
+}
+
+impl HandModel {
+    /// The three contacts p1, p2, p3 (the fingertips) in the palm frame at joint angles `q`, m.
+    ///
+    /// # Errors
+    /// [`EnergyError::DimensionMismatch`] or [`EnergyError::NonFinite`] for a bad `q`.
+    pub fn contacts(&self, q: &[f64]) -> Result<[Point3<f64>; 3]> {
+        self.check_q(q)?;
+        Ok([0, 1, 2].map(|i| finger_kin(&self.fingers[i], &q[self.finger_joints(i)]).tip))
+    }
+
+    pub(crate) fn check_q(&self, q: &[f64]) -> Result<()> {
+        if q.len() != self.joint_count() {
+            return Err(EnergyError::DimensionMismatch {
+                what: "joint angles",
+                expected: self.joint_count(),
+                found: q.len(),
+            });
+        }
+        if !q.iter().all(|a| a.is_finite()) {
+            return Err(EnergyError::NonFinite {
+                what: "joint angle",
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fd_jacobian(f: &FingerModel, q: &[f64]) -> Matrix3xX<f64> {
+        let h = 1e-6;
+        let cols: Vec<Vector3<f64>> = (0..q.len())
+            .map(|j| {
+                let mut a = q.to_vec();
+                let mut b = q.to_vec();
+                a[j] += h;
+                b[j] -= h;
+                (f.fingertip(&a).unwrap() - f.fingertip(&b).unwrap()) / (2.0 * h)
+            })
+            .collect();
+        Matrix3xX::from_columns(&cols)
+    }
+
+    #[test]
+    fn jacobians_match_finite_differences() {
+        for hand in [HandModel::model_o(), HandModel::three_joint_demo()] {
+            for (i, f) in hand.fingers().iter().enumerate() {
+                let q: Vec<f64> = (0..f.joint_count())
+                    .map(|j| 0.3 + 0.4 * j as f64 + 0.1 * i as f64)
+                    .collect();
+                let j = f.jacobian(&q).unwrap();
+                let fd = fd_jacobian(f, &q);
+                assert!((j - fd).amax() < 1e-9, "finger {i}");
+                // Second derivatives against differences of the Jacobian.
+                let k = finger_kin(f, &q);
+                for a in 0..q.len() {
+                    let mut qa = q.clone();
+                    qa[a] += 1e-6;
+                    let mut qb = q.clone();
+                    qb[a] -= 1e-6;
+                    let ja = f.jacobian(&qa).unwrap();
+                    let jb = f.jacobian(&qb).unwrap();
+                    for b in 0..q.len() {
+                        let fd2 = (ja.column(b) - jb.column(b)) / 2e-6;
+                        assert!((k.second(&f.axis, a, b) - fd2).amax() < 1e-7);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn model_o_geometry_is_as_specified() {
+        let m = HandModel::model_o();
+        let thumb = &m.fingers()[0];
+        // Straight up at θ_p = π/2, θ_d = 0: the tip arc centre is 21 + 62.5 + 37.5 mm high.
+        let p = thumb.fingertip(&[PI / 2.0, 0.0]).unwrap();
+        let s = std::f64::consts::FRAC_1_SQRT_2 * 0.0105;
+        assert!((p.z - (0.021 + 0.0625 + 0.0375 + s)).abs() < 1e-12);
+        // The pad side of a vertical thumb faces the palm centre (−y).
+        assert!((p.y - (0.040 - s)).abs() < 1e-12);
+        assert!(p.x.abs() < 1e-12);
+    }
+
+    #[test]
+    fn inverse_kinematics_inverts_forward() {
+        let m = HandModel::model_o();
+        for (i, f) in m.fingers().iter().enumerate() {
+            let q = [1.2, 0.7];
+            let p = f.fingertip(&q).unwrap();
+            let t = f.inverse_2r(i, &p).unwrap();
+            assert!(
+                (t[0] - q[0]).abs() < 1e-9 && (t[1] - q[1]).abs() < 1e-9,
+                "{t:?}"
+            );
+        }
+        let f = &m.fingers()[0];
+        let far = f.base() + Vector3::new(0.0, 0.0, 0.5);
+        assert!(matches!(
+            f.inverse_2r(0, &far).unwrap_err(),
+            EnergyError::Unreachable { finger: 0, distance, .. } if (distance - 0.5).abs() < 1e-12
+        ));
+        let off = f.base() + Vector3::new(0.01, 0.0, 0.05);
+        assert_eq!(
+            f.inverse_2r(0, &off).unwrap_err(),
+            EnergyError::OutOfPlane {
+                finger: 0,
+                distance: 0.01,
+                tolerance: 1e-9
+            }
+        );
+        // A point only reachable with the proximal joint beyond its limits (below the pivot,
+        // outward).
+        let below = f.base() + Vector3::new(0.0, 0.09, -0.02);
+        assert!(matches!(
+            f.inverse_2r(0, &below).unwrap_err(),
+            EnergyError::JointLimit { finger: 0, .. }
+        ));
+    }
+}

@@ -1,0 +1,26 @@
+#![doc = include_str!("../README.md")]
+// `!(x >= lo)` is deliberate throughout: it rejects NaN, which `x < lo` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops over joints, rows and contacts mirror the equations in docs/model.md.
+#![allow(clippy::needless_range_loop)]
+
+pub mod collect;
+pub mod dataset;
+mod error;
+mod grasp;
+mod init;
+mod kinematics;
+mod linalg;
+mod model;
+mod solver;
+mod transition;
+pub mod validity;
+
+pub use collect::{CollectParams, CollectReport, Coverage, NoObserver, Observer, collect};
+pub use dataset::{Dataset, TARGET_NAMES};
+pub use error::{EnergyError, Result};
+pub use grasp::{Grasp, GraspSettings};
+pub use init::RandomGraspParams;
+pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale, model_o};
+pub use solver::{BoundState, Equilibrium, SolveOptions, solve};
+pub use validity::{Invalidity, ValidityParams, ValidityReport};

@@ -1,0 +1,749 @@
+//! Finger and hand models, their file format and the Model O preset.
+//!
+//! The `*Spec` types are the serde file format (plain data, every field public); `build()`
+//! validates a spec into the model types, whose invariants the solver relies on.
+
+use std::f64::consts::PI;
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{EnergyError, Result};
+
+/// One revolute joint of a planar finger and the link that follows it (file format).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Length of the link after this joint (pivot to next pivot, or to the tip reference point
+    /// for the last link), m.
+    pub link_length: f64,
+    /// Torsion-spring stiffness k, N·m/rad (Eq. 8).
+    pub stiffness: f64,
+    /// Spring rest angle θ₀, rad.
+    #[serde(default)]
+    pub rest_angle: f64,
+    /// Tendon pulley radius at this joint, m (Eq. 5).
+    pub pulley_radius: f64,
+    /// Lower joint limit, rad.
+    pub lower: f64,
+    /// Upper joint limit, rad.
+    pub upper: f64,
+    /// A well-conditioned grasping angle, rad: the centre of random initial grasps and the start of
+    /// the grasp-for-a-triangle search. Defaults to the middle of the limits.
+    #[serde(default)]
+    pub nominal: Option<f64>,
+}
+
+impl JointSpec {
+    /// A joint with the given link length, stiffness, pulley radius and limits, rest angle 0.
+    #[must_use]
+    pub fn new(
+        link_length: f64,
+        stiffness: f64,
+        pulley_radius: f64,
+        lower: f64,
+        upper: f64,
+    ) -> Self {
+        Self {
+            link_length,
+            stiffness,
+            rest_angle: 0.0,
+            pulley_radius,
+            lower,
+            upper,
+            nominal: None,
+        }
+    }
+
+    /// Sets the spring rest angle, rad.
+    #[must_use]
+    pub fn rest_angle(mut self, rest_angle: f64) -> Self {
+        self.rest_angle = rest_angle;
+        self
+    }
+
+    /// Sets the nominal grasping angle, rad.
+    #[must_use]
+    pub fn nominal(mut self, nominal: f64) -> Self {
+        self.nominal = Some(nominal);
+        self
+    }
+}
+
+/// A planar finger (file format).
+///
+/// The finger frame has its origin at the proximal pivot; its x axis is the horizontal direction
+/// *opposite* to `closing_azimuth` (the direction the straight finger points at all-zero joint
+/// angles) and its z axis is the palm's z. The chain moves in the finger frame's x–z plane; a
+/// positive joint angle turns the following links from +x towards +z and on towards the closing
+/// direction (flexion).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FingerSpec {
+    /// The proximal pivot in the palm frame, m.
+    pub base: [f64; 3],
+    /// The azimuth (angle from the palm's +x about +z) of the horizontal direction in which the
+    /// finger closes, rad: the finger plane's direction (the ab/adduction setting).
+    pub closing_azimuth: f64,
+    /// The joints, proximal first (at least one).
+    pub joints: Vec<JointSpec>,
+    /// The contact point in the last link's frame, m: `[along the link beyond its length,
+    /// towards the flexion side]`.
+    #[serde(default)]
+    pub tip_offset: [f64; 2],
+    /// The fingertip's outward surface normal at the contact, as an angle from the last link's
+    /// axis towards the flexion side, rad (0 = along the link, π/2 = the pad's normal).
+    #[serde(default)]
+    pub contact_normal_angle: f64,
+    /// The actuator pulley radius r_a, m (Eq. 5).
+    pub actuator_radius: f64,
+}
+
+impl FingerSpec {
+    /// A finger at `base` closing towards `closing_azimuth`, with no joints yet.
+    #[must_use]
+    pub fn new(base: Point3<f64>, closing_azimuth: f64, actuator_radius: f64) -> Self {
+        Self {
+            base: [base.x, base.y, base.z],
+            closing_azimuth,
+            joints: Vec::new(),
+            tip_offset: [0.0, 0.0],
+            contact_normal_angle: 0.0,
+            actuator_radius,
+        }
+    }
+
+    /// Appends a joint (proximal first).
+    #[must_use]
+    pub fn joint(mut self, joint: JointSpec) -> Self {
+        self.joints.push(joint);
+        self
+    }
+
+    /// Sets the contact point offset and the contact normal angle.
+    #[must_use]
+    pub fn tip(mut self, along: f64, towards_flexion: f64, normal_angle: f64) -> Self {
+        self.tip_offset = [along, towards_flexion];
+        self.contact_normal_angle = normal_angle;
+        self
+    }
+}
+
+/// A hand (file format): exactly three fingers, finger i holding contact p(i+1) of Eq. 7, each
+/// driven by its own tendon and actuator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandSpec {
+    /// A name for reports.
+    #[serde(default)]
+    pub name: String,
+    /// The three fingers.
+    pub fingers: Vec<FingerSpec>,
+}
+
+impl HandSpec {
+    /// A hand with no fingers yet.
+    #[must_use]
+    pub fn new(name: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            fingers: Vec::new(),
+        }
+    }
+
+    /// Appends a finger.
+    #[must_use]
+    pub fn finger(mut self, finger: FingerSpec) -> Self {
+        self.fingers.push(finger);
+        self
+    }
+
+    /// Validates the spec into a [`HandModel`].
+    ///
+    /// # Errors
+    /// [`EnergyError::InvalidModel`] naming the first bad field.
+    pub fn build(&self) -> Result<HandModel> {
+        if self.fingers.len() != 3 {
+            return Err(invalid(
+                "fingers".into(),
+                self.fingers.len() as f64,
+                "a hand needs exactly three fingers (one per contact of the grasp frame)",
+            ));
+        }
+        let mut fingers = Vec::with_capacity(3);
+        for (i, f) in self.fingers.iter().enumerate() {
+            fingers.push(build_finger(i, f)?);
+        }
+        let mut offsets = [0usize; 4];
+        for i in 0..3 {
+            offsets[i + 1] = offsets[i] + fingers[i].joints.len();
+        }
+        Ok(HandModel {
+            spec: self.clone(),
+            fingers,
+            offsets,
+        })
+    }
+}
+
+fn invalid(field: String, value: f64, reason: &'static str) -> EnergyError {
+    EnergyError::InvalidModel {
+        field,
+        value,
+        reason,
+    }
+}
+
+fn positive(field: String, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, value, "must be finite and positive"))
+    }
+}
+
+fn finite(field: String, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, value, "must be finite"))
+    }
+}
+
+fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
+    let p = format!("fingers[{i}]");
+    for (k, c) in f.base.iter().enumerate() {
+        finite(format!("{p}.base[{k}]"), *c)?;
+    }
+    finite(format!("{p}.closing_azimuth"), f.closing_azimuth)?;
+    if f.joints.is_empty() {
+        return Err(invalid(
+            format!("{p}.joints"),
+            0.0,
+            "a finger needs at least one joint",
+        ));
+    }
+    if f.joints.len() > 8 {
+        return Err(invalid(
+            format!("{p}.joints"),
+            f.joints.len() as f64,
+            "at most 8 joints per finger",
+        ));
+    }
+    let mut joints = Vec::with_capacity(f.joints.len());
+    for (j, s) in f.joints.iter().enumerate() {
+        let q = format!("{p}.joints[{j}]");
+        positive(format!("{q}.link_length"), s.link_length)?;
+        positive(format!("{q}.stiffness"), s.stiffness)?;
+        finite(format!("{q}.rest_angle"), s.rest_angle)?;
+        positive(format!("{q}.pulley_radius"), s.pulley_radius)?;
+        finite(format!("{q}.lower"), s.lower)?;
+        finite(format!("{q}.upper"), s.upper)?;
+        if s.upper <= s.lower {
+            return Err(invalid(
+                format!("{q}.upper"),
+                s.upper,
+                "must be greater than lower",
+            ));
+        }
+        let nominal = s.nominal.unwrap_or(0.5 * (s.lower + s.upper));
+        if !(nominal >= s.lower && nominal <= s.upper) {
+            return Err(invalid(
+                format!("{q}.nominal"),
+                nominal,
+                "must lie within [lower, upper]",
+            ));
+        }
+        joints.push(Joint {
+            link_length: s.link_length,
+            stiffness: s.stiffness,
+            rest_angle: s.rest_angle,
+            pulley_radius: s.pulley_radius,
+            lower: s.lower,
+            upper: s.upper,
+            nominal,
+        });
+    }
+    finite(format!("{p}.tip_offset[0]"), f.tip_offset[0])?;
+    finite(format!("{p}.tip_offset[1]"), f.tip_offset[1])?;
+    finite(format!("{p}.contact_normal_angle"), f.contact_normal_angle)?;
+    if f.contact_normal_angle.abs() > PI {
+        return Err(invalid(
+            format!("{p}.contact_normal_angle"),
+            f.contact_normal_angle,
+            "must lie within [-π, π]",
+        ));
+    }
+    positive(format!("{p}.actuator_radius"), f.actuator_radius)?;
+    let (s, c) = f.closing_azimuth.sin_cos();
+    let x_axis = Vector3::new(-c, -s, 0.0);
+    let z_axis = Vector3::z();
+    let y_axis = z_axis.cross(&x_axis);
+    Ok(FingerModel {
+        base: Point3::new(f.base[0], f.base[1], f.base[2]),
+        x_axis,
+        z_axis,
+        axis: -y_axis,
+        joints,
+        tip_offset: f.tip_offset,
+        contact_normal_angle: f.contact_normal_angle,
+        actuator_radius: f.actuator_radius,
+    })
+}
+
+/// A validated joint.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Joint {
+    pub(crate) link_length: f64,
+    pub(crate) stiffness: f64,
+    pub(crate) rest_angle: f64,
+    pub(crate) pulley_radius: f64,
+    pub(crate) lower: f64,
+    pub(crate) upper: f64,
+    pub(crate) nominal: f64,
+}
+
+/// A validated planar finger: a serial chain of revolute joints in a vertical plane through its
+/// base, with a torsion spring, a tendon pulley and limits per joint, and an actuator pulley.
+/// See [`FingerSpec`] for the frame conventions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerModel {
+    pub(crate) base: Point3<f64>,
+    pub(crate) x_axis: Vector3<f64>,
+    pub(crate) z_axis: Vector3<f64>,
+    /// The joint axis in the palm frame (positive rotation = flexion): −y of the finger frame.
+    pub(crate) axis: Vector3<f64>,
+    pub(crate) joints: Vec<Joint>,
+    pub(crate) tip_offset: [f64; 2],
+    pub(crate) contact_normal_angle: f64,
+    pub(crate) actuator_radius: f64,
+}
+
+impl FingerModel {
+    /// The number of joints.
+    #[must_use]
+    pub fn joint_count(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// The proximal pivot in the palm frame, m.
+    #[must_use]
+    pub fn base(&self) -> Point3<f64> {
+        self.base
+    }
+
+    /// The joint axis in the palm frame (the finger plane's normal; positive rotation flexes).
+    #[must_use]
+    pub fn joint_axis(&self) -> Vector3<f64> {
+        self.axis
+    }
+
+    /// The actuator pulley radius r_a, m.
+    #[must_use]
+    pub fn actuator_radius(&self) -> f64 {
+        self.actuator_radius
+    }
+
+    /// The joint limits `(lower, upper)`, rad.
+    #[must_use]
+    pub fn limits(&self) -> Vec<(f64, f64)> {
+        self.joints.iter().map(|j| (j.lower, j.upper)).collect()
+    }
+
+    /// The actuator position a = Σ r_j θ_j / r_a that keeps the tendon taut at joint angles
+    /// `angles` (Eq. 5 integrated from the all-zero pose), rad.
+    #[must_use]
+    pub fn actuation_for(&self, angles: &[f64]) -> f64 {
+        self.joints
+            .iter()
+            .zip(angles)
+            .map(|(j, t)| j.pulley_radius * t)
+            .sum::<f64>()
+            / self.actuator_radius
+    }
+
+    /// The actuator range `(min, max)` that the joint limits allow, rad.
+    #[must_use]
+    pub fn actuator_range(&self) -> (f64, f64) {
+        let lo: Vec<f64> = self.joints.iter().map(|j| j.lower).collect();
+        let hi: Vec<f64> = self.joints.iter().map(|j| j.upper).collect();
+        (self.actuation_for(&lo), self.actuation_for(&hi))
+    }
+
+    /// The elastic energy ½ Σ k (θ − θ₀)² of the finger, J (Eq. 8).
+    #[must_use]
+    pub fn energy(&self, angles: &[f64]) -> f64 {
+        self.joints
+            .iter()
+            .zip(angles)
+            .map(|(j, t)| 0.5 * j.stiffness * (t - j.rest_angle).powi(2))
+            .sum()
+    }
+}
+
+/// How a plant differs from the nominal model, for robustness experiments: every spring
+/// stiffness, link length (and tip offset) and pulley radius (joint and actuator) multiplied by
+/// its factor.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Scale {
+    /// Factor on every spring stiffness.
+    pub stiffness: f64,
+    /// Factor on every link length and tip offset.
+    pub length: f64,
+    /// Factor on every pulley radius.
+    pub pulley: f64,
+}
+
+impl Default for Scale {
+    fn default() -> Self {
+        Self {
+            stiffness: 1.0,
+            length: 1.0,
+            pulley: 1.0,
+        }
+    }
+}
+
+/// The Model O's numbers (DESIGN.md; each cited in `docs/model.md`).
+pub mod model_o {
+    /// Proximal link, pivot to pivot, m.
+    pub const PROXIMAL_LINK: f64 = 0.0625;
+    /// Distal pivot to the centre of the fingertip arc, m.
+    pub const DISTAL_TO_ARC_CENTRE: f64 = 0.0375;
+    /// Radius of the fingertip arc, m (tip ≈ 48 mm from the distal pivot).
+    pub const TIP_ARC_RADIUS: f64 = 0.0105;
+    /// Height of the proximal pivots above the palm, m.
+    pub const PIVOT_HEIGHT: f64 = 0.021;
+    /// Finger bases (x, y) in the palm frame, m: thumb, then the fingers at +x and −x.
+    pub const BASES_XY: [[f64; 2]; 3] = [[0.0, 0.040], [0.026, -0.0304], [-0.026, -0.0304]];
+    /// Actuator pulley radius r_a, m.
+    pub const R_A: f64 = 0.0105;
+    /// Proximal pulley radius r_p, m.
+    pub const R_P: f64 = 0.00635;
+    /// Distal pulley radius r_d, m.
+    pub const R_D: f64 = 0.008;
+    /// Proximal spring stiffness k_p, N·m/rad.
+    pub const K_P: f64 = 0.178;
+    /// Distal spring stiffness k_d, N·m/rad.
+    pub const K_D: f64 = 0.49;
+    /// The contact's position on the tip arc and the contact normal: this angle from the distal
+    /// link's axis towards the pad (estimated: half-way between the tip's end and its pad).
+    pub const CONTACT_ARC_ANGLE: f64 = std::f64::consts::FRAC_PI_4;
+    /// Nominal proximal angle for grasps, rad (estimated: a well-conditioned pose, Table I sizes).
+    pub const NOMINAL_PROXIMAL: f64 = 1.25;
+    /// Nominal distal angle for grasps, rad (estimated, as above).
+    pub const NOMINAL_DISTAL: f64 = 0.82;
+}
+
+/// A validated hand: three planar fingers, finger i holding contact p(i+1) of the grasp frame
+/// (Eq. 7) and driven by actuator i through its tendon (Eq. 5).
+///
+/// Serialises as its [`HandSpec`]; deserialising validates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "HandSpec", into = "HandSpec")]
+pub struct HandModel {
+    spec: HandSpec,
+    pub(crate) fingers: Vec<FingerModel>,
+    /// Index of each finger's first joint in the hand's joint vector, and the total.
+    pub(crate) offsets: [usize; 4],
+}
+
+impl TryFrom<HandSpec> for HandModel {
+    type Error = EnergyError;
+    fn try_from(spec: HandSpec) -> Result<Self> {
+        spec.build()
+    }
+}
+
+impl From<HandModel> for HandSpec {
+    fn from(model: HandModel) -> Self {
+        model.spec
+    }
+}
+
+impl HandModel {
+    /// The Yale OpenHand Model O with the finger planes aimed at the palm centre (the
+    /// well-conditioned ab/adduction setting).
+    #[must_use]
+    pub fn model_o() -> Self {
+        let azimuths = model_o::BASES_XY.map(|[x, y]| (-y).atan2(-x));
+        Self::model_o_with_planes(azimuths).expect("the Model O's constants are a valid model")
+    }
+
+    /// The Model O with each finger plane's closing direction given as an azimuth in the palm's
+    /// xy-plane, rad (thumb, +x finger, −x finger). `model_o()` aims them at the palm centre;
+    /// two fingers parallel facing the thumb is `[-π/2, π/2, π/2]`.
+    ///
+    /// # Errors
+    /// [`EnergyError::InvalidModel`] for a non-finite azimuth.
+    pub fn model_o_with_planes(closing_azimuths: [f64; 3]) -> Result<Self> {
+        use model_o::*;
+        let mut spec = HandSpec::new("Yale OpenHand Model O");
+        for (i, [x, y]) in BASES_XY.into_iter().enumerate() {
+            let (s, c) = CONTACT_ARC_ANGLE.sin_cos();
+            let finger = FingerSpec::new(Point3::new(x, y, PIVOT_HEIGHT), closing_azimuths[i], R_A)
+                .joint(JointSpec::new(PROXIMAL_LINK, K_P, R_P, 0.0, PI).nominal(NOMINAL_PROXIMAL))
+                .joint(
+                    JointSpec::new(DISTAL_TO_ARC_CENTRE, K_D, R_D, 0.0, PI / 2.0)
+                        .nominal(NOMINAL_DISTAL),
+                )
+                .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
+            spec = spec.finger(finger);
+        }
+        spec.build()
+    }
+
+    /// A hand read from a JSON model file (the [`HandSpec`] schema, documented in
+    /// `docs/model.md`).
+    ///
+    /// # Errors
+    /// [`EnergyError::ModelFile`] for malformed JSON or a missing/unknown field (serde's message
+    /// names it), [`EnergyError::InvalidModel`] for a value out of its domain.
+    pub fn from_json(text: &str) -> Result<Self> {
+        let spec: HandSpec = serde_json::from_str(text).map_err(|e| EnergyError::ModelFile {
+            message: e.to_string(),
+        })?;
+        spec.build()
+    }
+
+    /// The model as a JSON model file.
+    #[must_use]
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(&self.spec).expect("a HandSpec always serialises")
+    }
+
+    /// The model's spec (its file form).
+    #[must_use]
+    pub fn spec(&self) -> &HandSpec {
+        &self.spec
+    }
+
+    /// A plant that differs from this model by `scale` (springs, lengths, pulleys).
+    ///
+    /// # Errors
+    /// [`EnergyError::InvalidParameter`] for a factor that is not finite and positive.
+    pub fn scaled(&self, scale: Scale) -> Result<Self> {
+        for (name, v) in [
+            ("scale.stiffness", scale.stiffness),
+            ("scale.length", scale.length),
+            ("scale.pulley", scale.pulley),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(EnergyError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "a scale factor must be finite and positive",
+                });
+            }
+        }
+        let mut spec = self.spec.clone();
+        for f in &mut spec.fingers {
+            f.actuator_radius *= scale.pulley;
+            f.tip_offset = f.tip_offset.map(|o| o * scale.length);
+            for j in &mut f.joints {
+                j.stiffness *= scale.stiffness;
+                j.link_length *= scale.length;
+                j.pulley_radius *= scale.pulley;
+            }
+        }
+        spec.build()
+    }
+
+    /// The fingers (finger i holds contact p(i+1)).
+    #[must_use]
+    pub fn fingers(&self) -> &[FingerModel] {
+        &self.fingers
+    }
+
+    /// The total number of joints (the length of a joint-angle vector).
+    #[must_use]
+    pub fn joint_count(&self) -> usize {
+        self.offsets[3]
+    }
+
+    /// The joints of finger `i` as a range of the hand's joint vector.
+    #[must_use]
+    pub fn finger_joints(&self, i: usize) -> std::ops::Range<usize> {
+        self.offsets[i]..self.offsets[i + 1]
+    }
+
+    /// The actuator ranges `[(min, max); 3]` that the joint limits allow, rad.
+    #[must_use]
+    pub fn actuator_limits(&self) -> [(f64, f64); 3] {
+        [0, 1, 2].map(|i| self.fingers[i].actuator_range())
+    }
+
+    /// The actuator positions that keep every tendon taut at joint angles `q`, rad.
+    #[must_use]
+    pub fn actuation_for(&self, q: &[f64]) -> [f64; 3] {
+        [0, 1, 2].map(|i| self.fingers[i].actuation_for(&q[self.finger_joints(i)]))
+    }
+
+    /// The lower and upper joint limits of the hand's joint vector.
+    #[must_use]
+    pub fn joint_limits(&self) -> (Vec<f64>, Vec<f64>) {
+        let lo = self
+            .fingers
+            .iter()
+            .flat_map(|f| f.joints.iter().map(|j| j.lower))
+            .collect();
+        let hi = self
+            .fingers
+            .iter()
+            .flat_map(|f| f.joints.iter().map(|j| j.upper))
+            .collect();
+        (lo, hi)
+    }
+
+    /// The nominal grasping pose (every joint's `nominal` angle), rad.
+    #[must_use]
+    pub fn nominal_pose(&self) -> Vec<f64> {
+        self.fingers
+            .iter()
+            .flat_map(|f| f.joints.iter().map(|j| j.nominal))
+            .collect()
+    }
+
+    /// The total elastic energy Σ_i E^i(θ^i) at joint angles `q`, J (Eq. 8).
+    #[must_use]
+    pub fn energy(&self, q: &[f64]) -> f64 {
+        (0..3)
+            .map(|i| self.fingers[i].energy(&q[self.finger_joints(i)]))
+            .sum()
+    }
+
+    /// A hand with three joints per finger whose constraints leave three degrees of freedom for
+    /// the energy to decide (the solver's "freedom" demonstration): the Model O's bases and
+    /// pulleys with the distal link split into a middle and a distal link.
+    #[must_use]
+    pub fn three_joint_demo() -> Self {
+        use model_o::*;
+        let mut spec = HandSpec::new("three-joint demonstration hand");
+        for [x, y] in BASES_XY {
+            let (s, c) = CONTACT_ARC_ANGLE.sin_cos();
+            let finger = FingerSpec::new(Point3::new(x, y, PIVOT_HEIGHT), (-y).atan2(-x), R_A)
+                .joint(JointSpec::new(0.045, K_P, R_P, 0.0, PI).nominal(1.3))
+                .joint(JointSpec::new(0.035, 0.3, 0.007, 0.0, PI / 2.0).nominal(0.4))
+                .joint(JointSpec::new(0.03, K_D, R_D, 0.0, PI / 2.0).nominal(0.5))
+                .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
+            spec = spec.finger(finger);
+        }
+        spec.build()
+            .expect("the demonstration constants are a valid model")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn model_o_round_trips_through_json() {
+        let m = HandModel::model_o();
+        let text = m.to_json();
+        let back = HandModel::from_json(&text).expect("own output parses");
+        assert_eq!(back, m);
+        assert_eq!(m.joint_count(), 6);
+        let (lo, hi) = m.actuator_limits()[0];
+        assert!(lo.abs() < 1e-15);
+        assert!((hi - (R_P_PI + 0.008 * PI / 2.0) / 0.0105).abs() < 1e-12);
+    }
+    const R_P_PI: f64 = 0.00635 * PI;
+
+    #[test]
+    fn bad_fields_are_named() {
+        let mut spec = HandModel::model_o().spec().clone();
+        spec.fingers[1].joints[0].stiffness = -1.0;
+        assert_eq!(
+            spec.build().unwrap_err(),
+            EnergyError::InvalidModel {
+                field: "fingers[1].joints[0].stiffness".into(),
+                value: -1.0,
+                reason: "must be finite and positive"
+            }
+        );
+        let mut spec = HandModel::model_o().spec().clone();
+        spec.fingers[2].joints[1].upper = -1.0;
+        assert_eq!(
+            spec.build().unwrap_err(),
+            EnergyError::InvalidModel {
+                field: "fingers[2].joints[1].upper".into(),
+                value: -1.0,
+                reason: "must be greater than lower"
+            }
+        );
+        let mut spec = HandModel::model_o().spec().clone();
+        spec.fingers.pop();
+        assert_eq!(
+            spec.build().unwrap_err(),
+            EnergyError::InvalidModel {
+                field: "fingers".into(),
+                value: 2.0,
+                reason: "a hand needs exactly three fingers (one per contact of the grasp frame)"
+            }
+        );
+        let mut spec = HandModel::model_o().spec().clone();
+        spec.fingers[0].joints.clear();
+        assert_eq!(
+            spec.build().unwrap_err(),
+            EnergyError::InvalidModel {
+                field: "fingers[0].joints".into(),
+                value: 0.0,
+                reason: "a finger needs at least one joint"
+            }
+        );
+    }
+
+    #[test]
+    fn malformed_files_name_the_field() {
+        let text = HandModel::model_o()
+            .to_json()
+            .replace("\"actuator_radius\"", "\"actuator_radios\"");
+        let err = HandModel::from_json(&text).unwrap_err();
+        assert!(
+            matches!(&err, EnergyError::ModelFile { message } if message.contains("actuator_radios")),
+            "{err}"
+        );
+        let text = HandModel::model_o()
+            .to_json()
+            .replacen("0.178", "\"soft\"", 1);
+        let err = HandModel::from_json(&text).unwrap_err();
+        assert!(
+            matches!(&err, EnergyError::ModelFile { message } if message.contains("line")),
+            "{err}"
+        );
+        // Values are validated on deserialisation through serde too.
+        let text = HandModel::model_o().to_json().replacen("0.178", "0.0", 1);
+        let err = serde_json::from_str::<HandModel>(&text).unwrap_err();
+        assert!(
+            err.to_string().contains("fingers[0].joints[0].stiffness"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn scaling_changes_the_plant() {
+        let m = HandModel::model_o();
+        let s = m
+            .scaled(Scale {
+                stiffness: 2.0,
+                length: 1.1,
+                pulley: 0.9,
+            })
+            .expect("valid factors");
+        assert!((s.fingers[0].joints[0].stiffness - 0.356).abs() < 1e-15);
+        assert!((s.fingers[0].joints[0].link_length - 0.06875).abs() < 1e-15);
+        assert_eq!(
+            m.scaled(Scale {
+                stiffness: 0.0,
+                ..Scale::default()
+            })
+            .unwrap_err(),
+            EnergyError::InvalidParameter {
+                name: "scale.stiffness",
+                value: 0.0,
+                reason: "a scale factor must be finite and positive"
+            }
+        );
+    }
+}

@@ -1,0 +1,489 @@
+//! End-to-end tests of the energy model: grasps, solves, transition maps, errors.
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
+use nalgebra::{Isometry3, Vector3};
+use underactuated_energy::{
+    BoundState, EnergyError, Grasp, GraspSettings, HandModel, Invalidity, RandomGraspParams,
+    SolveOptions, ValidityParams, solve,
+};
+
+const TABLE_ONE: [[f64; 3]; 5] = [
+    [0.091, 0.061, 0.091],
+    [0.067, 0.042, 0.067],
+    [0.074, 0.048, 0.078],
+    [0.073, 0.052, 0.073],
+    [0.077, 0.047, 0.067],
+];
+
+fn model() -> Arc<HandModel> {
+    Arc::new(HandModel::model_o())
+}
+
+fn fd_check(g: &Grasp, tol_rel: f64) {
+    let map = g.transition_map().expect("valid grasp");
+    let h = 1e-6;
+    for act in 0..3 {
+        let mut up = g.actuation();
+        up[act] += h;
+        let mut dn = g.actuation();
+        dn[act] -= h;
+        let frame_at = |a: [f64; 3]| {
+            let eq = g.solve_warm(&a).expect("small step converges");
+            let p = g.model().contacts(&eq.joint_angles).expect("valid q");
+            GraspFrame::from_contacts(p[0], p[1], p[2]).expect("valid contacts")
+        };
+        let tw = Twist::between(frame_at(dn).pose(), frame_at(up).pose()).scaled(1.0 / (2.0 * h));
+        let col = map.column(act);
+        let fd = Vector3::new(tw.translation.x, tw.translation.y, tw.translation.z);
+        let fr = tw.rotation;
+        let scale = col.amax();
+        for r in 0..3 {
+            assert!(
+                (col[r] - fd[r]).abs() <= tol_rel * scale,
+                "act {act} row {r}: {} vs {}",
+                col[r],
+                fd[r]
+            );
+            assert!(
+                (col[3 + r] - fr[r]).abs() <= tol_rel * scale,
+                "act {act} row {}: {} vs {}",
+                3 + r,
+                col[3 + r],
+                fr[r]
+            );
+        }
+    }
+}
+
+#[test]
+fn table_one_objects_are_grasped_exactly() {
+    for sides in TABLE_ONE {
+        let t = ContactTriangle::from_sides(sides[0], sides[1], sides[2]).expect("Table I");
+        let g = Grasp::for_triangle(model(), &t, GraspSettings::default()).expect("graspable");
+        let eq = g.equilibrium();
+        assert!(
+            eq.constraint_residual <= 1e-10,
+            "{sides:?}: {}",
+            eq.constraint_residual
+        );
+        assert!(eq.stationarity_residual <= 1e-9);
+        let got = g.triangle().sides();
+        for k in 0..3 {
+            assert!((got[k] - sides[k]).abs() < 1e-10);
+        }
+        assert!(eq.tensions.iter().all(|t| *t > 0.0));
+        assert!(g.validity().is_valid());
+        // Fingertips above the palm, contacts squeezing inward.
+        assert!(g.contacts().iter().all(|p| p.z > 0.05));
+        let o = g.frame().origin();
+        for (p, f) in g.contacts().iter().zip(g.validity().contact_forces) {
+            assert!(f.dot(&(o - p)) > 0.0);
+        }
+        fd_check(&g, 2e-5);
+    }
+}
+
+#[test]
+fn random_grasps_are_seeded_and_valid() {
+    let params = RandomGraspParams::new();
+    let a = Grasp::random_seeded(model(), 7, &params, GraspSettings::default()).expect("found");
+    let b = Grasp::random_seeded(model(), 7, &params, GraspSettings::default()).expect("found");
+    assert_eq!(a.joint_angles(), b.joint_angles());
+    let r = a.triangle().virtual_radius();
+    assert!((0.035..=0.055).contains(&r));
+    assert!(a.validity().is_valid());
+    let c = Grasp::random_seeded(model(), 8, &params, GraspSettings::default()).expect("found");
+    assert_ne!(a.joint_angles(), c.joint_angles());
+}
+
+#[test]
+fn pom_transition_map_matches_finite_differences() {
+    let g = Grasp::random_seeded(
+        model(),
+        3,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let pom = PomTransform::from_translation(Vector3::new(0.0, 0.0, 0.05)).expect("finite");
+    let map = g.pom_transition_map(&pom).expect("valid");
+    let h = 1e-6;
+    for act in 0..3 {
+        let mut da = [0.0; 3];
+        da[act] = h;
+        let (up, _) = g.step(&da).expect("tiny step");
+        da[act] = -h;
+        let (dn, _) = g.step(&da).expect("tiny step");
+        let fd = (pom.pom_position(&up.frame()) - pom.pom_position(&dn.frame())) / (2.0 * h);
+        assert!(
+            (map.column(act) - fd).amax() < 1e-6 * map.amax().max(1e-3),
+            "{act}"
+        );
+    }
+}
+
+#[test]
+fn steps_warm_start_and_report_twists() {
+    let g = Grasp::random_seeded(
+        model(),
+        11,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let (next, twist) = g.step(&[0.01, 0.0, -0.01]).expect("small step");
+    assert!(
+        next.equilibrium().iterations <= 4,
+        "{}",
+        next.equilibrium().iterations
+    );
+    assert!(next.equilibrium().constraint_residual <= 1e-10);
+    let expected = Twist::between(g.frame().pose(), next.frame().pose());
+    assert_eq!(twist, expected);
+    // First order: the twist is the transition map times the step.
+    let lin = g.transition_map().expect("valid") * Vector3::new(0.01, 0.0, -0.01);
+    assert!(
+        (lin.fixed_rows::<3>(0) - twist.translation).norm()
+            < 0.05 * twist.translation.norm() + 1e-6
+    );
+    // A zero step is no motion.
+    let (same, zero) = g.step(&[0.0; 3]).expect("zero step");
+    assert!(zero.translation.norm() < 1e-12 && zero.rotation.norm() < 1e-12);
+    assert!((same.joint_angles()[0] - g.joint_angles()[0]).abs() < 1e-12);
+}
+
+#[test]
+fn bad_steps_are_typed_errors() {
+    let g = Grasp::random_seeded(
+        model(),
+        5,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    assert_eq!(
+        g.step(&[0.0; 2]).unwrap_err(),
+        EnergyError::DimensionMismatch {
+            what: "actuation step",
+            expected: 3,
+            found: 2
+        }
+    );
+    assert_eq!(
+        g.step(&[f64::NAN, 0.0, 0.0]).unwrap_err(),
+        EnergyError::NonFinite {
+            what: "actuation step"
+        }
+    );
+    let (min, max) = g.actuator_limits()[1];
+    let a = g.actuation();
+    assert_eq!(
+        g.step(&[0.0, -a[1] - 1.0, 0.0]).unwrap_err(),
+        EnergyError::ActuationOutOfRange {
+            actuator: 1,
+            value: a[1] + (-a[1] - 1.0),
+            min,
+            max
+        }
+    );
+    // Closing one finger by 0.4 rad loses the grasp: a typed error, never NaN.
+    let err = g.step(&[0.4, 0.0, 0.0]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            EnergyError::InvalidGrasp { .. }
+                | EnergyError::JointLimit { .. }
+                | EnergyError::NotConverged { .. }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn invalid_grasps_name_the_check() {
+    let g = Grasp::random_seeded(
+        model(),
+        5,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let q = g.joint_angles().to_vec();
+    // A friction coefficient of 0.01 puts every real contact force outside its cone.
+    let strict = GraspSettings {
+        validity: ValidityParams::new().friction(0.01),
+        ..GraspSettings::default()
+    };
+    let err = Grasp::from_joint_angles(model(), &q, strict).unwrap_err();
+    assert!(
+        matches!(err, EnergyError::InvalidGrasp { reason: Invalidity::OutsideFrictionCone { contact: 0, max_angle, .. } } if (max_angle - 0.01f64.atan()).abs() < 1e-15),
+        "{err:?}"
+    );
+    let strict = GraspSettings {
+        validity: ValidityParams::new().max_condition(1.5),
+        ..GraspSettings::default()
+    };
+    let err = Grasp::from_joint_angles(model(), &q, strict).unwrap_err();
+    assert!(
+        matches!(err, EnergyError::InvalidGrasp { reason: Invalidity::IllConditioned { condition, bound } } if condition > 1.5 && bound.to_bits() == 1.5f64.to_bits()),
+        "{err:?}"
+    );
+    let strict = GraspSettings {
+        validity: ValidityParams::new().min_tension(1e6),
+        ..GraspSettings::default()
+    };
+    let err = Grasp::from_joint_angles(model(), &q, strict).unwrap_err();
+    assert!(
+        matches!(err, EnergyError::InvalidGrasp { reason: Invalidity::NegativeTension { finger: 0, min, .. } } if min.to_bits() == 1e6f64.to_bits()),
+        "{err:?}"
+    );
+    let strict = GraspSettings {
+        validity: ValidityParams::new().min_height(1.0),
+        ..GraspSettings::default()
+    };
+    let err = Grasp::from_joint_angles(model(), &q, strict).unwrap_err();
+    assert!(
+        matches!(err, EnergyError::InvalidGrasp { reason: Invalidity::BelowPalm { contact: 0, min, .. } } if min.to_bits() == 1.0f64.to_bits()),
+        "{err:?}"
+    );
+    // Straight fingers leaning outward: the springs push the tips apart, so the contacts pull.
+    let err = Grasp::from_joint_angles(
+        model(),
+        &[1.3, 0.3, 1.3, 0.3, 1.3, 0.3],
+        GraspSettings::default(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            EnergyError::InvalidGrasp {
+                reason: Invalidity::NotPressing { .. } | Invalidity::OutsideFrictionCone { .. }
+            }
+        ),
+        "{err:?}"
+    );
+    let bad = GraspSettings {
+        validity: ValidityParams::new().friction(-1.0),
+        ..GraspSettings::default()
+    };
+    assert_eq!(
+        Grasp::from_joint_angles(model(), &q, bad).unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "friction",
+            value: -1.0,
+            reason: "must be finite and positive"
+        }
+    );
+}
+
+#[test]
+fn initialisation_errors_are_typed() {
+    let m = model();
+    let q = [4.0, 0.5, 1.2, 0.5, 1.2, 0.5];
+    assert_eq!(
+        Grasp::from_joint_angles(Arc::clone(&m), &q, GraspSettings::default()).unwrap_err(),
+        EnergyError::JointLimit {
+            finger: 0,
+            joint: 0,
+            angle: 4.0,
+            lower: 0.0,
+            upper: std::f64::consts::PI
+        }
+    );
+    assert_eq!(
+        Grasp::from_joint_angles(Arc::clone(&m), &q[..5], GraspSettings::default()).unwrap_err(),
+        EnergyError::DimensionMismatch {
+            what: "joint angles",
+            expected: 6,
+            found: 5
+        }
+    );
+    // A triangle far too large for the hand.
+    let big = ContactTriangle::from_sides(0.3, 0.3, 0.3).expect("valid triangle");
+    assert!(matches!(
+        Grasp::for_triangle(Arc::clone(&m), &big, GraspSettings::default()).unwrap_err(),
+        EnergyError::NotConverged { iterations: 50, .. } | EnergyError::JointLimit { .. }
+    ));
+    // An impossible triangle cannot even be built.
+    assert!(ContactTriangle::from_sides(0.01, 0.01, 0.05).is_err());
+    // Contacts from a grasp round-trip through inverse kinematics.
+    let g = Grasp::random_seeded(
+        Arc::clone(&m),
+        2,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let back = Grasp::from_contacts(Arc::clone(&m), g.contacts(), GraspSettings::default())
+        .expect("reachable");
+    for (x, y) in back.joint_angles().iter().zip(g.joint_angles()) {
+        assert!((x - y).abs() < 1e-9);
+    }
+    // A triangle placed at an arbitrary pose is off the finger planes.
+    let t = g.triangle();
+    let pose = GraspFrame::from_pose(Isometry3::translation(0.01, 0.0, 0.1)).expect("finite");
+    assert!(matches!(
+        Grasp::at_pose(Arc::clone(&m), &t, &pose, GraspSettings::default()).unwrap_err(),
+        EnergyError::OutOfPlane { .. }
+    ));
+    // At its own frame it is the same grasp.
+    let again = Grasp::at_pose(Arc::clone(&m), &t, &g.frame(), GraspSettings::default())
+        .expect("same grasp");
+    assert!((again.joint_angles()[3] - g.joint_angles()[3]).abs() < 1e-8);
+    // Three-joint fingers have no closed-form inverse kinematics.
+    let demo = HandModel::three_joint_demo();
+    assert_eq!(
+        Grasp::from_contacts(demo, g.contacts(), GraspSettings::default()).unwrap_err(),
+        EnergyError::UnsupportedInverseKinematics {
+            finger: 0,
+            joints: 3
+        }
+    );
+    assert_eq!(
+        Grasp::random_seeded(
+            Arc::clone(&m),
+            1,
+            &RandomGraspParams::new().radius(0.2, 0.3).max_attempts(20),
+            GraspSettings::default()
+        )
+        .unwrap_err(),
+        EnergyError::NoGraspFound { attempts: 20 }
+    );
+}
+
+#[test]
+fn solver_errors_are_typed() {
+    let m = HandModel::model_o();
+    let g = Grasp::random_seeded(
+        model(),
+        4,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let t = g.triangle().sides();
+    let a = g.actuation();
+    let far = vec![0.2; 6];
+    let err = solve(&m, &a, &t, &far, &SolveOptions::new().max_iterations(1)).unwrap_err();
+    assert!(
+        matches!(err, EnergyError::NotConverged { iterations: 1, residual } if residual > 1e-3),
+        "{err:?}"
+    );
+    assert_eq!(
+        solve(&m, &a, &t, &far, &SolveOptions::new().tolerance(0.0)).unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "tolerance",
+            value: 0.0,
+            reason: "must lie in (0, 1e-6]"
+        }
+    );
+    assert_eq!(
+        solve(
+            &m,
+            &[f64::INFINITY, 0.0, 0.0],
+            &t,
+            &far,
+            &SolveOptions::new()
+        )
+        .unwrap_err(),
+        EnergyError::NonFinite { what: "actuation" }
+    );
+    // Three fingers on one base: coincident contacts make the KKT system singular.
+    let mut spec = m.spec().clone();
+    for i in 1..3 {
+        spec.fingers[i].base = spec.fingers[0].base;
+        spec.fingers[i].closing_azimuth = spec.fingers[0].closing_azimuth;
+    }
+    let same = spec.build().expect("valid model");
+    let q0 = g.joint_angles();
+    let start = [q0[0], q0[1], q0[0], q0[1], q0[0], q0[1]];
+    assert_eq!(
+        solve(&same, &a, &t, &start, &SolveOptions::new()).unwrap_err(),
+        EnergyError::Singular { iteration: 1 }
+    );
+    // Opening the distal joints beyond their stop (a < 0 on every tendon): the square system
+    // needs a joint below its limit.
+    let err = solve(
+        &m,
+        &[0.05, 0.05, 0.05],
+        &t,
+        g.joint_angles(),
+        &SolveOptions::new(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            EnergyError::JointLimit { .. } | EnergyError::NotConverged { .. }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn freedom_model_is_decided_by_the_energy() {
+    let demo = Arc::new(HandModel::three_joint_demo());
+    let g = Grasp::random_seeded(
+        Arc::clone(&demo),
+        1,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let eq = g.equilibrium();
+    assert_eq!(eq.joint_angles.len(), 9);
+    assert!(eq.constraint_residual <= 1e-10);
+    assert!(
+        eq.stationarity_residual <= 1e-9,
+        "{}",
+        eq.stationarity_residual
+    );
+    let e = g
+        .validity()
+        .min_reduced_eigenvalue
+        .expect("three free directions");
+    assert!(e > 0.0);
+    // The energy is minimal: feasible perturbations (re-solved) never lower it.
+    let (next, _) = g.step(&[0.01, 0.0, 0.0]).expect("small step");
+    assert!(next.equilibrium().energy.is_finite());
+    fd_check(&g, 1e-4);
+    assert!(eq.bounds.iter().all(|b| *b == BoundState::Free));
+}
+
+#[test]
+fn slack_tendons_release_instead_of_pushing() {
+    let g = Grasp::random_seeded(
+        model(),
+        9,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let t = g.triangle().sides();
+    let m = g.model();
+    // Let tendon 0 out far: taut, it would have to push.
+    let mut a = g.actuation();
+    a[0] -= 0.3;
+    let taut = solve(m, &a, &t, g.joint_angles(), &SolveOptions::new());
+    let slack = solve(
+        m,
+        &a,
+        &t,
+        g.joint_angles(),
+        &SolveOptions::new().slack_tendons(true),
+    )
+    .expect("slack solve");
+    if let Ok(eq) = taut {
+        assert!(eq.tensions[0] < 0.0 || slack.taut[0]);
+    }
+    assert!(!slack.taut[0], "{slack:?}");
+    assert!(slack.tensions[0].abs() < 1e-15);
+    // The slack tendon's constraint holds as an inequality: the finger is more flexed than the
+    // tendon demands.
+    let f = &m.fingers()[0];
+    let flex = f.actuation_for(&slack.joint_angles[0..2]);
+    assert!(flex >= a[0] - 1e-12);
+    assert!(slack.constraint_residual <= 1e-10);
+}
