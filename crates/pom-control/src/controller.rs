@@ -157,8 +157,8 @@ pub enum Termination {
     Reached,
     /// The iteration budget ran out.
     IterationLimit,
-    /// The hand reported that the grasp was lost.
-    GraspLost,
+    /// The hand reported that the grasp was lost (with its message).
+    GraspLost(String),
     /// The tracker failed more than `tracker_retries` times in a row, or saw a degenerate grasp.
     TrackerFailure(String),
     /// The hand faulted.
@@ -397,7 +397,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             // 9: Hand.execute(ȧ), clamped to the hand's limits
             if let Err(e) = self.hand.read_actuators(&mut self.positions) {
                 termination = if H::grasp_lost(&e) {
-                    Termination::GraspLost
+                    Termination::GraspLost(e.to_string())
                 } else {
                     Termination::HandFault(e.to_string())
                 };
@@ -414,7 +414,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             observer.on_command(i, &self.step);
             if let Err(e) = self.hand.execute(&self.step) {
                 termination = if H::grasp_lost(&e) {
-                    Termination::GraspLost
+                    Termination::GraspLost(e.to_string())
                 } else {
                     Termination::HandFault(e.to_string())
                 };

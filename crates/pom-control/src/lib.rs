@@ -2,9 +2,12 @@
 
 mod controller;
 mod error;
+pub mod experiments;
 mod hand;
+mod learned;
 pub mod letters;
 mod map;
+pub mod sim;
 mod tracker;
 
 pub use controller::{
@@ -13,5 +16,6 @@ pub use controller::{
 };
 pub use error::{ControlError, Result};
 pub use hand::{ActuatorLimits, Hand};
+pub use learned::{LearnedMap, LearnedMapError, TARGET_NAMES};
 pub use map::TransitionMap;
 pub use tracker::{Observation, Tracker};

@@ -244,7 +244,7 @@ fn hand_faults_and_grasp_losses_are_terminations() {
     let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
     shared.borrow_mut().fail_hand_at = Some((2, true));
     let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
-    assert_eq!(o.termination, Termination::GraspLost);
+    assert_eq!(o.termination, Termination::GraspLost("grasp lost".into()));
 }
 
 #[test]

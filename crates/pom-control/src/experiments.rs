@@ -1,0 +1,544 @@
+//! The paper's experiments in simulation: Table I (Sec. V-A), the handwriting task (Sec. V-B,
+//! Fig. 5), contact changes (Sec. V-C, Fig. 7) and robustness to model error.
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
+use nalgebra::{Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel};
+
+use crate::controller::{ControlObserver, ControllerParams, PathRecorder, PomController};
+use crate::learned::{LearnedMap, LearnedMapError};
+use crate::letters::Letter;
+use crate::map::TransitionMap;
+use crate::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+
+/// Why an experiment could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExperimentError {
+    /// The plant could not hold the object.
+    #[error("energy model: {0}")]
+    Energy(#[from] EnergyError),
+    /// The simulation could not be set up.
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    /// Bad controller or tracker parameters.
+    #[error("control: {0}")]
+    Control(#[from] crate::ControlError),
+    /// A triangle or transform was invalid.
+    #[error("grasp frame: {0}")]
+    Grasp(#[from] grasp_frame::GraspError),
+    /// A character that is not a capital letter.
+    #[error("no letter {0:?}: letters are A–Z")]
+    NoLetter(char),
+}
+
+/// Which map closes the loop.
+#[derive(Debug, Clone, Copy)]
+pub enum Controller<'a> {
+    /// The learned forest map (the paper's).
+    Learned(&'a LearnedMap),
+    /// The energy model's exact map of the plant (an oracle upper bound).
+    Model,
+}
+
+/// The map used in a run: learned or exact.
+#[derive(Debug)]
+enum RunMap<'a> {
+    Learned(&'a LearnedMap),
+    Model(ModelMap),
+}
+
+#[derive(Debug, thiserror::Error)]
+enum RunMapError {
+    #[error(transparent)]
+    Learned(#[from] LearnedMapError),
+    #[error(transparent)]
+    Model(#[from] SimError),
+}
+
+impl TransitionMap for RunMap<'_> {
+    type Error = RunMapError;
+    fn actuators(&self) -> usize {
+        3
+    }
+    fn actuation(
+        &self,
+        x: &GraspFrame,
+        s: &Twist,
+        t: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), RunMapError> {
+        match self {
+            RunMap::Learned(m) => Ok(m.actuation(x, s, t, out)?),
+            RunMap::Model(m) => Ok(m.actuation(x, s, t, out)?),
+        }
+    }
+}
+
+/// The plant and tracker a run uses.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// The plant's hand model (may differ from the model the map learned).
+    pub model: Arc<HandModel>,
+    /// Tracker noise, standard deviation per coordinate, m.
+    pub noise: f64,
+    /// Tracker seed.
+    pub seed: u64,
+    /// The plant's solver options and validity thresholds (friction coefficient μ among them).
+    pub settings: GraspSettings,
+}
+
+impl Plant {
+    /// The nominal Model O with the energy model's default settings, a perfect tracker.
+    #[must_use]
+    pub fn nominal() -> Self {
+        Self {
+            model: Arc::new(HandModel::model_o()),
+            noise: 0.0,
+            seed: 0,
+            settings: GraspSettings::default(),
+        }
+    }
+}
+
+type SimController<'a> = PomController<SimHand, SimTracker, RunMap<'a>>;
+
+fn controller<'a>(
+    setup: &SimSetup,
+    plant: &Plant,
+    map: Controller<'a>,
+    params: ControllerParams,
+) -> Result<SimController<'a>, ExperimentError> {
+    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+    let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
+    let map = match map {
+        Controller::Learned(m) => RunMap::Learned(m),
+        Controller::Model => RunMap::Model(ModelMap::new(setup.sim.clone())),
+    };
+    Ok(PomController::new(hand, tracker, map, params)?)
+}
+
+fn sides_m(cm: [f64; 3]) -> Result<ContactTriangle, grasp_frame::GraspError> {
+    ContactTriangle::from_sides(cm[0] / 100.0, cm[1] / 100.0, cm[2] / 100.0)
+}
+
+/// One of Table I's objects with the paper's figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PaperObject {
+    /// Object number (1–5).
+    pub object: usize,
+    /// T, cm.
+    pub sides_cm: [f64; 3],
+    /// Waypoints completed in 100 iterations (of 500), and mean distance travelled, cm.
+    pub completed_100: usize,
+    /// Mean distance travelled per completed waypoint at 100 iterations, cm.
+    pub traveled_100_cm: f64,
+    /// Waypoints completed in 300 iterations.
+    pub completed_300: usize,
+    /// Mean distance travelled at 300 iterations, cm.
+    pub traveled_300_cm: f64,
+}
+
+/// Table I of the paper.
+pub const TABLE_ONE: [PaperObject; 5] = [
+    PaperObject {
+        object: 1,
+        sides_cm: [9.1, 6.1, 9.1],
+        completed_100: 211,
+        traveled_100_cm: 1.7,
+        completed_300: 334,
+        traveled_300_cm: 2.0,
+    },
+    PaperObject {
+        object: 2,
+        sides_cm: [6.7, 4.2, 6.7],
+        completed_100: 318,
+        traveled_100_cm: 1.8,
+        completed_300: 441,
+        traveled_300_cm: 2.0,
+    },
+    PaperObject {
+        object: 3,
+        sides_cm: [7.4, 4.8, 7.8],
+        completed_100: 243,
+        traveled_100_cm: 1.8,
+        completed_300: 397,
+        traveled_300_cm: 2.1,
+    },
+    PaperObject {
+        object: 4,
+        sides_cm: [7.3, 5.2, 7.3],
+        completed_100: 358,
+        traveled_100_cm: 1.9,
+        completed_300: 499,
+        traveled_300_cm: 2.4,
+    },
+    PaperObject {
+        object: 5,
+        sides_cm: [7.7, 4.7, 6.7],
+        completed_100: 297,
+        traveled_100_cm: 1.9,
+        completed_300: 417,
+        traveled_300_cm: 2.2,
+    },
+];
+
+/// The Table I protocol (Sec. V-A).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableOneParams {
+    /// Random waypoints per object (paper: 500).
+    pub waypoints: usize,
+    /// Radius of the waypoint sphere around the start POM, m (paper: 2.5 cm).
+    pub radius: f64,
+    /// The threshold d, m (1 mm).
+    pub tolerance: f64,
+    /// The POM's height above the grasp frame, m (5 cm).
+    pub pom_height: f64,
+    /// Seed of the waypoints.
+    pub seed: u64,
+}
+
+impl Default for TableOneParams {
+    fn default() -> Self {
+        Self {
+            waypoints: 500,
+            radius: 0.025,
+            tolerance: 1e-3,
+            pom_height: 0.05,
+            seed: 1,
+        }
+    }
+}
+
+/// One object's row of our Table I.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableOneRow {
+    /// Object number (1–5).
+    pub object: usize,
+    /// T, cm.
+    pub sides_cm: [f64; 3],
+    /// Virtual radius, cm.
+    pub radius_cm: f64,
+    /// Waypoints completed with a budget of 100 iterations.
+    pub completed_100: usize,
+    /// Mean POM path length per completed waypoint, cm.
+    pub traveled_100_cm: f64,
+    /// Waypoints completed with a budget of 300 iterations.
+    pub completed_300: usize,
+    /// Mean POM path length per completed waypoint, cm.
+    pub traveled_300_cm: f64,
+    /// Waypoints run.
+    pub waypoints: usize,
+}
+
+/// `n` distinct waypoints uniform in the ball of `radius` around `centre`, seeded.
+#[must_use]
+pub fn random_waypoints(
+    centre: &Point3<f64>,
+    radius: f64,
+    n: usize,
+    seed: u64,
+) -> Vec<Point3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out: Vec<Point3<f64>> = Vec::with_capacity(n);
+    while out.len() < n {
+        let v = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if v.norm_squared() <= 1.0 {
+            let p = centre + v * radius;
+            if out.iter().all(|q| (q - p).norm() > 1e-6) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Runs a waypoint list with the Table I rules: continue from a reached waypoint, reset the plant
+/// to its start grasp after a missed one. Returns (completed, mean path length of completed, m).
+fn run_table_budget(
+    setup: &SimSetup,
+    start: &Grasp,
+    plant: &Plant,
+    map: Controller<'_>,
+    waypoints: &[Point3<f64>],
+    params: ControllerParams,
+) -> Result<(usize, f64), ExperimentError> {
+    setup.reset(start.clone());
+    let mut c = controller(setup, plant, map, params)?;
+    let (mut completed, mut traveled) = (0usize, 0.0);
+    for w in waypoints {
+        let o = c.reach(w, &mut crate::NoObserver)?;
+        if o.reached() {
+            completed += 1;
+            traveled += o.traveled;
+        } else {
+            setup.reset(start.clone());
+        }
+    }
+    Ok((
+        completed,
+        if completed > 0 {
+            traveled / completed as f64
+        } else {
+            0.0
+        },
+    ))
+}
+
+/// Table I for one object: both budgets.
+///
+/// # Errors
+/// [`ExperimentError`] if the plant cannot grasp the object.
+pub fn table_one_object(
+    object: &PaperObject,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &TableOneParams,
+) -> Result<TableOneRow, ExperimentError> {
+    let triangle = sides_m(object.sides_cm)?;
+    let start = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings)?;
+    let setup = SimSetup::new(start.clone(), params.pom_height)?;
+    let waypoints = random_waypoints(
+        &setup.start,
+        params.radius,
+        params.waypoints,
+        params.seed + object.object as u64,
+    );
+    let base = ControllerParams::new().tolerance(params.tolerance);
+    let (c100, t100) = run_table_budget(
+        &setup,
+        &start,
+        plant,
+        map,
+        &waypoints,
+        base.max_iterations(100),
+    )?;
+    let (c300, t300) = run_table_budget(
+        &setup,
+        &start,
+        plant,
+        map,
+        &waypoints,
+        base.max_iterations(300),
+    )?;
+    Ok(TableOneRow {
+        object: object.object,
+        sides_cm: object.sides_cm,
+        radius_cm: triangle.virtual_radius() * 100.0,
+        completed_100: c100,
+        traveled_100_cm: t100 * 100.0,
+        completed_300: c300,
+        traveled_300_cm: t300 * 100.0,
+        waypoints: params.waypoints,
+    })
+}
+
+/// Table I for all five objects.
+///
+/// # Errors
+/// As [`table_one_object`].
+pub fn table_one(
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &TableOneParams,
+) -> Result<Vec<TableOneRow>, ExperimentError> {
+    TABLE_ONE
+        .iter()
+        .map(|o| table_one_object(o, plant, map, params))
+        .collect()
+}
+
+/// The handwriting object (Sec. V-B): T = {7.5, 8.0, 7.8} cm, POM 7.5 cm above the grasp frame.
+pub const WRITING_OBJECT_CM: [f64; 3] = [7.5, 8.0, 7.8];
+/// POM height for the handwriting task, m.
+pub const WRITING_POM_HEIGHT: f64 = 0.075;
+
+/// One written letter, as the table under Fig. 5.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LetterResult {
+    /// The letter.
+    pub letter: char,
+    /// Its waypoints.
+    pub waypoints: usize,
+    /// Time: iterations at 30 Hz, s.
+    pub time_s: f64,
+    /// Point-to-point length of the waypoints, cm.
+    pub ptp_cm: f64,
+    /// Distance the POM travelled from the first waypoint on, cm.
+    pub traveled_cm: f64,
+    /// Final distance to each waypoint, mean, mm.
+    pub error_mm_mean: f64,
+    /// Its standard deviation, mm.
+    pub error_mm_sd: f64,
+    /// Whether every waypoint was reached.
+    pub reached: bool,
+    /// The waypoints in the writing plane (palm x, y), m.
+    pub target_xy: Vec<[f64; 2]>,
+    /// The POM path in the writing plane (palm x, y), m.
+    pub path_xy: Vec<[f64; 2]>,
+}
+
+/// Parameters of the writing runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WritingParams {
+    /// The threshold d, m (2 mm).
+    pub tolerance: f64,
+    /// Iterations allowed per waypoint (300).
+    pub max_iterations: usize,
+}
+
+impl Default for WritingParams {
+    fn default() -> Self {
+        Self {
+            tolerance: 2e-3,
+            max_iterations: 300,
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct LetterWatch {
+    path: PathRecorder,
+    iterations: usize,
+}
+
+impl ControlObserver for LetterWatch {
+    fn on_pom(&mut self, i: usize, pom: &Point3<f64>, e: f64) {
+        self.path.on_pom(i, pom, e);
+    }
+    fn on_command(&mut self, _i: usize, _s: &[f64]) {
+        self.iterations += 1;
+    }
+}
+
+/// Writes one letter with an object of triangle `sides_cm` and POM height `pom_height`, starting
+/// from a fresh grasp, the letter centred on the start POM in a plane parallel to the palm.
+///
+/// # Errors
+/// [`ExperimentError::NoLetter`] for a character outside A–Z, and setup errors.
+pub fn write_letter(
+    c: char,
+    sides_cm: [f64; 3],
+    pom_height: f64,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+) -> Result<LetterResult, ExperimentError> {
+    let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
+    let triangle = sides_m(sides_cm)?;
+    let start = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings)?;
+    let setup = SimSetup::new(start, pom_height)?;
+    let waypoints = letter.waypoints_at(&setup.start);
+    let cp = ControllerParams::new()
+        .tolerance(params.tolerance)
+        .max_iterations(params.max_iterations);
+    let mut c = controller(&setup, plant, map, cp)?;
+    let mut watch = LetterWatch::default();
+    let outcomes = c.run_waypoints(&waypoints, &mut watch)?;
+    let errors: Vec<f64> = outcomes.iter().map(|o| o.error * 1000.0).collect();
+    let n = errors.len().max(1) as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let traveled: f64 = outcomes.iter().skip(1).map(|o| o.traveled).sum();
+    Ok(LetterResult {
+        letter: letter.letter,
+        waypoints: waypoints.len(),
+        time_s: watch.iterations as f64 / 30.0,
+        ptp_cm: letter.ptp_length() * 100.0,
+        traveled_cm: traveled * 100.0,
+        error_mm_mean: mean,
+        error_mm_sd: sd,
+        reached: outcomes.len() == waypoints.len() && outcomes.iter().all(crate::Outcome::reached),
+        target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
+        path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
+    })
+}
+
+/// Writes each letter of `text` with the handwriting object (Sec. V-B).
+///
+/// # Errors
+/// As [`write_letter`].
+pub fn write_text(
+    text: &str,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+) -> Result<Vec<LetterResult>, ExperimentError> {
+    text.chars()
+        .filter(|c| !c.is_whitespace())
+        .map(|c| write_letter(c, WRITING_OBJECT_CM, WRITING_POM_HEIGHT, plant, map, params))
+        .collect()
+}
+
+/// The contact changes of Sec. V-C: (T in cm, POM distance in m) for each part of the letter C.
+pub const CONTACT_CHANGES: [([f64; 3], f64); 3] = [
+    ([7.5, 8.0, 7.8], 0.075),
+    ([6.9, 6.7, 7.4], 0.063),
+    ([5.9, 5.9, 6.3], 0.052),
+];
+
+/// The letter C while the object slides down in the grasp (Fig. 7A): the first stroke with the
+/// large triangle, the long edge with the medium one, the last stroke with the small one; at each
+/// change the plant re-grasps the object with the new triangle and the POM's distance changes, and
+/// Alg. 1 sees only the new contacts and POM.
+///
+/// # Errors
+/// Setup errors.
+pub fn contact_change_c(
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+) -> Result<LetterResult, ExperimentError> {
+    let letter = Letter::new('C').ok_or(ExperimentError::NoLetter('C'))?;
+    let (sides0, h0) = CONTACT_CHANGES[0];
+    let start = Grasp::for_triangle(plant.model.clone(), &sides_m(sides0)?, plant.settings)?;
+    let setup = SimSetup::new(start, h0)?;
+    let waypoints = letter.waypoints_at(&setup.start);
+    let cp = ControllerParams::new()
+        .tolerance(params.tolerance)
+        .max_iterations(params.max_iterations);
+    let mut c = controller(&setup, plant, map, cp)?;
+    let mut watch = LetterWatch::default();
+    let mut outcomes = Vec::new();
+    for (i, w) in waypoints.iter().enumerate() {
+        // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
+        let part = i.saturating_sub(1).min(2);
+        if i >= 2 {
+            let (sides, h) = CONTACT_CHANGES[part];
+            let grasp = Grasp::for_triangle(plant.model.clone(), &sides_m(sides)?, plant.settings)?;
+            let frame = grasp.frame();
+            let pom = PomTransform::from_translation(
+                frame.rotation().inverse() * Vector3::new(0.0, 0.0, h),
+            )?;
+            let mut s = setup.sim.borrow_mut();
+            s.grasp = grasp;
+            s.pom = pom;
+        }
+        outcomes.push(c.reach(w, &mut watch)?);
+    }
+    let errors: Vec<f64> = outcomes.iter().map(|o| o.error * 1000.0).collect();
+    let n = errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    Ok(LetterResult {
+        letter: 'C',
+        waypoints: waypoints.len(),
+        time_s: watch.iterations as f64 / 30.0,
+        ptp_cm: letter.ptp_length() * 100.0,
+        traveled_cm: outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() * 100.0,
+        error_mm_mean: mean,
+        error_mm_sd: sd,
+        reached: outcomes.iter().all(crate::Outcome::reached),
+        target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
+        path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
+    })
+}

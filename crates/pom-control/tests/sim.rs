@@ -1,0 +1,78 @@
+//! Alg. 1 on the simulated Model O with the energy model's exact map.
+
+use std::sync::Arc;
+
+use grasp_frame::ContactTriangle;
+use nalgebra::Vector3;
+use pom_control::experiments::{
+    Controller, Plant, TABLE_ONE, TableOneParams, random_waypoints, table_one_object,
+};
+use pom_control::sim::{ModelMap, SimHand, SimTracker};
+use pom_control::sim::{POM_STEP_CAP, SimSetup};
+use pom_control::{ControllerParams, Hand, NoObserver, PathRecorder, PomController, Termination};
+use underactuated_energy::{Grasp, GraspSettings, HandModel};
+
+const FRICTION: f64 = 2.0;
+
+fn setup(sides_cm: [f64; 3]) -> (Grasp, SimSetup) {
+    let t = ContactTriangle::from_sides(
+        sides_cm[0] / 100.0,
+        sides_cm[1] / 100.0,
+        sides_cm[2] / 100.0,
+    )
+    .expect("valid");
+    let settings = GraspSettings {
+        validity: underactuated_energy::ValidityParams::new().friction(FRICTION),
+        ..GraspSettings::default()
+    };
+    let g = Grasp::for_triangle(Arc::new(HandModel::model_o()), &t, settings).expect("graspable");
+    let s = SimSetup::new(g.clone(), 0.05).expect("sim");
+    (g, s)
+}
+
+#[test]
+fn the_exact_map_reaches_nearby_waypoints_at_the_papers_step_sizes() {
+    let (_, s) = setup([7.3, 5.2, 7.3]);
+    let hand = SimHand::new(s.sim.clone(), s.max_step).expect("limits");
+    let limits = hand.limits().to_vec();
+    let tracker = SimTracker::new(s.sim.clone(), 0.0, 0.0, 1).expect("tracker");
+    let mut c = PomController::new(
+        hand,
+        tracker,
+        ModelMap::new(s.sim.clone()),
+        ControllerParams::new(),
+    )
+    .expect("valid");
+    let goal = s.start + Vector3::new(0.002, -0.001, 0.001);
+    let mut path = PathRecorder::default();
+    let o = c.reach(&goal, &mut path).expect("finite");
+    assert_eq!(o.termination, Termination::Reached, "{o:?}");
+    assert!(o.error < 1e-3);
+    // Every iteration moves the POM by at most about the paper's observed 1.4 mm.
+    for w in path.path.windows(2) {
+        assert!(
+            (w[1] - w[0]).norm() < 2.0 * POM_STEP_CAP,
+            "{}",
+            (w[1] - w[0]).norm()
+        );
+    }
+    let a = s.sim.borrow().grasp.actuation();
+    assert!(a.iter().zip(&limits).all(|(a, l)| l.contains(*a)));
+}
+
+#[test]
+fn table_one_protocol_on_a_few_waypoints() {
+    let params = TableOneParams {
+        waypoints: 6,
+        ..TableOneParams::default()
+    };
+    let row = table_one_object(&TABLE_ONE[3], &Plant::nominal(), Controller::Model, &params)
+        .expect("runs");
+    assert_eq!(row.object, 4);
+    assert!(row.completed_300 >= row.completed_100);
+    assert!(row.completed_300 <= 6);
+    assert!((row.radius_cm - 3.906).abs() < 0.01);
+    let w = random_waypoints(&nalgebra::Point3::origin(), 0.025, 50, 3);
+    assert!(w.iter().all(|p| p.coords.norm() <= 0.025));
+    let _ = NoObserver;
+}
