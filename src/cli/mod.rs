@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+pub mod collect;
 pub mod forest;
 pub mod grasp;
 
@@ -22,6 +23,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Collect action-reaction pairs from the energy model (Sec. IV-B).
+    Collect(collect::Args),
     /// The grasp frame, contact triangle and virtual radius of three contact points.
     Grasp(grasp::Args),
     /// Random-forest regression on CSV files: fit, predict, info.
@@ -57,6 +60,7 @@ impl CliError {
 /// The subcommand's [`CliError`].
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::Collect(args) => collect::run(&args),
         Command::Grasp(args) => grasp::run(&args),
         Command::Forest(args) => forest::run(&args),
     }

@@ -1,0 +1,110 @@
+//! `dexmanip collect`: action–reaction pairs from the energy model (Sec. IV-B).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use underactuated_energy::{CollectParams, HandModel, Observer, collect};
+
+use super::CliError;
+
+/// Arguments of `dexmanip collect`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Number of action–reaction pairs.
+    #[arg(long, default_value_t = 29_000)]
+    pub pairs: usize,
+    /// Number of random contact triangles (virtual radius 3.5–5.5 cm).
+    #[arg(long, default_value_t = 500)]
+    pub triangles: usize,
+    /// Seed; the same seed gives the same file whatever the number of threads.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The dataset file to write (bincode behind a checked header).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the pairs as CSV with a header row.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// A hand model file (JSON, see docs/model.md); the Model O by default.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Smallest and largest Euclidean step size |Δa|, rad.
+    #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [0.01, 0.03])]
+    pub step: Vec<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+struct Bar(ProgressBar);
+
+impl Observer for Bar {
+    fn started(&mut self, triangles: usize, _pairs: usize) {
+        self.0.set_length(triangles as u64);
+    }
+    fn progress(&mut self, triangles_done: usize, pairs_done: usize) {
+        self.0.set_position(triangles_done as u64);
+        self.0.set_message(format!("{pairs_done} pairs"));
+    }
+}
+
+/// Runs `dexmanip collect`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for a bad model file or parameters, [`CliError::Failed`] when the
+/// collection or a write fails.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let model = match &args.model {
+        None => HandModel::model_o(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
+            HandModel::from_json(&text).map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
+        }
+    };
+    let (lo, hi) = (args.step[0], args.step[1]);
+    let params = CollectParams::new()
+        .pairs(args.pairs)
+        .triangles(args.triangles)
+        .seed(args.seed)
+        .step_size(lo, hi);
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(args.triangles as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} triangles, {msg} [{elapsed_precise}]")
+            .map_err(|e| CliError::Failed(e.to_string()))?,
+    );
+    let mut observer = Bar(bar);
+    let start = Instant::now();
+    let (data, report) = collect(&model, &params, &mut observer).map_err(|e| match e {
+        underactuated_energy::EnergyError::InvalidParameter { .. } => CliError::BadInput(e.to_string()),
+        other => CliError::Failed(other.to_string()),
+    })?;
+    let wall = start.elapsed();
+    observer.0.finish_and_clear();
+    data.save(&args.out).map_err(|e| CliError::Failed(e.to_string()))?;
+    if let Some(csv) = &args.csv {
+        data.to_csv(csv).map_err(|e| CliError::Failed(e.to_string()))?;
+    }
+    println!("pairs: {}", report.pairs);
+    println!("triangles: {}", report.triangles);
+    println!("rejected grasps: {}", report.rejected_grasps);
+    println!("lost steps: {}", report.lost_steps);
+    println!(
+        "mean step: {:.3} mm, {:.3} deg",
+        report.mean_step_translation * 1000.0,
+        report.mean_step_rotation.to_degrees()
+    );
+    println!(
+        "coverage: mean spread {:.2} mm, neighbour distance {:.3} mm, nearest triangle {:.2} mm",
+        report.coverage.mean_spread * 1000.0,
+        report.coverage.mean_neighbour_distance * 1000.0,
+        report.coverage.mean_triangle_neighbour * 1000.0
+    );
+    println!("wall time: {:.3} s", wall.as_secs_f64());
+    Ok(())
+}
