@@ -137,13 +137,13 @@ impl Forest {
     /// The total number of internal (split) nodes.
     #[must_use]
     pub fn n_internal_nodes(&self) -> usize {
-        self.nodes.len()
+        self.nodes.len() - 1
     }
 
     /// The total number of leaves (each tree has one more leaf than internal nodes).
     #[must_use]
     pub fn n_leaves(&self) -> usize {
-        self.nodes.len() + self.roots.len()
+        self.nodes.len() - 1 + self.roots.len()
     }
 
     /// The rows of the leaf value table (training targets first, then multi-sample leaf means).
@@ -242,7 +242,7 @@ fn assemble(
     let k = data.n_outputs();
     let nf = data.n_features();
     let total_nodes: usize = trees.iter().map(|t| t.nodes.len()).sum();
-    if total_nodes > MAX_INDEX {
+    if total_nodes >= MAX_INDEX {
         return Err(ForestError::TooLarge {
             what: "internal nodes",
             found: total_nodes,
@@ -259,7 +259,8 @@ fn assemble(
     }
     let mut values = Vec::with_capacity(total_rows * k);
     values.extend_from_slice(data.y().as_slice());
-    let mut nodes = Vec::with_capacity(total_nodes);
+    let mut nodes = Vec::with_capacity(total_nodes + 1);
+    nodes.push(Node::SENTINEL);
     let mut roots = Vec::with_capacity(trees.len());
     let mut importance_sum = vec![0.0; nf];
     let mut splitting_trees = 0usize;

@@ -19,7 +19,7 @@ use std::path::Path;
 
 use crate::error::{ForestError, Result};
 use crate::forest::Forest;
-use crate::layout::LEAF;
+use crate::layout::{LEAF, Node};
 
 /// The first eight bytes of a model file.
 pub const MAGIC: [u8; 8] = *b"DXFOREST";
@@ -177,10 +177,13 @@ impl Forest {
             if r & LEAF != 0 {
                 ((r & !LEAF) as usize) < n_rows
             } else {
-                (r as usize) < n_nodes && after.is_none_or(|a| r as usize > a)
+                r > 0 && (r as usize) < n_nodes && after.is_none_or(|a| r as usize > a)
             }
         };
-        for (i, n) in self.nodes.iter().enumerate() {
+        if self.nodes.first() != Some(&Node::SENTINEL) {
+            return corrupt("node 0 is not the sentinel".into());
+        }
+        for (i, n) in self.nodes.iter().enumerate().skip(1) {
             if n.feature as usize >= nf || n.threshold.is_nan() {
                 return corrupt(format!("node {i}: feature {} of {nf}", n.feature));
             }

@@ -6,6 +6,9 @@
 //! `LEAF | v` with `v` a row of the forest's value table (`n_outputs` `f64`s per row). The value
 //! table starts with the training targets, which the many leaves holding a single distinct sample
 //! share instead of storing a copy, followed by the means of the leaves holding several.
+//!
+//! Node 0 is a sentinel, `x[0] <= +∞` going to itself both ways: a walk that has reached its leaf
+//! parks there, so several walks advance in lock-step without a branch per step.
 
 use serde::{Deserialize, Serialize};
 
@@ -26,6 +29,14 @@ pub(crate) struct Node {
 }
 
 impl Node {
+    /// The sentinel at index 0.
+    pub(crate) const SENTINEL: Node = Node {
+        threshold: f32::INFINITY,
+        feature: 0,
+        left: 0,
+        right: 0,
+    };
+
     /// The child reference that `row` goes to.
     #[inline(always)]
     pub(crate) fn child(&self, row: &[f64]) -> u32 {

@@ -113,22 +113,18 @@ impl Forest {
         let k = self.n_outputs;
         out.fill(0.0);
         for chunk in self.roots.chunks(LANES) {
-            let mut cur = [LEAF; LANES];
-            cur[..chunk.len()].copy_from_slice(chunk);
-            loop {
-                let mut active = false;
-                for c in &mut cur {
-                    if *c & LEAF == 0 {
-                        *c = self.nodes[*c as usize].child(row);
-                        active = true;
-                    }
-                }
-                if !active {
-                    break;
+            let mut cur = [0u32; LANES];
+            let mut leaf = [LEAF; LANES];
+            for (j, &r) in chunk.iter().enumerate() {
+                park(r, &mut cur[j], &mut leaf[j]);
+            }
+            while cur != [0; LANES] {
+                for (c, l) in cur.iter_mut().zip(&mut leaf) {
+                    park(self.nodes[*c as usize].child(row), c, l);
                 }
             }
-            for &c in &cur[..chunk.len()] {
-                let v = (c & !LEAF) as usize * k;
+            for &l in &leaf[..chunk.len()] {
+                let v = (l & !LEAF) as usize * k;
                 for (o, val) in out.iter_mut().zip(&self.values[v..v + k]) {
                     *o += val;
                 }
@@ -138,29 +134,36 @@ impl Forest {
         out.iter_mut().for_each(|o| *o /= n);
     }
 
-    /// A block of rows (row-major, finite by `Matrix`'s invariant), tree-major.
+    /// A block of rows (row-major, finite by `Matrix`'s invariant), tree-major, `LANES` rows
+    /// walking each tree together.
     fn predict_block(&self, xb: &[f64], ob: &mut [f64]) {
         let (f, k) = (self.n_features, self.n_outputs);
         ob.fill(0.0);
         for &root in &self.roots {
             for (rows, outs) in xb.chunks(LANES * f).zip(ob.chunks_mut(LANES * k)) {
                 let lanes = rows.len() / f;
-                let mut cur = [LEAF; LANES];
-                cur[..lanes].fill(root);
-                loop {
-                    let mut active = false;
-                    for (j, c) in cur[..lanes].iter_mut().enumerate() {
-                        if *c & LEAF == 0 {
-                            *c = self.nodes[*c as usize].child(&rows[j * f..(j + 1) * f]);
-                            active = true;
+                let mut cur = [0u32; LANES];
+                let mut leaf = [LEAF; LANES];
+                for j in 0..lanes {
+                    park(root, &mut cur[j], &mut leaf[j]);
+                }
+                if lanes == LANES {
+                    while cur != [0; LANES] {
+                        for (j, (c, l)) in cur.iter_mut().zip(&mut leaf).enumerate() {
+                            let row = &rows[j * f..(j + 1) * f];
+                            park(self.nodes[*c as usize].child(row), c, l);
                         }
                     }
-                    if !active {
-                        break;
+                } else {
+                    while cur != [0; LANES] {
+                        for (j, (c, l)) in cur.iter_mut().zip(&mut leaf).take(lanes).enumerate() {
+                            let row = &rows[j * f..(j + 1) * f];
+                            park(self.nodes[*c as usize].child(row), c, l);
+                        }
                     }
                 }
-                for (j, &c) in cur[..lanes].iter().enumerate() {
-                    let v = (c & !LEAF) as usize * k;
+                for (j, &l) in leaf[..lanes].iter().enumerate() {
+                    let v = (l & !LEAF) as usize * k;
                     for (o, val) in outs[j * k..(j + 1) * k]
                         .iter_mut()
                         .zip(&self.values[v..v + k])
@@ -173,4 +176,13 @@ impl Forest {
         let n = self.roots.len() as f64;
         ob.iter_mut().for_each(|o| *o /= n);
     }
+}
+
+/// Moves a walk to child reference `r` without branching: an internal node becomes the cursor;
+/// a leaf is recorded and the cursor parks on the sentinel.
+#[inline(always)]
+fn park(r: u32, cur: &mut u32, leaf: &mut u32) {
+    let is_leaf = r & LEAF != 0;
+    *leaf = if is_leaf { r } else { *leaf };
+    *cur = if is_leaf { 0 } else { r };
 }

@@ -17,8 +17,21 @@ use crate::error::Result;
 
 /// The feature names of [`regression_15x3`]: `b0`…`b9`, then the redundant ones.
 pub const FEATURE_NAMES: [&str; 15] = [
-    "b0", "b1", "b2", "b3", "b4", "b5", "b6", "b7", "b8", "b9", "b0_plus_b1", "b2_twice",
-    "b3_minus_b4", "sin_3b5", "b6_times_b7",
+    "b0",
+    "b1",
+    "b2",
+    "b3",
+    "b4",
+    "b5",
+    "b6",
+    "b7",
+    "b8",
+    "b9",
+    "b0_plus_b1",
+    "b2_twice",
+    "b3_minus_b4",
+    "sin_3b5",
+    "b6_times_b7",
 ];
 
 /// The target names of [`regression_15x3`].
@@ -51,7 +64,9 @@ pub fn regression_15x3(n_rows: usize, seed: u64) -> Result<Dataset> {
                 + 5.0 * b[4]
                 + gaussian(&mut rng),
         );
-        y.push(5.0 * (2.0 * b[5] + b[6]).cos() * b[7] + 3.0 * b[8] * b[8] + 0.5 * gaussian(&mut rng));
+        y.push(
+            5.0 * (2.0 * b[5] + b[6]).cos() * b[7] + 3.0 * b[8] * b[8] + 0.5 * gaussian(&mut rng),
+        );
         y.push(4.0 * (2.0 * (b[0] - b[5])).tanh() + 2.0 * b[9] * b[3] + 0.5 * gaussian(&mut rng));
     }
     Dataset::new(Matrix::new(n_rows, 15, x)?, Matrix::new(n_rows, 3, y)?)?

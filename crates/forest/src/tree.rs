@@ -392,24 +392,29 @@ fn finish(bnodes: Vec<BuildNode>, own_values: Vec<f64>, nf: usize, counts: Vec<u
 }
 
 /// Stable partition of `seg` by `goes_left[key(e)]`: left items first, both sides in order.
+/// Branch-free (each item is written to both destinations, one cursor advances): the side of a
+/// sample is unpredictable.
 fn partition<T: Copy>(
     seg: &mut [T],
     goes_left: &[bool],
     scratch: &mut Vec<T>,
     key: impl Fn(&T) -> u32,
 ) {
+    if seg.is_empty() {
+        return;
+    }
     scratch.clear();
-    let mut w = 0;
+    scratch.resize(seg.len(), seg[0]);
+    let (mut w, mut r) = (0, 0);
     for i in 0..seg.len() {
         let e = seg[i];
-        if goes_left[key(&e) as usize] {
-            seg[w] = e;
-            w += 1;
-        } else {
-            scratch.push(e);
-        }
+        let left = usize::from(goes_left[key(&e) as usize]);
+        seg[w] = e;
+        scratch[r] = e;
+        w += left;
+        r += 1 - left;
     }
-    seg[w..].copy_from_slice(scratch);
+    seg[w..].copy_from_slice(&scratch[..r]);
 }
 
 /// The split threshold between adjacent distinct values `a < b`: scikit-learn's midpoint
