@@ -60,7 +60,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
-            HandModel::from_json(&text).map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
+            HandModel::from_json(&text)
+                .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
         }
     };
     let (lo, hi) = (args.step[0], args.step[1]);
@@ -81,14 +82,18 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let mut observer = Bar(bar);
     let start = Instant::now();
     let (data, report) = collect(&model, &params, &mut observer).map_err(|e| match e {
-        underactuated_energy::EnergyError::InvalidParameter { .. } => CliError::BadInput(e.to_string()),
+        underactuated_energy::EnergyError::InvalidParameter { .. } => {
+            CliError::BadInput(e.to_string())
+        }
         other => CliError::Failed(other.to_string()),
     })?;
     let wall = start.elapsed();
     observer.0.finish_and_clear();
-    data.save(&args.out).map_err(|e| CliError::Failed(e.to_string()))?;
+    data.save(&args.out)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
     if let Some(csv) = &args.csv {
-        data.to_csv(csv).map_err(|e| CliError::Failed(e.to_string()))?;
+        data.to_csv(csv)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
     }
     println!("pairs: {}", report.pairs);
     println!("triangles: {}", report.triangles);

@@ -12,6 +12,7 @@ mod init;
 mod kinematics;
 mod linalg;
 mod model;
+pub mod peer;
 mod solver;
 mod transition;
 pub mod validity;

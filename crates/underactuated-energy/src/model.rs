@@ -622,9 +622,9 @@ impl HandModel {
         for [x, y] in BASES_XY {
             let (s, c) = CONTACT_ARC_ANGLE.sin_cos();
             let finger = FingerSpec::new(Point3::new(x, y, PIVOT_HEIGHT), (-y).atan2(-x), R_A)
-                .joint(JointSpec::new(0.045, K_P, R_P, 0.0, PI).nominal(1.3))
-                .joint(JointSpec::new(0.035, 0.3, 0.007, 0.0, PI / 2.0).nominal(0.4))
-                .joint(JointSpec::new(0.03, K_D, R_D, 0.0, PI / 2.0).nominal(0.5))
+                .joint(JointSpec::new(0.045, K_P, R_P, 0.0, PI).nominal(0.9))
+                .joint(JointSpec::new(0.035, 0.3, 0.007, 0.0, PI / 2.0).nominal(0.9))
+                .joint(JointSpec::new(0.03, K_D, R_D, 0.0, PI / 2.0).nominal(0.9))
                 .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
             spec = spec.finger(finger);
         }
