@@ -10,14 +10,18 @@ use rayon::prelude::*;
 use crate::data::Matrix;
 use crate::error::{ForestError, Result};
 use crate::forest::Forest;
-use crate::layout::LEAF;
+use crate::layout::{LEAF, Node};
 
 /// Trees walked together by [`Forest::predict_into`]: independent walks overlap their memory
 /// latency.
 const LANES: usize = 8;
 
-/// Rows per block in batch prediction: each tree's nodes are reused across a block.
-const BLOCK: usize = 1024;
+/// Rows per block in batch prediction: the forest is swept once per block, so a block should be
+/// large; its padded `f32` rows (64 bytes each for 16 features) stay in cache.
+const BLOCK: usize = 4096;
+
+/// Rows of at most this many features are converted to a padded `f32` array first.
+const SMALL: usize = 64;
 
 impl Forest {
     /// Predicts one row into `out` (length [`n_outputs`](Forest::n_outputs)), allocating nothing
@@ -110,6 +114,29 @@ impl Forest {
 
     /// One row, lengths and finiteness already checked.
     fn predict_checked(&self, row: &[f64], out: &mut [f64]) {
+        if self.n_features <= SMALL {
+            // The row in single precision, padded: `feature & (SMALL - 1)` (a no-op, as every
+            // feature index is below n_features) lets the compiler drop the bounds check.
+            let mut xf = [0f32; SMALL];
+            for (d, s) in xf.iter_mut().zip(row) {
+                *d = *s as f32;
+            }
+            self.walk_row(out, |n: &Node| {
+                if xf[n.feature as usize & (SMALL - 1)] <= n.threshold {
+                    n.left
+                } else {
+                    n.right
+                }
+            });
+        } else {
+            self.walk_row(out, |n: &Node| n.child(row));
+        }
+    }
+
+    /// Sums the leaf vectors of every tree for one row, `LANES` trees in lock-step, into `out`
+    /// and divides by the tree count.
+    #[inline(always)]
+    fn walk_row(&self, out: &mut [f64], child: impl Fn(&Node) -> u32) {
         let k = self.n_outputs;
         out.fill(0.0);
         for chunk in self.roots.chunks(LANES) {
@@ -120,7 +147,7 @@ impl Forest {
             }
             while cur != [0; LANES] {
                 for (c, l) in cur.iter_mut().zip(&mut leaf) {
-                    park(self.nodes[*c as usize].child(row), c, l);
+                    park(child(&self.nodes[*c as usize]), c, l);
                 }
             }
             for &l in &leaf[..chunk.len()] {
@@ -135,34 +162,77 @@ impl Forest {
     }
 
     /// A block of rows (row-major, finite by `Matrix`'s invariant), tree-major, `LANES` rows
-    /// walking each tree together.
+    /// walking each tree together. Rows of up to 64 features are first converted to `f32`
+    /// arrays padded to a power of two (one cache line for 16 features), so that a block of rows
+    /// stays in cache next to the tree being walked.
     fn predict_block(&self, xb: &[f64], ob: &mut [f64]) {
-        let (f, k) = (self.n_features, self.n_outputs);
+        match self.n_features {
+            0..=8 => self.predict_block_padded::<8>(xb, ob),
+            9..=16 => self.predict_block_padded::<16>(xb, ob),
+            17..=32 => self.predict_block_padded::<32>(xb, ob),
+            33..=64 => self.predict_block_padded::<64>(xb, ob),
+            f => {
+                let rows: Vec<&[f64]> = xb.chunks_exact(f).collect();
+                self.walk_block(&rows, ob, |row: &&[f64], n: &Node| n.child(row));
+            }
+        }
+    }
+
+    fn predict_block_padded<const P: usize>(&self, xb: &[f64], ob: &mut [f64]) {
+        let xs: Vec<[f32; P]> = xb
+            .chunks_exact(self.n_features)
+            .map(|r| {
+                let mut a = [0f32; P];
+                a.iter_mut().zip(r).for_each(|(d, s)| *d = *s as f32);
+                a
+            })
+            .collect();
+        // `feature & (P - 1)` is the feature itself (every index is below n_features ≤ P); it
+        // only lets the compiler drop the bounds check.
+        self.walk_block(&xs, ob, |row: &[f32; P], n: &Node| {
+            if row[n.feature as usize & (P - 1)] <= n.threshold {
+                n.left
+            } else {
+                n.right
+            }
+        });
+    }
+
+    /// Sums the leaf vectors of every tree for each row of `rows` into `ob` (`n_outputs` per
+    /// row), tree by tree, `LANES` rows in lock-step, and divides by the tree count.
+    #[inline(always)]
+    fn walk_block<R>(&self, rows: &[R], ob: &mut [f64], child: impl Fn(&R, &Node) -> u32) {
+        let k = self.n_outputs;
         ob.fill(0.0);
         for &root in &self.roots {
-            for (rows, outs) in xb.chunks(LANES * f).zip(ob.chunks_mut(LANES * k)) {
-                let lanes = rows.len() / f;
+            for (group, outs) in rows.chunks(LANES).zip(ob.chunks_mut(LANES * k)) {
                 let mut cur = [0u32; LANES];
                 let mut leaf = [LEAF; LANES];
-                for j in 0..lanes {
+                for j in 0..group.len() {
                     park(root, &mut cur[j], &mut leaf[j]);
                 }
-                if lanes == LANES {
+                if let Ok(full) = <&[R; LANES]>::try_from(group) {
                     while cur != [0; LANES] {
-                        for (j, (c, l)) in cur.iter_mut().zip(&mut leaf).enumerate() {
-                            let row = &rows[j * f..(j + 1) * f];
-                            park(self.nodes[*c as usize].child(row), c, l);
+                        for j in 0..LANES {
+                            park(
+                                child(&full[j], &self.nodes[cur[j] as usize]),
+                                &mut cur[j],
+                                &mut leaf[j],
+                            );
                         }
                     }
                 } else {
                     while cur != [0; LANES] {
-                        for (j, (c, l)) in cur.iter_mut().zip(&mut leaf).take(lanes).enumerate() {
-                            let row = &rows[j * f..(j + 1) * f];
-                            park(self.nodes[*c as usize].child(row), c, l);
+                        for (j, row) in group.iter().enumerate() {
+                            park(
+                                child(row, &self.nodes[cur[j] as usize]),
+                                &mut cur[j],
+                                &mut leaf[j],
+                            );
                         }
                     }
                 }
-                for (j, &l) in leaf[..lanes].iter().enumerate() {
+                for (j, &l) in leaf[..group.len()].iter().enumerate() {
                     let v = (l & !LEAF) as usize * k;
                     for (o, val) in outs[j * k..(j + 1) * k]
                         .iter_mut()
