@@ -1,1 +1,242 @@
-fn main() {}
+//! model-o's figures: codec throughput, 10⁶ fuzzed decoder inputs, the computed wire time of a
+//! control cycle per baud rate, and the measured round trip to the emulator over a pty.
+//!
+//! Run: `cargo bench -p model-o --bench protocol` (prints every figure; nothing is asserted
+//! except that no input panics the decoder).
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use model_o::control_table as ct;
+use model_o::emulator::{Emulator, PtyEmulator};
+use model_o::fast::{self, Expected};
+use model_o::packet::{self, Packet};
+use model_o::{
+    Bus, Decoder, Instruction, SerialConfig, SerialTransport, StatusError, SyncWriteEntry,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn cycle_packets() -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    let ids = [1u8, 2, 3, 4];
+    let mut write = Vec::new();
+    Instruction::SyncWrite {
+        address: ct::GOAL_POSITION.address,
+        length: 4,
+        entries: ids
+            .iter()
+            .map(|&id| SyncWriteEntry {
+                id,
+                data: vec![0x00, 0x08, 0, 0],
+            })
+            .collect(),
+    }
+    .encode(model_o::BROADCAST_ID, &mut write)
+    .unwrap();
+    let mut read = Vec::new();
+    Instruction::FastSyncRead {
+        address: ct::PRESENT_POSITION.address,
+        length: 4,
+        ids: ids.to_vec(),
+    }
+    .encode(model_o::BROADCAST_ID, &mut read)
+    .unwrap();
+    let expected: Vec<Expected> = ids.iter().map(|&id| Expected { id, length: 4 }).collect();
+    let mut reply = Vec::new();
+    let start = fast::begin(&expected, &mut reply);
+    for &id in &ids {
+        fast::push_block(start, id, StatusError::OK, &[0x10, 0x08, 0, 0], &mut reply);
+    }
+    (write, read, reply)
+}
+
+fn mb_s(bytes: usize, t: Duration) -> f64 {
+    bytes as f64 / t.as_secs_f64() / 1e6
+}
+
+fn main() {
+    // --- encode throughput: 4-byte read replies (15 bytes each) and the cycle's sync write.
+    let n = 2_000_000;
+    let mut out = Vec::with_capacity(64);
+    let t = Instant::now();
+    let mut total = 0usize;
+    for i in 0..n {
+        out.clear();
+        let v = (i as u32).to_le_bytes();
+        packet::encode_status((i % 4) as u8 + 1, StatusError::OK, &v, &mut out).unwrap();
+        total += out.len();
+        black_box(&out);
+    }
+    let dt = t.elapsed();
+    println!(
+        "encode: {n} status packets, {:.1} MB/s, {:.0} ns/packet",
+        mb_s(total, dt),
+        dt.as_nanos() as f64 / n as f64
+    );
+
+    // --- decode throughput: a stream of status packets and fast replies, pushed in 4 KiB chunks.
+    let (write, read, reply) = cycle_packets();
+    let mut stream = Vec::new();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    while stream.len() < 8 << 20 {
+        let v: u32 = rng.random_range(0..4096);
+        packet::encode_status(
+            rng.random_range(1..5),
+            StatusError::OK,
+            &v.to_le_bytes(),
+            &mut stream,
+        )
+        .unwrap();
+        stream.extend_from_slice(&reply);
+    }
+    let packets_in = {
+        let mut d = Decoder::new();
+        d.push(&stream);
+        let mut k = 0;
+        while let Some(r) = d.next_packet() {
+            r.unwrap();
+            k += 1;
+        }
+        k
+    };
+    let reps = 5;
+    let mut decoder = Decoder::new();
+    let mut packet = Packet::default();
+    let t = Instant::now();
+    let mut decoded = 0usize;
+    for _ in 0..reps {
+        for chunk in stream.chunks(4096) {
+            decoder.push(chunk);
+            while let Some(r) = decoder.next_into(&mut packet) {
+                if r.is_ok() {
+                    decoded += 1;
+                }
+            }
+        }
+    }
+    let dt = t.elapsed();
+    assert_eq!(decoded, packets_in * reps);
+    println!(
+        "decode: {} packets in {:.1} MB, {:.1} MB/s (target ≥ 200 MB/s)",
+        decoded,
+        (stream.len() * reps) as f64 / 1e6,
+        mb_s(stream.len() * reps, dt)
+    );
+    // Garbage-only stream (resynchronisation speed).
+    let garbage: Vec<u8> = (0..8 << 20).map(|_| rng.random_range(0..0xFF)).collect();
+    let t = Instant::now();
+    for chunk in garbage.chunks(4096) {
+        decoder.push(chunk);
+        while decoder.next_into(&mut packet).is_some() {}
+    }
+    println!(
+        "decode garbage: {:.1} MB/s",
+        mb_s(garbage.len(), t.elapsed())
+    );
+
+    // --- 10⁶ fuzzed inputs: random chunks biased towards header bytes, some valid packets mutated.
+    let inputs = 1_000_000;
+    let t = Instant::now();
+    let mut produced = 0u64;
+    let mut errors = 0u64;
+    let mut d = Decoder::with_max_length(256);
+    let alphabet = [0xFFu8, 0xFD, 0x00, 0x55, 0x01, 0x03];
+    for i in 0..inputs {
+        let len = rng.random_range(0..48);
+        let mut input: Vec<u8> = (0..len)
+            .map(|_| {
+                if rng.random_bool(0.5) {
+                    alphabet[rng.random_range(0..alphabet.len())]
+                } else {
+                    rng.random()
+                }
+            })
+            .collect();
+        if i % 4 == 0 {
+            // A valid packet with one byte flipped.
+            let mut p = reply.clone();
+            let k = rng.random_range(0..p.len());
+            p[k] ^= 1 << rng.random_range(0..8);
+            input.extend_from_slice(&p);
+        }
+        if i % 1000 == 0 {
+            d = Decoder::with_max_length(256);
+        }
+        d.push(&input);
+        while let Some(r) = d.next_packet() {
+            match r {
+                Ok(_) => produced += 1,
+                Err(_) => errors += 1,
+            }
+        }
+    }
+    println!(
+        "fuzz: {inputs} random inputs, no panic, {produced} packets and {errors} typed errors, {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+
+    // --- computed wire time of one cycle: sync write of 4 goals + fast sync read of 4 positions.
+    let bytes = write.len() + read.len() + reply.len();
+    println!(
+        "cycle: sync write {} B + fast sync read {} B + reply {} B = {} B (10 bits/B), return delay 0",
+        write.len(),
+        read.len(),
+        reply.len(),
+        bytes
+    );
+    println!("  baud       wire time   + 2×1 ms USB latency   + 2×16 ms USB latency");
+    for baud in [
+        57_600u32, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000,
+    ] {
+        let wire = model_o::byte_time(bytes, baud);
+        println!(
+            "  {baud:>9}  {:>8.1} µs   {:>8.2} ms             {:>8.2} ms",
+            wire.as_secs_f64() * 1e6,
+            (wire + Duration::from_millis(2)).as_secs_f64() * 1e3,
+            (wire + Duration::from_millis(32)).as_secs_f64() * 1e3
+        );
+    }
+
+    // --- measured round trip over a pseudo-terminal.
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2, 3, 4])).unwrap();
+    let config = SerialConfig::new(4_000_000)
+        .latency(Duration::from_millis(1))
+        .return_delay(Duration::ZERO);
+    let mut bus = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
+    for id in 1..=4 {
+        bus.write_item(id, &ct::RETURN_DELAY_TIME, 0).unwrap();
+    }
+    let mut measure = |name: &str, f: &mut dyn FnMut(&mut Bus<SerialTransport>)| {
+        for _ in 0..50 {
+            f(&mut bus);
+        }
+        let mut times: Vec<f64> = (0..2000)
+            .map(|_| {
+                let t = Instant::now();
+                f(&mut bus);
+                t.elapsed().as_secs_f64() * 1e6
+            })
+            .collect();
+        times.sort_by(f64::total_cmp);
+        println!(
+            "pty round trip, {name}: median {:.0} µs, p90 {:.0} µs, p99 {:.0} µs (target median ≤ 1000 µs)",
+            times[times.len() / 2],
+            times[times.len() * 9 / 10],
+            times[times.len() * 99 / 100]
+        );
+    };
+    measure("ping", &mut |b| {
+        b.ping(1).unwrap();
+    });
+    let goals = [[0u8, 8, 0, 0]; 4];
+    measure("cycle (sync write + fast sync read, 4 servos)", &mut |b| {
+        let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (i as u8 + 1, &goals[i][..])).collect();
+        b.sync_write(ct::GOAL_POSITION.address, 4, &entries)
+            .unwrap();
+        let r = b
+            .fast_sync_read(ct::PRESENT_POSITION.address, 4, &[1, 2, 3, 4])
+            .unwrap();
+        assert!(r.iter().all(Result::is_ok));
+    });
+    drop(pty);
+}

@@ -267,7 +267,11 @@ impl<T: Transport> Bus<T> {
     /// # Errors
     /// The errors of a transaction ([`Error::Timeout`], [`Error::Crc`], [`Error::Status`], …).
     pub fn read(&mut self, id: u8, address: u16, length: u16) -> Result<Vec<u8>> {
-        let data = self.unicast(id, &Instruction::Read { address, length }, usize::from(length))?;
+        let data = self.unicast(
+            id,
+            &Instruction::Read { address, length },
+            usize::from(length),
+        )?;
         if address <= control_table::TORQUE_ENABLE.address
             && address + length > control_table::TORQUE_ENABLE.address
         {
@@ -305,7 +309,9 @@ impl<T: Transport> Bus<T> {
         let end = usize::from(address) + len;
         control_table::ITEMS
             .iter()
-            .find(|i| i.area == Area::Eeprom && usize::from(i.address) < end && i.range().end > address)
+            .find(|i| {
+                i.area == Area::Eeprom && usize::from(i.address) < end && i.range().end > address
+            })
             .map(|i| i.name)
     }
 
@@ -499,7 +505,12 @@ impl<T: Transport> Bus<T> {
     ///
     /// # Errors
     /// The outer error: the request could not be encoded or sent.
-    pub fn sync_read(&mut self, address: u16, length: u16, ids: &[u8]) -> Result<Vec<Result<Vec<u8>>>> {
+    pub fn sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Result<Vec<u8>>>> {
         self.send(
             BROADCAST_ID,
             &Instruction::SyncRead {
@@ -533,7 +544,12 @@ impl<T: Transport> Bus<T> {
     ///
     /// # Errors
     /// As [`sync_read`](Self::sync_read).
-    pub fn fast_sync_read(&mut self, address: u16, length: u16, ids: &[u8]) -> Result<Vec<Result<Vec<u8>>>> {
+    pub fn fast_sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Result<Vec<u8>>>> {
         self.send(
             BROADCAST_ID,
             &Instruction::FastSyncRead {

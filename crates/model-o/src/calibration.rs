@@ -104,11 +104,16 @@ impl Calibration {
             if servos.iter().any(|s: &ServoCalibration| s.id == id) {
                 return Err(bad(line, "duplicate id"));
             }
-            servos.push(ServoCalibration { id, zero, direction });
+            servos.push(ServoCalibration {
+                id,
+                zero,
+                direction,
+            });
         }
-        let servos: [ServoCalibration; 4] = servos
-            .try_into()
-            .map_err(|v: Vec<ServoCalibration>| bad(&format!("{} servos", v.len()), "expected four servos"))?;
+        let servos: [ServoCalibration; 4] =
+            servos.try_into().map_err(|v: Vec<ServoCalibration>| {
+                bad(&format!("{} servos", v.len()), "expected four servos")
+            })?;
         Ok(Self { servos })
     }
 
@@ -144,28 +149,49 @@ mod tests {
 
     #[test]
     fn round_trip_and_errors() {
-        let c = Calibration::parse("1 1024 1\n2 1010 1 # comment\n\n3 1033 -1\n4 2048 1\n").unwrap();
+        let c =
+            Calibration::parse("1 1024 1\n2 1010 1 # comment\n\n3 1033 -1\n4 2048 1\n").unwrap();
         assert_eq!(Calibration::parse(&c.to_text()).unwrap(), c);
         assert!((c.servos[2].to_rad(c.servos[2].to_ticks(0.5)) - 0.5).abs() < 1e-3);
         assert_eq!(
             Calibration::parse("1 1024 1\n"),
-            Err(Error::InvalidConfig { name: "calibration", value: "1 servos".into(), reason: "expected four servos" })
+            Err(Error::InvalidConfig {
+                name: "calibration",
+                value: "1 servos".into(),
+                reason: "expected four servos"
+            })
         );
         assert_eq!(
             Calibration::parse("1 1024 2"),
-            Err(Error::InvalidConfig { name: "calibration", value: "1 1024 2".into(), reason: "direction must be 1 or -1" })
+            Err(Error::InvalidConfig {
+                name: "calibration",
+                value: "1 1024 2".into(),
+                reason: "direction must be 1 or -1"
+            })
         );
         assert_eq!(
             Calibration::parse("1 5000 1"),
-            Err(Error::InvalidConfig { name: "calibration", value: "1 5000 1".into(), reason: "zero outside 0..=4095" })
+            Err(Error::InvalidConfig {
+                name: "calibration",
+                value: "1 5000 1".into(),
+                reason: "zero outside 0..=4095"
+            })
         );
         assert_eq!(
             Calibration::parse("1 1 1\n1 2 1"),
-            Err(Error::InvalidConfig { name: "calibration", value: "1 2 1".into(), reason: "duplicate id" })
+            Err(Error::InvalidConfig {
+                name: "calibration",
+                value: "1 2 1".into(),
+                reason: "duplicate id"
+            })
         );
         assert_eq!(
             Calibration::parse("x"),
-            Err(Error::InvalidConfig { name: "calibration", value: "x".into(), reason: "expected `id zero direction`" })
+            Err(Error::InvalidConfig {
+                name: "calibration",
+                value: "x".into(),
+                reason: "expected `id zero direction`"
+            })
         );
     }
 }

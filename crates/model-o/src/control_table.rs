@@ -353,40 +353,71 @@ mod tests {
     #[test]
     fn items_do_not_overlap_and_fit() {
         for pair in ITEMS.windows(2) {
-            assert!(pair[0].range().end <= pair[1].address, "{} overlaps {}", pair[0].name, pair[1].name);
+            assert!(
+                pair[0].range().end <= pair[1].address,
+                "{} overlaps {}",
+                pair[0].name,
+                pair[1].name
+            );
         }
         let last = ITEMS.last().unwrap();
         assert_eq!(usize::from(last.range().end), TABLE_SIZE);
         for item in ITEMS {
             assert!(matches!(item.size, 1 | 2 | 4));
-            assert!(item.min <= item.initial && item.initial <= item.max, "{}", item.name);
-            assert_eq!(item.area == Area::Eeprom, item.address < 64, "{}", item.name);
+            assert!(
+                item.min <= item.initial && item.initial <= item.max,
+                "{}",
+                item.name
+            );
+            assert_eq!(
+                item.area == Area::Eeprom,
+                item.address < 64,
+                "{}",
+                item.name
+            );
         }
     }
 
     #[test]
     fn encode_decode_and_checks() {
-        assert_eq!(GOAL_POSITION.encode(2048).unwrap(), [0x00, 0x08, 0x00, 0x00]);
+        assert_eq!(
+            GOAL_POSITION.encode(2048).unwrap(),
+            [0x00, 0x08, 0x00, 0x00]
+        );
         assert_eq!(GOAL_POSITION.decode(&[0xFF, 0xFF, 0xFF, 0xFF]).unwrap(), -1);
         assert_eq!(MODEL_NUMBER.decode(&[0xFC, 0x03]).unwrap(), 1020);
         assert_eq!(
             MODEL_NUMBER.check(1),
-            Err(Error::ReadOnly { item: "Model Number" })
+            Err(Error::ReadOnly {
+                item: "Model Number"
+            })
         );
         assert_eq!(
             RETURN_DELAY_TIME.encode(255),
-            Err(Error::OutOfRange { item: "Return Delay Time", value: 255, min: 0, max: 254 })
+            Err(Error::OutOfRange {
+                item: "Return Delay Time",
+                value: 255,
+                min: 0,
+                max: 254
+            })
         );
         assert_eq!(
             ID.decode(&[1, 2]),
-            Err(Error::SizeMismatch { what: "ID", expected: 1, found: 2 })
+            Err(Error::SizeMismatch {
+                what: "ID",
+                expected: 1,
+                found: 2
+            })
         );
         assert_eq!(item_named("goal_position"), Some(&GOAL_POSITION));
         assert_eq!(item_at(132), Some(&PRESENT_POSITION));
         assert_eq!(raw_of_baud(4_000_000), Some(6));
         assert_eq!(baud_of(8), None);
         assert_eq!(describe_hardware_error(0x24), "overheating, overload");
-        assert_eq!(OperatingMode::from_raw(OperatingMode::Position.raw()), Some(OperatingMode::Position));
+        assert_eq!(
+            OperatingMode::from_raw(OperatingMode::Position.raw()),
+            Some(OperatingMode::Position)
+        );
     }
 
     #[test]

@@ -79,10 +79,17 @@ mod tests {
     #[test]
     fn table_matches_the_published_table() {
         // First and last entries of the table in the e-manual and the ROBOTIS SDK.
-        assert_eq!(&TABLE[..8], &[0x0000, 0x8005, 0x800F, 0x000A, 0x801B, 0x001E, 0x0014, 0x8011]);
+        assert_eq!(
+            &TABLE[..8],
+            &[
+                0x0000, 0x8005, 0x800F, 0x000A, 0x801B, 0x001E, 0x0014, 0x8011
+            ]
+        );
         assert_eq!(
             &TABLE[248..],
-            &[0x8213, 0x0216, 0x021C, 0x8219, 0x0208, 0x820D, 0x8207, 0x0202]
+            &[
+                0x8213, 0x0216, 0x021C, 0x8219, 0x0208, 0x820D, 0x8207, 0x0202
+            ]
         );
     }
 

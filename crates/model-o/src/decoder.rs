@@ -264,19 +264,33 @@ mod tests {
         assert!(d.next_packet().is_none());
         let mut d = Decoder::new();
         d.push(&[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x02, 0x00, 0x01]);
-        assert_eq!(d.next_packet(), Some(Err(Error::TooShort { length: 2, min: 3 })));
+        assert_eq!(
+            d.next_packet(),
+            Some(Err(Error::TooShort { length: 2, min: 3 }))
+        );
         let mut d = Decoder::new();
         d.push(&[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x03, 0x00, 0x55]);
-        assert_eq!(d.next_packet(), Some(Err(Error::TooShort { length: 3, min: 4 })));
+        assert_eq!(
+            d.next_packet(),
+            Some(Err(Error::TooShort { length: 3, min: 4 }))
+        );
         let mut d = Decoder::with_max_length(10);
         d.push(&[0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x0B, 0x00, 0x55]);
-        assert_eq!(d.next_packet(), Some(Err(Error::TooLong { length: 11, max: 10 })));
+        assert_eq!(
+            d.next_packet(),
+            Some(Err(Error::TooLong {
+                length: 11,
+                max: 10
+            }))
+        );
     }
 
     #[test]
     fn bad_stuffing_is_typed() {
         // A valid CRC over a status packet whose data holds an unstuffed FF FF FD.
-        let mut raw = vec![0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x07, 0x00, 0x55, 0x00, 0xFF, 0xFF, 0xFD];
+        let mut raw = vec![
+            0xFF, 0xFF, 0xFD, 0x00, 0x01, 0x07, 0x00, 0x55, 0x00, 0xFF, 0xFF, 0xFD,
+        ];
         let crc = crate::crc::crc16(&raw);
         raw.extend_from_slice(&crc.to_le_bytes());
         let mut d = Decoder::new();
@@ -306,7 +320,11 @@ mod tests {
                 if instruction == STATUS && params.is_empty() {
                     params.push(0);
                 }
-                Packet { id, instruction, params }
+                Packet {
+                    id,
+                    instruction,
+                    params,
+                }
             })
     }
 

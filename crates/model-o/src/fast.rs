@@ -124,7 +124,13 @@ mod tests {
         let mut out = Vec::new();
         let start = begin(&two(), &mut out);
         push_block(start, 1, StatusError::OK, &[1, 2, 3, 4], &mut out);
-        push_block(start, 3, StatusError::from_byte(0x80), &[5, 6, 7, 8], &mut out);
+        push_block(
+            start,
+            3,
+            StatusError::from_byte(0x80),
+            &[5, 6, 7, 8],
+            &mut out,
+        );
         out
     }
 
@@ -146,21 +152,40 @@ mod tests {
         let r = reply();
         let got = parse(&r, &two()).unwrap();
         assert_eq!(got[0], Ok((StatusError::OK, &[1u8, 2, 3, 4][..])));
-        assert_eq!(got[1], Ok((StatusError::from_byte(0x80), &[5u8, 6, 7, 8][..])));
+        assert_eq!(
+            got[1],
+            Ok((StatusError::from_byte(0x80), &[5u8, 6, 7, 8][..]))
+        );
         let cut = &r[..r.len() - 3];
         let got = parse(cut, &two()).unwrap();
         assert_eq!(got[0], Ok((StatusError::OK, &[1u8, 2, 3, 4][..])));
-        assert_eq!(got[1], Err(Error::Timeout { id: 3, timeout_us: 0, received: 5 }));
+        assert_eq!(
+            got[1],
+            Err(Error::Timeout {
+                id: 3,
+                timeout_us: 0,
+                received: 5
+            })
+        );
         let mut bad = r.clone();
         bad[10] ^= 0x40;
         let got = parse(&bad, &two()).unwrap();
         assert!(matches!(got[0], Err(Error::Crc { .. })));
         assert!(matches!(got[1], Err(Error::Crc { .. })));
         let swapped = [Expected { id: 2, length: 4 }, Expected { id: 3, length: 4 }];
-        assert_eq!(parse(&r, &swapped).unwrap()[0], Err(Error::UnexpectedId { expected: 2, found: 1 }));
+        assert_eq!(
+            parse(&r, &swapped).unwrap()[0],
+            Err(Error::UnexpectedId {
+                expected: 2,
+                found: 1
+            })
+        );
         assert_eq!(
             parse(&r[..5], &two()),
-            Err(Error::Malformed { instruction: "Status", reason: "not a fast reply".into() })
+            Err(Error::Malformed {
+                instruction: "Status",
+                reason: "not a fast reply".into()
+            })
         );
     }
 }

@@ -126,7 +126,11 @@ impl ModelOParams {
 
     fn validate(&self) -> Result<()> {
         for (i, l) in self.limits.iter().enumerate() {
-            let ok = l.min.is_finite() && l.max.is_finite() && l.max_step.is_finite() && l.min < l.max && l.max_step > 0.0;
+            let ok = l.min.is_finite()
+                && l.max.is_finite()
+                && l.max_step.is_finite()
+                && l.min < l.max
+                && l.max_step > 0.0;
             if !ok {
                 return Err(Error::InvalidConfig {
                     name: "actuator limits",
@@ -233,8 +237,11 @@ impl<T: Transport> ModelOHand<T> {
         }
         self.bus.write_item(id, &ct::TORQUE_ENABLE, 0)?;
         self.bus.write_item(id, &ct::RETURN_DELAY_TIME, 0)?;
-        self.bus
-            .write_item(id, &ct::OPERATING_MODE, i64::from(OperatingMode::Position.raw()))?;
+        self.bus.write_item(
+            id,
+            &ct::OPERATING_MODE,
+            i64::from(OperatingMode::Position.raw()),
+        )?;
         let (lo, hi) = self.tick_limits(i);
         self.bus.write_item(id, &ct::MAX_POSITION_LIMIT, hi)?;
         self.bus.write_item(id, &ct::MIN_POSITION_LIMIT, lo)?;
@@ -307,7 +314,8 @@ impl<T: Transport> ModelOHand<T> {
     fn read_once(&mut self) -> Result<[i64; 4]> {
         let ids = self.params.calibration.ids();
         let results = if self.params.fast_read {
-            self.bus.fast_sync_read(ct::PRESENT_POSITION.address, 4, &ids)?
+            self.bus
+                .fast_sync_read(ct::PRESENT_POSITION.address, 4, &ids)?
         } else {
             self.bus.sync_read(ct::PRESENT_POSITION.address, 4, &ids)?
         };
@@ -333,7 +341,9 @@ impl<T: Transport> ModelOHand<T> {
                     return Ok(t);
                 }
                 Ok(_) => {}
-                Err(e) if !e.is_communication() && !matches!(e, Error::Status { .. }) => return Err(e),
+                Err(e) if !e.is_communication() && !matches!(e, Error::Status { .. }) => {
+                    return Err(e);
+                }
                 Err(e) if attempt >= self.params.retries => return Err(e),
                 Err(_) => {}
             }
@@ -384,7 +394,10 @@ impl<T: Transport> ModelOHand<T> {
                 });
             }
             let target = self.present[i] + s;
-            if !target.is_finite() || target < l.min - LIMIT_TOLERANCE || target > l.max + LIMIT_TOLERANCE {
+            if !target.is_finite()
+                || target < l.min - LIMIT_TOLERANCE
+                || target > l.max + LIMIT_TOLERANCE
+            {
                 return Err(Error::ActuatorLimit {
                     actuator: i,
                     what: "position",

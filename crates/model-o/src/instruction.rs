@@ -283,7 +283,16 @@ impl Instruction {
                 });
                 out.extend_from_slice(&BACKUP_SIGNATURE);
             }
-            Self::SyncRead { address, length, ids } | Self::FastSyncRead { address, length, ids } => {
+            Self::SyncRead {
+                address,
+                length,
+                ids,
+            }
+            | Self::FastSyncRead {
+                address,
+                length,
+                ids,
+            } => {
                 check_ids(name, ids.iter().copied())?;
                 out.extend_from_slice(&le16(*address));
                 out.extend_from_slice(&le16(*length));
@@ -362,14 +371,20 @@ impl Instruction {
             if p.len() == n {
                 Ok(())
             } else {
-                Err(malformed(name, format!("{} parameter bytes, expected {n}", p.len())))
+                Err(malformed(
+                    name,
+                    format!("{} parameter bytes, expected {n}", p.len()),
+                ))
             }
         };
         let at_least = |n: usize| {
             if p.len() >= n {
                 Ok(())
             } else {
-                Err(malformed(name, format!("{} parameter bytes, expected at least {n}", p.len())))
+                Err(malformed(
+                    name,
+                    format!("{} parameter bytes, expected at least {n}", p.len()),
+                ))
             }
         };
         Ok(match packet.instruction {
@@ -424,9 +439,17 @@ impl Instruction {
                 let (address, length, ids) = (u16_at(0), u16_at(2), p[4..].to_vec());
                 check_ids(name, ids.iter().copied())?;
                 if packet.instruction == code::SYNC_READ {
-                    Self::SyncRead { address, length, ids }
+                    Self::SyncRead {
+                        address,
+                        length,
+                        ids,
+                    }
                 } else {
-                    Self::FastSyncRead { address, length, ids }
+                    Self::FastSyncRead {
+                        address,
+                        length,
+                        ids,
+                    }
                 }
             }
             code::SYNC_WRITE => {
@@ -565,9 +588,27 @@ mod tests {
         let all = [
             (Instruction::Ping, 1),
             (Instruction::Ping, BROADCAST_ID),
-            (Instruction::Read { address: 132, length: 4 }, 2),
-            (Instruction::Write { address: 116, data: vec![0xFF, 0xFF, 0xFD, 0x00] }, 3),
-            (Instruction::RegWrite { address: 65, data: vec![1] }, 3),
+            (
+                Instruction::Read {
+                    address: 132,
+                    length: 4,
+                },
+                2,
+            ),
+            (
+                Instruction::Write {
+                    address: 116,
+                    data: vec![0xFF, 0xFF, 0xFD, 0x00],
+                },
+                3,
+            ),
+            (
+                Instruction::RegWrite {
+                    address: 65,
+                    data: vec![1],
+                },
+                3,
+            ),
             (Instruction::Action, BROADCAST_ID),
             (Instruction::FactoryReset(ResetScope::All), 1),
             (Instruction::FactoryReset(ResetScope::ExceptId), 1),
@@ -576,34 +617,74 @@ mod tests {
             (Instruction::ClearMultiTurn, 1),
             (Instruction::ControlTableBackup(BackupOp::Store), 1),
             (Instruction::ControlTableBackup(BackupOp::Restore), 1),
-            (Instruction::SyncRead { address: 132, length: 4, ids: vec![1, 2, 3] }, BROADCAST_ID),
-            (Instruction::FastSyncRead { address: 132, length: 4, ids: vec![4, 1] }, BROADCAST_ID),
+            (
+                Instruction::SyncRead {
+                    address: 132,
+                    length: 4,
+                    ids: vec![1, 2, 3],
+                },
+                BROADCAST_ID,
+            ),
+            (
+                Instruction::FastSyncRead {
+                    address: 132,
+                    length: 4,
+                    ids: vec![4, 1],
+                },
+                BROADCAST_ID,
+            ),
             (
                 Instruction::SyncWrite {
                     address: 116,
                     length: 2,
                     entries: vec![
-                        SyncWriteEntry { id: 1, data: vec![1, 2] },
-                        SyncWriteEntry { id: 2, data: vec![0xFF, 0xFF] },
+                        SyncWriteEntry {
+                            id: 1,
+                            data: vec![1, 2],
+                        },
+                        SyncWriteEntry {
+                            id: 2,
+                            data: vec![0xFF, 0xFF],
+                        },
                     ],
                 },
                 BROADCAST_ID,
             ),
             (
                 Instruction::BulkRead(vec![
-                    BulkReadEntry { id: 1, address: 132, length: 4 },
-                    BulkReadEntry { id: 2, address: 70, length: 1 },
+                    BulkReadEntry {
+                        id: 1,
+                        address: 132,
+                        length: 4,
+                    },
+                    BulkReadEntry {
+                        id: 2,
+                        address: 70,
+                        length: 1,
+                    },
                 ]),
                 BROADCAST_ID,
             ),
             (
-                Instruction::FastBulkRead(vec![BulkReadEntry { id: 7, address: 0, length: 147 }]),
+                Instruction::FastBulkRead(vec![BulkReadEntry {
+                    id: 7,
+                    address: 0,
+                    length: 147,
+                }]),
                 BROADCAST_ID,
             ),
             (
                 Instruction::BulkWrite(vec![
-                    BulkWriteEntry { id: 1, address: 116, data: vec![0, 8, 0, 0] },
-                    BulkWriteEntry { id: 2, address: 65, data: vec![1] },
+                    BulkWriteEntry {
+                        id: 1,
+                        address: 116,
+                        data: vec![0, 8, 0, 0],
+                    },
+                    BulkWriteEntry {
+                        id: 2,
+                        address: 65,
+                        data: vec![1],
+                    },
                 ]),
                 BROADCAST_ID,
             ),
@@ -617,29 +698,61 @@ mod tests {
     fn validation_errors_are_typed() {
         let mut out = Vec::new();
         assert_eq!(
-            Instruction::SyncRead { address: 0, length: 1, ids: vec![1] }.encode(1, &mut out),
+            Instruction::SyncRead {
+                address: 0,
+                length: 1,
+                ids: vec![1]
+            }
+            .encode(1, &mut out),
             Err(Error::InvalidId {
                 id: 1,
                 reason: "sync and bulk instructions go to the broadcast ID 254"
             })
         );
         assert_eq!(
-            Instruction::SyncRead { address: 0, length: 1, ids: vec![] }.encode(BROADCAST_ID, &mut out),
-            Err(Error::Malformed { instruction: "Sync Read", reason: "no servos".into() })
+            Instruction::SyncRead {
+                address: 0,
+                length: 1,
+                ids: vec![]
+            }
+            .encode(BROADCAST_ID, &mut out),
+            Err(Error::Malformed {
+                instruction: "Sync Read",
+                reason: "no servos".into()
+            })
         );
         assert_eq!(
-            Instruction::SyncRead { address: 0, length: 1, ids: vec![3, 3] }.encode(BROADCAST_ID, &mut out),
-            Err(Error::Malformed { instruction: "Sync Read", reason: "id 3 appears twice".into() })
+            Instruction::SyncRead {
+                address: 0,
+                length: 1,
+                ids: vec![3, 3]
+            }
+            .encode(BROADCAST_ID, &mut out),
+            Err(Error::Malformed {
+                instruction: "Sync Read",
+                reason: "id 3 appears twice".into()
+            })
         );
         assert_eq!(
-            Instruction::FastSyncRead { address: 0, length: 1, ids: vec![253] }.encode(BROADCAST_ID, &mut out),
-            Err(Error::InvalidId { id: 253, reason: "a servo ID is 0..=252" })
+            Instruction::FastSyncRead {
+                address: 0,
+                length: 1,
+                ids: vec![253]
+            }
+            .encode(BROADCAST_ID, &mut out),
+            Err(Error::InvalidId {
+                id: 253,
+                reason: "a servo ID is 0..=252"
+            })
         );
         assert_eq!(
             Instruction::SyncWrite {
                 address: 116,
                 length: 4,
-                entries: vec![SyncWriteEntry { id: 1, data: vec![1] }]
+                entries: vec![SyncWriteEntry {
+                    id: 1,
+                    data: vec![1]
+                }]
             }
             .encode(BROADCAST_ID, &mut out),
             Err(Error::Malformed {
@@ -648,12 +761,26 @@ mod tests {
             })
         );
         assert!(out.is_empty());
-        let bad = Packet { id: 1, instruction: 0x77, params: vec![] };
-        assert_eq!(Instruction::parse(&bad), Err(Error::UnknownInstruction { byte: 0x77 }));
-        let bad = Packet { id: 1, instruction: code::READ, params: vec![1, 2] };
+        let bad = Packet {
+            id: 1,
+            instruction: 0x77,
+            params: vec![],
+        };
         assert_eq!(
             Instruction::parse(&bad),
-            Err(Error::Malformed { instruction: "Read", reason: "2 parameter bytes, expected 4".into() })
+            Err(Error::UnknownInstruction { byte: 0x77 })
+        );
+        let bad = Packet {
+            id: 1,
+            instruction: code::READ,
+            params: vec![1, 2],
+        };
+        assert_eq!(
+            Instruction::parse(&bad),
+            Err(Error::Malformed {
+                instruction: "Read",
+                reason: "2 parameter bytes, expected 4".into()
+            })
         );
     }
 

@@ -1,9 +1,9 @@
 #![doc = include_str!("../README.md")]
 
-pub mod control_table;
-pub mod crc;
 mod bus;
 mod calibration;
+pub mod control_table;
+pub mod crc;
 mod decoder;
 pub mod emulator;
 mod error;
@@ -21,10 +21,12 @@ pub use bus::{Bus, BusStats, PingInfo};
 pub use calibration::{Calibration, ServoCalibration};
 pub use decoder::Decoder;
 pub use error::{Error, Result};
-pub use instruction::{BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry};
+#[cfg(feature = "hand")]
+pub use hand::{HandStats, ModelOHand, ModelOParams};
+pub use instruction::{
+    BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry,
+};
 pub use packet::{BROADCAST_ID, MAX_ID, Packet};
 pub use serial::{SerialConfig, SerialTransport, set_usb_low_latency};
 pub use status::{ErrorNumber, StatusError};
 pub use transport::{Transport, byte_time};
-#[cfg(feature = "hand")]
-pub use hand::{HandStats, ModelOHand, ModelOParams};

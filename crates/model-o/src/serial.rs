@@ -139,7 +139,6 @@ impl SerialTransport {
     }
 
     /// The configuration in force (latency lowered to 1 ms when the latency timer was set).
-    #[must_use]
     pub fn config(&self) -> SerialConfig {
         self.config
     }
@@ -158,7 +157,14 @@ impl SerialTransport {
         self.port.set_timeout(deadline - now)?;
         match self.port.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => Ok(0),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                ) =>
+            {
+                Ok(0)
+            }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
             Err(e) => Err(Error::io(&e)),
         }

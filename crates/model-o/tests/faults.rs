@@ -53,7 +53,10 @@ fn ten_thousand_faulted_cycles() {
     for kind in FaultKind::ALL {
         assert!(counts.of(kind) > 0, "{kind:?} never injected");
     }
-    eprintln!("{ok_cycles} clean cycles, {} reported, {stats:?}, {counts:?}", reported.len());
+    eprintln!(
+        "{ok_cycles} clean cycles, {} reported, {stats:?}, {counts:?}",
+        reported.len()
+    );
     let rate = counts.total() as f64 / counts.transactions as f64;
     assert!((0.04..0.06).contains(&rate), "fault rate {rate}");
     // Every reported failure is a typed communication or alert error; none is a limit refusal.
@@ -66,19 +69,30 @@ fn ten_thousand_faulted_cycles() {
     assert!(stats.recoveries > 0 && stats.retries > 0, "{stats:?}");
     assert_eq!(stats.reported as usize, reported.len());
     // Most cycles went through, thanks to retries and recoveries.
-    assert!(ok_cycles > CYCLES * 95 / 100, "{ok_cycles} cycles, {} reported", reported.len());
+    assert!(
+        ok_cycles > CYCLES * 95 / 100,
+        "{ok_cycles} cycles, {} reported",
+        reported.len()
+    );
     // No goal outside the limits ever reached a servo.
     let emu = hand.bus().transport().emulator();
     let cal = model_o::Calibration::default();
     for i in 0..3 {
         let (lo, hi) = emu.servo(cal.servos[i].id).unwrap().goal_range().unwrap();
         let (tmin, tmax) = (cal.servos[i].to_ticks(min), cal.servos[i].to_ticks(max));
-        assert!(lo >= tmin && hi <= tmax, "servo {i}: goals {lo}..{hi} outside {tmin}..{tmax}");
+        assert!(
+            lo >= tmin && hi <= tmax,
+            "servo {i}: goals {lo}..{hi} outside {tmin}..{tmax}"
+        );
     }
     let abd = cal.servos[3].to_ticks(0.3);
     assert_eq!(emu.servo(4).unwrap().goal_range(), Some((abd, abd)));
     // The hand is still operational at the end, with torque on.
-    let on = emu.servos().iter().filter(|s| s.get(&ct::TORQUE_ENABLE) == 1).count();
+    let on = emu
+        .servos()
+        .iter()
+        .filter(|s| s.get(&ct::TORQUE_ENABLE) == 1)
+        .count();
     assert!(on >= 3, "{on} servos with torque on");
 }
 
@@ -94,20 +108,40 @@ fn limits_are_enforced_before_sending() {
     let sent = hand.bus().stats().sent;
     assert_eq!(
         hand.execute(&[0.2, 0.0, 0.0]),
-        Err(Error::ActuatorLimit { actuator: 0, what: "step", value: 0.2, min: -0.1, max: 0.1 })
+        Err(Error::ActuatorLimit {
+            actuator: 0,
+            what: "step",
+            value: 0.2,
+            min: -0.1,
+            max: 0.1
+        })
     );
     assert!(matches!(
         hand.execute(&[0.0, f64::NAN, 0.0]),
-        Err(Error::ActuatorLimit { actuator: 1, what: "step", .. })
+        Err(Error::ActuatorLimit {
+            actuator: 1,
+            what: "step",
+            ..
+        })
     ));
     // Present is clamped to the limits at start-up: 2048 ticks = 0 rad, so −0.05 is outside.
     assert_eq!(
         hand.execute(&[0.0, 0.0, -0.05]),
-        Err(Error::ActuatorLimit { actuator: 2, what: "position", value: -0.05, min: 0.0, max: 1.0 })
+        Err(Error::ActuatorLimit {
+            actuator: 2,
+            what: "position",
+            value: -0.05,
+            min: 0.0,
+            max: 1.0
+        })
     );
     assert_eq!(
         hand.execute(&[0.0, 0.0]),
-        Err(Error::SizeMismatch { what: "step", expected: 3, found: 2 })
+        Err(Error::SizeMismatch {
+            what: "step",
+            expected: 3,
+            found: 2
+        })
     );
     assert_eq!(hand.bus().stats().sent, sent, "nothing was sent");
     hand.execute(&[0.1, 0.05, 0.0]).unwrap();
@@ -120,8 +154,18 @@ fn limits_are_enforced_before_sending() {
 fn missing_servo_and_bad_limits_are_refused() {
     let emu = Emulator::new(&[1, 2, 3, 4]);
     let transport = MemoryTransport::new(Emulator::new(&[1, 3, 4]));
-    let err = ModelOParams::new().connect(Bus::new(transport)).unwrap_err();
+    let err = ModelOParams::new()
+        .connect(Bus::new(transport))
+        .unwrap_err();
     assert!(matches!(err, Error::Timeout { id: 2, .. }), "{err:?}");
-    let bad = ModelOParams::new().finger_limits(1.0, 0.0, 0.1).connect(Bus::new(MemoryTransport::new(emu)));
-    assert!(matches!(bad, Err(Error::InvalidConfig { name: "actuator limits", .. })));
+    let bad = ModelOParams::new()
+        .finger_limits(1.0, 0.0, 0.1)
+        .connect(Bus::new(MemoryTransport::new(emu)));
+    assert!(matches!(
+        bad,
+        Err(Error::InvalidConfig {
+            name: "actuator limits",
+            ..
+        })
+    ));
 }

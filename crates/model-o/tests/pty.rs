@@ -27,10 +27,13 @@ fn serial_transport_talks_to_the_emulator_over_a_pty() {
         bus.write_item(id, &ct::RETURN_DELAY_TIME, 0).unwrap();
         bus.write_item(id, &ct::TORQUE_ENABLE, 1).unwrap();
     }
-    let goals: Vec<[u8; 4]> = (0..4).map(|i| (1000 + 100 * i as i32).to_le_bytes()).collect();
+    let goals: Vec<[u8; 4]> = (0..4i32).map(|i| (1000 + 100 * i).to_le_bytes()).collect();
     let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (i as u8 + 1, &goals[i][..])).collect();
-    bus.sync_write(ct::GOAL_POSITION.address, 4, &entries).unwrap();
-    let r = bus.fast_sync_read(ct::GOAL_POSITION.address, 4, &[1, 2, 3, 4]).unwrap();
+    bus.sync_write(ct::GOAL_POSITION.address, 4, &entries)
+        .unwrap();
+    let r = bus
+        .fast_sync_read(ct::GOAL_POSITION.address, 4, &[1, 2, 3, 4])
+        .unwrap();
     for (i, r) in r.iter().enumerate() {
         assert_eq!(r.as_deref().unwrap(), &goals[i][..]);
     }

@@ -201,19 +201,35 @@ mod tests {
     fn parse_errors_are_typed() {
         assert_eq!(
             Faults::parse("boom=0.1"),
-            Err(Error::InvalidConfig { name: "faults", value: "boom=0.1".into(), reason: "unknown fault kind" })
+            Err(Error::InvalidConfig {
+                name: "faults",
+                value: "boom=0.1".into(),
+                reason: "unknown fault kind"
+            })
         );
         assert_eq!(
             Faults::parse("drop"),
-            Err(Error::InvalidConfig { name: "faults", value: "drop".into(), reason: "expected kind=probability" })
+            Err(Error::InvalidConfig {
+                name: "faults",
+                value: "drop".into(),
+                reason: "expected kind=probability"
+            })
         );
         assert_eq!(
             Faults::parse("drop=x"),
-            Err(Error::InvalidConfig { name: "faults", value: "drop=x".into(), reason: "not a number" })
+            Err(Error::InvalidConfig {
+                name: "faults",
+                value: "drop=x".into(),
+                reason: "not a number"
+            })
         );
         assert_eq!(
             Faults::parse("drop=0.6,crc=0.6"),
-            Err(Error::InvalidConfig { name: "faults", value: "drop=0.6,crc=0.6".into(), reason: "probabilities sum past 1" })
+            Err(Error::InvalidConfig {
+                name: "faults",
+                value: "drop=0.6,crc=0.6".into(),
+                reason: "probabilities sum past 1"
+            })
         );
         let f = Faults::parse("all=0.07").unwrap();
         assert!((f.of(FaultKind::Echo) - 0.01).abs() < 1e-12);

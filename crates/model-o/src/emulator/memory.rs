@@ -3,8 +3,8 @@
 use std::time::{Duration, Instant};
 
 use super::{Emulator, FaultKind};
-use crate::transport::{Transport, byte_time};
 use crate::Result;
+use crate::transport::{Transport, byte_time};
 
 /// The emulator behind the [`Transport`] trait, in memory.
 ///
@@ -50,7 +50,11 @@ impl MemoryTransport {
     /// Adds `seconds` of virtual time to every transaction (a control loop's period).
     #[must_use]
     pub fn with_cycle_time(mut self, seconds: f64) -> Self {
-        self.extra = if seconds.is_finite() { seconds.max(0.0) } else { 0.0 };
+        self.extra = if seconds.is_finite() {
+            seconds.max(0.0)
+        } else {
+            0.0
+        };
         self
     }
 

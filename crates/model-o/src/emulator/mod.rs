@@ -19,12 +19,12 @@ pub use servo::VirtualServo;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::Decoder;
 use crate::control_table::{self as ct, hardware_error};
 use crate::fast::{self, Expected};
 use crate::instruction::Instruction;
 use crate::packet::{self, BROADCAST_ID, Packet};
 use crate::status::{ErrorNumber, StatusError};
-use crate::Decoder;
 
 /// What [`Emulator::process`] produced for one instruction packet.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -147,7 +147,10 @@ impl Emulator {
             let i = self.rng.random_range(0..self.servos.len());
             self.servos[i].trip(hardware_error::OVERLOAD);
         }
-        let lost = matches!(fault, Some(FaultKind::Drop | FaultKind::Crc | FaultKind::Partial));
+        let lost = matches!(
+            fault,
+            Some(FaultKind::Drop | FaultKind::Crc | FaultKind::Partial)
+        );
         let (mut bytes, mut delay_s) = match Instruction::parse(packet) {
             Ok(inst) => {
                 let has_reply_or_lost = self.expects_reply(&inst, packet.id);
@@ -223,7 +226,13 @@ impl Emulator {
     }
 
     /// Status of servo `i` for a unicast instruction, honouring Status Return Level.
-    fn unicast_reply(&self, i: usize, level_needed: u8, result: Result<Vec<u8>, ErrorNumber>, out: &mut Vec<u8>) -> f64 {
+    fn unicast_reply(
+        &self,
+        i: usize,
+        level_needed: u8,
+        result: Result<Vec<u8>, ErrorNumber>,
+        out: &mut Vec<u8>,
+    ) -> f64 {
         let s = &self.servos[i];
         if s.status_return_level() < level_needed {
             return 0.0;
@@ -321,7 +330,9 @@ impl Emulator {
                     }
                 }
             }
-            Instruction::SyncWrite { address, entries, .. } => {
+            Instruction::SyncWrite {
+                address, entries, ..
+            } => {
                 for e in entries {
                     if let Some(i) = self.index_of(e.id) {
                         let _ = self.servos[i].write(*address, &e.data);
@@ -335,7 +346,11 @@ impl Emulator {
                     }
                 }
             }
-            Instruction::SyncRead { address, length, ids } => {
+            Instruction::SyncRead {
+                address,
+                length,
+                ids,
+            } => {
                 for &sid in ids {
                     if let Some(i) = self.index_of(sid) {
                         let r = self.servos[i].read(*address, *length);
@@ -351,12 +366,20 @@ impl Emulator {
                     }
                 }
             }
-            Instruction::FastSyncRead { address, length, ids } => {
-                let reads: Vec<(u8, u16, u16)> = ids.iter().map(|&i| (i, *address, *length)).collect();
+            Instruction::FastSyncRead {
+                address,
+                length,
+                ids,
+            } => {
+                let reads: Vec<(u8, u16, u16)> =
+                    ids.iter().map(|&i| (i, *address, *length)).collect();
                 delay += self.fast_reply(&reads, &mut out);
             }
             Instruction::FastBulkRead(entries) => {
-                let reads: Vec<(u8, u16, u16)> = entries.iter().map(|e| (e.id, e.address, e.length)).collect();
+                let reads: Vec<(u8, u16, u16)> = entries
+                    .iter()
+                    .map(|e| (e.id, e.address, e.length))
+                    .collect();
                 delay += self.fast_reply(&reads, &mut out);
             }
         }
@@ -365,7 +388,10 @@ impl Emulator {
 
     /// The combined reply; it stops at the first servo that is absent or silent.
     fn fast_reply(&self, reads: &[(u8, u16, u16)], out: &mut Vec<u8>) -> f64 {
-        let expected: Vec<Expected> = reads.iter().map(|&(id, _, length)| Expected { id, length }).collect();
+        let expected: Vec<Expected> = reads
+            .iter()
+            .map(|&(id, _, length)| Expected { id, length })
+            .collect();
         let start = fast::begin(&expected, out);
         let mut delay = 0.0;
         for &(id, address, length) in reads {
@@ -396,16 +422,31 @@ mod tests {
     fn status_return_level_and_broadcast() {
         let mut emu = Emulator::new(&[1, 2]);
         let mut out = Vec::new();
-        Instruction::Write { address: 68, data: vec![0] }.encode(1, &mut out).unwrap();
+        Instruction::Write {
+            address: 68,
+            data: vec![0],
+        }
+        .encode(1, &mut out)
+        .unwrap();
         assert!(emu.process(&out)[0].bytes.is_empty()); // the new level applies to this reply
         out.clear();
-        Instruction::Read { address: 132, length: 4 }.encode(1, &mut out).unwrap();
+        Instruction::Read {
+            address: 132,
+            length: 4,
+        }
+        .encode(1, &mut out)
+        .unwrap();
         assert!(emu.process(&out)[0].bytes.is_empty()); // level 0: only ping replies
         out.clear();
         Instruction::Ping.encode(BROADCAST_ID, &mut out).unwrap();
         assert_eq!(emu.process(&out)[0].bytes.len(), 28); // both answer
         out.clear();
-        Instruction::Write { address: 65, data: vec![1] }.encode(BROADCAST_ID, &mut out).unwrap();
+        Instruction::Write {
+            address: 65,
+            data: vec![1],
+        }
+        .encode(BROADCAST_ID, &mut out)
+        .unwrap();
         assert!(emu.process(&out)[0].bytes.is_empty());
         assert_eq!(emu.servo(2).unwrap().get(&ct::LED), 1);
     }

@@ -60,7 +60,10 @@ impl PtyEmulator {
 
     /// Runs `f` on the emulator (between transactions).
     pub fn with<R>(&self, f: impl FnOnce(&mut Emulator) -> R) -> R {
-        let mut guard = self.shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut guard = self
+            .shared
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         f(&mut guard)
     }
 
@@ -99,7 +102,12 @@ fn serve(master: &mut TTYPort, slave: TTYPort, stop: &AtomicBool, shared: &Mutex
     while !stop.load(Ordering::Relaxed) {
         let n = match master.read(&mut buf) {
             Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut || e.kind() == std::io::ErrorKind::WouldBlock => 0,
+            Err(e)
+                if e.kind() == std::io::ErrorKind::TimedOut
+                    || e.kind() == std::io::ErrorKind::WouldBlock =>
+            {
+                0
+            }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => 0,
             Err(_) => {
                 // EIO while no client has the slave open: wait and retry.
@@ -109,9 +117,15 @@ fn serve(master: &mut TTYPort, slave: TTYPort, stop: &AtomicBool, shared: &Mutex
         };
         let now = Instant::now();
         let responses = {
-            let mut emu = shared.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            let mut emu = shared
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             emu.advance((now - last).as_secs_f64());
-            if n > 0 { emu.process(&buf[..n]) } else { Vec::new() }
+            if n > 0 {
+                emu.process(&buf[..n])
+            } else {
+                Vec::new()
+            }
         };
         last = now;
         for r in responses {

@@ -135,7 +135,8 @@ impl VirtualServo {
             let step = if v_units == 0 {
                 error
             } else {
-                let ticks_per_s = v_units as f64 * ct::units::RPM_PER_UNIT / 60.0 * ct::units::TICKS_PER_REV;
+                let ticks_per_s =
+                    v_units as f64 * ct::units::RPM_PER_UNIT / 60.0 * ct::units::TICKS_PER_REV;
                 error.clamp(-ticks_per_s * dt, ticks_per_s * dt)
             };
             self.position += step;
@@ -191,7 +192,9 @@ impl VirtualServo {
             if item.area == Area::Eeprom && torque_on {
                 return Err(ErrorNumber::Access);
             }
-            let value = item.decode(&new_table[is..ie]).map_err(|_| ErrorNumber::DataLength)?;
+            let value = item
+                .decode(&new_table[is..ie])
+                .map_err(|_| ErrorNumber::DataLength)?;
             if value < item.min || value > item.max {
                 return Err(ErrorNumber::DataRange);
             }
@@ -200,7 +203,8 @@ impl VirtualServo {
             }
             if item.address == ct::GOAL_POSITION.address
                 && self.get(&ct::OPERATING_MODE) == 3
-                && (value < self.get(&ct::MIN_POSITION_LIMIT) || value > self.get(&ct::MAX_POSITION_LIMIT))
+                && (value < self.get(&ct::MIN_POSITION_LIMIT)
+                    || value > self.get(&ct::MAX_POSITION_LIMIT))
             {
                 return Err(ErrorNumber::DataLimit);
             }
@@ -216,7 +220,9 @@ impl VirtualServo {
         self.check_write(address, data)?;
         let start = usize::from(address);
         self.table[start..start + data.len()].copy_from_slice(data);
-        let touches = |item: &Item| item.range().start < address + data.len() as u16 && item.range().end > address;
+        let touches = |item: &Item| {
+            item.range().start < address + data.len() as u16 && item.range().end > address
+        };
         if touches(&ct::GOAL_POSITION) {
             let g = self.get(&ct::GOAL_POSITION);
             self.goal_range = Some(match self.goal_range {
@@ -325,7 +331,10 @@ mod tests {
         assert_eq!(s.write(0, &[1, 2]), Err(ErrorNumber::Access));
         assert_eq!(s.write(64, &[2]), Err(ErrorNumber::DataRange));
         assert_eq!(s.write(117, &[0]), Err(ErrorNumber::DataLength));
-        assert_eq!(s.write(116, &bytes(&ct::GOAL_POSITION, 5000)), Err(ErrorNumber::DataLimit));
+        assert_eq!(
+            s.write(116, &bytes(&ct::GOAL_POSITION, 5000)),
+            Err(ErrorNumber::DataLimit)
+        );
         assert_eq!(s.write(146, &[0, 0]), Err(ErrorNumber::Access));
         assert_eq!(s.read(140, 10), Err(ErrorNumber::Access));
         assert_eq!(s.get(&ct::RETURN_DELAY_TIME), 0);
@@ -338,7 +347,11 @@ mod tests {
         s.write(116, &bytes(&ct::GOAL_POSITION, 3048)).unwrap();
         // 200 × 0.229 rpm = 45.8 rpm = 3126.6 ticks/s.
         s.advance(0.1);
-        assert!((s.position() - 2048.0 - 312.66).abs() < 0.1, "{}", s.position());
+        assert!(
+            (s.position() - 2048.0 - 312.66).abs() < 0.1,
+            "{}",
+            s.position()
+        );
         assert_eq!(s.get(&ct::MOVING), 1);
         s.advance(1.0);
         assert_eq!(s.get(&ct::PRESENT_POSITION), 3048);
