@@ -189,7 +189,6 @@ impl Forest {
     }
 
     /// The parameters the forest was fitted with (the thread count is not recorded: `None`).
-    #[must_use]
     pub fn params(&self) -> &ForestParams {
         &self.params
     }

@@ -63,9 +63,9 @@ fn prediction_paths_agree_bit_for_bit() {
     let mut out = [0.0; 2];
     for (i, row) in q.x().iter_rows().enumerate() {
         forest.predict_into(row, &mut out).unwrap();
-        for j in 0..2 {
-            assert_eq!(out[j].to_bits(), batch.get(i, j).unwrap().to_bits());
-            assert_eq!(out[j].to_bits(), par.get(i, j).unwrap().to_bits());
+        for (j, o) in out.iter().enumerate() {
+            assert_eq!(o.to_bits(), batch.get(i, j).unwrap().to_bits());
+            assert_eq!(o.to_bits(), par.get(i, j).unwrap().to_bits());
         }
         let v = forest.predict_row(row).unwrap();
         assert_eq!(v[0].to_bits(), out[0].to_bits());
@@ -439,5 +439,44 @@ proptest! {
     fn file_round_trip(seed in 0u64..1000) {
         let f = ForestParams::new().n_trees(2).seed(seed).fit(&synthetic(30, seed)).unwrap();
         prop_assert_eq!(Forest::from_bytes(&f.to_bytes().unwrap()).unwrap(), f);
+    }
+}
+
+#[test]
+fn every_row_width_predicts_alike_on_all_paths() {
+    // 3, 12, 20, 40 and 70 features take the four padded widths and the unpadded fallback.
+    for nf in [3usize, 12, 20, 40, 70] {
+        let mut rng = ChaCha8Rng::seed_from_u64(nf as u64);
+        let n = 120;
+        let x: Vec<f64> = (0..n * nf).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let y: Vec<f64> = x
+            .chunks(nf)
+            .map(|r| r.iter().enumerate().map(|(i, v)| v * (i % 3) as f64).sum())
+            .collect();
+        let data = Dataset::new(
+            Matrix::new(n, nf, x).unwrap(),
+            Matrix::new(n, 1, y).unwrap(),
+        )
+        .unwrap();
+        let f = ForestParams::new()
+            .n_trees(9)
+            .max_features(MaxFeatures::Sqrt)
+            .fit(&data)
+            .unwrap();
+        let batch = f.predict(data.x()).unwrap();
+        let par = f.predict_par(data.x()).unwrap();
+        for (i, row) in data.x().iter_rows().enumerate() {
+            let one = f.predict_row(row).unwrap();
+            assert_eq!(
+                one[0].to_bits(),
+                batch.get(i, 0).unwrap().to_bits(),
+                "{nf} features"
+            );
+            assert_eq!(
+                one[0].to_bits(),
+                par.get(i, 0).unwrap().to_bits(),
+                "{nf} features"
+            );
+        }
     }
 }
