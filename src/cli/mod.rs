@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 pub mod collect;
 pub mod forest;
 pub mod grasp;
+pub mod servo;
 
 /// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
 #[derive(Debug, Parser)]
@@ -29,6 +30,8 @@ pub enum Command {
     Grasp(grasp::Args),
     /// Random-forest regression on CSV files: fit, predict, info.
     Forest(forest::Args),
+    /// Dynamixel servos: scan, ping, read, write, monitor, and an emulated bus (emulate).
+    Servo(servo::Args),
 }
 
 /// Why a subcommand failed.
@@ -62,6 +65,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Collect(args) => collect::run(&args),
         Command::Grasp(args) => grasp::run(&args),
+        Command::Servo(args) => servo::run(&args),
         Command::Forest(args) => forest::run(&args),
     }
 }
