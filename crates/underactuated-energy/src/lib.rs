@@ -23,5 +23,5 @@ pub use error::{EnergyError, Result};
 pub use grasp::{Grasp, GraspSettings};
 pub use init::RandomGraspParams;
 pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale, model_o};
-pub use solver::{BoundState, Equilibrium, SolveOptions, solve};
+pub use solver::{BoundState, Equilibrium, SolveOptions, Solver, solve};
 pub use validity::{Invalidity, ValidityParams, ValidityReport};

@@ -335,6 +335,36 @@ impl Workspace {
     }
 }
 
+/// A reusable solver: [`solve`] with its buffers kept between calls, so that repeated solves
+/// (a control loop, a benchmark) allocate only their result.
+#[derive(Debug, Default)]
+pub struct Solver {
+    ws: Workspace,
+}
+
+impl Solver {
+    /// A solver with empty buffers.
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// As [`solve`].
+    ///
+    /// # Errors
+    /// As [`solve`].
+    pub fn solve(
+        &mut self,
+        model: &HandModel,
+        a: &[f64; 3],
+        t: &[f64; 3],
+        start: &[f64],
+        options: &SolveOptions,
+    ) -> Result<Equilibrium> {
+        solve_with(model, a, t, start, options, &mut self.ws, None)
+    }
+}
+
 /// Solves Eq. 9 at actuation `a` (rad) and triangle sides `t` (m) from the start `start` (rad).
 ///
 /// # Errors
@@ -363,6 +393,8 @@ pub(crate) fn solve_with(
     ws: &mut Workspace,
     initial_multipliers: Option<(&[f64; 3], &[f64; 3])>,
 ) -> Result<Equilibrium> {
+    /// Stationarity tolerance for problems with freedom, N·m.
+    const STATIONARITY_TOLERANCE: f64 = 1e-10;
     options.validate()?;
     model.check_q(start)?;
     if !a.iter().all(|v| v.is_finite()) {
@@ -374,12 +406,21 @@ pub(crate) fn solve_with(
         });
     }
     let n = model.joint_count();
-    let (lo, hi) = model.joint_limits();
-    let mut q: Vec<f64> = start
-        .iter()
-        .zip(lo.iter().zip(&hi))
-        .map(|(v, (l, h))| v.clamp(*l, *h))
-        .collect();
+    let mut q = Vec::with_capacity(n);
+    let mut lo = Vec::with_capacity(n);
+    let mut hi = Vec::with_capacity(n);
+    for f in &model.fingers {
+        for joint in &f.joints {
+            lo.push(joint.lower);
+            hi.push(joint.upper);
+        }
+    }
+    q.extend(
+        start
+            .iter()
+            .zip(lo.iter().zip(&hi))
+            .map(|(v, (l, h))| v.clamp(*l, *h)),
+    );
     let mut bounds = vec![BoundState::Free; n];
     let mut taut = [true; 3];
     let mut mu: Vec<f64> = match initial_multipliers {
@@ -387,35 +428,149 @@ pub(crate) fn solve_with(
         None => vec![0.0; 6],
     };
     let mut last_residual = f64::INFINITY;
+    let mut stationarity = vec![0.0; n];
     for iteration in 1..=options.max_iterations {
-        ws.ev.eval(model, &q, a, t, &taut, Some(&mu));
-        let m = ws.ev.rows.len();
+        let m = taut.iter().filter(|x| **x).count() + 3;
         let nf = bounds.iter().filter(|b| **b == BoundState::Free).count();
         if nf < m {
             return Err(limit_error(model, &q, &bounds, &lo, &hi));
         }
-        if !ws.factor_kkt(&bounds) {
+        let square = nf == m;
+        if mu.len() != m {
+            mu.clear();
+            mu.resize(m, 0.0);
+        }
+        ws.ev.eval(
+            model,
+            &q,
+            a,
+            t,
+            &taut,
+            if square { None } else { Some(&mu) },
+        );
+        ws.free.clear();
+        ws.free
+            .extend((0..n).filter(|&j| bounds[j] == BoundState::Free));
+        let r_h = ws.ev.h.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+        if square {
+            // Multipliers from Jᵀμ = ∇E over the free joints (exact at a feasible point).
+            if r_h <= options.tolerance {
+                if !factor_free(ws, true) {
+                    return Err(EnergyError::Singular { iteration });
+                }
+                ws.rhs.clear();
+                ws.rhs.extend(ws.free.iter().map(|&j| ws.ev.grad[j]));
+                let mut rhs = std::mem::take(&mut ws.rhs);
+                ws.lu.solve(&mut rhs, &mut ws.tmp);
+                mu.clear();
+                mu.extend_from_slice(&rhs[..m]);
+                ws.rhs = rhs;
+            }
+        }
+        stationarity_into(&ws.ev, &mu, &mut stationarity);
+        let r_s = ws
+            .free
+            .iter()
+            .fold(0.0f64, |x, &j| x.max(stationarity[j].abs()));
+        if !(r_h.is_finite() && r_s.is_finite()) {
+            // Undefined constraint gradients (coincident contacts): a singular configuration.
+            return Err(EnergyError::Singular { iteration });
+        }
+        last_residual = r_h.max(if square { 0.0 } else { r_s });
+        if r_h <= options.tolerance && (square || r_s <= STATIONARITY_TOLERANCE) {
+            // Converged on this active set: check the set.
+            if let Some(change) = active_set_change(
+                model,
+                &q,
+                a,
+                &lo,
+                &hi,
+                &bounds,
+                &taut,
+                &mu,
+                &stationarity,
+                options,
+                ws,
+            ) {
+                match change {
+                    Change::Hold(j, lower) => {
+                        let value = q[j];
+                        bounds[j] = if lower {
+                            BoundState::AtLower
+                        } else {
+                            BoundState::AtUpper
+                        };
+                        q[j] = if lower { lo[j] } else { hi[j] };
+                        let nf_new = nf - 1;
+                        if nf_new < m && !options.slack_tendons {
+                            let (f, jj) = locate(model, j);
+                            return Err(EnergyError::JointLimit {
+                                finger: f,
+                                joint: jj,
+                                angle: value,
+                                lower: lo[j],
+                                upper: hi[j],
+                            });
+                        }
+                    }
+                    Change::Release(j) => bounds[j] = BoundState::Free,
+                    Change::Slacken(f) => taut[f] = false,
+                    Change::Tighten(f) => taut[f] = true,
+                }
+                mu.clear();
+                continue;
+            }
+            let mut tensions = [0.0; 3];
+            let mut contact_forces = [0.0; 3];
+            for (r, row) in ws.ev.rows.iter().enumerate() {
+                match *row {
+                    Row::Tendon(f) => tensions[f] = mu[r],
+                    Row::Pair(k) => contact_forces[k] = mu[r],
+                }
+            }
+            let mut bound_multipliers = vec![0.0; n];
+            for j in 0..n {
+                if bounds[j] != BoundState::Free {
+                    bound_multipliers[j] = stationarity[j];
+                }
+            }
+            return Ok(Equilibrium {
+                energy: model.energy(&q),
+                joint_angles: q,
+                tensions,
+                contact_forces,
+                taut,
+                bounds,
+                bound_multipliers,
+                iterations: iteration,
+                constraint_residual: r_h,
+                stationarity_residual: r_s,
+            });
+        }
+        // A Newton step: J Δq = −h when square, the KKT system otherwise.
+        let ok = if square {
+            factor_free(ws, false)
+        } else {
+            ws.factor_kkt(&bounds)
+        };
+        if !ok {
             return Err(EnergyError::Singular { iteration });
         }
         ws.rhs.clear();
-        for &qa in &ws.free {
-            ws.rhs.push(-ws.ev.grad[qa]);
+        if !square {
+            ws.rhs.extend(ws.free.iter().map(|&j| -ws.ev.grad[j]));
         }
-        for r in 0..m {
-            ws.rhs.push(-ws.ev.h[r]);
-        }
+        ws.rhs.extend(ws.ev.h.iter().map(|v| -v));
         let mut rhs = std::mem::take(&mut ws.rhs);
         ws.lu.solve(&mut rhs, &mut ws.tmp);
-        let r_h = ws.ev.h.iter().fold(0.0f64, |x, v| x.max(v.abs()));
         let step = rhs[..nf].iter().fold(0.0f64, |x, v| x.max(v.abs()));
-        if !(r_h.is_finite() && step.is_finite()) {
+        if !step.is_finite() {
             ws.rhs = rhs;
             return Err(EnergyError::NotConverged {
                 iterations: iteration,
                 residual: f64::INFINITY,
             });
         }
-        last_residual = r_h.max(step);
         let scale = if step > options.max_step {
             options.max_step / step
         } else {
@@ -424,129 +579,102 @@ pub(crate) fn solve_with(
         for (x, &qa) in ws.free.iter().enumerate() {
             q[qa] += scale * rhs[x];
         }
-        mu.clear();
-        mu.extend_from_slice(&rhs[nf..nf + m]);
+        if !square {
+            mu.clear();
+            mu.extend_from_slice(&rhs[nf..nf + m]);
+        }
         ws.rhs = rhs;
-        if !(r_h <= options.tolerance && step <= 1e-9) {
-            continue;
-        }
-        // Converged on this active set: re-evaluate, then check the set.
-        ws.ev.eval(model, &q, a, t, &taut, None);
-        let r_h = ws.ev.h.iter().fold(0.0f64, |x, v| x.max(v.abs()));
-        // Multipliers at the final point: the KKT stationarity over free joints.
-        let mut changed = false;
-        // Violated limits on free joints: hold the most violated.
-        let mut worst: Option<(usize, f64)> = None;
-        for j in 0..n {
-            if bounds[j] == BoundState::Free {
-                let v = (lo[j] - q[j]).max(q[j] - hi[j]);
-                if v > 1e-12 && worst.is_none_or(|(_, w)| v > w) {
-                    worst = Some((j, v));
-                }
-            }
-        }
-        let mut violated_value = None;
-        if let Some((j, _)) = worst {
-            violated_value = Some((j, q[j]));
-            if q[j] < lo[j] {
-                bounds[j] = BoundState::AtLower;
-                q[j] = lo[j];
-            } else {
-                bounds[j] = BoundState::AtUpper;
-                q[j] = hi[j];
-            }
-            changed = true;
-        }
-        let stationarity = stationarity(&ws.ev, &mu);
-        if !changed {
-            // Release a held joint whose stop pulls instead of pushes.
-            let mut release: Option<(usize, f64)> = None;
-            for j in 0..n {
-                let nu = stationarity[j];
-                let wrong = match bounds[j] {
-                    BoundState::AtLower => -nu,
-                    BoundState::AtUpper => nu,
-                    BoundState::Free => 0.0,
-                };
-                if wrong > 1e-12 && release.is_none_or(|(_, w)| wrong > w) {
-                    release = Some((j, wrong));
-                }
-            }
-            if let Some((j, _)) = release {
-                bounds[j] = BoundState::Free;
-                changed = true;
-            }
-        }
-        if !changed && options.slack_tendons {
-            let mut r = 0;
-            for f in 0..3 {
-                if taut[f] {
-                    if mu[r] < -1e-12 {
-                        taut[f] = false;
-                        changed = true;
-                        break;
-                    }
-                    r += 1;
-                } else if ws.ev_tendon_violation(model, &q, a, f) < -options.tolerance {
-                    taut[f] = true;
-                    changed = true;
-                    break;
-                }
-            }
-        }
-        if changed {
-            if let Some((j, value)) = violated_value {
-                let m_new = ws.ev.rows.len();
-                let nf_new = bounds.iter().filter(|b| **b == BoundState::Free).count();
-                if nf_new < m_new && !options.slack_tendons {
-                    let (f, jj) = locate(model, j);
-                    return Err(EnergyError::JointLimit {
-                        finger: f,
-                        joint: jj,
-                        angle: value,
-                        lower: lo[j],
-                        upper: hi[j],
-                    });
-                }
-            }
-            // Re-derive the multiplier vector layout for the new row set.
-            mu = vec![0.0; taut.iter().filter(|x| **x).count() + 3];
-            continue;
-        }
-        let mut tensions = [0.0; 3];
-        let mut contact_forces = [0.0; 3];
-        for (r, row) in ws.ev.rows.iter().enumerate() {
-            match *row {
-                Row::Tendon(f) => tensions[f] = mu[r],
-                Row::Pair(k) => contact_forces[k] = mu[r],
-            }
-        }
-        let mut s_res = 0.0f64;
-        let mut bound_multipliers = vec![0.0; n];
-        for j in 0..n {
-            if bounds[j] == BoundState::Free {
-                s_res = s_res.max(stationarity[j].abs());
-            } else {
-                bound_multipliers[j] = stationarity[j];
-            }
-        }
-        return Ok(Equilibrium {
-            energy: model.energy(&q),
-            joint_angles: q,
-            tensions,
-            contact_forces,
-            taut,
-            bounds,
-            bound_multipliers,
-            iterations: iteration,
-            constraint_residual: r_h,
-            stationarity_residual: s_res,
-        });
     }
     Err(EnergyError::NotConverged {
         iterations: options.max_iterations,
         residual: last_residual,
     })
+}
+
+/// A change of the active set.
+enum Change {
+    Hold(usize, bool),
+    Release(usize),
+    Slacken(usize),
+    Tighten(usize),
+}
+
+#[allow(clippy::too_many_arguments)]
+fn active_set_change(
+    model: &HandModel,
+    q: &[f64],
+    a: &[f64; 3],
+    lo: &[f64],
+    hi: &[f64],
+    bounds: &[BoundState],
+    taut: &[bool; 3],
+    mu: &[f64],
+    stationarity: &[f64],
+    options: &SolveOptions,
+    ws: &Workspace,
+) -> Option<Change> {
+    let n = q.len();
+    // Violated limits on free joints: hold the most violated.
+    let mut worst: Option<(usize, f64)> = None;
+    for j in 0..n {
+        if bounds[j] == BoundState::Free {
+            let v = (lo[j] - q[j]).max(q[j] - hi[j]);
+            if v > 1e-12 && worst.is_none_or(|(_, w)| v > w) {
+                worst = Some((j, v));
+            }
+        }
+    }
+    if let Some((j, _)) = worst {
+        return Some(Change::Hold(j, q[j] < lo[j]));
+    }
+    // Release a held joint whose stop pulls instead of pushes.
+    let mut release: Option<(usize, f64)> = None;
+    for j in 0..n {
+        let nu = stationarity[j];
+        let wrong = match bounds[j] {
+            BoundState::AtLower => -nu,
+            BoundState::AtUpper => nu,
+            BoundState::Free => 0.0,
+        };
+        if wrong > 1e-12 && release.is_none_or(|(_, w)| wrong > w) {
+            release = Some((j, wrong));
+        }
+    }
+    if let Some((j, _)) = release {
+        return Some(Change::Release(j));
+    }
+    if options.slack_tendons {
+        let mut r = 0;
+        for f in 0..3 {
+            if taut[f] {
+                if mu[r] < -1e-12 {
+                    return Some(Change::Slacken(f));
+                }
+                r += 1;
+            } else if ws.ev_tendon_violation(model, q, a, f) < -options.tolerance {
+                return Some(Change::Tighten(f));
+            }
+        }
+    }
+    None
+}
+
+/// Factors the square active Jacobian over the free joints (or its transpose).
+fn factor_free(ws: &mut Workspace, transpose: bool) -> bool {
+    let n = ws.ev.n;
+    let m = ws.ev.rows.len();
+    ws.lu.reset(m);
+    for r in 0..m {
+        for (c, &j) in ws.free.iter().enumerate() {
+            let v = ws.ev.jac[r * n + j];
+            if transpose {
+                ws.lu.set(c, r, v);
+            } else {
+                ws.lu.set(r, c, v);
+            }
+        }
+    }
+    ws.lu.factor()
 }
 
 impl Workspace {
@@ -562,18 +690,16 @@ impl Workspace {
     }
 }
 
-/// ∇E − Jᵀμ for every joint.
-pub(crate) fn stationarity(ev: &Evaluation, mu: &[f64]) -> Vec<f64> {
+/// ∇E − Jᵀμ for every joint, into `out`.
+pub(crate) fn stationarity_into(ev: &Evaluation, mu: &[f64], out: &mut [f64]) {
     let n = ev.n;
-    (0..n)
-        .map(|j| {
-            let mut s = ev.grad[j];
-            for (r, m) in mu.iter().enumerate().take(ev.rows.len()) {
-                s -= ev.jac[r * n + j] * m;
-            }
-            s
-        })
-        .collect()
+    for j in 0..n {
+        let mut s = ev.grad[j];
+        for (r, m) in mu.iter().enumerate().take(ev.rows.len()) {
+            s -= ev.jac[r * n + j] * m;
+        }
+        out[j] = s;
+    }
 }
 
 /// (finger, joint within finger) of a hand joint index.

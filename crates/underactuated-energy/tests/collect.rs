@@ -1,0 +1,194 @@
+//! Collection: determinism across thread counts, the dataset's contents, parameter errors, and a
+//! property that no NaN leaves a public call.
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, FEATURE_NAMES, features};
+use proptest::prelude::*;
+use underactuated_energy::{
+    CollectParams, Dataset, EnergyError, Grasp, GraspSettings, HandModel, NoObserver, Observer,
+    RandomGraspParams, TARGET_NAMES, collect,
+};
+
+fn run_in_pool(threads: usize, params: &CollectParams) -> Vec<u8> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
+    pool.install(|| {
+        let (d, _) = collect(&HandModel::model_o(), params, &mut NoObserver).expect("collects");
+        d.to_bytes()
+    })
+}
+
+#[test]
+fn same_bytes_for_any_thread_count() {
+    let params = CollectParams::new().pairs(150).triangles(40).seed(9);
+    let one = run_in_pool(1, &params);
+    let two = run_in_pool(2, &params);
+    let three = run_in_pool(3, &params);
+    assert_eq!(one, two);
+    assert_eq!(one, three);
+    let other = run_in_pool(2, &params.seed(10));
+    assert_ne!(one, other);
+}
+
+#[derive(Default)]
+struct Counter {
+    started: Option<(usize, usize)>,
+    calls: usize,
+    last: (usize, usize),
+}
+
+impl Observer for Counter {
+    fn started(&mut self, triangles: usize, pairs: usize) {
+        self.started = Some((triangles, pairs));
+    }
+    fn progress(&mut self, triangles_done: usize, pairs_done: usize) {
+        self.calls += 1;
+        self.last = (triangles_done, pairs_done);
+    }
+}
+
+#[test]
+fn dataset_rows_are_steps_of_their_triangles() {
+    let params = CollectParams::new().pairs(101).triangles(5).seed(3);
+    let mut obs = Counter::default();
+    let (d, report) = collect(&HandModel::model_o(), &params, &mut obs).expect("collects");
+    assert_eq!(obs.started, Some((5, 101)));
+    assert_eq!(obs.last, (5, 101));
+    assert!(obs.calls >= 1);
+    assert_eq!(d.len(), 101);
+    assert_eq!(report.pairs, 101);
+    assert_eq!(report.triangles, 5 + report.redrawn_triangles);
+    // 101 = 5 × 20 + 1: the first triangle takes the extra pair.
+    assert_eq!(d.triangle_indices().iter().filter(|t| **t == 0).count(), 21);
+    assert_eq!(Dataset::feature_names(), FEATURE_NAMES);
+    assert_eq!(Dataset::target_names(), TARGET_NAMES);
+    for i in 0..d.len() {
+        let (x, step, t) = features::decode(d.features(i)).expect("valid features");
+        let r = t.virtual_radius();
+        assert!((0.035..=0.055).contains(&r));
+        assert!(x.origin().z > 0.05);
+        let da = d.targets(i);
+        let size = (da[0] * da[0] + da[1] * da[1] + da[2] * da[2]).sqrt();
+        assert!((0.01 - 1e-12..=0.03 + 1e-12).contains(&size), "{size}");
+        assert!(step.translation.norm() < 0.005);
+    }
+    assert!(report.mean_step_translation > 0.0 && report.mean_step_rotation > 0.0);
+    assert!(report.coverage.mean_spread > 0.0);
+    // Save, load, CSV.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("pairs.bin");
+    d.save(&path).expect("writes");
+    assert_eq!(Dataset::load(&path).expect("reads"), d);
+    let csv = dir.path().join("pairs.csv");
+    d.to_csv(&csv).expect("writes");
+    let text = std::fs::read_to_string(&csv).expect("reads");
+    assert_eq!(text.lines().count(), 102);
+    let missing = dir.path().join("none.bin");
+    assert!(matches!(
+        Dataset::load(&missing).unwrap_err(),
+        EnergyError::Io { .. }
+    ));
+}
+
+#[test]
+fn bad_collection_parameters_are_named() {
+    let m = HandModel::model_o();
+    assert_eq!(
+        collect(&m, &CollectParams::new().triangles(0), &mut NoObserver).unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "triangles",
+            value: 0.0,
+            reason: "must be at least 1"
+        }
+    );
+    assert_eq!(
+        collect(
+            &m,
+            &CollectParams::new().pairs(3).triangles(4),
+            &mut NoObserver
+        )
+        .unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "pairs",
+            value: 3.0,
+            reason: "must be at least the number of triangles"
+        }
+    );
+    assert_eq!(
+        collect(
+            &m,
+            &CollectParams::new()
+                .pairs(4)
+                .triangles(4)
+                .step_size(0.0, 0.1),
+            &mut NoObserver
+        )
+        .unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "step_size",
+            value: 0.0,
+            reason: "need 0 < min ≤ max < ∞"
+        }
+    );
+    assert_eq!(
+        collect(
+            &m,
+            &CollectParams::new()
+                .pairs(4)
+                .triangles(4)
+                .grasp(RandomGraspParams::new().spread(-1.0)),
+            &mut NoObserver
+        )
+        .unwrap_err(),
+        EnergyError::InvalidParameter {
+            name: "spread",
+            value: -1.0,
+            reason: "must be finite and positive"
+        }
+    );
+}
+
+fn all_finite(g: &Grasp) -> bool {
+    let eq = g.equilibrium();
+    eq.joint_angles
+        .iter()
+        .chain(&eq.tensions)
+        .chain(&eq.contact_forces)
+        .all(|v| v.is_finite())
+        && g.contacts()
+            .iter()
+            .all(|p| p.coords.iter().all(|c| c.is_finite()))
+        && g.transition_map()
+            .is_ok_and(|m| m.iter().all(|v| v.is_finite()))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn no_nan_leaves_a_step(seed in 0u64..1000, da in prop::array::uniform3(-0.5f64..0.5)) {
+        let g = Grasp::random_seeded(Arc::new(HandModel::model_o()), seed, &RandomGraspParams::new(), GraspSettings::default())
+            .expect("random grasp");
+        prop_assert!(all_finite(&g));
+        match g.step(&da) {
+            Ok((next, twist)) => {
+                prop_assert!(all_finite(&next));
+                prop_assert!(twist.is_finite());
+            }
+            Err(e) => prop_assert!(!format!("{e}").contains("NaN"), "{e}"),
+        }
+    }
+
+    #[test]
+    fn no_nan_leaves_a_triangle_grasp(a in 0.02f64..0.12, b in 0.02f64..0.12, c in 0.02f64..0.12) {
+        if let Ok(t) = ContactTriangle::from_sides(a, b, c) {
+            match Grasp::for_triangle(Arc::new(HandModel::model_o()), &t, GraspSettings::default()) {
+                Ok(g) => prop_assert!(all_finite(&g)),
+                Err(e) => prop_assert!(!format!("{e:?}").contains("NaN"), "{e:?}"),
+            }
+        }
+    }
+}
