@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 pub mod collect;
+pub mod control;
 pub mod forest;
 pub mod grasp;
 pub mod servo;
@@ -26,6 +27,13 @@ pub struct Cli {
 pub enum Command {
     /// Collect action-reaction pairs from the energy model (Sec. IV-B).
     Collect(collect::Args),
+    /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²).
+    Train(control::TrainArgs),
+    /// The paper's experiments in simulation: table1, contact-change.
+    #[command(subcommand)]
+    Eval(control::EvalCommand),
+    /// Write capital letters with the POM (the handwriting task, Sec. V-B).
+    Write(control::WriteArgs),
     /// The grasp frame, contact triangle and virtual radius of three contact points.
     Grasp(grasp::Args),
     /// Random-forest regression on CSV files: fit, predict, info.
@@ -64,6 +72,9 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Collect(args) => collect::run(&args),
+        Command::Train(args) => control::train(&args),
+        Command::Eval(cmd) => control::eval(&cmd),
+        Command::Write(args) => control::write(&args),
         Command::Grasp(args) => grasp::run(&args),
         Command::Servo(args) => servo::run(&args),
         Command::Forest(args) => forest::run(&args),

@@ -127,6 +127,45 @@ impl PomTransform {
     }
 }
 
+impl PomTransform {
+    /// `invTrans` for a goal given as a position only, reached the way an underactuated hand moves
+    /// a point far from its contacts: **by pivoting the object about the grasp-frame origin**. The
+    /// lever l from the grasp origin to the POM is turned (by the smallest rotation) to point at
+    /// the goal's lateral offset, and the grasp origin moves along it for the rest:
+    /// R_g = Rot(l → l + Δm⊥)·R, g_o' = goal − R_g·t. The POM lands on `goal` exactly; for a
+    /// POM at the grasp origin (no lever) this is [`PomTransform::inv_trans_position`].
+    ///
+    /// # Errors
+    /// [`GraspError::NonFinite`] if the goal has a NaN or infinite coordinate.
+    pub fn inv_trans_position_pivoting(
+        &self,
+        goal: &Point3<f64>,
+        current: &GraspFrame,
+    ) -> Result<GraspFrame> {
+        if !goal.coords.iter().all(|c| c.is_finite()) {
+            return Err(GraspError::NonFinite {
+                what: "POM goal position",
+            });
+        }
+        let rotation = current.rotation();
+        let lever = rotation * self.grasp_to_pom.translation.vector;
+        let length = lever.norm();
+        if length < 1e-9 {
+            return self.inv_trans_position(goal, current);
+        }
+        let delta = goal - self.pom_position(current);
+        let across = delta - lever * (lever.dot(&delta) / (length * length));
+        let turn = UnitQuaternion::rotation_between(&lever, &(lever + across))
+            .unwrap_or_else(UnitQuaternion::identity);
+        let goal_rotation = turn * rotation;
+        let origin = goal.coords - goal_rotation * self.grasp_to_pom.translation.vector;
+        GraspFrame::from_pose(Isometry3::from_parts(
+            Translation3::from(origin),
+            goal_rotation,
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

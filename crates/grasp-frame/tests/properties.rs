@@ -132,6 +132,18 @@ proptest! {
     }
 
     #[test]
+    fn pivoting_goal_puts_the_pom_on_the_goal(p in contacts(), m in isometry(), d in (-0.03..0.03f64, -0.03..0.03f64, -0.03..0.03f64)) {
+        let x = GraspFrame::from_contacts(p[0], p[1], p[2]).unwrap();
+        let t = PomTransform::calc_trans(&x, &m).unwrap();
+        let goal = t.pom_position(&x) + Vector3::new(d.0, d.1, d.2);
+        let xg = t.inv_trans_position_pivoting(&goal, &x).unwrap();
+        prop_assert!((t.pom_position(&xg) - goal).norm() < 1e-12);
+        // Motion across the lever is rotation: the grasp origin moves only along the old and new
+        // lever directions, never further than the POM does.
+        prop_assert!((xg.origin() - x.origin()).norm() <= Vector3::new(d.0, d.1, d.2).norm() + 1e-12);
+    }
+
+    #[test]
     fn applying_the_twist_between_a_and_b_to_a_gives_b(a in isometry(), b in isometry()) {
         let step = Twist::between(&a, &b);
         prop_assert!(close(&step.apply(&a), &b, 1e-10));

@@ -1,20 +1,34 @@
 //! Alg. 1 (POM Control) as [`PomController`].
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
-use nalgebra::{Isometry3, Point3, Vector3};
+use nalgebra::{Isometry3, Point3};
 
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
 use crate::map::TransitionMap;
 use crate::tracker::{Observation, Tracker};
 
+/// How Alg. 1 line 4 turns a POM goal *position* into a grasp-frame goal X_g.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum GoalMode {
+    /// Pivot the object about the grasp-frame origin for motion across the lever to the POM and
+    /// translate along it ([`PomTransform::inv_trans_position_pivoting`]). This is how a hand with
+    /// three actuators and a six-DOF grasp frame moves a point 5–7.5 cm from its contacts: mostly
+    /// by tilting the object. The default.
+    #[default]
+    Pivot,
+    /// Keep the grasp frame's orientation and translate it ([`PomTransform::inv_trans_position`]):
+    /// right for a hand that can translate the object freely.
+    KeepOrientation,
+}
+
 /// The parameters of Alg. 1 and of its Cartesian velocity reference `carVel`.
 ///
-/// `carVel(X, X_g)` is the translation from X to X_g (the goal keeps X's orientation, so the
-/// rotation part is zero), scaled to length
+/// `carVel(X, X_g)` is the twist from X to X_g ([`Twist::between`]) scaled so that the POM
+/// motion it asks for (the distance ε from the POM to its goal, for the whole twist) becomes
 ///
 /// ```text
-/// |Ẋ| = speed · clamp(distance / slow_radius, min_fraction, 1)
+/// step = min(ε, speed · clamp(ε / slow_radius, min_fraction, 1))
 /// ```
 ///
 /// i.e. `speed` metres per iteration far from the goal, slowing linearly inside `slow_radius` (the
@@ -34,6 +48,8 @@ pub struct ControllerParams {
     pub min_fraction: f64,
     /// Consecutive failed observations tolerated (the hand holds still) before giving up.
     pub tracker_retries: usize,
+    /// How a position goal becomes a grasp-frame goal.
+    pub goal: GoalMode,
 }
 
 impl Default for ControllerParams {
@@ -45,6 +61,7 @@ impl Default for ControllerParams {
             slow_radius: 4e-3,
             min_fraction: 0.3,
             tracker_retries: 3,
+            goal: GoalMode::Pivot,
         }
     }
 }
@@ -92,6 +109,29 @@ impl ControllerParams {
         self
     }
 
+    /// Sets how a position goal becomes a grasp-frame goal.
+    #[must_use]
+    pub fn goal(mut self, goal: GoalMode) -> Self {
+        self.goal = goal;
+        self
+    }
+
+    /// Alg. 1 `invTrans` for a POM goal position, by [`ControllerParams::goal`].
+    ///
+    /// # Errors
+    /// A grasp-frame error for a non-finite goal.
+    pub fn goal_frame(
+        &self,
+        t: &PomTransform,
+        m_goal: &Point3<f64>,
+        grasp: &GraspFrame,
+    ) -> grasp_frame::Result<GraspFrame> {
+        match self.goal {
+            GoalMode::Pivot => t.inv_trans_position_pivoting(m_goal, grasp),
+            GoalMode::KeepOrientation => t.inv_trans_position(m_goal, grasp),
+        }
+    }
+
     /// Sets the tolerated consecutive tracker failures.
     #[must_use]
     pub fn tracker_retries(mut self, n: usize) -> Self {
@@ -135,17 +175,16 @@ impl ControllerParams {
         Ok(())
     }
 
-    /// Alg. 1 `carVel`: the Cartesian velocity reference from X towards X_g.
+    /// Alg. 1 `carVel`: the Cartesian velocity reference from X towards X_g, for a POM that is
+    /// `epsilon` from its goal (m).
     #[must_use]
-    pub fn car_vel(&self, grasp: &GraspFrame, goal: &GraspFrame) -> Twist {
-        let delta: Vector3<f64> = goal.origin() - grasp.origin();
-        let distance = delta.norm();
-        if distance <= f64::EPSILON {
+    pub fn car_vel(&self, grasp: &GraspFrame, goal: &GraspFrame, epsilon: f64) -> Twist {
+        if epsilon.is_nan() || epsilon <= f64::EPSILON {
             return Twist::zero();
         }
-        let fraction = (distance / self.slow_radius).clamp(self.min_fraction, 1.0);
-        let length = (self.speed * fraction).min(distance);
-        Twist::new(delta * (length / distance), Vector3::zeros())
+        let fraction = (epsilon / self.slow_radius).clamp(self.min_fraction, 1.0);
+        let length = (self.speed * fraction).min(epsilon);
+        Twist::between(grasp.pose(), goal.pose()).scaled(length / epsilon)
     }
 }
 
@@ -379,8 +418,8 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
                     break;
                 }
             };
-            // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t), keeping X's orientation
-            let x_goal = match t.inv_trans_position(m_goal, &x) {
+            // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t)
+            let x_goal = match self.params.goal_frame(&t, m_goal, &x) {
                 Ok(x) => x,
                 Err(e) => {
                     termination = Termination::TrackerFailure(e.to_string());
@@ -388,7 +427,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
                 }
             };
             // 7: Ẋ ← carVel(X, X_g)
-            let x_dot = self.params.car_vel(&x, &x_goal);
+            let x_dot = self.params.car_vel(&x, &x_goal, epsilon);
             // 8: ȧ ← h(X, Ẋ, T)
             if let Err(e) = self.map.actuation(&x, &x_dot, &triangle, &mut self.step) {
                 termination = Termination::MapFailure(e.to_string());

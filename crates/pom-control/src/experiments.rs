@@ -201,6 +201,8 @@ pub struct TableOneParams {
     pub pom_height: f64,
     /// Seed of the waypoints.
     pub seed: u64,
+    /// The Cartesian velocity reference (speed, slowing); tolerance and budget are the protocol's.
+    pub control: ControllerParams,
 }
 
 impl Default for TableOneParams {
@@ -211,6 +213,7 @@ impl Default for TableOneParams {
             tolerance: 1e-3,
             pom_height: 0.05,
             seed: 1,
+            control: ControllerParams::new(),
         }
     }
 }
@@ -313,7 +316,7 @@ pub fn table_one_object(
         params.waypoints,
         params.seed + object.object as u64,
     );
-    let base = ControllerParams::new().tolerance(params.tolerance);
+    let base = params.control.tolerance(params.tolerance);
     let (c100, t100) = run_table_budget(
         &setup,
         &start,
@@ -394,6 +397,8 @@ pub struct WritingParams {
     pub tolerance: f64,
     /// Iterations allowed per waypoint (300).
     pub max_iterations: usize,
+    /// The Cartesian velocity reference (speed, slowing); tolerance and budget are the above.
+    pub control: ControllerParams,
 }
 
 impl Default for WritingParams {
@@ -401,6 +406,7 @@ impl Default for WritingParams {
         Self {
             tolerance: 2e-3,
             max_iterations: 300,
+            control: ControllerParams::new(),
         }
     }
 }
@@ -438,7 +444,8 @@ pub fn write_letter(
     let start = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings)?;
     let setup = SimSetup::new(start, pom_height)?;
     let waypoints = letter.waypoints_at(&setup.start);
-    let cp = ControllerParams::new()
+    let cp = params
+        .control
         .tolerance(params.tolerance)
         .max_iterations(params.max_iterations);
     let mut c = controller(&setup, plant, map, cp)?;
@@ -503,7 +510,8 @@ pub fn contact_change_c(
     let start = Grasp::for_triangle(plant.model.clone(), &sides_m(sides0)?, plant.settings)?;
     let setup = SimSetup::new(start, h0)?;
     let waypoints = letter.waypoints_at(&setup.start);
-    let cp = ControllerParams::new()
+    let cp = params
+        .control
         .tolerance(params.tolerance)
         .max_iterations(params.max_iterations);
     let mut c = controller(&setup, plant, map, cp)?;

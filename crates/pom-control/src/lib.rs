@@ -11,7 +11,7 @@ pub mod sim;
 mod tracker;
 
 pub use controller::{
-    ControlObserver, ControllerParams, NoObserver, Outcome, PathRecorder, PomController,
+    ControlObserver, ControllerParams, GoalMode, NoObserver, Outcome, PathRecorder, PomController,
     Termination,
 };
 pub use error::{ControlError, Result};

@@ -144,7 +144,7 @@ impl TransitionMap for DoubleMap {
     }
     fn actuation(
         &self,
-        _x: &GraspFrame,
+        x: &GraspFrame,
         step: &Twist,
         _t: &ContactTriangle,
         out: &mut [f64],
@@ -152,7 +152,10 @@ impl TransitionMap for DoubleMap {
         if self.fail {
             return Err(DoubleError::Map);
         }
-        let a = self.j_inv * step.translation / GAIN * self.gain;
+        // The plant only translates: ask it for the POM motion of the requested twist.
+        let lever = x.rotation() * Vector3::new(0.0, 0.0, 0.05);
+        let pom_motion = step.translation + step.rotation.cross(&lever);
+        let a = self.j_inv * pom_motion / GAIN * self.gain;
         out.copy_from_slice(a.as_slice());
         Ok(())
     }

@@ -1,0 +1,284 @@
+//! `dexmanip train`, `dexmanip eval …` and `dexmanip write`: the learned map and the paper's
+//! experiments in simulation.
+
+use std::path::{Path, PathBuf};
+
+use forest::ForestParams;
+use pom_control::experiments::{
+    self, Controller, LetterResult, Plant, TABLE_ONE, TableOneParams, WritingParams,
+};
+use pom_control::{ControllerParams, LearnedMap};
+use serde::Serialize;
+
+use super::CliError;
+
+/// Arguments of `dexmanip train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// Pairs collected by `dexmanip collect`.
+    pub pairs: PathBuf,
+    /// Where to write the learned map.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Trees (paper: 200).
+    #[arg(long, default_value_t = 200)]
+    pub trees: usize,
+    /// Maximum depth (paper: 30).
+    #[arg(long, default_value_t = 30)]
+    pub depth: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Folds of the cross-validation (paper: 5; 0 skips it).
+    #[arg(long, default_value_t = 5)]
+    pub cv: usize,
+}
+
+/// Which map closes the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerChoice {
+    /// The learned forest (`--map`).
+    Learned,
+    /// The energy model's exact map (an oracle upper bound).
+    Model,
+}
+
+/// Options shared by the experiments.
+#[derive(Debug, clap::Args)]
+pub struct MapArgs {
+    /// The learned map (`dexmanip train`); needed with `--controller learned`.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Which map closes the loop.
+    #[arg(long, value_enum, default_value_t = ControllerChoice::Learned)]
+    pub controller: ControllerChoice,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Length of the Cartesian velocity reference far from the goal, mm per iteration.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed_mm: f64,
+}
+
+impl MapArgs {
+    fn control(&self) -> Result<ControllerParams, CliError> {
+        let p = ControllerParams::new().speed(self.speed_mm / 1000.0);
+        p.validate()
+            .map_err(|e| CliError::BadInput(format!("--speed-mm: {e}")))?;
+        Ok(p)
+    }
+}
+
+/// `dexmanip eval` subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum EvalCommand {
+    /// Table I (Sec. V-A): five objects, random waypoints, budgets of 100 and 300 iterations.
+    Table1 {
+        /// The map and output.
+        #[command(flatten)]
+        map: MapArgs,
+        /// Waypoints per object (paper: 500).
+        #[arg(long, default_value_t = 500)]
+        waypoints: usize,
+        /// Seed of the waypoints.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// The letter C while the contacts change (Sec. V-C, Fig. 7A).
+    ContactChange {
+        /// The map and output.
+        #[command(flatten)]
+        map: MapArgs,
+    },
+}
+
+/// Arguments of `dexmanip write`.
+#[derive(Debug, clap::Args)]
+pub struct WriteArgs {
+    /// The capital letters to write (A–Z).
+    pub text: String,
+    /// The map and output.
+    #[command(flatten)]
+    pub map: MapArgs,
+}
+
+fn load_map(args: &MapArgs) -> Result<Option<LearnedMap>, CliError> {
+    match (args.controller, &args.map) {
+        (ControllerChoice::Model, _) => Ok(None),
+        (ControllerChoice::Learned, Some(path)) => LearnedMap::load(path).map(Some).map_err(|e| {
+            CliError::BadInput(format!("cannot load the map {}: {e}", path.display()))
+        }),
+        (ControllerChoice::Learned, None) => Err(CliError::BadInput(
+            "--controller learned needs --map map.bin (from `dexmanip train`)".into(),
+        )),
+    }
+}
+
+fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
+    map.as_ref().map_or(Controller::Model, Controller::Learned)
+}
+
+fn write_json(path: &Option<PathBuf>, value: &impl Serialize) -> Result<(), CliError> {
+    let Some(path) = path else { return Ok(()) };
+    let text = serde_json::to_string_pretty(value).map_err(|e| CliError::Failed(e.to_string()))?;
+    write_atomically(path, text.as_bytes())
+}
+
+/// Writes a file through a temporary sibling and a rename, so that a failure leaves no half file.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
+    let tmp = path.with_extension("tmp-dexmanip");
+    std::fs::write(&tmp, bytes)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| CliError::Failed(format!("writing {}: {e}", path.display())))
+}
+
+/// Runs `dexmanip train`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for an unreadable pairs file or bad parameters.
+pub fn train(args: &TrainArgs) -> Result<(), CliError> {
+    let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
+        CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
+    })?;
+    let params = ForestParams::new()
+        .n_trees(args.trees)
+        .max_depth(Some(args.depth))
+        .seed(args.seed);
+    let bad = |e: pom_control::LearnedMapError| CliError::BadInput(e.to_string());
+    if args.cv > 0 {
+        let features = pairs.feature_matrix().to_vec();
+        let targets = pairs.target_matrix().to_vec();
+        let cv = LearnedMap::cross_validate(features, targets, &params, args.cv, args.seed)
+            .map_err(bad)?;
+        println!(
+            "{}-fold cross-validated R²: {:.4} (paper: 0.965)",
+            args.cv, cv.mean.mean
+        );
+    }
+    let start = std::time::Instant::now();
+    let map = LearnedMap::train_on_pairs(&pairs, &params).map_err(bad)?;
+    map.save(&args.out)
+        .map_err(|e| CliError::Failed(e.to_string()))?;
+    println!(
+        "trained on {} pairs in {:.2} s, written to {}",
+        pairs.len(),
+        start.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct TableJson {
+    objects: Vec<experiments::TableOneRow>,
+}
+
+/// Runs `dexmanip eval …`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for a missing map, [`CliError::Failed`] if the simulation cannot start.
+pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
+    let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
+    match cmd {
+        EvalCommand::Table1 {
+            map,
+            waypoints,
+            seed,
+        } => {
+            let learned = load_map(map)?;
+            let params = TableOneParams {
+                waypoints: *waypoints,
+                seed: *seed,
+                control: map.control()?,
+                ..TableOneParams::default()
+            };
+            let rows = experiments::table_one(&Plant::nominal(), controller(&learned), &params)
+                .map_err(failed)?;
+            println!(
+                "| object | T (cm) | radius (cm) | completed/traveled (cm), 100 iter. | paper | 300 iter. | paper |"
+            );
+            println!("|---|---|---|---|---|---|---|");
+            for (r, p) in rows.iter().zip(&TABLE_ONE) {
+                println!(
+                    "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} |",
+                    r.object,
+                    r.sides_cm[0],
+                    r.sides_cm[1],
+                    r.sides_cm[2],
+                    r.radius_cm,
+                    r.completed_100,
+                    r.traveled_100_cm,
+                    p.completed_100,
+                    p.traveled_100_cm,
+                    r.completed_300,
+                    r.traveled_300_cm,
+                    p.completed_300,
+                    p.traveled_300_cm
+                );
+            }
+            write_json(&map.json, &TableJson { objects: rows })
+        }
+        EvalCommand::ContactChange { map } => {
+            let learned = load_map(map)?;
+            let params = WritingParams {
+                control: map.control()?,
+                ..WritingParams::default()
+            };
+            let r = experiments::contact_change_c(&Plant::nominal(), controller(&learned), &params)
+                .map_err(failed)?;
+            print_letters(std::slice::from_ref(&r));
+            write_json(&map.json, &LettersJson { letters: vec![r] })
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct LettersJson {
+    letters: Vec<LetterResult>,
+}
+
+fn print_letters(letters: &[LetterResult]) {
+    println!(
+        "| letter | waypoints | time (s) | PTP (cm) | traveled (cm) | waypoint error (mm) | reached |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for l in letters {
+        println!(
+            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} ± {:.2} | {} |",
+            l.letter,
+            l.waypoints,
+            l.time_s,
+            l.ptp_cm,
+            l.traveled_cm,
+            l.error_mm_mean,
+            l.error_mm_sd,
+            l.reached
+        );
+    }
+}
+
+/// Runs `dexmanip write`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for a character outside A–Z or a missing map.
+pub fn write(args: &WriteArgs) -> Result<(), CliError> {
+    if let Some(c) = args
+        .text
+        .chars()
+        .find(|c| !c.is_ascii_alphabetic() && !c.is_whitespace())
+    {
+        return Err(CliError::BadInput(format!(
+            "cannot write {c:?}: letters are A–Z"
+        )));
+    }
+    let learned = load_map(&args.map)?;
+    let params = WritingParams {
+        control: args.map.control()?,
+        ..WritingParams::default()
+    };
+    let letters =
+        experiments::write_text(&args.text, &Plant::nominal(), controller(&learned), &params)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+    print_letters(&letters);
+    write_json(&args.map.json, &LettersJson { letters })
+}
