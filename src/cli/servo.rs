@@ -348,7 +348,7 @@ mod tests {
         PortArgs {
             port: path.into(),
             baud: 1_000_000,
-            latency_ms: 1,
+            latency_ms: 50,
             echo: false,
         }
     }

@@ -479,26 +479,82 @@ impl<T: Transport> Bus<T> {
         Ok(())
     }
 
-    fn collect_each(&mut self, expected: &[Expected]) -> Vec<Result<Vec<u8>>> {
-        expected
+    /// Collects one status packet per expected servo, in whatever order they come, until all
+    /// have come or the deadline for all of them has passed.
+    fn collect_each(&mut self, expected: &[Expected]) -> Result<Vec<Result<Vec<u8>>>> {
+        let total: usize = expected
             .iter()
-            .map(|e| {
-                let error = self.receive_status(e.id, usize::from(e.length))?;
-                if error.number().is_some() {
-                    return Err(Error::Status { id: e.id, error });
+            .map(|e| wire_len(1 + usize::from(e.length)))
+            .sum();
+        let timeout = self.transport.reply_timeout(total);
+        let deadline = Instant::now() + timeout;
+        let mut slots: Vec<Option<Result<Vec<u8>>>> = vec![None; expected.len()];
+        let mut first_error = None;
+        let mut missing = expected.len();
+        while missing > 0 {
+            while let Some(result) = self.decoder.next_into(&mut self.packet) {
+                match result {
+                    Err(e) => {
+                        self.stats.corrupt += 1;
+                        first_error.get_or_insert(e);
+                    }
+                    Ok(()) if self.packet.is_status() => {
+                        let id = self.packet.id;
+                        let Some(k) = expected.iter().position(|e| e.id == id) else {
+                            self.stats.ignored += 1;
+                            continue;
+                        };
+                        if slots[k].is_some() {
+                            self.stats.ignored += 1;
+                            continue;
+                        }
+                        self.stats.replies += 1;
+                        let error = self.packet.status_error().unwrap_or_default();
+                        self.note_alert(id, error);
+                        let data = self.packet.status_data();
+                        let want = usize::from(expected[k].length);
+                        slots[k] = Some(if error.number().is_some() {
+                            Err(Error::Status { id, error })
+                        } else if data.len() != want {
+                            Err(Error::ReplyLength {
+                                id,
+                                expected: want,
+                                found: data.len(),
+                            })
+                        } else {
+                            Ok(data.to_vec())
+                        });
+                        missing -= 1;
+                    }
+                    Ok(()) => self.stats.ignored += 1,
                 }
-                let data = self.packet.status_data();
-                if data.len() == usize::from(e.length) {
-                    Ok(data.to_vec())
-                } else {
-                    Err(Error::ReplyLength {
+            }
+            if missing == 0 {
+                break;
+            }
+            let n = self.transport.receive(&mut self.rx, deadline)?;
+            if n == 0 {
+                self.stats.timeouts += 1;
+                break;
+            }
+            let (decoder, rx) = (&mut self.decoder, &self.rx);
+            decoder.push(&rx[..n]);
+        }
+        let timeout_us = timeout.as_micros() as u64;
+        let received = self.decoder.pending().len();
+        Ok(slots
+            .into_iter()
+            .zip(expected)
+            .map(|(slot, e)| {
+                slot.unwrap_or_else(|| {
+                    Err(first_error.clone().unwrap_or(Error::Timeout {
                         id: e.id,
-                        expected: usize::from(e.length),
-                        found: data.len(),
-                    })
-                }
+                        timeout_us,
+                        received,
+                    }))
+                })
             })
-            .collect()
+            .collect())
     }
 
     /// Reads the same range from several servos, each replying in turn. One result per servo.
@@ -520,7 +576,7 @@ impl<T: Transport> Bus<T> {
             },
         )?;
         let expected: Vec<Expected> = ids.iter().map(|&id| Expected { id, length }).collect();
-        Ok(self.collect_each(&expected))
+        self.collect_each(&expected)
     }
 
     /// Reads a different range from each servo, each replying in turn. One result per servo.
@@ -536,7 +592,7 @@ impl<T: Transport> Bus<T> {
                 length: e.length,
             })
             .collect();
-        Ok(self.collect_each(&expected))
+        self.collect_each(&expected)
     }
 
     /// Reads the same range from several servos in one combined reply. One result per servo;

@@ -179,6 +179,7 @@ impl ModelOParams {
             present: [f64::NAN; 3],
             fresh: false,
             consecutive: [0; 4],
+            pending: [false; 4],
             stats: HandStats::default(),
             shut_down: false,
         };
@@ -203,10 +204,12 @@ impl ModelOParams {
 ///
 /// **Overload policy.** When a reply carries the alert bit, the servo is recovered at once:
 /// reboot, restore its RAM settings (Status Return Level, Profile Velocity), Goal Position =
-/// Present Position clamped into the limits, torque on. A servo that needs more than
-/// `max_recoveries` recoveries in a row (without a clean read between) is reported as
-/// [`Error::HardwareAlert`] and left with torque off. Communication failures are retried
-/// `retries` times, then reported.
+/// Present Position clamped into the limits, torque on. A servo that alerts again after
+/// `max_recoveries` completed recoveries without a read needing no recovery between is reported as
+/// [`Error::HardwareAlert`] and left with torque off (every later read reports it again until
+/// [`clear_faults`](ModelOHand::clear_faults)). Communication failures, in reads and in
+/// recoveries, are retried `retries` times per read, then reported; an unfinished recovery is
+/// resumed at the next read.
 ///
 /// Torque is switched off on [`shutdown`](Self::shutdown) and, best effort, on drop.
 #[derive(Debug)]
@@ -216,6 +219,8 @@ pub struct ModelOHand<T: Transport> {
     present: [f64; 3],
     fresh: bool,
     consecutive: [u32; 4],
+    /// Servos whose recovery started and has not completed.
+    pending: [bool; 4],
     stats: HandStats,
     shut_down: bool,
 }
@@ -280,11 +285,12 @@ impl<T: Transport> ModelOHand<T> {
         Ok(())
     }
 
-    /// Reboot, restore, goal = present, torque on.
+    /// Reboot, restore, goal = present, torque on. A servo that alerts again after
+    /// `max_recoveries` completed recoveries, with no read between that needed no recovery, is
+    /// reported instead.
     fn recover(&mut self, i: usize) -> Result<()> {
         let id = self.id(i);
-        self.consecutive[i] += 1;
-        if self.consecutive[i] > self.params.max_recoveries {
+        if self.consecutive[i] >= self.params.max_recoveries {
             let hardware_error = self
                 .bus
                 .read_item(id, &ct::HARDWARE_ERROR_STATUS)
@@ -295,17 +301,29 @@ impl<T: Transport> ModelOHand<T> {
         self.restore_ram(id)?;
         self.hold_and_enable(i)?;
         self.bus.clear_alert(id);
+        self.consecutive[i] += 1;
         self.stats.recoveries += 1;
         Ok(())
+    }
+
+    /// Forgets the recovery history after the user has dealt with a persistent alert, so the
+    /// next read recovers the servos again.
+    pub fn clear_faults(&mut self) {
+        self.consecutive = [0; 4];
     }
 
     fn recover_alerts(&mut self) -> Result<()> {
         let alerted: Vec<u8> = self.bus.alerts().collect();
         for id in alerted {
-            if let Some(i) = (0..4).find(|&i| self.id(i) == id) {
-                self.recover(i)?;
-            } else {
+            if (0..4).all(|i| self.id(i) != id) {
                 self.bus.clear_alert(id);
+            }
+        }
+        for i in 0..4 {
+            if self.pending[i] || self.bus.alerts().any(|id| id == self.id(i)) {
+                self.pending[i] = true;
+                self.recover(i)?;
+                self.pending[i] = false;
             }
         }
         Ok(())
@@ -326,29 +344,45 @@ impl<T: Transport> ModelOHand<T> {
         Ok(ticks)
     }
 
+    fn retryable(e: &Error) -> bool {
+        e.is_communication() || matches!(e, Error::Status { .. })
+    }
+
+    /// Reads the four positions; recovers alerted servos first (bounded by `max_recoveries`
+    /// per servo), retries communication failures (bounded by `retries`).
     fn read_positions(&mut self) -> Result<[i64; 4]> {
-        let mut attempt = 0;
+        let mut attempts = 0;
+        let mut recovered = false;
         loop {
             let result = self.read_once();
-            // Alerts seen in this read (or earlier) are recovered before the data is used.
-            let alerted = self.bus.alerts().next().is_some();
-            if alerted {
-                self.recover_alerts()?;
+            if self.pending.iter().any(|&p| p) || self.bus.alerts().next().is_some() {
+                recovered = true;
+                match self.recover_alerts() {
+                    Ok(()) => {}
+                    Err(e) if !Self::retryable(&e) || attempts >= self.params.retries => {
+                        return Err(e);
+                    }
+                    Err(_) => {
+                        attempts += 1;
+                        self.stats.retries += 1;
+                    }
+                }
+                // Read again: the data of an alerted read may predate the recovery.
+                continue;
             }
             match result {
-                Ok(t) if !alerted => {
-                    self.consecutive = [0; 4];
+                Ok(t) => {
+                    if !recovered {
+                        self.consecutive = [0; 4];
+                    }
                     return Ok(t);
                 }
-                Ok(_) => {}
-                Err(e) if !e.is_communication() && !matches!(e, Error::Status { .. }) => {
-                    return Err(e);
+                Err(e) if !Self::retryable(&e) || attempts >= self.params.retries => return Err(e),
+                Err(_) => {
+                    attempts += 1;
+                    self.stats.retries += 1;
                 }
-                Err(e) if attempt >= self.params.retries => return Err(e),
-                Err(_) => {}
             }
-            attempt += 1;
-            self.stats.retries += 1;
         }
     }
 

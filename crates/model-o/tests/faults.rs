@@ -169,3 +169,56 @@ fn missing_servo_and_bad_limits_are_refused() {
         })
     ));
 }
+
+#[test]
+fn wrong_model_and_persistent_alerts_are_reported() {
+    let mut emu = Emulator::new(&[1, 2, 3, 4]);
+    emu.servo_mut(3).unwrap().set_item(&ct::MODEL_NUMBER, 1060);
+    let err = ModelOParams::new()
+        .connect(Bus::new(MemoryTransport::new(emu)))
+        .unwrap_err();
+    assert_eq!(
+        err,
+        Error::WrongModel {
+            id: 3,
+            expected: 1020,
+            found: 1060
+        }
+    );
+
+    // A servo that trips again at every cycle: recovered max_recoveries times, then reported.
+    let transport = MemoryTransport::new(Emulator::new(&[1, 2, 3, 4]));
+    let mut hand = ModelOParams::new()
+        .max_recoveries(2)
+        .connect(Bus::new(transport))
+        .unwrap();
+    let mut p = [0.0; 3];
+    let trip = |hand: &mut model_o::ModelOHand<MemoryTransport>| {
+        let emu = hand.bus_mut().transport_mut().emulator_mut();
+        emu.servo_mut(2).unwrap().trip(ct::hardware_error::OVERLOAD);
+    };
+    for k in 1..=2 {
+        trip(&mut hand);
+        hand.read_actuators(&mut p).unwrap();
+        assert_eq!(hand.stats().recoveries, k);
+        let servo = hand.bus().transport().emulator().servo(2).unwrap();
+        assert_eq!((servo.get(&ct::TORQUE_ENABLE), servo.alert()), (1, false));
+    }
+    trip(&mut hand);
+    assert_eq!(
+        hand.read_actuators(&mut p),
+        Err(Error::HardwareAlert {
+            id: 2,
+            hardware_error: ct::hardware_error::OVERLOAD
+        })
+    );
+    assert_eq!(hand.stats().reported, 1);
+    // Reported again until the user clears it; then recovered.
+    assert!(matches!(
+        hand.read_actuators(&mut p),
+        Err(Error::HardwareAlert { id: 2, .. })
+    ));
+    hand.clear_faults();
+    hand.read_actuators(&mut p).unwrap();
+    assert_eq!(hand.stats().recoveries, 3);
+}

@@ -10,7 +10,7 @@ fn open(pty: &PtyEmulator) -> Bus<SerialTransport> {
     let config = SerialConfig::new(1_000_000)
         .latency(Duration::from_millis(1))
         .return_delay(Duration::ZERO)
-        .margin(Duration::from_millis(20));
+        .margin(Duration::from_millis(500));
     Bus::new(SerialTransport::open(pty.path(), config).expect("serialport 4.10 opens a pty slave"))
 }
 
@@ -39,4 +39,53 @@ fn serial_transport_talks_to_the_emulator_over_a_pty() {
     }
     let emu = pty.stop();
     assert_eq!(emu.servo(3).unwrap().get(&ct::GOAL_POSITION), 1200);
+}
+
+#[test]
+fn echo_suppression_and_late_replies_over_a_pty() {
+    // A half-duplex adapter echoes every instruction: with echo suppression the echo is read back
+    // and dropped by the transport; without it the bus skips the echoed instruction packet.
+    let faults = model_o::emulator::Faults::parse("echo=1").unwrap();
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2]).with_faults(faults, 1)).unwrap();
+    for echo in [true, false] {
+        let config = SerialConfig::new(1_000_000)
+            .latency(Duration::from_millis(1))
+            .margin(Duration::from_millis(500))
+            .echo(echo);
+        let mut bus = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
+        for _ in 0..5 {
+            assert_eq!(bus.ping(2).unwrap().id, 2);
+            let r = bus
+                .fast_sync_read(ct::PRESENT_POSITION.address, 4, &[1, 2])
+                .unwrap();
+            assert!(r.iter().all(Result::is_ok));
+        }
+        assert_eq!(
+            bus.stats().ignored,
+            if echo { 0 } else { 10 },
+            "echo suppression {echo}"
+        );
+    }
+    // A reply later than the deadline (300 ms against a ~7 ms timeout) is a timeout, and is
+    // flushed before the next transaction. The margins are wide so a loaded machine cannot turn
+    // either outcome around.
+    pty.with(|e| {
+        *e = e.clone().with_faults(
+            model_o::emulator::Faults::parse("delay=1,delay_ms=300").unwrap(),
+            2,
+        );
+    });
+    let config = SerialConfig::new(1_000_000)
+        .latency(Duration::from_millis(1))
+        .margin(Duration::from_millis(5));
+    let mut bus = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
+    assert!(matches!(bus.ping(1), Err(Error::Timeout { id: 1, .. })));
+    pty.with(|e| *e = e.clone().with_faults(model_o::emulator::Faults::none(), 0));
+    std::thread::sleep(Duration::from_millis(400));
+    assert_eq!(bus.read_item(2, &ct::MODEL_NUMBER).unwrap(), 1020);
+    assert_eq!(
+        bus.stats().ignored,
+        0,
+        "the late ping reply was flushed, not decoded"
+    );
 }

@@ -54,6 +54,12 @@ impl VirtualServo {
             .unwrap_or_default()
     }
 
+    /// Sets an item directly, bypassing access rules and ranges (to emulate another model, a hot
+    /// servo, a calibration offset, …).
+    pub fn set_item(&mut self, item: &Item, value: i64) {
+        self.set(item, value);
+    }
+
     fn set(&mut self, item: &Item, value: i64) {
         let r = item.range();
         let bytes = value.to_le_bytes();
