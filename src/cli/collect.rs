@@ -113,3 +113,58 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     println!("wall time: {:.3} s", wall.as_secs_f64());
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(dir: &std::path::Path) -> Args {
+        Args {
+            pairs: 40,
+            triangles: 4,
+            seed: 1,
+            out: dir.join("pairs.bin"),
+            csv: Some(dir.join("pairs.csv")),
+            model: None,
+            step: vec![0.01, 0.03],
+            quiet: true,
+        }
+    }
+
+    #[test]
+    fn writes_the_dataset_and_csv() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let a = args(dir.path());
+        run(&a).expect("collects");
+        let d = underactuated_energy::Dataset::load(&a.out).expect("reads back");
+        assert_eq!(d.len(), 40);
+        let csv = std::fs::read_to_string(dir.path().join("pairs.csv")).expect("csv");
+        assert_eq!(csv.lines().count(), 41);
+    }
+
+    #[test]
+    fn bad_input_exits_with_2() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let mut a = args(dir.path());
+        a.pairs = 2;
+        let err = run(&a).unwrap_err();
+        assert!(
+            matches!(&err, CliError::BadInput(m) if m.contains("pairs")),
+            "{err}"
+        );
+        assert_eq!(err.exit_code(), 2);
+        let model = dir.path().join("hand.json");
+        std::fs::write(
+            &model,
+            HandModel::model_o().to_json().replacen("0.178", "-1", 1),
+        )
+        .expect("write");
+        let mut a = args(dir.path());
+        a.model = Some(model);
+        let err = run(&a).unwrap_err();
+        assert!(
+            matches!(&err, CliError::BadInput(m) if m.contains("fingers[0].joints[0].stiffness")),
+            "{err}"
+        );
+    }
+}
