@@ -5,8 +5,8 @@ use std::sync::Arc;
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::{Isometry3, Vector3};
 use underactuated_energy::{
-    BoundState, EnergyError, Grasp, GraspSettings, HandModel, Invalidity, RandomGraspParams,
-    SolveOptions, ValidityParams, solve,
+    BoundState, EnergyError, Grasp, GraspSettings, HandModel, Invalidity, RandomGraspParams, Scale,
+    SolveOptions, ValidityParams, solve, validity,
 };
 
 const TABLE_ONE: [[f64; 3]; 5] = [
@@ -403,22 +403,24 @@ fn solver_errors_are_typed() {
         solve(&same, &a, &t, &start, &SolveOptions::new()).unwrap_err(),
         EnergyError::Singular { iteration: 1 }
     );
-    // Opening the distal joints beyond their stop (a < 0 on every tendon): the square system
-    // needs a joint below its limit.
-    let err = solve(
-        &m,
-        &[0.05, 0.05, 0.05],
-        &t,
-        g.joint_angles(),
-        &SolveOptions::new(),
-    )
-    .unwrap_err();
+    // Letting every tendon out by 1 rad: the square system needs finger 0's distal joint far below
+    // its stop.
+    let open = [0, 1, 2].map(|i| a[i] - 1.0);
+    let err = solve(&m, &open, &t, g.joint_angles(), &SolveOptions::new()).unwrap_err();
     assert!(
-        matches!(
-            err,
-            EnergyError::JointLimit { .. } | EnergyError::NotConverged { .. }
-        ),
+        matches!(err, EnergyError::JointLimit { finger: 0, joint: 1, angle, lower, upper }
+            if angle < -0.5 && lower.abs() < 1e-300 && (upper - std::f64::consts::FRAC_PI_2).abs() < 1e-15),
         "{err:?}"
+    );
+    // Identical angles on the one-base hand: coincident contacts, no triangle.
+    assert_eq!(
+        Grasp::from_joint_angles(same, &start, GraspSettings::default()).unwrap_err(),
+        EnergyError::Grasp(grasp_frame::GraspError::CoincidentContacts {
+            first: 1,
+            second: 2,
+            distance: 0.0,
+            tolerance: grasp_frame::COINCIDENT_TOLERANCE
+        })
     );
 }
 
@@ -450,6 +452,40 @@ fn freedom_model_is_decided_by_the_energy() {
     assert!(next.equilibrium().energy.is_finite());
     fd_check(&g, 1e-4);
     assert!(eq.bounds.iter().all(|b| *b == BoundState::Free));
+    // The same equilibrium with springs a hundred times weaker is a saddle: the contact terms of
+    // the Lagrangian's Hessian dominate.
+    let weak = demo
+        .scaled(Scale {
+            stiffness: 0.01,
+            ..Scale::default()
+        })
+        .expect("valid factors");
+    let report = validity::check(
+        &weak,
+        eq,
+        &g.actuation(),
+        &g.triangle().sides(),
+        &ValidityParams::new(),
+    )
+    .expect("valid parameters");
+    assert!(
+        matches!(report.failure, Some(Invalidity::NotStable { min_eigenvalue }) if min_eigenvalue < 0.0),
+        "{report:?}"
+    );
+    assert!(matches!(
+        report.into_result().unwrap_err(),
+        EnergyError::InvalidGrasp {
+            reason: Invalidity::NotStable { .. }
+        }
+    ));
+}
+
+#[test]
+fn models_and_grasps_cross_threads() {
+    fn send_sync<T: Send + Sync + Clone>() {}
+    send_sync::<HandModel>();
+    send_sync::<Grasp>();
+    send_sync::<underactuated_energy::Dataset>();
 }
 
 #[test]
