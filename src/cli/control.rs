@@ -84,6 +84,19 @@ pub enum EvalCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// The map learned on the nominal model on plants with springs ±30 %, links ±3 % and
+    /// tracker noise 0.3 mm: Table I completion at 300 iterations.
+    Robustness {
+        /// The map and output.
+        #[command(flatten)]
+        map: MapArgs,
+        /// Waypoints per object (paper: 500).
+        #[arg(long, default_value_t = 500)]
+        waypoints: usize,
+        /// Seed of the waypoints and the tracker noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// The letter C while the contacts change (Sec. V-C, Fig. 7A).
     ContactChange {
         /// The map and output.
@@ -218,6 +231,17 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             }
             write_json(&map.json, &TableJson { objects: rows })
         }
+        EvalCommand::Robustness { map, waypoints, seed } => {
+            let learned = load_map(map)?;
+            let params = TableOneParams { waypoints: *waypoints, seed: *seed, control: map.control()?, ..TableOneParams::default() };
+            let rows = experiments::robustness(controller(&learned), &params).map_err(failed)?;
+            println!("| plant | completed in 300 iter. | % | drop (pp) |");
+            println!("|---|---|---|---|");
+            for r in &rows {
+                println!("| {} | {}/{} | {:.1} | {:+.1} |", r.plant, r.completed_300, r.waypoints, r.percent, r.drop_pp);
+            }
+            write_json(&map.json, &RobustnessJson { plants: rows })
+        }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
             let params = WritingParams {
@@ -230,6 +254,11 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             write_json(&map.json, &LettersJson { letters: vec![r] })
         }
     }
+}
+
+#[derive(Debug, Serialize)]
+struct RobustnessJson {
+    plants: Vec<experiments::RobustnessRow>,
 }
 
 #[derive(Debug, Serialize)]

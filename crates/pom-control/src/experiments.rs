@@ -550,3 +550,71 @@ pub fn contact_change_c(
         path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
     })
 }
+
+/// One plant of the robustness experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobustnessRow {
+    /// What differs from the nominal model.
+    pub plant: String,
+    /// Waypoints completed within 300 iterations, over the five Table I objects.
+    pub completed_300: usize,
+    /// Waypoints run.
+    pub waypoints: usize,
+    /// Completion, %.
+    pub percent: f64,
+    /// Drop from the nominal plant, percentage points (positive = worse).
+    pub drop_pp: f64,
+}
+
+/// The variants of the robustness experiment (the paper's sim-to-real claim): the nominal plant,
+/// spring constants ±30 %, link lengths ±3 % and tracker noise of 0.3 mm.
+///
+/// # Errors
+/// The energy model's errors for an invalid scaling.
+pub fn robustness_plants(seed: u64) -> Result<Vec<(String, Plant)>, ExperimentError> {
+    use underactuated_energy::Scale;
+    let nominal = HandModel::model_o();
+    let scaled = |name: &str, scale: Scale| -> Result<(String, Plant), ExperimentError> {
+        let model = Arc::new(nominal.scaled(scale)?);
+        Ok((name.to_owned(), Plant { model, ..Plant::nominal() }))
+    };
+    let one = Scale::default();
+    Ok(vec![
+        ("nominal".to_owned(), Plant::nominal()),
+        scaled("springs +30%", Scale { stiffness: 1.3, ..one })?,
+        scaled("springs −30%", Scale { stiffness: 0.7, ..one })?,
+        scaled("links +3%", Scale { length: 1.03, ..one })?,
+        scaled("links −3%", Scale { length: 0.97, ..one })?,
+        ("tracker noise 0.3 mm".to_owned(), Plant { noise: 3e-4, seed, ..Plant::nominal() }),
+    ])
+}
+
+/// Table I's completion at 300 iterations for each plant of [`robustness_plants`], with the map
+/// learned on the nominal model. A plant that cannot grasp an object counts that object's
+/// waypoints as missed.
+///
+/// # Errors
+/// As [`robustness_plants`].
+pub fn robustness(map: Controller<'_>, params: &TableOneParams) -> Result<Vec<RobustnessRow>, ExperimentError> {
+    let mut rows = Vec::new();
+    let mut nominal_percent = None;
+    for (name, plant) in robustness_plants(params.seed)? {
+        let mut completed = 0;
+        for object in &TABLE_ONE {
+            let triangle = sides_m(object.sides_cm)?;
+            let Ok(start) = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings) else {
+                continue;
+            };
+            let setup = SimSetup::new(start.clone(), params.pom_height)?;
+            let waypoints =
+                random_waypoints(&setup.start, params.radius, params.waypoints, params.seed + object.object as u64);
+            let cp = params.control.tolerance(params.tolerance).max_iterations(300);
+            completed += run_table_budget(&setup, &start, &plant, map, &waypoints, cp)?.0;
+        }
+        let total = params.waypoints * TABLE_ONE.len();
+        let percent = 100.0 * completed as f64 / total as f64;
+        let base = *nominal_percent.get_or_insert(percent);
+        rows.push(RobustnessRow { plant: name, completed_300: completed, waypoints: total, percent, drop_pp: base - percent });
+    }
+    Ok(rows)
+}
