@@ -110,19 +110,7 @@ impl Grasp {
     ) -> Result<Self> {
         let model = model.into();
         model.check_q(q)?;
-        let (lo, hi) = model.joint_limits();
-        for j in 0..q.len() {
-            if !(q[j] >= lo[j] && q[j] <= hi[j]) {
-                let (finger, joint) = crate::solver::locate(&model, j);
-                return Err(EnergyError::JointLimit {
-                    finger,
-                    joint,
-                    angle: q[j],
-                    lower: lo[j],
-                    upper: hi[j],
-                });
-            }
-        }
+        check_limits(&model, q)?;
         let p = model.contacts(q)?;
         let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
         let a = model.actuation_for(q);
@@ -190,7 +178,10 @@ impl Grasp {
     ) -> Result<Self> {
         let model = model.into();
         let q = pose_for_triangle(&model, &triangle.sides(), &model.nominal_pose())?;
-        Self::from_joint_angles(model, &q, settings)
+        check_limits(&model, &q)?;
+        // Keep T exactly as asked: q meets it to 1e-13 m.
+        let a = model.actuation_for(&q);
+        Self::solve(model, *triangle, a, &q, settings)
     }
 
     /// A random valid grasp: joint angles uniform around the nominal pose until the fingertips'
@@ -245,6 +236,23 @@ impl Grasp {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         Self::random(model, &mut rng, params, settings).map(|(g, _)| g)
     }
+}
+
+fn check_limits(model: &HandModel, q: &[f64]) -> Result<()> {
+    let (lo, hi) = model.joint_limits();
+    for j in 0..q.len() {
+        if !(q[j] >= lo[j] && q[j] <= hi[j]) {
+            let (finger, joint) = crate::solver::locate(model, j);
+            return Err(EnergyError::JointLimit {
+                finger,
+                joint,
+                angle: q[j],
+                lower: lo[j],
+                upper: hi[j],
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Joint angles near `start` whose fingertip distances are `t`: Gauss–Newton on

@@ -69,7 +69,9 @@ fn table_one_objects_are_grasped_exactly() {
             eq.constraint_residual
         );
         assert!(eq.stationarity_residual <= 1e-9);
-        let got = g.triangle().sides();
+        assert_eq!(g.triangle(), t);
+        let p = g.contacts();
+        let got = ContactTriangle::from_contacts(p[0], p[1], p[2]).expect("valid").sides();
         for k in 0..3 {
             assert!((got[k] - sides[k]).abs() < 1e-10);
         }
