@@ -166,22 +166,48 @@ impl Grasp {
 
     /// A grasp of `triangle` near the nominal pose: the joint angles closest to the nominal pose
     /// (least squares) whose fingertip distances are T, by Gauss–Newton steps on the minimum-norm
-    /// correction, then the grasp there.
+    /// correction, then the grasp there. If that grasp is invalid, the same from 24 shifted
+    /// nominal poses (each joint group ±0.1, ±0.2 rad), in a fixed order; the first valid grasp
+    /// is returned.
     ///
     /// # Errors
-    /// [`EnergyError::NotConverged`] when no such pose is found (the triangle is too large or too
-    /// small for the hand), and the errors of [`Grasp::from_joint_angles`].
+    /// The first attempt's error: [`EnergyError::NotConverged`] when no pose has those distances
+    /// (the triangle is too large or too small for the hand), [`EnergyError::JointLimit`],
+    /// [`EnergyError::InvalidGrasp`], and the errors of [`Grasp::solve`].
     pub fn for_triangle(
         model: impl Into<Arc<HandModel>>,
         triangle: &ContactTriangle,
         settings: GraspSettings,
     ) -> Result<Self> {
         let model = model.into();
-        let q = pose_for_triangle(&model, &triangle.sides(), &model.nominal_pose())?;
-        check_limits(&model, &q)?;
-        // Keep T exactly as asked: q meets it to 1e-13 m.
-        let a = model.actuation_for(&q);
-        Self::solve(model, *triangle, a, &q, settings)
+        let nominal = model.nominal_pose();
+        let mut first_error = None;
+        // The pose nearest the nominal one first; if that grasp is not valid, the poses nearest
+        // shifted nominal poses (proximal joints ±0.1, ±0.2 rad, the others likewise).
+        const SHIFTS: [f64; 5] = [0.0, -0.1, 0.1, -0.2, 0.2];
+        for dp in SHIFTS {
+            for dd in SHIFTS {
+                let mut start = nominal.clone();
+                for f in 0..3 {
+                    for (k, j) in model.finger_joints(f).enumerate() {
+                        start[j] += if k == 0 { dp } else { dd };
+                    }
+                }
+                let attempt = pose_for_triangle(&model, &triangle.sides(), &start).and_then(|q| {
+                    check_limits(&model, &q)?;
+                    // Keep T exactly as asked: q meets it to 1e-13 m.
+                    let a = model.actuation_for(&q);
+                    Self::solve(Arc::clone(&model), *triangle, a, &q, settings)
+                });
+                match attempt {
+                    Ok(g) => return Ok(g),
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                    }
+                }
+            }
+        }
+        Err(first_error.expect("at least one attempt was made"))
     }
 
     /// A random valid grasp: joint angles uniform around the nominal pose until the fingertips'

@@ -9,12 +9,14 @@ use underactuated_energy::{
     SolveOptions, ValidityParams, solve, validity,
 };
 
-const TABLE_ONE: [[f64; 3]; 5] = [
+/// Table I's five objects and the handwriting object of Sec. V-B.
+const TABLE_ONE: [[f64; 3]; 6] = [
     [0.091, 0.061, 0.091],
     [0.067, 0.042, 0.067],
     [0.074, 0.048, 0.078],
     [0.073, 0.052, 0.073],
     [0.077, 0.047, 0.067],
+    [0.075, 0.080, 0.078],
 ];
 
 fn model() -> Arc<HandModel> {
@@ -71,7 +73,9 @@ fn table_one_objects_are_grasped_exactly() {
         assert!(eq.stationarity_residual <= 1e-9);
         assert_eq!(g.triangle(), t);
         let p = g.contacts();
-        let got = ContactTriangle::from_contacts(p[0], p[1], p[2]).expect("valid").sides();
+        let got = ContactTriangle::from_contacts(p[0], p[1], p[2])
+            .expect("valid")
+            .sides();
         for k in 0..3 {
             assert!((got[k] - sides[k]).abs() < 1e-10);
         }
