@@ -230,7 +230,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 let hex: Vec<String> = data.iter().map(|b| format!("{b:02X}")).collect();
                 println!(
                     "id {id} [{address}..{}): {}",
-                    address + length,
+                    u32::from(address) + u32::from(length),
                     hex.join(" ")
                 );
             } else {

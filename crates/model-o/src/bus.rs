@@ -273,7 +273,8 @@ impl<T: Transport> Bus<T> {
             usize::from(length),
         )?;
         if address <= control_table::TORQUE_ENABLE.address
-            && address + length > control_table::TORQUE_ENABLE.address
+            && u32::from(address) + u32::from(length)
+                > u32::from(control_table::TORQUE_ENABLE.address)
         {
             let torque = data[usize::from(control_table::TORQUE_ENABLE.address - address)];
             self.torque[usize::from(id)] = Some(torque != 0);

@@ -18,7 +18,8 @@ impl ServoCalibration {
     /// Actuator radians → ticks (rounded).
     #[must_use]
     pub fn to_ticks(&self, rad: f64) -> i64 {
-        self.zero + i64::from(self.direction) * units::rad_to_ticks(rad)
+        self.zero
+            .saturating_add(i64::from(self.direction).saturating_mul(units::rad_to_ticks(rad)))
     }
 
     /// Ticks → actuator radians.
@@ -153,6 +154,7 @@ mod tests {
             Calibration::parse("1 1024 1\n2 1010 1 # comment\n\n3 1033 -1\n4 2048 1\n").unwrap();
         assert_eq!(Calibration::parse(&c.to_text()).unwrap(), c);
         assert!((c.servos[2].to_rad(c.servos[2].to_ticks(0.5)) - 0.5).abs() < 1e-3);
+        assert_eq!(c.servos[2].to_ticks(1e300), -i64::MAX + 1033);
         assert_eq!(
             Calibration::parse("1 1024 1\n"),
             Err(Error::InvalidConfig {

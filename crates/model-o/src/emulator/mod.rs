@@ -417,6 +417,21 @@ impl Emulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn no_input_panics_the_emulator(insts in proptest::collection::vec((prop_oneof![Just(1u8), Just(254u8), any::<u8>()], any::<u8>(), proptest::collection::vec(any::<u8>(), 0..24)), 1..12)) {
+            let mut emu = Emulator::new(&[1, 2, 3]).with_faults(Faults::uniform(0.3).unwrap(), 5);
+            for (id, inst, params) in insts {
+                let mut raw = Vec::new();
+                if packet::encode_instruction(id, inst, &params, &mut raw).is_ok() {
+                    let _ = emu.process(&raw);
+                    emu.advance(0.01);
+                }
+            }
+        }
+    }
 
     #[test]
     fn status_return_level_and_broadcast() {

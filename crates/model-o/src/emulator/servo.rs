@@ -227,7 +227,8 @@ impl VirtualServo {
         let start = usize::from(address);
         self.table[start..start + data.len()].copy_from_slice(data);
         let touches = |item: &Item| {
-            item.range().start < address + data.len() as u16 && item.range().end > address
+            usize::from(item.range().start) < usize::from(address) + data.len()
+                && item.range().end > address
         };
         if touches(&ct::GOAL_POSITION) {
             let g = self.get(&ct::GOAL_POSITION);
