@@ -79,9 +79,22 @@ impl Grasp {
     ) -> Result<Self> {
         let t = triangle.sides();
         let mu = multipliers(&eq);
+        // The reduced Hessian is only needed when the constraints leave freedom.
+        let free = eq
+            .bounds
+            .iter()
+            .filter(|b| **b == crate::solver::BoundState::Free)
+            .count();
+        let needs_hessian = free > mu.len();
         let validity = with_workspace(|ws| {
-            ws.ev
-                .eval(&model, &eq.joint_angles, &a, &t, &eq.taut, Some(&mu));
+            ws.ev.eval(
+                &model,
+                &eq.joint_angles,
+                &a,
+                &t,
+                &eq.taut,
+                needs_hessian.then_some(&mu[..]),
+            );
             report(&model, &eq, &ws.ev, &mu, &settings.validity)
         });
         let validity = validity.into_result()?;

@@ -263,12 +263,21 @@ pub(crate) fn report(
             };
         }
     }
-    let gram = &jn * jn.transpose();
-    let eig = gram.symmetric_eigenvalues();
     let (mut lmin, mut lmax) = (f64::INFINITY, 0.0f64);
-    for v in eig.iter() {
-        lmin = lmin.min(*v);
-        lmax = lmax.max(*v);
+    if m == 6 {
+        // The Model O's case, on the stack.
+        let j6 = nalgebra::Matrix6xX::from_fn(nf, |r, c| jn[(r, c)]);
+        let gram: nalgebra::Matrix6<f64> = &j6 * j6.transpose();
+        for v in gram.symmetric_eigenvalues().iter() {
+            lmin = lmin.min(*v);
+            lmax = lmax.max(*v);
+        }
+    } else {
+        let gram = &jn * jn.transpose();
+        for v in gram.symmetric_eigenvalues().iter() {
+            lmin = lmin.min(*v);
+            lmax = lmax.max(*v);
+        }
     }
     let condition = if lmin > 0.0 && lmin.is_finite() {
         (lmax / lmin).sqrt()
