@@ -369,6 +369,7 @@ impl Solver {
 ///
 /// # Errors
 /// [`EnergyError::DimensionMismatch`]/[`EnergyError::NonFinite`] for bad input,
+/// [`EnergyError::Grasp`] for sides that do not form a triangle,
 /// [`EnergyError::InvalidParameter`] for bad options, [`EnergyError::Singular`] for a singular
 /// KKT system, [`EnergyError::JointLimit`] when the equilibrium needs a joint beyond its stop
 /// while every constraint stays active, [`EnergyError::NotConverged`] with the iterations and
@@ -400,11 +401,8 @@ pub(crate) fn solve_with(
     if !a.iter().all(|v| v.is_finite()) {
         return Err(EnergyError::NonFinite { what: "actuation" });
     }
-    if !t.iter().all(|v| v.is_finite() && *v > 0.0) {
-        return Err(EnergyError::NonFinite {
-            what: "triangle side",
-        });
-    }
+    // An impossible triangle (a side NaN, non-positive or breaking the triangle inequality).
+    grasp_frame::ContactTriangle::from_sides(t[0], t[1], t[2])?;
     let n = model.joint_count();
     let mut q = Vec::with_capacity(n);
     let mut lo = Vec::with_capacity(n);

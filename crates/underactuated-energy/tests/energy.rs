@@ -396,6 +396,14 @@ fn solver_errors_are_typed() {
         .unwrap_err(),
         EnergyError::NonFinite { what: "actuation" }
     );
+    assert_eq!(
+        solve(&m, &a, &[0.01, 0.01, 0.05], &far, &SolveOptions::new()).unwrap_err(),
+        EnergyError::Grasp(grasp_frame::GraspError::TriangleInequality {
+            t_12: 0.01,
+            t_23: 0.01,
+            t_31: 0.05
+        })
+    );
     // Three fingers on one base: coincident contacts make the KKT system singular.
     let mut spec = m.spec().clone();
     for i in 1..3 {
