@@ -195,7 +195,7 @@ impl Grasp {
                 }
                 let attempt = pose_for_triangle(&model, &triangle.sides(), &start).and_then(|q| {
                     check_limits(&model, &q)?;
-                    // Keep T exactly as asked: q meets it to 1e-13 m.
+                    // Keep T exactly as asked: q meets it to 1e-12 m (below the solver tolerance).
                     let a = model.actuation_for(&q);
                     Self::solve(Arc::clone(&model), *triangle, a, &q, settings)
                 });
@@ -309,7 +309,7 @@ pub(crate) fn pose_for_triangle(
         for j in 0..n {
             q[j] += dq[j].clamp(-0.3, 0.3);
         }
-        if residual < 1e-13 && step < 1e-10 {
+        if residual < 1e-12 && step < 1e-9 {
             return Ok(q);
         }
     }
