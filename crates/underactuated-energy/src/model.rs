@@ -722,6 +722,21 @@ mod tests {
     }
 
     #[test]
+    fn finger_planes_are_a_parameter() {
+        let aimed = HandModel::model_o();
+        // The thumb at (0, 40) mm closes towards −y, i.e. the palm centre.
+        let x = aimed.fingers()[0].x_axis;
+        assert!((x - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15);
+        let half = std::f64::consts::FRAC_PI_2;
+        let parallel = HandModel::model_o_with_planes([-half, half, half]).expect("finite");
+        assert!((parallel.fingers()[1].x_axis - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-15);
+        assert!(matches!(
+            HandModel::model_o_with_planes([0.0, f64::NAN, 0.0]).unwrap_err(),
+            EnergyError::InvalidModel { field, reason: "must be finite", .. } if field == "fingers[1].closing_azimuth"
+        ));
+    }
+
+    #[test]
     fn scaling_changes_the_plant() {
         let m = HandModel::model_o();
         let s = m
