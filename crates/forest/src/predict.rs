@@ -16,6 +16,12 @@ use crate::layout::{LEAF, Node};
 /// latency.
 const LANES: usize = 8;
 
+/// Walks in flight in [`Forest::predict_into`].
+const ROW_LANES: usize = 24;
+
+/// Trees per window of [`Forest::predict_into`] (their leaves are kept on the stack).
+const WINDOW: usize = 256;
+
 /// Rows per block in batch prediction: the forest is swept once per block, so a block should be
 /// large; its padded `f32` rows (64 bytes each for 16 features) stay in cache.
 const BLOCK: usize = 4096;
@@ -133,24 +139,49 @@ impl Forest {
         }
     }
 
-    /// Sums the leaf vectors of every tree for one row, `LANES` trees in lock-step, into `out`
-    /// and divides by the tree count.
+    /// Sums the leaf vectors of every tree for one row into `out` and divides by the tree count.
+    ///
+    /// `ROW_LANES` walks advance in lock-step; a walk that reaches its leaf records it and its
+    /// lane takes the next tree at once, so as many memory accesses are in flight at every step.
+    /// Trees go in windows of `WINDOW`, whose leaves are summed in tree order.
     #[inline(always)]
     fn walk_row(&self, out: &mut [f64], child: impl Fn(&Node) -> u32) {
         let k = self.n_outputs;
         out.fill(0.0);
-        for chunk in self.roots.chunks(LANES) {
-            let mut cur = [0u32; LANES];
-            let mut leaf = [LEAF; LANES];
-            for (j, &r) in chunk.iter().enumerate() {
-                park(r, &mut cur[j], &mut leaf[j]);
+        let mut leaves = [0u32; WINDOW];
+        for window in self.roots.chunks(WINDOW) {
+            let n = window.len();
+            let mut next = 0usize;
+            // Hands out the next tree with an internal root (leaf roots are recorded directly).
+            let take = |leaves: &mut [u32; WINDOW], next: &mut usize| -> (u32, usize) {
+                while *next < n {
+                    let t = *next;
+                    *next += 1;
+                    let r = window[t];
+                    if r & LEAF == 0 {
+                        return (r, t);
+                    }
+                    leaves[t] = r;
+                }
+                (0, 0)
+            };
+            let mut cur = [0u32; ROW_LANES];
+            let mut tree = [0usize; ROW_LANES];
+            for j in 0..ROW_LANES {
+                (cur[j], tree[j]) = take(&mut leaves, &mut next);
             }
-            while cur != [0; LANES] {
-                for (c, l) in cur.iter_mut().zip(&mut leaf) {
-                    park(child(&self.nodes[*c as usize]), c, l);
+            while cur != [0; ROW_LANES] {
+                for j in 0..ROW_LANES {
+                    let r = child(&self.nodes[cur[j] as usize]);
+                    if r & LEAF == 0 {
+                        cur[j] = r;
+                    } else {
+                        leaves[tree[j]] = r;
+                        (cur[j], tree[j]) = take(&mut leaves, &mut next);
+                    }
                 }
             }
-            for &l in &leaf[..chunk.len()] {
+            for &l in &leaves[..n] {
                 let v = (l & !LEAF) as usize * k;
                 for (o, val) in out.iter_mut().zip(&self.values[v..v + k]) {
                     *o += val;

@@ -480,3 +480,19 @@ fn every_row_width_predicts_alike_on_all_paths() {
         }
     }
 }
+
+#[test]
+fn more_trees_than_a_window_predict_alike() {
+    // predict_into keeps 256 trees' leaves on the stack at a time: cross a window boundary.
+    let data = synthetic(80, 13);
+    let f = ForestParams::new()
+        .n_trees(300)
+        .max_depth(Some(3))
+        .fit(&data)
+        .unwrap();
+    let batch = f.predict(data.x()).unwrap();
+    for (i, row) in data.x().iter_rows().enumerate() {
+        let one = f.predict_row(row).unwrap();
+        assert_eq!(one[1].to_bits(), batch.get(i, 1).unwrap().to_bits());
+    }
+}
