@@ -73,7 +73,7 @@ pub enum EnergyError {
     Unreachable {
         /// The finger (0-based).
         finger: usize,
-        /// The distance from the proximal pivot to the wrist of the fingertip, m.
+        /// The distance from the proximal pivot to the contact point, m.
         distance: f64,
         /// The shortest reach, m.
         min: f64,
@@ -96,16 +96,6 @@ pub enum EnergyError {
         lower: f64,
         /// The upper limit, rad.
         upper: f64,
-    },
-    /// Inverse kinematics from contact points is closed-form for two-joint fingers only.
-    #[error(
-        "finger {finger} has {joints} joints: inverse kinematics from a contact point needs two"
-    )]
-    UnsupportedInverseKinematics {
-        /// The finger.
-        finger: usize,
-        /// Its number of joints.
-        joints: usize,
     },
     /// An actuator position is outside the range that the joint limits allow.
     #[error("actuator {actuator} at {value} rad is outside [{min}, {max}] rad")]

@@ -118,12 +118,14 @@ impl Grasp {
     }
 
     /// The grasp with its contacts at `contacts` (palm frame, m): per-finger inverse kinematics
-    /// choosing the elbow branch inside the joint limits, actuation from the tendon equation,
-    /// then the validity check. Two-joint fingers only.
+    /// (closed form for two joints, choosing the elbow branch inside the joint limits; otherwise
+    /// the pose nearest the nominal one by Gauss–Newton), actuation from the tendon equation,
+    /// then the equilibrium and the validity check.
     ///
     /// # Errors
     /// [`EnergyError::OutOfPlane`] (a point off its finger's plane), [`EnergyError::Unreachable`],
-    /// [`EnergyError::JointLimit`], [`EnergyError::UnsupportedInverseKinematics`], and the errors of
+    /// [`EnergyError::JointLimit`], [`EnergyError::NotConverged`] (iterative inverse kinematics),
+    /// and the errors of
     /// [`Grasp::from_joint_angles`].
     pub fn from_contacts(
         model: impl Into<Arc<HandModel>>,
@@ -138,13 +140,11 @@ impl Grasp {
         }
         let mut q = Vec::with_capacity(model.joint_count());
         for (i, f) in model.fingers().iter().enumerate() {
-            if f.joint_count() != 2 {
-                return Err(EnergyError::UnsupportedInverseKinematics {
-                    finger: i,
-                    joints: f.joint_count(),
-                });
+            if f.joint_count() == 2 {
+                q.extend_from_slice(&f.inverse_2r(i, &contacts[i])?);
+            } else {
+                q.extend(f.inverse_nr(i, &contacts[i])?);
             }
-            q.extend_from_slice(&f.inverse_2r(i, &contacts[i])?);
         }
         Self::from_joint_angles(model, &q, settings)
     }

@@ -188,6 +188,95 @@ impl FingerModel {
     }
 }
 
+impl FingerModel {
+    /// Inverse kinematics of a finger with any number of joints: the joint angles nearest the
+    /// nominal pose (least squares) that put the contact at `target`, by Gauss–Newton steps on
+    /// the minimum-norm correction in the finger plane. `finger` only labels errors.
+    pub(crate) fn inverse_nr(&self, finger: usize, target: &Point3<f64>) -> Result<Vec<f64>> {
+        const PLANE_TOLERANCE: f64 = 1e-9;
+        const ITERATIONS: usize = 100;
+        let rel = target - self.base;
+        let off_plane = rel.dot(&self.axis);
+        if off_plane.abs() > PLANE_TOLERANCE {
+            return Err(EnergyError::OutOfPlane {
+                finger,
+                distance: off_plane.abs(),
+                tolerance: PLANE_TOLERANCE,
+            });
+        }
+        let n = self.joints.len();
+        let nominal: Vec<f64> = self.joints.iter().map(|j| j.nominal).collect();
+        let mut q = nominal.clone();
+        let mut residual = f64::INFINITY;
+        for _ in 0..ITERATIONS {
+            let k = finger_kin(self, &q);
+            let e = k.tip - target;
+            let g = [e.dot(&self.x_axis), e.dot(&self.z_axis)];
+            residual = g[0].abs().max(g[1].abs());
+            // Rows of the in-plane Jacobian, and dq = dev − Jᵀ(JJᵀ)⁻¹(g + J dev).
+            let row =
+                |axis: &Vector3<f64>| -> Vec<f64> { (0..n).map(|j| axis.dot(&k.jac[j])).collect() };
+            let (jx, jz) = (row(&self.x_axis), row(&self.z_axis));
+            let dev: Vec<f64> = (0..n).map(|j| nominal[j] - q[j]).collect();
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            let (a11, a12, a22) = (dot(&jx, &jx), dot(&jx, &jz), dot(&jz, &jz));
+            let det = a11 * a22 - a12 * a12;
+            if !(det.abs() > 1e-18) {
+                // A stretched (or folded) finger: the target is at the edge of the workspace.
+                let reach: f64 = self.joints.iter().map(|j| j.link_length).sum::<f64>()
+                    + self.tip_offset[0].hypot(self.tip_offset[1]);
+                return Err(EnergyError::Unreachable {
+                    finger,
+                    distance: rel.norm(),
+                    min: 0.0,
+                    max: reach,
+                });
+            }
+            let b = [g[0] + dot(&jx, &dev), g[1] + dot(&jz, &dev)];
+            let y = [
+                (a22 * b[0] - a12 * b[1]) / det,
+                (a11 * b[1] - a12 * b[0]) / det,
+            ];
+            let mut step = 0.0f64;
+            for j in 0..n {
+                let d = dev[j] - jx[j] * y[0] - jz[j] * y[1];
+                step = step.max(d.abs());
+                q[j] += d.clamp(-0.3, 0.3);
+            }
+            if residual < 1e-12 && step < 1e-9 {
+                for (j, joint) in self.joints.iter().enumerate() {
+                    let t = wrap_into(q[j], joint.lower, joint.upper);
+                    if t < joint.lower - 1e-12 || t > joint.upper + 1e-12 {
+                        return Err(EnergyError::JointLimit {
+                            finger,
+                            joint: j,
+                            angle: t,
+                            lower: joint.lower,
+                            upper: joint.upper,
+                        });
+                    }
+                    q[j] = t.clamp(joint.lower, joint.upper);
+                }
+                return Ok(q);
+            }
+        }
+        let reach: f64 = self.joints.iter().map(|j| j.link_length).sum::<f64>()
+            + self.tip_offset[0].hypot(self.tip_offset[1]);
+        if rel.norm() > reach {
+            return Err(EnergyError::Unreachable {
+                finger,
+                distance: rel.norm(),
+                min: 0.0,
+                max: reach,
+            });
+        }
+        Err(EnergyError::NotConverged {
+            iterations: ITERATIONS,
+            residual,
+        })
+    }
+}
+
 /// The representative of `angle` modulo 2π closest to the interval [lo, hi].
 fn wrap_into(angle: f64, lo: f64, hi: f64) -> f64 {
     let mid = 0.5 * (lo + hi);

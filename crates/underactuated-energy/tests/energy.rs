@@ -338,15 +338,33 @@ fn initialisation_errors_are_typed() {
     let again = Grasp::at_pose(Arc::clone(&m), &t, &g.frame(), GraspSettings::default())
         .expect("same grasp");
     assert!((again.joint_angles()[3] - g.joint_angles()[3]).abs() < 1e-8);
-    // Three-joint fingers have no closed-form inverse kinematics.
-    let demo = HandModel::three_joint_demo();
-    assert_eq!(
-        Grasp::from_contacts(demo, g.contacts(), GraspSettings::default()).unwrap_err(),
-        EnergyError::UnsupportedInverseKinematics {
-            finger: 0,
-            joints: 3
-        }
-    );
+    // Three-joint fingers: iterative inverse kinematics puts the fingertips at the contacts; the
+    // tendons then follow that pose and the energy decides the equilibrium (a different one: with
+    // freedom, contacts alone do not fix the hand's state), on the same triangle.
+    let demo = Arc::new(HandModel::three_joint_demo());
+    let g3 = Grasp::random_seeded(
+        Arc::clone(&demo),
+        1,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("found");
+    let back3 = Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), GraspSettings::default())
+        .expect("reachable");
+    let [s1, s2] = [back3.triangle().sides(), g3.triangle().sides()];
+    for k in 0..3 {
+        assert!((s1[k] - s2[k]).abs() < 1e-10);
+    }
+    assert!(back3.validity().is_valid());
+    let far3 = [
+        g3.contacts()[0],
+        g3.contacts()[1],
+        demo.fingers()[2].base() + Vector3::new(0.0, 0.0, 0.5),
+    ];
+    assert!(matches!(
+        Grasp::from_contacts(Arc::clone(&demo), far3, GraspSettings::default()).unwrap_err(),
+        EnergyError::Unreachable { finger: 2, .. }
+    ));
     assert_eq!(
         Grasp::random_seeded(
             Arc::clone(&m),
