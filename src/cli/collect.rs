@@ -4,7 +4,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use underactuated_energy::{CollectParams, HandModel, Observer, collect};
+use underactuated_energy::{
+    CollectParams, GraspSettings, HandModel, Observer, ValidityParams, collect,
+};
 
 use super::CliError;
 
@@ -32,6 +34,10 @@ pub struct Args {
     /// Smallest and largest Euclidean step size |Δa|, rad.
     #[arg(long, num_args = 2, value_names = ["MIN", "MAX"], default_values_t = [0.01, 0.03])]
     pub step: Vec<f64>,
+    /// Friction coefficient μ of the contacts (grasp validity: forces within atan μ of the
+    /// fingertip normal).
+    #[arg(long, default_value_t = 1.0)]
+    pub friction: f64,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -69,7 +75,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .pairs(args.pairs)
         .triangles(args.triangles)
         .seed(args.seed)
-        .step_size(lo, hi);
+        .step_size(lo, hi)
+        .settings(GraspSettings {
+            validity: ValidityParams::new().friction(args.friction),
+            ..GraspSettings::default()
+        });
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -127,6 +137,7 @@ mod tests {
             csv: Some(dir.join("pairs.csv")),
             model: None,
             step: vec![0.01, 0.03],
+            friction: 1.0,
             quiet: true,
         }
     }
@@ -153,6 +164,13 @@ mod tests {
             "{err}"
         );
         assert_eq!(err.exit_code(), 2);
+        let mut a = args(dir.path());
+        a.friction = -1.0;
+        let err = run(&a).unwrap_err();
+        assert!(
+            matches!(&err, CliError::BadInput(m) if m.contains("friction")),
+            "{err}"
+        );
         let model = dir.path().join("hand.json");
         std::fs::write(
             &model,
