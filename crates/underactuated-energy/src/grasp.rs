@@ -95,7 +95,7 @@ impl Grasp {
                 &eq.taut,
                 needs_hessian.then_some(&mu[..]),
             );
-            report(&model, &eq, &ws.ev, &mu, &settings.validity)
+            report(&eq, &ws.ev, &mu, &settings.validity)
         });
         let validity = validity.into_result()?;
         let contacts = model.contacts(&eq.joint_angles)?;

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::model::HandModel;
-use crate::solver::{Evaluation, PAIRS};
+use crate::solver::Evaluation;
 
 /// How random initial grasps are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -313,7 +313,6 @@ pub(crate) fn pose_for_triangle(
             return Ok(q);
         }
     }
-    let _ = PAIRS;
     Err(EnergyError::NotConverged {
         iterations: ITERATIONS,
         residual,

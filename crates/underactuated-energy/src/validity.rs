@@ -221,7 +221,7 @@ pub fn check(
     let mut ev = Evaluation::default();
     let mu = multipliers(eq);
     ev.eval(model, &eq.joint_angles, a, t, &eq.taut, Some(&mu));
-    Ok(report(model, eq, &ev, &mu, params))
+    Ok(report(eq, &ev, &mu, params))
 }
 
 /// The multipliers of an equilibrium in row order (taut tendons, then the pairs).
@@ -235,7 +235,6 @@ pub(crate) fn multipliers(eq: &Equilibrium) -> Vec<f64> {
 }
 
 pub(crate) fn report(
-    model: &HandModel,
     eq: &Equilibrium,
     ev: &Evaluation,
     mu: &[f64],
@@ -389,7 +388,6 @@ pub(crate) fn report(
             }
         }
     }
-    let _ = model;
     ValidityReport {
         tensions: eq.tensions,
         contact_forces: forces,
