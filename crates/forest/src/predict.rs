@@ -14,7 +14,7 @@ use crate::layout::{LEAF, Node};
 
 /// Trees walked together by [`Forest::predict_into`]: independent walks overlap their memory
 /// latency.
-const LANES: usize = 8;
+const LANES: usize = 12;
 
 /// Walks in flight in [`Forest::predict_into`].
 const ROW_LANES: usize = 24;
