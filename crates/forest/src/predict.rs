@@ -12,8 +12,7 @@ use crate::error::{ForestError, Result};
 use crate::forest::Forest;
 use crate::layout::{LEAF, Node};
 
-/// Trees walked together by [`Forest::predict_into`]: independent walks overlap their memory
-/// latency.
+/// Rows walking one tree together in batch prediction (best of 8, 12 and 16 measured).
 const LANES: usize = 12;
 
 /// Walks in flight in [`Forest::predict_into`].
