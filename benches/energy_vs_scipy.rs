@@ -1,5 +1,6 @@
 //! Peer benchmark: our warm equilibrium solve against scipy's SLSQP on the same 200 problems
-//! (150 Model O, 50 three-joint), measured in one run. `cargo bench --bench energy_vs_scipy`.
+//! (125 Model O, 50 three-joint, 25 Model O with slack-able tendons), measured in one run.
+//! `cargo bench --bench energy_vs_scipy`.
 //!
 //! Ours: each problem solved from its start 200 times on this thread, the median per problem;
 //! scipy: each solved 3 times in the peer process (`tests/peers/energy_slsqp.py`, mode "bench"),
@@ -23,12 +24,12 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn ours(problems: &[PeerProblem]) -> Vec<f64> {
-    let options = SolveOptions::new();
     let mut solver = Solver::new();
     problems
         .iter()
         .map(|p| {
             let model = HandModel::try_from(p.model.clone()).expect("exported models are valid");
+            let options = SolveOptions::new().slack_tendons(p.slack_tendons);
             let mut times = Vec::with_capacity(200);
             for _ in 0..200 {
                 let start = Instant::now();
@@ -59,7 +60,7 @@ fn main() {
         .iter()
         .map(|r| r["seconds"].as_f64().expect("seconds"))
         .collect();
-    for kind in ["model_o", "three_joint"] {
+    for kind in ["model_o", "three_joint", "model_o_slack"] {
         let pick = |t: &[f64]| -> Vec<f64> {
             problems
                 .iter()

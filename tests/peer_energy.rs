@@ -1,6 +1,6 @@
 //! Peer check: our equilibria and validity verdicts against scipy's SLSQP on 200 exported
-//! problems (150 square Model O problems, 50 three-joint problems whose freedom the energy
-//! decides), each solved from the same start.
+//! problems (125 square Model O problems, 50 three-joint problems whose freedom the energy
+//! decides, 25 Model O problems with slack-able tendons), each solved from the same start.
 
 use underactuated_energy::peer::peer_problems;
 
@@ -13,6 +13,7 @@ fn equilibria_match_slsqp() {
     let results = answer["results"].as_array().expect("results");
     assert_eq!(results.len(), problems.len());
     let (mut worst, mut freedom, mut invalid) = (0.0f64, 0, 0);
+    let (mut slack_problems, mut slack) = (0, 0);
     for (i, (p, r)) in problems.iter().zip(results).enumerate() {
         // SLSQP may stop on "iteration limit" or "positive directional derivative" at a point
         // that is already exact (a square problem has nothing left to minimise): judge it by
@@ -50,12 +51,26 @@ fn equilibria_match_slsqp() {
             assert_eq!(r["failure"].as_str(), p.failure.as_deref(), "problem {i}");
         }
         freedom += usize::from(p.kind == "three_joint");
+        if p.slack_tendons {
+            slack_problems += 1;
+            let taut: Vec<bool> = r["taut"]
+                .as_array()
+                .expect("taut")
+                .iter()
+                .map(|v| v.as_bool().expect("bool"))
+                .collect();
+            assert_eq!(taut, p.taut.to_vec(), "problem {i}: taut tendons");
+            slack += p.taut.iter().filter(|t| !**t).count();
+        }
     }
     assert_eq!(freedom, 50);
+    assert_eq!(slack_problems, 25);
+    // Some tendons did go slack, so the complementarity path is compared too.
+    assert!(slack > 0, "no slack tendon among the slack-able problems");
     // Both verdicts occur, so the comparison of verdicts is not vacuous.
     assert!(invalid > 0 && invalid < problems.len(), "{invalid} invalid");
     eprintln!(
-        "worst |Δq| = {worst:e} rad over {} problems, {invalid} invalid",
+        "worst |Δq| = {worst:e} rad over {} problems, {invalid} invalid, {slack} slack tendons",
         problems.len()
     );
 }

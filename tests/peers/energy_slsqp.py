@@ -88,16 +88,30 @@ class Hand:
         return h, J, kin
 
 
+def taut_tendons(hand, q, a, t, prob):
+    """Which tendons are taut: all unless slack-able, else those whose constraint is active."""
+    if not prob.get("slack_tendons", False):
+        return [True, True, True]
+    h, _, _ = hand.constraints(q, a, t)
+    return [bool(abs(h[i]) <= 1e-8) for i in range(3)]
+
+
 def validity(hand, q, a, t, prob):
-    h, J, kin = hand.constraints(q, a, t)
+    h, J_all, kin = hand.constraints(q, a, t)
+    taut = taut_tendons(hand, q, a, t, prob)
+    rows = [i for i in range(3) if taut[i]] + [3, 4, 5]
+    J = J_all[rows]
     g = hand.grad(q)
-    mu, *_ = np.linalg.lstsq(J.T, g, rcond=None)
-    tau, lam = mu[:3], mu[3:]
+    mu_active, *_ = np.linalg.lstsq(J.T, g, rcond=None)
+    nt = sum(taut)
+    tau = np.zeros(3)
+    tau[[i for i in range(3) if taut[i]]] = mu_active[:nt]
+    lam = mu_active[nt:]
     Jn = J / np.linalg.norm(J, axis=1, keepdims=True)
     cond = np.linalg.cond(Jn)
     if not cond <= prob["max_condition"]:
         return False, "IllConditioned"
-    if np.any(tau < 0.0):
+    if any(taut[i] and tau[i] < 0.0 for i in range(3)):
         return False, "NegativeTension"
     for i in range(3):
         if not kin[i][0][2] >= prob["min_height"]:
@@ -116,7 +130,8 @@ def validity(hand, q, a, t, prob):
         if not ang <= max_angle:
             return False, "OutsideFrictionCone"
     n = len(q)
-    if n > 6:
+    m = len(rows)
+    if n > m:
         # Hessian of the Lagrangian W = K - sum lam_k hess(g_k), by central differences of the
         # analytic constraint gradients; reduced on the null space of J.
         W = np.diag(hand.k)
@@ -130,7 +145,7 @@ def validity(hand, q, a, t, prob):
             W[:, c] -= lam @ dJ[3:, :]
         W = 0.5 * (W + W.T)
         _, s, vt = np.linalg.svd(J)
-        Z = vt[6:].T
+        Z = vt[m:].T
         emin = np.min(np.linalg.eigvalsh(Z.T @ W @ Z))
         if not emin > 0.0:
             return False, "NotStable"
@@ -142,15 +157,27 @@ def solve(prob):
     a = np.array(prob["actuation"])
     t = np.array(prob["triangle"])
     x0 = np.array(prob["start"])
-    cons = [{
-        "type": "eq",
-        "fun": lambda q: hand.constraints(q, a, t)[0],
-        "jac": lambda q: hand.constraints(q, a, t)[1],
-    }]
+    if prob.get("slack_tendons", False):
+        # Slack-able tendons: c_i(q) >= 0 (the finger at least as flexed as the tendon demands).
+        cons = [{
+            "type": "ineq",
+            "fun": lambda q: hand.constraints(q, a, t)[0][:3],
+            "jac": lambda q: hand.constraints(q, a, t)[1][:3],
+        }, {
+            "type": "eq",
+            "fun": lambda q: hand.constraints(q, a, t)[0][3:],
+            "jac": lambda q: hand.constraints(q, a, t)[1][3:],
+        }]
+    else:
+        cons = [{
+            "type": "eq",
+            "fun": lambda q: hand.constraints(q, a, t)[0],
+            "jac": lambda q: hand.constraints(q, a, t)[1],
+        }]
     bounds = list(zip(hand.lo, hand.hi))
     # Square problems are decided by the constraints alone; problems with freedom need a tight
     # ftol for SLSQP to reach the energy minimum to 1e-6 rad.
-    ftol = 1e-13 if len(x0) == 6 else 1e-16
+    ftol = 1e-13 if len(x0) == 6 and not prob.get("slack_tendons", False) else 1e-16
     start = time.perf_counter()
     res = minimize(hand.energy, x0, jac=hand.grad, method="SLSQP", bounds=bounds,
                    constraints=cons, options={"ftol": ftol, "maxiter": 1000})
@@ -174,7 +201,12 @@ def main():
         if mode == "check":
             a = np.array(prob["actuation"])
             t = np.array(prob["triangle"])
-            out["residual"] = float(np.max(np.abs(hand.constraints(q, a, t)[0])))
+            h = hand.constraints(q, a, t)[0]
+            taut = taut_tendons(hand, q, a, t, prob)
+            # Equalities (taut tendons, the triangle) exactly; slack tendons only as c >= 0.
+            out["residual"] = float(max([abs(h[i]) if taut[i] else max(0.0, -h[i]) for i in range(3)]
+                                        + [abs(v) for v in h[3:]]))
+            out["taut"] = taut
             out["valid"], out["failure"] = validity(hand, q, a, t, prob)
         results.append(out)
     json.dump({"results": results}, sys.stdout)

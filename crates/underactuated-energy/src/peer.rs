@@ -19,9 +19,11 @@ use crate::validity::check;
 /// `actuation`, the triangle `triangle` and the joint limits; plus our answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PeerProblem {
-    /// `"model_o"` (square: no freedom) or `"three_joint"` (three degrees of freedom for the
-    /// energy).
+    /// `"model_o"` (square: no freedom), `"three_joint"` (three degrees of freedom for the
+    /// energy) or `"model_o_slack"` (the Model O with slack-able tendons, one let out far).
     pub kind: String,
+    /// Whether the tendon constraints are inequalities c_i ≥ 0 (slack-able tendons).
+    pub slack_tendons: bool,
     /// The hand (the model-file schema).
     pub model: HandSpec,
     /// The start (the previous equilibrium), rad.
@@ -40,15 +42,18 @@ pub struct PeerProblem {
     pub solution: Vec<f64>,
     /// Our multipliers: tensions then contact forces, N.
     pub multipliers: [f64; 6],
+    /// Which of our tendons are taut at q*.
+    pub taut: [bool; 3],
     /// Our validity verdict.
     pub valid: bool,
     /// The failed check's name when invalid (`NegativeTension`, `OutsideFrictionCone`, …).
     pub failure: Option<String>,
 }
 
-/// `count` problems from `seed`: every fourth on the three-joint hand, the rest on the Model O.
-/// Each starts at a random valid grasp and asks for the equilibrium after a random actuation step
-/// of size 0.02–0.12 rad (some of which lose validity, so both verdicts occur).
+/// `count` problems from `seed`: every fourth on the three-joint hand, every eighth (from the
+/// second) on the Model O with slack-able tendons and one tendon let out by 0.1–0.4 rad, the rest
+/// on the Model O. Each starts at a random valid grasp and asks for the equilibrium after a random
+/// actuation step of size 0.02–0.12 rad (some of which lose validity, so both verdicts occur).
 ///
 /// # Errors
 /// The errors of [`Grasp::random`] (not for the built-in models).
@@ -61,9 +66,12 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
     while out.len() < count {
         let (kind, model) = if out.len() % 4 == 3 {
             ("three_joint", Arc::clone(&demo))
+        } else if out.len() % 8 == 1 {
+            ("model_o_slack", Arc::clone(&model_o))
         } else {
             ("model_o", Arc::clone(&model_o))
         };
+        let slack = kind == "model_o_slack";
         let (grasp, _) = Grasp::random(
             Arc::clone(&model),
             &mut rng,
@@ -75,9 +83,15 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
         let norm = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2])
             .sqrt()
             .max(1e-3);
-        let a = [0, 1, 2].map(|i| grasp.actuation()[i] + dir[i] / norm * size);
+        let mut a = [0, 1, 2].map(|i| grasp.actuation()[i] + dir[i] / norm * size);
+        if slack {
+            // Let one tendon out far enough that, taut, it would have to push.
+            let f = rng.random_range(0..3usize);
+            a[f] -= rng.random_range(0.1..0.4);
+        }
         let t = grasp.triangle().sides();
-        let Ok(eq) = solve(&model, &a, &t, grasp.joint_angles(), &settings.solve) else {
+        let options = settings.solve.slack_tendons(slack);
+        let Ok(eq) = solve(&model, &a, &t, grasp.joint_angles(), &options) else {
             continue;
         };
         let Ok(report) = check(&model, &eq, &a, &t, &settings.validity) else {
@@ -85,6 +99,8 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
         };
         out.push(PeerProblem {
             kind: kind.to_owned(),
+            slack_tendons: slack,
+            taut: eq.taut,
             model: model.spec().clone(),
             start: grasp.joint_angles().to_vec(),
             actuation: a,
