@@ -71,7 +71,7 @@ fn main() {
         };
         let (o, s) = (median(pick(&our_times)), median(pick(&scipy_times)));
         println!(
-            "{kind:12} ours {:8.2} µs   scipy SLSQP {:10.1} µs   ratio {:7.0}×",
+            "{kind:13} ours {:8.2} µs   scipy SLSQP {:10.1} µs   ratio {:7.0}×",
             o * 1e6,
             s * 1e6,
             s / o
@@ -79,7 +79,7 @@ fn main() {
     }
     let (o, s) = (median(our_times), median(scipy_times));
     println!(
-        "all          ours {:8.2} µs   scipy SLSQP {:10.1} µs   ratio {:7.0}×  ({} problems)",
+        "all           ours {:8.2} µs   scipy SLSQP {:10.1} µs   ratio {:7.0}×  ({} problems)",
         o * 1e6,
         s * 1e6,
         s / o,
