@@ -15,38 +15,34 @@ use crate::layout::{LEAF, Node};
 /// and a feature whose range in a node is within it is constant there.
 pub(crate) const FEATURE_THRESHOLD: f64 = 1e-7;
 
-/// The training features in single precision, feature-major (`xf[f·n + i]`), with each feature's
-/// rows sorted by value (ties by row): sorted once per forest, filtered per tree.
+/// The training features in single precision, each column sorted by value (ties by row) as
+/// `(value, row)` entries, feature-major: sorted once per forest, filtered per tree.
 #[derive(Debug)]
 pub(crate) struct Presorted {
     n: usize,
     n_features: usize,
-    xf: Vec<f32>,
-    order: Vec<u32>,
+    sorted: Vec<Entry>,
 }
 
 impl Presorted {
     /// Presorts the columns of `x`; the caller has checked that `x` fits `f32` and `u32` indices.
     pub(crate) fn new(x: &Matrix) -> Self {
         let (n, nf) = (x.rows(), x.cols());
-        let mut xf = vec![0.0f32; n * nf];
-        for (i, row) in x.iter_rows().enumerate() {
-            for (f, &v) in row.iter().enumerate() {
-                xf[f * n + i] = v as f32;
-            }
-        }
-        let mut order = Vec::with_capacity(n * nf);
+        let mut sorted = Vec::with_capacity(n * nf);
+        let mut col: Vec<Entry> = Vec::with_capacity(n);
         for f in 0..nf {
-            let col = &xf[f * n..(f + 1) * n];
-            let mut idx: Vec<u32> = (0..n as u32).collect();
-            idx.sort_by(|&a, &b| col[a as usize].total_cmp(&col[b as usize]));
-            order.extend_from_slice(&idx);
+            col.clear();
+            col.extend(x.iter_rows().enumerate().map(|(i, row)| Entry {
+                v: row[f] as f32,
+                s: i as u32,
+            }));
+            col.sort_by(|a, b| a.v.total_cmp(&b.v));
+            sorted.extend_from_slice(&col);
         }
         Self {
             n,
             n_features: nf,
-            xf,
-            order,
+            sorted,
         }
     }
 }
@@ -160,18 +156,18 @@ pub(crate) fn grow(
         stats[l * stride + k] = w;
         wsq[l] = w * yr.iter().map(|v| v * v).sum::<f64>();
     }
-    let mut entries: Vec<Entry> = Vec::with_capacity(nf * m);
+    // Each feature's sorted column, filtered to the tree's rows (branch-free: every entry is
+    // written, the cursor advances for drawn rows; one slot of slack for the last write).
+    let mut entries = vec![Entry { v: 0.0, s: 0 }; nf * m + 1];
     for f in 0..nf {
-        for &r in &pre.order[f * n..(f + 1) * n] {
-            let l = local_of[r as usize];
-            if l != u32::MAX {
-                entries.push(Entry {
-                    v: pre.xf[f * n + r as usize],
-                    s: l,
-                });
-            }
+        let mut w = f * m;
+        for e in &pre.sorted[f * n..(f + 1) * n] {
+            let l = local_of[e.s as usize];
+            entries[w] = Entry { v: e.v, s: l };
+            w += usize::from(l != u32::MAX);
         }
     }
+    entries.truncate(nf * m);
     let scan: ScanFn = match k {
         1 => scan_fixed::<1>,
         2 => scan_fixed::<2>,
