@@ -21,11 +21,14 @@ pub enum EnergyError {
         /// What is wrong with it.
         reason: &'static str,
     },
-    /// A model file is not valid JSON or does not match the schema (serde's message names the
-    /// field, line and column).
-    #[error("model file: {message}")]
+    /// A model file is not valid JSON or does not match the schema: `field` is the path of the
+    /// first bad field (a missing, unknown or wrongly typed one), `None` for malformed JSON, whose
+    /// message gives the line and column.
+    #[error("model file: {}{message}", field.as_ref().map(|f| format!("{f}: ")).unwrap_or_default())]
     ModelFile {
-        /// The parser's message.
+        /// The path of the bad field, e.g. `fingers[1].joints[0].stiffness`.
+        field: Option<String>,
+        /// What is wrong (with the parser's message).
         message: String,
     },
     /// A parameter of a solver, a validity check or a collection is out of its domain.

@@ -12,6 +12,7 @@ mod init;
 mod kinematics;
 mod linalg;
 mod model;
+mod model_file;
 pub mod peer;
 mod solver;
 mod transition;

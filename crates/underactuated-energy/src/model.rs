@@ -497,13 +497,10 @@ impl HandModel {
     /// `docs/model.md`).
     ///
     /// # Errors
-    /// [`EnergyError::ModelFile`] for malformed JSON or a missing/unknown field (serde's message
-    /// names it), [`EnergyError::InvalidModel`] for a value out of its domain.
+    /// [`EnergyError::ModelFile`] for malformed JSON or a missing, unknown or wrongly typed field
+    /// (named by its path), [`EnergyError::InvalidModel`] for a value out of its domain.
     pub fn from_json(text: &str) -> Result<Self> {
-        let spec: HandSpec = serde_json::from_str(text).map_err(|e| EnergyError::ModelFile {
-            message: e.to_string(),
-        })?;
-        spec.build()
+        crate::model_file::parse(text)?.build()
     }
 
     /// The model as a JSON model file.
@@ -701,7 +698,7 @@ mod tests {
             .replace("\"actuator_radius\"", "\"actuator_radios\"");
         let err = HandModel::from_json(&text).unwrap_err();
         assert!(
-            matches!(&err, EnergyError::ModelFile { message } if message.contains("actuator_radios")),
+            matches!(&err, EnergyError::ModelFile { field: Some(f), message } if f == "fingers[0].actuator_radios" && message.contains("unknown field")),
             "{err}"
         );
         let text = HandModel::model_o()
@@ -709,7 +706,7 @@ mod tests {
             .replacen("0.178", "\"soft\"", 1);
         let err = HandModel::from_json(&text).unwrap_err();
         assert!(
-            matches!(&err, EnergyError::ModelFile { message } if message.contains("line")),
+            matches!(&err, EnergyError::ModelFile { field: Some(f), message } if f == "fingers[0].joints[0].stiffness" && message.contains("line")),
             "{err}"
         );
         // Values are validated on deserialisation through serde too.
