@@ -89,7 +89,7 @@ impl Dataset {
         self.triangles.is_empty()
     }
 
-    /// Row i's features (18 values); panics if i ≥ len, like slice indexing.
+    /// Row i's features (18 values); panics if i ≥ len, like slice indexing (see [`Dataset::row`]).
     #[must_use]
     pub fn features(&self, i: usize) -> &[f64] {
         &self.features[i * FEATURE_COUNT..(i + 1) * FEATURE_COUNT]
@@ -99,6 +99,13 @@ impl Dataset {
     #[must_use]
     pub fn targets(&self, i: usize) -> &[f64] {
         &self.targets[i * TARGET_COUNT..(i + 1) * TARGET_COUNT]
+    }
+
+    /// Row i's features and targets, or `None` past the end (the non-panicking form of
+    /// [`Dataset::features`] and [`Dataset::targets`]).
+    #[must_use]
+    pub fn row(&self, i: usize) -> Option<(&[f64], &[f64])> {
+        (i < self.len()).then(|| (self.features(i), self.targets(i)))
     }
 
     /// Row i's triangle index.
@@ -333,6 +340,8 @@ mod tests {
     #[test]
     fn round_trips_and_rejects_bad_files() {
         let d = sample();
+        assert_eq!(d.row(4).map(|(_, t)| t[0]), Some(0.04));
+        assert!(d.row(5).is_none());
         let bytes = d.to_bytes();
         assert_eq!(Dataset::from_bytes(&bytes).expect("own bytes"), d);
         assert_eq!(
