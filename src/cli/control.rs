@@ -58,9 +58,25 @@ pub struct MapArgs {
     /// Length of the Cartesian velocity reference far from the goal, mm per iteration.
     #[arg(long, default_value_t = 1.0)]
     pub speed_mm: f64,
+    /// Friction coefficient μ of the simulated plant's fingertips (default: the energy model's).
+    #[arg(long)]
+    pub friction: Option<f64>,
 }
 
 impl MapArgs {
+    fn plant(&self) -> Result<Plant, CliError> {
+        let mut plant = Plant::nominal();
+        if let Some(mu) = self.friction {
+            if !(mu.is_finite() && mu > 0.0) {
+                return Err(CliError::BadInput(format!(
+                    "--friction {mu}: μ must be finite and > 0"
+                )));
+            }
+            plant.settings.validity = plant.settings.validity.friction(mu);
+        }
+        Ok(plant)
+    }
+
     fn control(&self) -> Result<ControllerParams, CliError> {
         let p = ControllerParams::new().speed(self.speed_mm / 1000.0);
         p.validate()
@@ -205,7 +221,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                 control: map.control()?,
                 ..TableOneParams::default()
             };
-            let rows = experiments::table_one(&Plant::nominal(), controller(&learned), &params)
+            let rows = experiments::table_one(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             println!(
                 "| object | T (cm) | radius (cm) | completed/traveled (cm), 100 iter. | paper | 300 iter. | paper |"
@@ -231,14 +247,27 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             }
             write_json(&map.json, &TableJson { objects: rows })
         }
-        EvalCommand::Robustness { map, waypoints, seed } => {
+        EvalCommand::Robustness {
+            map,
+            waypoints,
+            seed,
+        } => {
             let learned = load_map(map)?;
-            let params = TableOneParams { waypoints: *waypoints, seed: *seed, control: map.control()?, ..TableOneParams::default() };
-            let rows = experiments::robustness(controller(&learned), &params).map_err(failed)?;
+            let params = TableOneParams {
+                waypoints: *waypoints,
+                seed: *seed,
+                control: map.control()?,
+                ..TableOneParams::default()
+            };
+            let rows = experiments::robustness(&map.plant()?, controller(&learned), &params)
+                .map_err(failed)?;
             println!("| plant | completed in 300 iter. | % | drop (pp) |");
             println!("|---|---|---|---|");
             for r in &rows {
-                println!("| {} | {}/{} | {:.1} | {:+.1} |", r.plant, r.completed_300, r.waypoints, r.percent, r.drop_pp);
+                println!(
+                    "| {} | {}/{} | {:.1} | {:+.1} |",
+                    r.plant, r.completed_300, r.waypoints, r.percent, r.drop_pp
+                );
             }
             write_json(&map.json, &RobustnessJson { plants: rows })
         }
@@ -248,7 +277,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                 control: map.control()?,
                 ..WritingParams::default()
             };
-            let r = experiments::contact_change_c(&Plant::nominal(), controller(&learned), &params)
+            let r = experiments::contact_change_c(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             print_letters(std::slice::from_ref(&r));
             write_json(&map.json, &LettersJson { letters: vec![r] })
@@ -268,12 +297,19 @@ struct LettersJson {
 
 fn print_letters(letters: &[LetterResult]) {
     println!(
-        "| letter | waypoints | time (s) | PTP (cm) | traveled (cm) | waypoint error (mm) | reached |"
+        "| letter | waypoints | time (s) | PTP (cm) | traveled (cm) | waypoint error (mm) | reached | paper: time / traveled / error |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     for l in letters {
+        let paper = experiments::PAPER_LETTER_TABLE
+            .iter()
+            .find(|p| p.0 == l.letter)
+            .map_or_else(
+                || "—".to_owned(),
+                |p| format!("{:.1} s / {:.2} cm / {:.2} ± {:.2} mm", p.2, p.4, p.5, p.6),
+            );
         println!(
-            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} ± {:.2} | {} |",
+            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} ± {:.2} | {} | {} |",
             l.letter,
             l.waypoints,
             l.time_s,
@@ -281,7 +317,8 @@ fn print_letters(letters: &[LetterResult]) {
             l.traveled_cm,
             l.error_mm_mean,
             l.error_mm_sd,
-            l.reached
+            l.reached,
+            paper
         );
     }
 }
@@ -305,9 +342,13 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
         control: args.map.control()?,
         ..WritingParams::default()
     };
-    let letters =
-        experiments::write_text(&args.text, &Plant::nominal(), controller(&learned), &params)
-            .map_err(|e| CliError::Failed(e.to_string()))?;
+    let letters = experiments::write_text(
+        &args.text,
+        &args.map.plant()?,
+        controller(&learned),
+        &params,
+    )
+    .map_err(|e| CliError::Failed(e.to_string()))?;
     print_letters(&letters);
     write_json(&args.map.json, &LettersJson { letters })
 }

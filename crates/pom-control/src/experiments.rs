@@ -123,6 +123,43 @@ fn controller<'a>(
     Ok(PomController::new(hand, tracker, map, params)?)
 }
 
+/// The plant's start grasp of an object with triangle `triangle`: the grasp near the model's
+/// nominal pose ([`Grasp::for_triangle`]) when it is valid; otherwise the valid equilibrium at
+/// this triangle, over a grid of actuations within ±0.3 rad of the nominal pose's, whose contact
+/// forces lie furthest inside their friction cones. The tapered object of the handwriting task is
+/// such a case on the Model O model: at the nominal pose one contact force lies just outside the
+/// cone of μ = 1.
+///
+/// # Errors
+/// [`EnergyError`] from [`Grasp::for_triangle`] when no grid point gives a valid grasp either.
+pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, ExperimentError> {
+    let first = match Grasp::for_triangle(plant.model.clone(), triangle, plant.settings) {
+        Ok(g) => return Ok(g),
+        Err(e) => e,
+    };
+    let nominal = plant.model.nominal_pose();
+    let a0 = plant.model.actuation_for(&nominal);
+    let offsets = [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
+    let mut best: Option<(f64, Grasp)> = None;
+    for d0 in offsets {
+        for d1 in offsets {
+            for d2 in offsets {
+                let a = [a0[0] + d0, a0[1] + d1, a0[2] + d2];
+                let Ok(g) =
+                    Grasp::solve(plant.model.clone(), *triangle, a, &nominal, plant.settings)
+                else {
+                    continue;
+                };
+                let worst = g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+                if best.as_ref().is_none_or(|(w, _)| worst < *w) {
+                    best = Some((worst, g));
+                }
+            }
+        }
+    }
+    best.map(|(_, g)| g).ok_or(ExperimentError::Energy(first))
+}
+
 fn sides_m(cm: [f64; 3]) -> Result<ContactTriangle, grasp_frame::GraspError> {
     ContactTriangle::from_sides(cm[0] / 100.0, cm[1] / 100.0, cm[2] / 100.0)
 }
@@ -308,7 +345,7 @@ pub fn table_one_object(
     params: &TableOneParams,
 ) -> Result<TableOneRow, ExperimentError> {
     let triangle = sides_m(object.sides_cm)?;
-    let start = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings)?;
+    let start = start_grasp(plant, &triangle)?;
     let setup = SimSetup::new(start.clone(), params.pom_height)?;
     let waypoints = random_waypoints(
         &setup.start,
@@ -441,7 +478,7 @@ pub fn write_letter(
 ) -> Result<LetterResult, ExperimentError> {
     let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
     let triangle = sides_m(sides_cm)?;
-    let start = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings)?;
+    let start = start_grasp(plant, &triangle)?;
     let setup = SimSetup::new(start, pom_height)?;
     let waypoints = letter.waypoints_at(&setup.start);
     let cp = params
@@ -455,7 +492,7 @@ pub fn write_letter(
     let n = errors.len().max(1) as f64;
     let mean = errors.iter().sum::<f64>() / n;
     let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
-    let traveled: f64 = outcomes.iter().skip(1).map(|o| o.traveled).sum();
+    let traveled: f64 = outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() + 0.0;
     Ok(LetterResult {
         letter: letter.letter,
         waypoints: waypoints.len(),
@@ -507,7 +544,7 @@ pub fn contact_change_c(
 ) -> Result<LetterResult, ExperimentError> {
     let letter = Letter::new('C').ok_or(ExperimentError::NoLetter('C'))?;
     let (sides0, h0) = CONTACT_CHANGES[0];
-    let start = Grasp::for_triangle(plant.model.clone(), &sides_m(sides0)?, plant.settings)?;
+    let start = start_grasp(plant, &sides_m(sides0)?)?;
     let setup = SimSetup::new(start, h0)?;
     let waypoints = letter.waypoints_at(&setup.start);
     let cp = params
@@ -522,7 +559,7 @@ pub fn contact_change_c(
         let part = i.saturating_sub(1).min(2);
         if i >= 2 {
             let (sides, h) = CONTACT_CHANGES[part];
-            let grasp = Grasp::for_triangle(plant.model.clone(), &sides_m(sides)?, plant.settings)?;
+            let grasp = start_grasp(plant, &sides_m(sides)?)?;
             let frame = grasp.frame();
             let pom = PomTransform::from_translation(
                 frame.rotation().inverse() * Vector3::new(0.0, 0.0, h),
@@ -571,21 +608,58 @@ pub struct RobustnessRow {
 ///
 /// # Errors
 /// The energy model's errors for an invalid scaling.
-pub fn robustness_plants(seed: u64) -> Result<Vec<(String, Plant)>, ExperimentError> {
+pub fn robustness_plants(base: &Plant, seed: u64) -> Result<Vec<(String, Plant)>, ExperimentError> {
     use underactuated_energy::Scale;
-    let nominal = HandModel::model_o();
+    let nominal = base.model.as_ref();
     let scaled = |name: &str, scale: Scale| -> Result<(String, Plant), ExperimentError> {
         let model = Arc::new(nominal.scaled(scale)?);
-        Ok((name.to_owned(), Plant { model, ..Plant::nominal() }))
+        Ok((
+            name.to_owned(),
+            Plant {
+                model,
+                ..Plant::nominal()
+            },
+        ))
     };
     let one = Scale::default();
     Ok(vec![
-        ("nominal".to_owned(), Plant::nominal()),
-        scaled("springs +30%", Scale { stiffness: 1.3, ..one })?,
-        scaled("springs −30%", Scale { stiffness: 0.7, ..one })?,
-        scaled("links +3%", Scale { length: 1.03, ..one })?,
-        scaled("links −3%", Scale { length: 0.97, ..one })?,
-        ("tracker noise 0.3 mm".to_owned(), Plant { noise: 3e-4, seed, ..Plant::nominal() }),
+        ("nominal".to_owned(), base.clone()),
+        scaled(
+            "springs +30%",
+            Scale {
+                stiffness: 1.3,
+                ..one
+            },
+        )?,
+        scaled(
+            "springs −30%",
+            Scale {
+                stiffness: 0.7,
+                ..one
+            },
+        )?,
+        scaled(
+            "links +3%",
+            Scale {
+                length: 1.03,
+                ..one
+            },
+        )?,
+        scaled(
+            "links −3%",
+            Scale {
+                length: 0.97,
+                ..one
+            },
+        )?,
+        (
+            "tracker noise 0.3 mm".to_owned(),
+            Plant {
+                noise: 3e-4,
+                seed,
+                ..Plant::nominal()
+            },
+        ),
     ])
 }
 
@@ -595,26 +669,53 @@ pub fn robustness_plants(seed: u64) -> Result<Vec<(String, Plant)>, ExperimentEr
 ///
 /// # Errors
 /// As [`robustness_plants`].
-pub fn robustness(map: Controller<'_>, params: &TableOneParams) -> Result<Vec<RobustnessRow>, ExperimentError> {
+pub fn robustness(
+    base: &Plant,
+    map: Controller<'_>,
+    params: &TableOneParams,
+) -> Result<Vec<RobustnessRow>, ExperimentError> {
     let mut rows = Vec::new();
     let mut nominal_percent = None;
-    for (name, plant) in robustness_plants(params.seed)? {
+    for (name, plant) in robustness_plants(base, params.seed)? {
         let mut completed = 0;
         for object in &TABLE_ONE {
             let triangle = sides_m(object.sides_cm)?;
-            let Ok(start) = Grasp::for_triangle(plant.model.clone(), &triangle, plant.settings) else {
+            let Ok(start) = start_grasp(&plant, &triangle) else {
                 continue;
             };
             let setup = SimSetup::new(start.clone(), params.pom_height)?;
-            let waypoints =
-                random_waypoints(&setup.start, params.radius, params.waypoints, params.seed + object.object as u64);
-            let cp = params.control.tolerance(params.tolerance).max_iterations(300);
+            let waypoints = random_waypoints(
+                &setup.start,
+                params.radius,
+                params.waypoints,
+                params.seed + object.object as u64,
+            );
+            let cp = params
+                .control
+                .tolerance(params.tolerance)
+                .max_iterations(300);
             completed += run_table_budget(&setup, &start, &plant, map, &waypoints, cp)?.0;
         }
         let total = params.waypoints * TABLE_ONE.len();
         let percent = 100.0 * completed as f64 / total as f64;
         let base = *nominal_percent.get_or_insert(percent);
-        rows.push(RobustnessRow { plant: name, completed_300: completed, waypoints: total, percent, drop_pp: base - percent });
+        rows.push(RobustnessRow {
+            plant: name,
+            completed_300: completed,
+            waypoints: total,
+            percent,
+            drop_pp: base - percent,
+        });
     }
     Ok(rows)
 }
+
+/// The paper's letter table under Fig. 5: (letter, waypoints, time s, PTP cm, travelled cm, waypoint
+/// error mean mm, sd mm), physical hand.
+pub const PAPER_LETTER_TABLE: [(char, usize, f64, f64, f64, f64, f64); 5] = [
+    ('A', 7, 24.2, 3.92, 4.60, 1.01, 0.33),
+    ('B', 7, 21.5, 4.42, 5.31, 0.85, 0.24),
+    ('C', 4, 9.3, 1.91, 2.13, 0.85, 0.32),
+    ('D', 5, 28.9, 3.68, 4.72, 1.6, 0.38),
+    ('E', 7, 20.6, 2.85, 3.10, 1.5, 0.2),
+];

@@ -76,3 +76,54 @@ fn table_one_protocol_on_a_few_waypoints() {
     assert!(w.iter().all(|p| p.coords.norm() <= 0.025));
     let _ = NoObserver;
 }
+
+#[test]
+fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_columns() {
+    use pom_control::experiments::{
+        ExperimentError, WRITING_OBJECT_CM, WritingParams, start_grasp, write_letter,
+    };
+    let plant = Plant::nominal();
+    let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
+    let g = start_grasp(&plant, &t).expect("a valid grasp exists on the actuation grid");
+    assert!(g.validity().failure.is_none());
+    for (a, b) in g.triangle().sides().iter().zip(t.sides()) {
+        assert!((a - b).abs() < 1e-9);
+    }
+    let r = write_letter(
+        'A',
+        WRITING_OBJECT_CM,
+        0.075,
+        &plant,
+        Controller::Model,
+        &WritingParams::default(),
+    )
+    .expect("runs");
+    assert_eq!((r.letter, r.waypoints), ('A', 7));
+    assert!((r.ptp_cm - 3.92).abs() < 1e-9);
+    assert!(r.error_mm_mean.is_finite() && r.error_mm_sd.is_finite() && r.traveled_cm >= 0.0);
+    assert_eq!(r.target_xy.len(), 7);
+    assert!(!r.path_xy.is_empty());
+    assert!(matches!(
+        write_letter(
+            '1',
+            WRITING_OBJECT_CM,
+            0.075,
+            &plant,
+            Controller::Model,
+            &WritingParams::default()
+        ),
+        Err(ExperimentError::NoLetter('1'))
+    ));
+}
+
+#[test]
+fn robustness_plants_differ_from_the_nominal_model() {
+    use pom_control::experiments::robustness_plants;
+    let plants = robustness_plants(&Plant::nominal(), 1).expect("valid scalings");
+    assert_eq!(plants.len(), 6);
+    let nominal = &plants[0].1;
+    for (name, p) in &plants[1..5] {
+        assert_ne!(p.model.as_ref(), nominal.model.as_ref(), "{name}");
+    }
+    assert!((plants[5].1.noise - 3e-4).abs() < 1e-15);
+}
