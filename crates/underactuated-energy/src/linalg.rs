@@ -1,8 +1,8 @@
 //! A small dense LU factorisation with partial pivoting, in place, for the KKT systems.
 //!
-//! The KKT systems are tiny (12 × 12 for the Model O, 15 × 15 for the three-joint hand) and are
-//! factored once per Newton iteration; a hand-written row-major LU on a reused buffer avoids the
-//! allocations of a general-purpose decomposition on the hot path.
+//! The systems are tiny (the 6 × 6 constraint Jacobian of the Model O, the 15 × 15 KKT matrix of the
+//! three-joint hand) and are factored once per Newton iteration; a hand-written row-major LU on a
+//! reused buffer avoids the allocations of a general-purpose decomposition on the hot path.
 
 /// An LU factorisation PA = LU of a square matrix, stored row-major in place.
 #[derive(Debug, Clone, Default)]
