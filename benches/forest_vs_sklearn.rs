@@ -38,6 +38,8 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(200);
+    let load = || std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    println!("load average at start: {}", load().trim());
     let train = regression_15x3(29_000, 1).expect("training set");
     let test = regression_15x3(10_000, 2).expect("test set");
     println!(
@@ -109,7 +111,12 @@ fn main() {
             b / a
         );
     };
-    row("fit, 2 threads (s)", fit_ours, num("fit_s"), "s");
+    row(
+        "fit, 2 threads (s; ours best of 3)",
+        fit_ours,
+        num("fit_s"),
+        "s",
+    );
     row(
         "predict one row, median (µs)",
         med_ours * 1e6,
@@ -153,4 +160,6 @@ fn main() {
         "per-output test R²: ours {:?}, scikit-learn {:?}",
         r2_ours.per_output, r2_sk.per_output
     );
+    println!("our three fit times (s): {fits:.3?}");
+    println!("load average at end: {}", load().trim());
 }
