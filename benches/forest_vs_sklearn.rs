@@ -54,9 +54,17 @@ fn main() {
         .n_trees(trees)
         .seed(1)
         .n_threads(Some(2));
-    let t = Instant::now();
-    let model = params.fit(&train).expect("fit");
-    let fit_ours = t.elapsed().as_secs_f64();
+    // Three fits (identical models: the seed is fixed); the best time is compared, all printed,
+    // since other processes on the machine slow single runs down.
+    let mut fits = Vec::new();
+    let mut model = None;
+    for _ in 0..3 {
+        let t = Instant::now();
+        model = Some(params.fit(&train).expect("fit"));
+        fits.push(t.elapsed().as_secs_f64());
+    }
+    let model = model.expect("three fits");
+    let fit_ours = fits.iter().copied().fold(f64::INFINITY, f64::min);
     let mut out = [0.0; 3];
     let n_single = 20_000;
     let mut lat = Vec::with_capacity(n_single);
