@@ -33,6 +33,16 @@ fn sklearn_predict(
     test: &Matrix,
     params: serde_json::Value,
 ) -> Matrix {
+    sklearn_fit(model, train, test, params).0
+}
+
+/// As [`sklearn_predict`], also returning `feature_importances_`.
+fn sklearn_fit(
+    model: &str,
+    train: &Dataset,
+    test: &Matrix,
+    params: serde_json::Value,
+) -> (Matrix, Vec<f64>) {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n);
     write_matrix(&p("x.bin"), train.x());
@@ -45,8 +55,17 @@ fn sklearn_predict(
         "n_features": train.n_features(), "n_outputs": train.n_outputs(),
         "params": params, "pred_out": p("pred.bin"),
     });
-    peers::run_json("forest_sklearn.py", &req).expect("the scikit-learn peer runs");
-    read_matrix(&p("pred.bin"), test.rows(), train.n_outputs())
+    let out = peers::run_json("forest_sklearn.py", &req).expect("the scikit-learn peer runs");
+    let importances = out["importances"]
+        .as_array()
+        .expect("importances")
+        .iter()
+        .map(|v| v.as_f64().expect("a number"))
+        .collect();
+    (
+        read_matrix(&p("pred.bin"), test.rows(), train.n_outputs()),
+        importances,
+    )
 }
 
 /// The test R² of our forest is not below scikit-learn's by more than 0.002: 50 trees of depth
@@ -115,7 +134,7 @@ fn max_abs_diff(a: &Matrix, b: &Matrix) -> f64 {
 
 /// Bootstrap off, all features, continuous features: one tree predicts exactly what
 /// scikit-learn's `DecisionTreeRegressor` predicts, on held-out rows (same splits, same
-/// thresholds, same leaf means up to rounding).
+/// thresholds, same leaf means up to rounding), and has the same feature importances.
 ///
 /// Leaves hold at least 20 samples: two features then never induce the same partition, so the
 /// best split is unique and the order the features are drawn in (which differs: the generators

@@ -12,7 +12,7 @@ Input keys:
   bench: optional {"single_rows": N, "batch_rows": M} to time predict on one row (N calls) and a
          batch (the first M test rows, n_jobs=1), and measure the fitted model's memory
 
-Output keys: fit_s, and with bench: single_median_s, single_p99_s, batch_rows_per_s, model_bytes.
+Output keys: fit_s, importances (feature_importances_), and with bench: single_median_s, single_p99_s, batch_rows_per_s, model_bytes.
 """
 
 import json
@@ -63,7 +63,7 @@ def main():
         )
     t = time.perf_counter()
     model.fit(x, y if k > 1 else y.ravel())
-    out = {"fit_s": time.perf_counter() - t}
+    out = {"fit_s": time.perf_counter() - t, "importances": model.feature_importances_.tolist()}
     if hasattr(model, "n_jobs"):
         model.n_jobs = 1
     pred = model.predict(xt).reshape(req["n_test"], k)
