@@ -138,7 +138,12 @@ fn max_abs_diff(a: &Matrix, b: &Matrix) -> f64 {
 ///
 /// Leaves hold at least 20 samples: two features then never induce the same partition, so the
 /// best split is unique and the order the features are drawn in (which differs: the generators
-/// differ) cannot matter. The fully grown tree is compared on its training rows too.
+/// differ) cannot matter. A fully grown tree is compared on its training rows only: its last
+/// splits separate two or three samples, which every feature does equally well, so the feature
+/// drawn first wins, and held-out rows near those splits go either way. Measured on this data:
+/// ours and scikit-learn's fully grown trees agree on about 52% of held-out rows, and
+/// scikit-learn's own trees for `random_state` 0, 1, 2 differ in test R² (0.7731, 0.7683,
+/// 0.7754; ours 0.7685) as much as ours differs from theirs.
 #[test]
 #[ignore = "needs the peers venv: tests/peers/setup.sh"]
 fn single_tree_equals_sklearn_tree() {
