@@ -496,3 +496,21 @@ fn more_trees_than_a_window_predict_alike() {
         assert_eq!(one[1].to_bits(), batch.get(i, 1).unwrap().to_bits());
     }
 }
+
+#[test]
+fn one_row_fits_a_single_leaf() {
+    let x = Matrix::from_rows(&[[1.0, 2.0]]).unwrap();
+    let y = Matrix::from_rows(&[[3.0, -4.0]]).unwrap();
+    let f = ForestParams::new()
+        .n_trees(3)
+        .oob_score(true)
+        .fit(&Dataset::new(x, y).unwrap())
+        .unwrap();
+    let p = f.predict_row(&[0.0, 0.0]).unwrap();
+    assert_eq!(
+        (p[0].to_bits(), p[1].to_bits()),
+        (3.0f64.to_bits(), (-4.0f64).to_bits())
+    );
+    assert!(f.oob_r2().is_none());
+    assert_eq!(f.n_leaves(), 3);
+}
