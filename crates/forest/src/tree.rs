@@ -342,39 +342,60 @@ pub(crate) fn grow(
     finish(bnodes, own_values, nf, counts)
 }
 
-/// Converts the preorder build nodes to compact nodes and sums the impurity decreases.
+/// Converts the build nodes to compact nodes and sums the impurity decreases.
+///
+/// The compact nodes are in preorder with the heavier child (more training weight, so the one a
+/// query most likely takes) visited first: it is the next node, usually in the same cache line.
 fn finish(bnodes: Vec<BuildNode>, own_values: Vec<f64>, nf: usize, counts: Vec<u32>) -> GrownTree {
     let mut compact_index = vec![0u32; bnodes.len()];
-    let mut n_internal = 0u32;
-    for (i, b) in bnodes.iter().enumerate() {
-        if let Kind::Internal { .. } = b.kind {
-            compact_index[i] = n_internal;
-            n_internal += 1;
+    let mut order: Vec<usize> = Vec::with_capacity(bnodes.len() / 2 + 1);
+    let mut stack = vec![0usize];
+    while let Some(i) = stack.pop() {
+        if let Kind::Internal { left, right, .. } = bnodes[i].kind {
+            compact_index[i] = order.len() as u32;
+            order.push(i);
+            if bnodes[right].weight > bnodes[left].weight {
+                stack.push(left);
+                stack.push(right);
+            } else {
+                stack.push(right);
+                stack.push(left);
+            }
         }
     }
     let reference = |i: usize| match bnodes[i].kind {
         Kind::Internal { .. } => compact_index[i],
         Kind::Leaf { value } => LEAF | value,
     };
-    let mut nodes = Vec::with_capacity(n_internal as usize);
-    let mut importance = vec![0.0; nf];
-    for b in &bnodes {
+    let mut nodes = Vec::with_capacity(order.len());
+    for &i in &order {
         if let Kind::Internal {
             feature,
             threshold,
             left,
             right,
-        } = b.kind
+        } = bnodes[i].kind
         {
-            let (l, r) = (&bnodes[left], &bnodes[right]);
-            importance[feature as usize] +=
-                b.weight * b.impurity - l.weight * l.impurity - r.weight * r.impurity;
             nodes.push(Node {
                 threshold,
                 feature,
                 left: reference(left),
                 right: reference(right),
             });
+        }
+    }
+    let mut importance = vec![0.0; nf];
+    for b in &bnodes {
+        if let Kind::Internal {
+            feature,
+            left,
+            right,
+            ..
+        } = b.kind
+        {
+            let (l, r) = (&bnodes[left], &bnodes[right]);
+            importance[feature as usize] +=
+                b.weight * b.impurity - l.weight * l.impurity - r.weight * r.impurity;
         }
     }
     GrownTree {
