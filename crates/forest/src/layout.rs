@@ -1,8 +1,8 @@
 //! The compact node layout that fitted forests are queried and stored in.
 //!
 //! Every tree's internal nodes are 16-byte [`Node`]s in depth-first preorder in one forest-wide
-//! array, so a node's left child, when internal, is the next node (the common path down stays in
-//! the same cache lines). A child reference is a `u32`: either the index of an internal node or
+//! array, the child with more training weight visited first, so that child, when internal, is the
+//! next node (the likelier path down stays in the same cache lines). A child reference is a `u32`: either the index of an internal node or
 //! `LEAF | v` with `v` a row of the forest's value table (`n_outputs` `f64`s per row). The value
 //! table starts with the training targets, which the many leaves holding a single distinct sample
 //! share instead of storing a copy, followed by the means of the leaves holding several.
