@@ -5,4 +5,5 @@
 //! the Python peers ([`peers`]) shared by the peer tests and the peer benchmarks.
 
 pub mod cli;
+pub mod demo;
 pub mod peers;

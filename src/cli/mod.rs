@@ -9,6 +9,7 @@ use clap::{Parser, Subcommand};
 
 pub mod collect;
 pub mod control;
+pub mod demo;
 pub mod forest;
 pub mod grasp;
 pub mod servo;
@@ -25,6 +26,8 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The whole pipeline: collect → train → Table I → letters → report.md and plots.
+    Demo(demo::Args),
     /// Collect action-reaction pairs from the energy model (Sec. IV-B).
     Collect(collect::Args),
     /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²).
@@ -71,6 +74,7 @@ impl CliError {
 /// The subcommand's [`CliError`].
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::Demo(args) => demo::run(&args),
         Command::Collect(args) => collect::run(&args),
         Command::Train(args) => control::train(&args),
         Command::Eval(cmd) => control::eval(&cmd),

@@ -1,0 +1,214 @@
+//! `dexmanip demo`: the whole pipeline in one command (see [`crate::demo`]).
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::CliError;
+use crate::demo::{self, DemoError, DemoObserver, DemoParams};
+
+/// Arguments of `dexmanip demo`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Where to write the dataset, the model, results.json, report.md and plots/.
+    #[arg(long, default_value = "dexmanip-out")]
+    pub out: PathBuf,
+    /// A small run (3,000 pairs, 30 trees, 3 folds, 100 waypoints per object) of a few seconds.
+    #[arg(long)]
+    pub quick: bool,
+    /// Seed of the collection and the forest (Table I's waypoints use seed + 1).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Override the number of pairs.
+    #[arg(long)]
+    pub pairs: Option<usize>,
+    /// Override the number of triangles.
+    #[arg(long)]
+    pub triangles: Option<usize>,
+    /// Override the number of trees.
+    #[arg(long)]
+    pub trees: Option<usize>,
+    /// Override the folds of the cross-validation (0 skips it).
+    #[arg(long)]
+    pub folds: Option<usize>,
+    /// Override the Table I waypoints per object.
+    #[arg(long)]
+    pub waypoints: Option<usize>,
+    /// No progress bars (stage times are still printed).
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl Args {
+    /// The demo's sizes from the flags.
+    pub fn params(&self) -> DemoParams {
+        let mut p = if self.quick {
+            DemoParams::quick()
+        } else {
+            DemoParams::paper()
+        }
+        .seed(self.seed);
+        if let Some(n) = self.pairs {
+            p = p.pairs(n);
+        }
+        if let Some(n) = self.triangles {
+            p = p.triangles(n);
+        }
+        if let Some(n) = self.trees {
+            p = p.trees(n);
+        }
+        if let Some(n) = self.folds {
+            p = p.folds(n);
+        }
+        if let Some(n) = self.waypoints {
+            p = p.waypoints(n).random_run(p.random_run.min(n));
+        }
+        p
+    }
+}
+
+/// Draws a bar (known length) or a spinner per stage and prints each stage's time.
+struct Bars {
+    quiet: bool,
+    bar: Option<ProgressBar>,
+}
+
+impl DemoObserver for Bars {
+    fn stage_started(&mut self, stage: &str, steps: Option<usize>) {
+        if self.quiet {
+            return;
+        }
+        let (bar, template) = match steps {
+            Some(n) => (
+                ProgressBar::new(n as u64),
+                "{prefix:28} {bar:30} {pos}/{len} {msg} [{elapsed_precise}]",
+            ),
+            None => (
+                ProgressBar::new_spinner(),
+                "{prefix:28} {spinner} {msg} [{elapsed_precise}]",
+            ),
+        };
+        if let Ok(style) = ProgressStyle::with_template(template) {
+            bar.set_style(style);
+        }
+        bar.set_prefix(stage.to_owned());
+        if steps.is_none() {
+            bar.enable_steady_tick(Duration::from_millis(120));
+        }
+        self.bar = Some(bar);
+    }
+
+    fn stage_progress(&mut self, done: usize, message: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done as u64);
+            bar.set_message(message.to_owned());
+        }
+    }
+
+    fn stage_finished(&mut self, stage: &str, seconds: f64) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+        println!("{stage:28} {seconds:8.2} s");
+    }
+}
+
+/// Runs `dexmanip demo`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for a bad `--out` or bad sizes (exit code 2), [`CliError::Failed`] when
+/// a stage fails.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let params = args.params();
+    let start = Instant::now();
+    let mut bars = Bars {
+        quiet: args.quiet,
+        bar: None,
+    };
+    let results = demo::run(&params, &args.out, &mut bars).map_err(|e| match e {
+        DemoError::OutDir { .. } | DemoError::InvalidParameter { .. } => {
+            CliError::BadInput(e.to_string())
+        }
+        other => CliError::Failed(other.to_string()),
+    })?;
+    let total = start.elapsed().as_secs_f64();
+    let learned: usize = results
+        .table_one
+        .learned
+        .iter()
+        .map(|r| r.completed_300)
+        .sum();
+    let model: usize = results
+        .table_one
+        .model
+        .iter()
+        .map(|r| r.completed_300)
+        .sum();
+    let of: usize = results.table_one.learned.iter().map(|r| r.waypoints).sum();
+    if let Some(cv) = &results.r2 {
+        println!(
+            "R² ({}-fold): {:.4} (paper: {})",
+            cv.folds.len(),
+            cv.mean.mean,
+            results.paper_r2
+        );
+    }
+    println!(
+        "Table I, 300 iterations: learned {learned}/{of}, model map {model}/{of} (paper: 2088/2500)"
+    );
+    println!("report: {}", args.out.join("report.md").display());
+    println!("total {total:.2} s");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(out: PathBuf) -> Args {
+        Args {
+            out,
+            quick: true,
+            seed: 0,
+            pairs: None,
+            triangles: None,
+            trees: None,
+            folds: None,
+            waypoints: None,
+            quiet: true,
+        }
+    }
+
+    #[test]
+    fn flags_override_the_preset() {
+        let mut a = args(PathBuf::from("x"));
+        assert_eq!(a.params(), DemoParams::quick());
+        a.quick = false;
+        assert_eq!(a.params(), DemoParams::paper());
+        a.trees = Some(7);
+        a.waypoints = Some(4);
+        let p = a.params();
+        assert_eq!((p.trees, p.waypoints, p.random_run), (7, 4, 4));
+    }
+
+    #[test]
+    fn a_file_as_out_is_bad_input() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let file = dir.path().join("file");
+        std::fs::write(&file, b"x").expect("write");
+        let err = run(&args(file.clone())).unwrap_err();
+        assert_eq!(err.exit_code(), 2);
+        assert!(
+            matches!(&err, CliError::BadInput(m) if m.contains("not a directory")),
+            "{err}"
+        );
+        let mut a = args(dir.path().join("out"));
+        a.folds = Some(1);
+        let err = run(&a).unwrap_err();
+        assert!(
+            matches!(&err, CliError::BadInput(m) if m.contains("folds")),
+            "{err}"
+        );
+    }
+}

@@ -1,0 +1,58 @@
+//! The demo's one error type.
+
+use std::path::PathBuf;
+
+/// Why the demo could not run or write its results.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DemoError {
+    /// The output directory cannot be used (it is a file, or cannot be created).
+    #[error("output directory {path}: {reason}")]
+    OutDir {
+        /// The path given.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A demo parameter is out of range.
+    #[error("demo parameter {name} = {value} is invalid: {reason}")]
+    InvalidParameter {
+        /// The parameter's name.
+        name: &'static str,
+        /// The value given.
+        value: String,
+        /// What it must satisfy.
+        reason: &'static str,
+    },
+    /// Collecting pairs from the energy model failed.
+    #[error("collection: {0}")]
+    Collect(#[from] underactuated_energy::EnergyError),
+    /// Training or cross-validating the learned map failed.
+    #[error("learned map: {0}")]
+    Learn(#[from] pom_control::LearnedMapError),
+    /// A simulated experiment could not run.
+    #[error("experiment: {0}")]
+    Experiment(#[from] pom_control::experiments::ExperimentError),
+    /// Alg. 1 refused its parameters or a goal.
+    #[error("control: {0}")]
+    Control(#[from] pom_control::ControlError),
+    /// A plot could not be drawn or encoded.
+    #[error("plot {name}: {reason}")]
+    Plot {
+        /// The plot's file stem.
+        name: String,
+        /// What failed.
+        reason: String,
+    },
+    /// A file could not be written or read.
+    #[error("{path}: {reason}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        reason: String,
+    },
+}
+
+/// `Result` with [`DemoError`].
+pub type Result<T> = std::result::Result<T, DemoError>;

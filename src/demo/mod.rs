@@ -1,0 +1,36 @@
+//! The end-to-end demo (`dexmanip demo`): collect → train → Table I → letters → report.
+//!
+//! [`run`] collects action–reaction pairs from the energy model of the Model O, cross-validates
+//! and trains the learned map (a random forest), runs the paper's experiments in simulation with
+//! the learned map and with the energy model's exact map — Table I, letters A–E, "TROS", the
+//! letter C under contact changes and a random-waypoint run — and writes the dataset, the model,
+//! `results.json`, the plots (PNG and SVG) and `report.md` into one directory. The report and the
+//! plots are drawn from [`DemoResults`] alone, the value written as `results.json`.
+//!
+//! # Example
+//! ```no_run
+//! use dexmanip::demo::{self, DemoParams, Quiet};
+//! let results = demo::run(&DemoParams::quick(), "dexmanip-out".as_ref(), &mut Quiet)?;
+//! println!("Table I, object 1: {} waypoints", results.table_one.learned[0].completed_300);
+//! # Ok::<(), dexmanip::demo::DemoError>(())
+//! ```
+
+mod error;
+mod files;
+mod params;
+mod pipeline;
+mod plots;
+mod report;
+mod results;
+
+pub use error::{DemoError, Result};
+pub use files::{prepare_out_dir, save_atomically, write_atomically};
+pub use params::DemoParams;
+pub use pipeline::{
+    DemoObserver, FILES, LETTERS, Quiet, WORD, run, termination_label, write_results,
+};
+pub use plots::{FIGURES, draw_all, register_font};
+pub use report::{num, render, table_cell};
+pub use results::{
+    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, StageTime, TableOne, WaypointRun,
+};

@@ -1,0 +1,202 @@
+//! The demo's sizes: the paper's, a quick run, or your own.
+
+use serde::{Deserialize, Serialize};
+
+use super::error::{DemoError, Result};
+
+/// The sizes of a demo run, as a validating builder.
+///
+/// [`DemoParams::paper`] is Sec. IV-B and V: 29,000 pairs over 500 triangles, 200 trees of depth
+/// 30, 5-fold cross-validated R², 500 Table I waypoints per object. [`DemoParams::quick`] is a
+/// small run of a few seconds.
+///
+/// ```
+/// use dexmanip::demo::DemoParams;
+/// let p = DemoParams::quick().waypoints(20).seed(3);
+/// assert!(p.validate().is_ok());
+/// assert!(DemoParams::quick().folds(1).validate().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[must_use]
+pub struct DemoParams {
+    /// Action–reaction pairs to collect (paper: 29,000).
+    pub pairs: usize,
+    /// Random contact triangles (paper: 500).
+    pub triangles: usize,
+    /// Trees of the forest (paper: 200).
+    pub trees: usize,
+    /// Maximum tree depth (paper: 30).
+    pub depth: usize,
+    /// Folds of the cross-validated R² (paper: 5; 0 skips it).
+    pub folds: usize,
+    /// Table I waypoints per object (paper: 500).
+    pub waypoints: usize,
+    /// Waypoints of the random-waypoint run drawn as Fig. 4.
+    pub random_run: usize,
+    /// Seed of the collection and the forest; Table I's waypoints use `seed + 1`.
+    pub seed: u64,
+}
+
+impl Default for DemoParams {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl DemoParams {
+    /// The paper's sizes.
+    pub fn paper() -> Self {
+        Self {
+            pairs: 29_000,
+            triangles: 500,
+            trees: 200,
+            depth: 30,
+            folds: 5,
+            waypoints: 500,
+            random_run: 10,
+            seed: 0,
+        }
+    }
+
+    /// A small run: 3,000 pairs over 60 triangles, 30 trees, 3 folds, 100 waypoints per object.
+    pub fn quick() -> Self {
+        Self {
+            pairs: 3_000,
+            triangles: 60,
+            trees: 30,
+            depth: 30,
+            folds: 3,
+            waypoints: 100,
+            random_run: 10,
+            seed: 0,
+        }
+    }
+
+    /// Sets the number of pairs.
+    pub fn pairs(mut self, n: usize) -> Self {
+        self.pairs = n;
+        self
+    }
+
+    /// Sets the number of triangles.
+    pub fn triangles(mut self, n: usize) -> Self {
+        self.triangles = n;
+        self
+    }
+
+    /// Sets the number of trees.
+    pub fn trees(mut self, n: usize) -> Self {
+        self.trees = n;
+        self
+    }
+
+    /// Sets the maximum depth.
+    pub fn depth(mut self, n: usize) -> Self {
+        self.depth = n;
+        self
+    }
+
+    /// Sets the folds of the cross-validation (0 skips it).
+    pub fn folds(mut self, n: usize) -> Self {
+        self.folds = n;
+        self
+    }
+
+    /// Sets the Table I waypoints per object.
+    pub fn waypoints(mut self, n: usize) -> Self {
+        self.waypoints = n;
+        self
+    }
+
+    /// Sets the waypoints of the random-waypoint run.
+    pub fn random_run(mut self, n: usize) -> Self {
+        self.random_run = n;
+        self
+    }
+
+    /// Sets the seed.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Checks the sizes (the crates check the rest when they run).
+    ///
+    /// # Errors
+    /// [`DemoError::InvalidParameter`] naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, value: usize, reason| {
+            Err(DemoError::InvalidParameter {
+                name,
+                value: value.to_string(),
+                reason,
+            })
+        };
+        if self.triangles == 0 {
+            return bad("triangles", self.triangles, "must be at least 1");
+        }
+        if self.pairs < self.triangles {
+            return bad(
+                "pairs",
+                self.pairs,
+                "must be at least the number of triangles",
+            );
+        }
+        if self.trees == 0 {
+            return bad("trees", self.trees, "must be at least 1");
+        }
+        if self.depth == 0 {
+            return bad("depth", self.depth, "must be at least 1");
+        }
+        if self.folds == 1 || (self.folds > 0 && self.pairs / self.folds < 2) {
+            return bad(
+                "folds",
+                self.folds,
+                "must be 0 (no cross-validation) or at least 2, with 2 pairs per fold",
+            );
+        }
+        if self.waypoints == 0 {
+            return bad("waypoints", self.waypoints, "must be at least 1");
+        }
+        if self.random_run == 0 || self.random_run > self.waypoints {
+            return bad(
+                "random_run",
+                self.random_run,
+                "must lie in 1..=waypoints (it runs the first Table I waypoints)",
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid() {
+        DemoParams::paper().validate().expect("paper");
+        DemoParams::quick().validate().expect("quick");
+        assert_eq!(DemoParams::default(), DemoParams::paper());
+    }
+
+    #[test]
+    fn each_bad_size_is_named() {
+        let name = |p: DemoParams| match p.validate() {
+            Err(DemoError::InvalidParameter { name, value, .. }) => (name, value),
+            other => panic!("expected InvalidParameter, got {other:?}"),
+        };
+        let q = DemoParams::quick();
+        assert_eq!(name(q.triangles(0)), ("triangles", "0".to_owned()));
+        assert_eq!(name(q.pairs(10)), ("pairs", "10".to_owned()));
+        assert_eq!(name(q.trees(0)), ("trees", "0".to_owned()));
+        assert_eq!(name(q.depth(0)), ("depth", "0".to_owned()));
+        assert_eq!(name(q.folds(1)), ("folds", "1".to_owned()));
+        assert_eq!(name(q.waypoints(0)), ("waypoints", "0".to_owned()));
+        assert_eq!(name(q.random_run(0)), ("random_run", "0".to_owned()));
+        assert_eq!(name(q.random_run(101)), ("random_run", "101".to_owned()));
+        q.folds(0)
+            .validate()
+            .expect("no cross-validation is allowed");
+    }
+}

@@ -1,0 +1,386 @@
+//! The pipeline: collect → cross-validate → train → Table I → letters → plots → report.
+
+use std::path::Path;
+use std::time::Instant;
+
+use forest::ForestParams;
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use pom_control::experiments::{
+    self, Controller, ExperimentError, LetterResult, Plant, TABLE_ONE, TableOneParams, TableOneRow,
+    WRITING_OBJECT_CM, WRITING_POM_HEIGHT, WritingParams,
+};
+use pom_control::sim::{SimHand, SimSetup, SimTracker};
+use pom_control::{LearnedMap, PathRecorder, PomController, Termination, TransitionMap};
+use underactuated_energy::{CollectParams, HandModel};
+
+use super::error::{DemoError, Result};
+use super::files::{prepare_out_dir, save_atomically, write_atomically};
+use super::params::DemoParams;
+use super::results::{
+    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, StageTime, TableOne, WaypointRun,
+};
+use super::{plots, report};
+
+/// The letters of the handwriting task (Fig. 5).
+pub const LETTERS: &str = "ABCDE";
+/// The word of Fig. 1.
+pub const WORD: &str = "TROS";
+
+/// Watches the demo's stages; every method has a no-op default (the command line draws progress
+/// bars, a test ignores them).
+pub trait DemoObserver {
+    /// A stage starts; `steps` is its length when it is known.
+    fn stage_started(&mut self, _stage: &str, _steps: Option<usize>) {}
+    /// `done` steps of the present stage are done.
+    fn stage_progress(&mut self, _done: usize, _message: &str) {}
+    /// The present stage ended after `seconds`.
+    fn stage_finished(&mut self, _stage: &str, _seconds: f64) {}
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Quiet;
+
+impl DemoObserver for Quiet {}
+
+/// The files of a demo run, relative to the output directory.
+pub const FILES: [&str; 5] = [
+    "pairs.bin",
+    "pairs.csv",
+    "map.bin",
+    "results.json",
+    "report.md",
+];
+
+struct Stages<'a, O: DemoObserver> {
+    observer: &'a mut O,
+    times: Vec<StageTime>,
+}
+
+impl<O: DemoObserver> Stages<'_, O> {
+    fn run<T>(
+        &mut self,
+        stage: &str,
+        steps: Option<usize>,
+        f: impl FnOnce(&mut dyn FnMut(usize, &str)) -> Result<T>,
+    ) -> Result<T> {
+        self.observer.stage_started(stage, steps);
+        let start = Instant::now();
+        let observer = &mut *self.observer;
+        let value = f(&mut |done, message| observer.stage_progress(done, message))?;
+        let seconds = start.elapsed().as_secs_f64();
+        self.observer.stage_finished(stage, seconds);
+        self.times.push(StageTime {
+            stage: stage.to_owned(),
+            seconds,
+        });
+        Ok(value)
+    }
+}
+
+struct CollectTicks<'a>(&'a mut dyn FnMut(usize, &str));
+
+impl underactuated_energy::Observer for CollectTicks<'_> {
+    fn progress(&mut self, triangles_done: usize, pairs_done: usize) {
+        (self.0)(triangles_done, &format!("{pairs_done} pairs"));
+    }
+}
+
+/// Runs the whole demo with `params`, writing into `out` (created if needed): the dataset
+/// (`pairs.bin`, `pairs.csv`), the learned map (`map.bin`), `results.json`, `report.md` and the
+/// plots under `plots/`. Every file is written through a temporary sibling and a rename.
+///
+/// # Errors
+/// [`DemoError::InvalidParameter`] and [`DemoError::OutDir`] before anything runs; the crates'
+/// errors and [`DemoError::Io`] / [`DemoError::Plot`] while running.
+pub fn run(
+    params: &DemoParams,
+    out: &Path,
+    observer: &mut impl DemoObserver,
+) -> Result<DemoResults> {
+    params.validate()?;
+    prepare_out_dir(out)?;
+    plots::register_font()?;
+    let mut stages = Stages {
+        observer,
+        times: Vec::new(),
+    };
+    let model = HandModel::model_o();
+    let collect = CollectParams::new()
+        .pairs(params.pairs)
+        .triangles(params.triangles)
+        .seed(params.seed);
+    let (pairs, collection) = stages.run("collect pairs", Some(params.triangles), |tick| {
+        Ok(underactuated_energy::collect(
+            &model,
+            &collect,
+            &mut CollectTicks(tick),
+        )?)
+    })?;
+    stages.run("write dataset", Some(2), |tick| {
+        save_atomically(&out.join("pairs.bin"), |p| {
+            pairs.save(p).map_err(|e| io(p, e))
+        })?;
+        tick(1, "pairs.bin");
+        save_atomically(&out.join("pairs.csv"), |p| {
+            pairs.to_csv(p).map_err(|e| io(p, e))
+        })?;
+        tick(2, "pairs.csv");
+        Ok(())
+    })?;
+    let forest = ForestParams::paper()
+        .n_trees(params.trees)
+        .max_depth(Some(params.depth))
+        .seed(params.seed);
+    let r2 = if params.folds > 0 {
+        let label = format!("{}-fold cross-validation", params.folds);
+        Some(stages.run(&label, None, |_| {
+            Ok(LearnedMap::cross_validate(
+                pairs.feature_matrix().to_vec(),
+                pairs.target_matrix().to_vec(),
+                &forest,
+                params.folds,
+                params.seed,
+            )?)
+        })?)
+    } else {
+        None
+    };
+    let map = stages.run("train the forest", None, |_| {
+        Ok(LearnedMap::train_on_pairs(&pairs, &forest)?)
+    })?;
+    stages.run("write model", None, |_| {
+        save_atomically(&out.join("map.bin"), |p| map.save(p).map_err(|e| io(p, e)))
+    })?;
+    drop(pairs);
+
+    let plant = Plant::nominal();
+    let table = TableOneParams {
+        waypoints: params.waypoints,
+        seed: params.seed + 1,
+        ..TableOneParams::default()
+    };
+    let learned_rows = table_one_stage(
+        &mut stages,
+        "Table I, learned map",
+        &plant,
+        Controller::Learned(&map),
+        &table,
+    )?;
+    let model_rows = table_one_stage(
+        &mut stages,
+        "Table I, model map",
+        &plant,
+        Controller::Model,
+        &table,
+    )?;
+    let (letters_l, tros_l, c_l) = letters_stage(
+        &mut stages,
+        "letters, learned map",
+        &plant,
+        Controller::Learned(&map),
+    )?;
+    let (letters_m, tros_m, c_m) =
+        letters_stage(&mut stages, "letters, model map", &plant, Controller::Model)?;
+
+    let random_run = stages.run("random-waypoint run", Some(params.random_run), |tick| {
+        random_waypoint_run(&plant, &map, &table, params.random_run, tick)
+    })?;
+    drop(map);
+
+    let mut results = DemoResults {
+        params: *params,
+        collection,
+        r2,
+        paper_r2: PAPER_R2,
+        table_one: TableOne {
+            learned: learned_rows,
+            model: model_rows,
+            paper: TABLE_ONE.to_vec(),
+        },
+        letters: Letters {
+            learned: letters_l,
+            model: letters_m,
+        },
+        tros: Letters {
+            learned: tros_l,
+            model: tros_m,
+        },
+        contact_change: Letters {
+            learned: vec![c_l],
+            model: vec![c_m],
+        },
+        paper_letters: PaperLetter::table(),
+        random_run,
+        stages: Vec::new(),
+    };
+    let plots_dir = out.join("plots");
+    stages.run("plots", Some(plots::FIGURES.len()), |tick| {
+        plots::draw_all(&results, &plots_dir, tick)
+    })?;
+    results.stages = stages.times;
+    write_results(&results, out)?;
+    Ok(results)
+}
+
+fn table_one_stage<O: DemoObserver>(
+    stages: &mut Stages<'_, O>,
+    name: &str,
+    plant: &Plant,
+    c: Controller<'_>,
+    table: &TableOneParams,
+) -> Result<Vec<TableOneRow>> {
+    stages.run(name, Some(TABLE_ONE.len()), |tick| {
+        let mut rows = Vec::with_capacity(TABLE_ONE.len());
+        for (i, object) in TABLE_ONE.iter().enumerate() {
+            rows.push(experiments::table_one_object(object, plant, c, table)?);
+            tick(i + 1, &format!("object {}", object.object));
+        }
+        Ok(rows)
+    })
+}
+
+type Written = (Vec<LetterResult>, Vec<LetterResult>, LetterResult);
+
+/// A–E, TROS and the contact-change C with one map.
+fn letters_stage<O: DemoObserver>(
+    stages: &mut Stages<'_, O>,
+    name: &str,
+    plant: &Plant,
+    c: Controller<'_>,
+) -> Result<Written> {
+    let writing = WritingParams::default();
+    let count = LETTERS.len() + WORD.len() + 1;
+    stages.run(name, Some(count), |tick| {
+        let mut done = 0;
+        let mut word = |text: &str| -> Result<Vec<LetterResult>> {
+            let mut out = Vec::with_capacity(text.len());
+            for ch in text.chars() {
+                out.push(experiments::write_letter(
+                    ch,
+                    WRITING_OBJECT_CM,
+                    WRITING_POM_HEIGHT,
+                    plant,
+                    c,
+                    &writing,
+                )?);
+                done += 1;
+                tick(done, &ch.to_string());
+            }
+            Ok(out)
+        };
+        let letters = word(LETTERS)?;
+        let tros = word(WORD)?;
+        let changed = experiments::contact_change_c(plant, c, &writing)?;
+        tick(count, "C, contacts changing");
+        Ok((letters, tros, changed))
+    })
+}
+
+/// Writes `results.json` and `report.md` (rendered from the same value) into `out`.
+///
+/// # Errors
+/// [`DemoError::Io`] when a write fails.
+pub fn write_results(results: &DemoResults, out: &Path) -> Result<()> {
+    let json =
+        serde_json::to_string_pretty(results).map_err(|e| io(&out.join("results.json"), e))?;
+    write_atomically(&out.join("results.json"), json.as_bytes())?;
+    write_atomically(&out.join("report.md"), report::render(results).as_bytes())
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> DemoError {
+    DemoError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
+/// The learned map by reference, so a controller can borrow it.
+#[derive(Debug, Clone, Copy)]
+struct Borrowed<'a>(&'a LearnedMap);
+
+impl TransitionMap for Borrowed<'_> {
+    type Error = pom_control::LearnedMapError;
+    fn actuators(&self) -> usize {
+        self.0.actuators()
+    }
+    fn actuation(
+        &self,
+        grasp: &GraspFrame,
+        step: &Twist,
+        triangle: &ContactTriangle,
+        out: &mut [f64],
+    ) -> std::result::Result<(), Self::Error> {
+        self.0.actuation(grasp, step, triangle, out)
+    }
+}
+
+/// A short, stable label of why Alg. 1 stopped.
+#[must_use]
+pub fn termination_label(t: &Termination) -> String {
+    match t {
+        Termination::Reached => "reached".into(),
+        Termination::IterationLimit => "iteration limit".into(),
+        Termination::GraspLost(m) => format!("grasp lost: {m}"),
+        Termination::TrackerFailure(m) => format!("tracker failure: {m}"),
+        Termination::HandFault(m) => format!("hand fault: {m}"),
+        Termination::MapFailure(m) => format!("map failure: {m}"),
+        other => format!("{other:?}"),
+    }
+}
+
+/// The first `n` Table I waypoints of object 1 with the learned map, under the Table I rules
+/// (budget 300, continue after a reached waypoint, reset after a missed one), with every path.
+fn random_waypoint_run(
+    plant: &Plant,
+    map: &LearnedMap,
+    table: &TableOneParams,
+    n: usize,
+    tick: &mut dyn FnMut(usize, &str),
+) -> Result<RandomRun> {
+    let object = &TABLE_ONE[0];
+    let [a, b, c] = object.sides_cm;
+    let triangle = ContactTriangle::from_sides(a / 100.0, b / 100.0, c / 100.0)
+        .map_err(ExperimentError::Grasp)?;
+    let start = experiments::start_grasp(plant, &triangle)?;
+    let setup = SimSetup::new(start.clone(), table.pom_height).map_err(ExperimentError::Sim)?;
+    // The same waypoints as Table I's object 1 (`table_one_object` seeds them so).
+    let waypoints = experiments::random_waypoints(
+        &setup.start,
+        table.radius,
+        table.waypoints,
+        table.seed + object.object as u64,
+    );
+    let control = table.control.tolerance(table.tolerance).max_iterations(300);
+    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+    let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
+    let mut controller = PomController::new(hand, tracker, Borrowed(map), control)?;
+    let mut runs = Vec::with_capacity(n);
+    for (i, goal) in waypoints.iter().take(n).enumerate() {
+        let mut path = PathRecorder::default();
+        let o = controller.reach(goal, &mut path)?;
+        if !o.reached() {
+            setup.reset(start.clone());
+        }
+        runs.push(WaypointRun {
+            goal: [goal.x, goal.y, goal.z],
+            path: path.path.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            reached: o.reached(),
+            iterations: o.iterations,
+            error_mm: finite_or(o.error * 1000.0, -1.0),
+            termination: termination_label(&o.termination),
+        });
+        tick(i + 1, if o.reached() { "reached" } else { "missed" });
+    }
+    Ok(RandomRun {
+        object: object.object,
+        start: [setup.start.x, setup.start.y, setup.start.z],
+        radius: table.radius,
+        runs,
+    })
+}
+
+/// `x` if finite, else `fallback` (JSON has no infinity).
+fn finite_or(x: f64, fallback: f64) -> f64 {
+    if x.is_finite() { x } else { fallback }
+}

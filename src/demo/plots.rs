@@ -1,0 +1,625 @@
+//! The demo's figures, drawn with plotters as SVG and PNG from [`DemoResults`] alone.
+//!
+//! Text is set in DejaVu Sans, embedded in the binary (`assets/fonts/`, Bitstream Vera licence),
+//! so that a machine without system fonts draws the same PNGs.
+
+use std::ops::Range;
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use pom_control::experiments::LetterResult;
+
+use super::error::{DemoError, Result};
+use super::files::write_atomically;
+use super::results::DemoResults;
+
+/// The figures: (file stem under `plots/`, caption).
+pub const FIGURES: [(&str, &str); 5] = [
+    (
+        "letters_abcde",
+        "Letters A–E seen from above (as Fig. 5): waypoints (start ■, connecting ●, finish ★), the intended path, and the POM path with the learned and the model map",
+    ),
+    (
+        "letters_tros",
+        "“TROS” seen from above (as Fig. 1), same legend",
+    ),
+    (
+        "contact_change_c",
+        "The letter C while the contacts change (as Fig. 7A): ▲ marks the waypoints where the object is re-grasped with a smaller triangle",
+    ),
+    (
+        "table_one",
+        "Table I: waypoints completed per object within 100 and 300 iterations, % of those run, the paper's beside ours",
+    ),
+    (
+        "random_waypoints",
+        "Random-waypoint run on object 1 with the learned map (as Fig. 4): the projected straight path (blue) and the POM path (green), seen from above and from the side",
+    ),
+];
+
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// Registers the embedded font as plotters' `sans-serif` (idempotent).
+///
+/// # Errors
+/// [`DemoError::Plot`] if the embedded font cannot be parsed.
+pub fn register_font() -> Result<()> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| {
+        DemoError::Plot {
+            name: "font".into(),
+            reason: "the embedded DejaVu Sans cannot be parsed".into(),
+        }
+    })
+}
+
+const LEARNED: RGBColor = RGBColor(0, 150, 70);
+const MODEL: RGBColor = RGBColor(40, 90, 210);
+const PAPER: RGBColor = RGBColor(150, 150, 150);
+const INTENDED: RGBColor = RGBColor(200, 200, 200);
+const MISSED: RGBColor = RGBColor(210, 40, 40);
+
+type Drawn = std::result::Result<(), String>;
+
+fn s(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// A figure that can be drawn on any plotters backend.
+trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn;
+}
+
+/// Draws every figure of [`FIGURES`] into `dir` as `<stem>.svg` and `<stem>.png`.
+///
+/// # Errors
+/// [`DemoError::Plot`] when drawing or encoding fails, [`DemoError::Io`] when a write fails.
+pub fn draw_all(
+    results: &DemoResults,
+    dir: &Path,
+    tick: &mut dyn FnMut(usize, &str),
+) -> Result<()> {
+    register_font()?;
+    let [abcde, tros, c, table, random] = FIGURES.map(|(stem, _)| stem);
+    render(
+        &LettersFigure::new(&results.letters.learned, &results.letters.model, &[]),
+        dir,
+        abcde,
+    )?;
+    tick(1, abcde);
+    render(
+        &LettersFigure::new(&results.tros.learned, &results.tros.model, &[]),
+        dir,
+        tros,
+    )?;
+    tick(2, tros);
+    render(
+        &LettersFigure::new(
+            &results.contact_change.learned,
+            &results.contact_change.model,
+            &[2, 3],
+        ),
+        dir,
+        c,
+    )?;
+    tick(3, c);
+    render(&TableFigure(results), dir, table)?;
+    tick(4, table);
+    render(&RandomFigure(results), dir, random)?;
+    tick(5, random);
+    Ok(())
+}
+
+fn render(figure: &impl Figure, dir: &Path, stem: &str) -> Result<()> {
+    let fail = |reason: String| DemoError::Plot {
+        name: stem.to_owned(),
+        reason,
+    };
+    let (w, h) = figure.size();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        figure.draw(&root).map_err(fail)?;
+        root.present().map_err(|e| fail(s(e)))?;
+    }
+    write_atomically(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        figure.draw(&root).map_err(fail)?;
+        root.present().map_err(|e| fail(s(e)))?;
+    }
+    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
+    write_atomically(&dir.join(format!("{stem}.png")), &png)
+}
+
+fn encode_png(rgb: &[u8], w: u32, h: u32) -> std::result::Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(rgb)?;
+        writer.finish()?;
+    }
+    Ok(out)
+}
+
+/// Ranges of equal scale (mm per pixel) for a plotting area of `w × h` pixels holding `points`,
+/// with `pad` mm around them and at least `min_span` mm across; finite points only.
+fn equal_ranges(
+    points: impl Iterator<Item = (f64, f64)>,
+    (w, h): (u32, u32),
+    pad: f64,
+    min_span: f64,
+) -> (Range<f64>, Range<f64>) {
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if x0 > x1 {
+        (x0, x1, y0, y1) = (0.0, 0.0, 0.0, 0.0);
+    }
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let mut sx = (x1 - x0 + 2.0 * pad).max(min_span);
+    let mut sy = (y1 - y0 + 2.0 * pad).max(min_span);
+    // Widen the narrower span so that one mm is as many pixels across as up.
+    if sx / w > sy / h {
+        sy = sx * h / w;
+    } else {
+        sx = sy * w / h;
+    }
+    (cx - sx / 2.0..cx + sx / 2.0, cy - sy / 2.0..cy + sy / 2.0)
+}
+
+fn mm(p: &[f64; 2]) -> (f64, f64) {
+    (p[0] * 1000.0, p[1] * 1000.0)
+}
+
+/// A five-pointed star of outer radius `r` pixels, as offsets.
+fn star(r: f64) -> Vec<(i32, i32)> {
+    (0..10)
+        .map(|i| {
+            let a = std::f64::consts::PI * (f64::from(i) / 5.0 - 0.5);
+            let rr = if i % 2 == 0 { r } else { r * 0.45 };
+            ((rr * a.cos()).round() as i32, (rr * a.sin()).round() as i32)
+        })
+        .collect()
+}
+
+const MARGIN: u32 = 10;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 55;
+const TITLE: u32 = 34;
+const LEGEND: u32 = 40;
+
+struct LettersFigure<'a> {
+    learned: &'a [LetterResult],
+    model: &'a [LetterResult],
+    changes: &'a [usize],
+}
+
+impl<'a> LettersFigure<'a> {
+    fn new(learned: &'a [LetterResult], model: &'a [LetterResult], changes: &'a [usize]) -> Self {
+        Self {
+            learned,
+            model,
+            changes,
+        }
+    }
+}
+
+const PANEL: u32 = 330;
+
+impl Figure for LettersFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        let n = self.learned.len().max(1) as u32;
+        (PANEL * n, PANEL + TITLE + LEGEND)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        root.fill(&WHITE).map_err(s)?;
+        let (_, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - LEGEND);
+        let panels = body.split_evenly((1, self.learned.len().max(1)));
+        for (i, (panel, learned)) in panels.iter().zip(self.learned).enumerate() {
+            self.panel(panel, learned, self.model.get(i))?;
+        }
+        legend_strip(
+            &legend,
+            &[
+                ("waypoints and intended path", INTENDED, Marker::Line),
+                ("POM path, learned map", LEARNED, Marker::Line),
+                ("POM path, model map", MODEL, Marker::Line),
+            ],
+        )
+    }
+}
+
+impl LettersFigure<'_> {
+    fn panel<DB: DrawingBackend>(
+        &self,
+        panel: &DrawingArea<DB, Shift>,
+        learned: &LetterResult,
+        model: Option<&LetterResult>,
+    ) -> Drawn {
+        let reached = |l: &LetterResult| {
+            if l.reached {
+                "all reached"
+            } else {
+                "not all reached"
+            }
+        };
+        let title = format!(
+            "{}   learned: {:.1} s, {}",
+            learned.letter,
+            learned.time_s,
+            reached(learned)
+        );
+        let area = panel.titled(&title, ("sans-serif", 16)).map_err(s)?;
+        let (w, h) = area.dim_in_pixel();
+        let plot = (
+            w.saturating_sub(2 * MARGIN + Y_LABELS),
+            h.saturating_sub(2 * MARGIN + X_LABELS),
+        );
+        let targets: Vec<(f64, f64)> = learned.target_xy.iter().map(mm).collect();
+        let path_l: Vec<(f64, f64)> = learned.path_xy.iter().map(mm).collect();
+        let path_m: Vec<(f64, f64)> = model
+            .map(|m| m.path_xy.iter().map(mm).collect())
+            .unwrap_or_default();
+        let (xr, yr) = equal_ranges(
+            targets.iter().chain(&path_l).chain(&path_m).copied(),
+            plot,
+            2.0,
+            10.0,
+        );
+        let mut chart = ChartBuilder::on(&area)
+            .margin(MARGIN)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS)
+            .build_cartesian_2d(xr, yr)
+            .map_err(s)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc("palm x (mm)")
+            .y_desc("palm y (mm)")
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
+            .x_labels(5)
+            .y_labels(5)
+            .draw()
+            .map_err(s)?;
+        // Each stroke as five one-pixel lines side by side: plotters 0.3.7's bitmap fill of a
+        // thick line drops some horizontal strokes (T, E), and one-pixel lines are exact.
+        for w in targets.windows(2) {
+            let (a, b) = (chart.backend_coord(&w[0]), chart.backend_coord(&w[1]));
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len = f64::from(dx).hypot(f64::from(dy));
+            if len < 0.5 {
+                continue;
+            }
+            let n = (-f64::from(dy) / len, f64::from(dx) / len);
+            chart
+                .draw_series((-2..=2).map(|k| {
+                    let o = (
+                        (n.0 * f64::from(k)).round() as i32,
+                        (n.1 * f64::from(k)).round() as i32,
+                    );
+                    EmptyElement::at(w[0])
+                        + PathElement::new(vec![o, (o.0 + dx, o.1 + dy)], INTENDED.stroke_width(1))
+                }))
+                .map_err(s)?;
+        }
+        for (path, color) in [(&path_m, MODEL), (&path_l, LEARNED)] {
+            if path.len() > 1 {
+                chart
+                    .draw_series(LineSeries::new(path.clone(), color.stroke_width(2)))
+                    .map_err(s)?;
+            }
+            // A path of one point (the grasp lost at once) still shows where the POM stood.
+            if let Some(&last) = path.last() {
+                chart
+                    .draw_series(std::iter::once(Circle::new(last, 3, color.filled())))
+                    .map_err(s)?;
+            }
+        }
+        let n = targets.len();
+        for (i, &p) in targets.iter().enumerate() {
+            let style = BLACK.filled();
+            if i == 0 {
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], style),
+                    ))
+                    .map_err(s)?;
+            } else if i + 1 == n {
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(p) + Polygon::new(star(9.0), style),
+                    ))
+                    .map_err(s)?;
+            } else if self.changes.contains(&i) {
+                chart
+                    .draw_series(std::iter::once(TriangleMarker::new(p, 8, style)))
+                    .map_err(s)?;
+            } else {
+                chart
+                    .draw_series(std::iter::once(Circle::new(p, 5, style)))
+                    .map_err(s)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Marker {
+    Line,
+    Bar,
+}
+
+fn legend_strip<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(&str, RGBColor, Marker)],
+) -> Drawn {
+    let (w, h) = area.dim_in_pixel();
+    let slot = (w / entries.len().max(1) as u32) as i32;
+    let y = h as i32 / 2;
+    for (i, (label, color, marker)) in entries.iter().enumerate() {
+        let x = i as i32 * slot + 20;
+        match marker {
+            Marker::Line => area
+                .draw(&PathElement::new(
+                    vec![(x, y), (x + 30, y)],
+                    color.stroke_width(4),
+                ))
+                .map_err(s)?,
+            Marker::Bar => area
+                .draw(&Rectangle::new(
+                    [(x + 8, y - 8), (x + 24, y + 8)],
+                    color.filled(),
+                ))
+                .map_err(s)?,
+        }
+        area.draw(&Text::new(
+            (*label).to_owned(),
+            (x + 38, y - 8),
+            ("sans-serif", 15),
+        ))
+        .map_err(s)?;
+    }
+    Ok(())
+}
+
+struct TableFigure<'a>(&'a DemoResults);
+
+impl Figure for TableFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1100, 460)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        root.fill(&WHITE).map_err(s)?;
+        let (_, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - LEGEND);
+        let t = &self.0.table_one;
+        let panels = body.split_evenly((1, 2));
+        for (budget, panel) in [100usize, 300].into_iter().zip(&panels) {
+            let title = format!("completed within {budget} iterations");
+            let area = panel.titled(&title, ("sans-serif", 17)).map_err(s)?;
+            let mut chart = ChartBuilder::on(&area)
+                .margin(MARGIN)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(-0.5f64..4.5f64, 0f64..105f64)
+                .map_err(s)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .light_line_style(WHITE)
+                .y_label_formatter(&|y| format!("{y:.0}"))
+                .x_labels(5)
+                .x_label_formatter(&|x| format!("object {}", x.round() as i64 + 1))
+                .y_desc("waypoints completed (%)")
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(s)?;
+            let pick = |c100: usize, c300: usize| if budget == 100 { c100 } else { c300 };
+            let mut bars = Vec::new();
+            for (i, p) in t.paper.iter().enumerate() {
+                bars.push((i, -0.28, PAPER, pick(p.completed_100, p.completed_300), 500));
+            }
+            for (i, r) in t.learned.iter().enumerate() {
+                bars.push((
+                    i,
+                    0.0,
+                    LEARNED,
+                    pick(r.completed_100, r.completed_300),
+                    r.waypoints,
+                ));
+            }
+            for (i, r) in t.model.iter().enumerate() {
+                bars.push((
+                    i,
+                    0.28,
+                    MODEL,
+                    pick(r.completed_100, r.completed_300),
+                    r.waypoints,
+                ));
+            }
+            for (i, dx, color, n, of) in bars {
+                let x = i as f64 + dx;
+                let pct = 100.0 * n as f64 / of.max(1) as f64;
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x - 0.12, 0.0), (x + 0.12, pct)],
+                        color.filled(),
+                    )))
+                    .map_err(s)?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        n.to_string(),
+                        (x - 0.12, pct + 5.0),
+                        ("sans-serif", 11),
+                    )))
+                    .map_err(s)?;
+            }
+        }
+        legend_strip(
+            &legend,
+            &[
+                ("paper (of 500)", PAPER, Marker::Bar),
+                ("ours, learned map", LEARNED, Marker::Bar),
+                ("ours, model map", MODEL, Marker::Bar),
+            ],
+        )
+    }
+}
+
+struct RandomFigure<'a>(&'a DemoResults);
+
+impl Figure for RandomFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 560)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        root.fill(&WHITE).map_err(s)?;
+        let run = &self.0.random_run;
+        let (_, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - LEGEND);
+        let panels = body.split_evenly((1, 2));
+        let reached = run.runs.iter().filter(|r| r.reached).count();
+        let r = run.radius * 1000.0 * 1.15;
+        for (view, panel) in [(1usize, "from above: x, y"), (2, "from the side: x, z")]
+            .into_iter()
+            .zip(&panels)
+        {
+            let (axis, name) = view;
+            let title = format!(
+                "object {}, {} ({} of {} waypoints reached)",
+                run.object,
+                name,
+                reached,
+                run.runs.len()
+            );
+            let area = panel.titled(&title, ("sans-serif", 16)).map_err(s)?;
+            let rel = |p: &[f64; 3]| {
+                (
+                    (p[0] - run.start[0]) * 1000.0,
+                    (p[axis] - run.start[axis]) * 1000.0,
+                )
+            };
+            let mut chart = ChartBuilder::on(&area)
+                .margin(MARGIN)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(-r..r, -r..r)
+                .map_err(s)?;
+            let yname = if axis == 1 { "y" } else { "z" };
+            chart
+                .configure_mesh()
+                .light_line_style(WHITE)
+                .x_desc("x from the start POM (mm)")
+                .y_desc(format!("{yname} from the start POM (mm)"))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(s)?;
+            let sphere = (0..=120).map(|i| {
+                let a = std::f64::consts::TAU * f64::from(i) / 120.0;
+                (run.radius * 1000.0 * a.cos(), run.radius * 1000.0 * a.sin())
+            });
+            chart
+                .draw_series(LineSeries::new(
+                    sphere,
+                    RGBColor(240, 150, 150).stroke_width(1),
+                ))
+                .map_err(s)?;
+            for w in &run.runs {
+                let goal = rel(&w.goal);
+                let path: Vec<(f64, f64)> = w.path.iter().map(rel).collect();
+                if let Some(&first) = path.first() {
+                    chart
+                        .draw_series(LineSeries::new(vec![first, goal], MODEL.stroke_width(1)))
+                        .map_err(s)?;
+                }
+                if path.len() > 1 {
+                    chart
+                        .draw_series(LineSeries::new(path.clone(), LEARNED.stroke_width(2)))
+                        .map_err(s)?;
+                }
+                if w.reached {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(goal, 5, LEARNED.filled())))
+                        .map_err(s)?;
+                } else {
+                    chart
+                        .draw_series(std::iter::once(Cross::new(goal, 6, MISSED.stroke_width(2))))
+                        .map_err(s)?;
+                }
+            }
+            chart
+                .draw_series(std::iter::once(
+                    EmptyElement::at((0.0, 0.0))
+                        + Rectangle::new([(-5, -5), (5, 5)], BLACK.filled()),
+                ))
+                .map_err(s)?;
+        }
+        legend_strip(
+            &legend,
+            &[
+                ("projected path", MODEL, Marker::Line),
+                ("POM path (● reached)", LEARNED, Marker::Line),
+                ("× missed waypoint", MISSED, Marker::Line),
+                (
+                    "2.5 cm sphere, ■ start",
+                    RGBColor(240, 150, 150),
+                    Marker::Line,
+                ),
+            ],
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_ranges_keep_the_scale_and_survive_empty_input() {
+        let (x, y) = equal_ranges([(0.0, 0.0), (10.0, 2.0)].into_iter(), (200, 100), 1.0, 4.0);
+        let (sx, sy) = (x.end - x.start, y.end - y.start);
+        assert!((sx / 200.0 - sy / 100.0).abs() < 1e-12);
+        assert!((sx - 12.0).abs() < 1e-12);
+        let (x, y) = equal_ranges(std::iter::empty(), (100, 100), 1.0, 10.0);
+        assert!((x.end - x.start - 10.0).abs() < 1e-12 && (y.end - y.start - 10.0).abs() < 1e-12);
+        let (x, _) = equal_ranges(
+            [(f64::NAN, 1.0), (2.0, 2.0)].into_iter(),
+            (100, 100),
+            0.0,
+            1.0,
+        );
+        assert!(x.start.is_finite() && x.end.is_finite());
+    }
+
+    #[test]
+    fn stars_have_ten_corners_within_their_radius() {
+        let s = star(9.0);
+        assert_eq!(s.len(), 10);
+        assert!(s.iter().all(|&(x, y)| x * x + y * y <= 82));
+    }
+}

@@ -1,0 +1,145 @@
+//! What a demo run found: one serde type, written as `results.json` and rendered as `report.md`.
+
+use forest::CvReport;
+use pom_control::experiments::{LetterResult, PAPER_LETTER_TABLE, PaperObject, TableOneRow};
+use serde::{Deserialize, Serialize};
+use underactuated_energy::CollectReport;
+
+use super::params::DemoParams;
+
+/// The paper's 5-fold cross-validated R² (Sec. IV-B).
+pub const PAPER_R2: f64 = 0.965;
+
+/// Everything a demo run measured; the report and the plots are drawn from this alone.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DemoResults {
+    /// The sizes of the run.
+    pub params: DemoParams,
+    /// What the collection did.
+    pub collection: CollectReport,
+    /// The k-fold cross-validated R² (absent with 0 folds).
+    pub r2: Option<CvReport>,
+    /// The paper's R².
+    pub paper_r2: f64,
+    /// Table I with both maps and the paper's figures.
+    pub table_one: TableOne,
+    /// Letters A–E (Fig. 5) with both maps.
+    pub letters: Letters,
+    /// "TROS" (Fig. 1) with both maps.
+    pub tros: Letters,
+    /// The letter C while the contacts change (Fig. 7A) with both maps.
+    pub contact_change: Letters,
+    /// The paper's letter table under Fig. 5 (physical hand).
+    pub paper_letters: Vec<PaperLetter>,
+    /// The random-waypoint run (Fig. 4) with the learned map.
+    pub random_run: RandomRun,
+    /// Wall time of each stage, in order.
+    pub stages: Vec<StageTime>,
+}
+
+/// Table I: our rows with the learned map and with the exact model map, and the paper's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TableOne {
+    /// With the learned forest map.
+    pub learned: Vec<TableOneRow>,
+    /// With the energy model's exact map (the plant's own workspace).
+    pub model: Vec<TableOneRow>,
+    /// The paper's Table I.
+    pub paper: Vec<PaperObject>,
+}
+
+/// Written letters with both maps, in the same order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Letters {
+    /// With the learned forest map.
+    pub learned: Vec<LetterResult>,
+    /// With the energy model's exact map.
+    pub model: Vec<LetterResult>,
+}
+
+/// One row of the paper's letter table under Fig. 5.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PaperLetter {
+    /// The letter.
+    pub letter: char,
+    /// Waypoints.
+    pub waypoints: usize,
+    /// Time, s.
+    pub time_s: f64,
+    /// Point-to-point length, cm.
+    pub ptp_cm: f64,
+    /// Distance travelled, cm.
+    pub traveled_cm: f64,
+    /// Waypoint error, mean, mm.
+    pub error_mm_mean: f64,
+    /// Its standard deviation, mm.
+    pub error_mm_sd: f64,
+}
+
+impl PaperLetter {
+    /// The paper's table, from [`PAPER_LETTER_TABLE`].
+    #[must_use]
+    pub fn table() -> Vec<Self> {
+        PAPER_LETTER_TABLE
+            .iter()
+            .map(
+                |&(letter, waypoints, time_s, ptp_cm, traveled_cm, mean, sd)| Self {
+                    letter,
+                    waypoints,
+                    time_s,
+                    ptp_cm,
+                    traveled_cm,
+                    error_mm_mean: mean,
+                    error_mm_sd: sd,
+                },
+            )
+            .collect()
+    }
+}
+
+/// The first waypoints of one Table I object run with the learned map (as Fig. 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RandomRun {
+    /// The Table I object (1–5).
+    pub object: usize,
+    /// The start POM, palm frame, m.
+    pub start: [f64; 3],
+    /// Radius of the waypoint sphere, m.
+    pub radius: f64,
+    /// Each waypoint's run, in order.
+    pub runs: Vec<WaypointRun>,
+}
+
+/// One waypoint of the random-waypoint run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WaypointRun {
+    /// The goal, palm frame, m.
+    pub goal: [f64; 3],
+    /// The POM path, palm frame, m (the first point is where the run started).
+    pub path: Vec<[f64; 3]>,
+    /// Whether ε < d was reached.
+    pub reached: bool,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Final distance to the goal, mm.
+    pub error_mm: f64,
+    /// Why the run stopped (Alg. 1's termination).
+    pub termination: String,
+}
+
+/// The wall time of one stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageTime {
+    /// The stage.
+    pub stage: String,
+    /// Seconds.
+    pub seconds: f64,
+}
+
+impl DemoResults {
+    /// The sum of the stage times, s.
+    #[must_use]
+    pub fn total_seconds(&self) -> f64 {
+        self.stages.iter().map(|s| s.seconds).sum()
+    }
+}
