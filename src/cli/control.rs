@@ -64,6 +64,15 @@ pub struct MapArgs {
 }
 
 impl MapArgs {
+    fn table_params(&self, waypoints: usize, seed: u64) -> Result<TableOneParams, CliError> {
+        Ok(TableOneParams {
+            waypoints,
+            seed,
+            control: self.control()?,
+            ..TableOneParams::default()
+        })
+    }
+
     fn plant(&self) -> Result<Plant, CliError> {
         let mut plant = Plant::nominal();
         if let Some(mu) = self.friction {
@@ -215,12 +224,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             seed,
         } => {
             let learned = load_map(map)?;
-            let params = TableOneParams {
-                waypoints: *waypoints,
-                seed: *seed,
-                control: map.control()?,
-                ..TableOneParams::default()
-            };
+            let params = map.table_params(*waypoints, *seed)?;
             let rows = experiments::table_one(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             println!(
@@ -253,12 +257,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             seed,
         } => {
             let learned = load_map(map)?;
-            let params = TableOneParams {
-                waypoints: *waypoints,
-                seed: *seed,
-                control: map.control()?,
-                ..TableOneParams::default()
-            };
+            let params = map.table_params(*waypoints, *seed)?;
             let rows = experiments::robustness(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             println!("| plant | completed in 300 iter. | % | drop (pp) |");

@@ -116,11 +116,7 @@ impl PomTransform {
         goal: &Point3<f64>,
         current: &GraspFrame,
     ) -> Result<GraspFrame> {
-        if !goal.coords.iter().all(|c| c.is_finite()) {
-            return Err(GraspError::NonFinite {
-                what: "POM goal position",
-            });
-        }
+        check_goal(goal)?;
         let rotation = current.rotation();
         let origin = goal.coords - rotation * self.grasp_to_pom.translation.vector;
         GraspFrame::from_pose(Isometry3::from_parts(Translation3::from(origin), rotation))
@@ -142,11 +138,7 @@ impl PomTransform {
         goal: &Point3<f64>,
         current: &GraspFrame,
     ) -> Result<GraspFrame> {
-        if !goal.coords.iter().all(|c| c.is_finite()) {
-            return Err(GraspError::NonFinite {
-                what: "POM goal position",
-            });
-        }
+        check_goal(goal)?;
         let rotation = current.rotation();
         let lever = rotation * self.grasp_to_pom.translation.vector;
         let length = lever.norm();
@@ -163,6 +155,16 @@ impl PomTransform {
             Translation3::from(origin),
             goal_rotation,
         ))
+    }
+}
+
+fn check_goal(goal: &Point3<f64>) -> Result<()> {
+    if goal.coords.iter().all(|c| c.is_finite()) {
+        Ok(())
+    } else {
+        Err(GraspError::NonFinite {
+            what: "POM goal position",
+        })
     }
 }
 

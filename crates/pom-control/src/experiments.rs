@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -476,24 +476,53 @@ pub fn write_letter(
     map: Controller<'_>,
     params: &WritingParams,
 ) -> Result<LetterResult, ExperimentError> {
+    let (letter, _setup, waypoints, mut c) =
+        prepare_letter(c, sides_cm, pom_height, plant, map, params)?;
+    let mut watch = LetterWatch::default();
+    let outcomes = c.run_waypoints(&waypoints, &mut watch)?;
+    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+}
+
+/// The letter, the simulation, its waypoints and the controller of one writing run.
+type LetterRun<'a> = (Letter, SimSetup, Vec<Point3<f64>>, SimController<'a>);
+
+/// The simulation, waypoints and controller for writing letter `c` with an object of triangle
+/// `sides_cm` and POM height `pom_height`, from a fresh start grasp.
+fn prepare_letter<'a>(
+    c: char,
+    sides_cm: [f64; 3],
+    pom_height: f64,
+    plant: &Plant,
+    map: Controller<'a>,
+    params: &WritingParams,
+) -> Result<LetterRun<'a>, ExperimentError> {
     let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
-    let triangle = sides_m(sides_cm)?;
-    let start = start_grasp(plant, &triangle)?;
+    let start = start_grasp(plant, &sides_m(sides_cm)?)?;
     let setup = SimSetup::new(start, pom_height)?;
     let waypoints = letter.waypoints_at(&setup.start);
     let cp = params
         .control
         .tolerance(params.tolerance)
         .max_iterations(params.max_iterations);
-    let mut c = controller(&setup, plant, map, cp)?;
-    let mut watch = LetterWatch::default();
-    let outcomes = c.run_waypoints(&waypoints, &mut watch)?;
+    let controller = controller(&setup, plant, map, cp)?;
+    Ok((letter, setup, waypoints, controller))
+}
+
+/// The row of the letter table for a run: errors are the final ε at each waypoint; the distance
+/// travelled counts from the first waypoint on.
+fn letter_result(
+    letter: &Letter,
+    waypoints: &[Point3<f64>],
+    outcomes: &[crate::Outcome],
+    watch: &LetterWatch,
+) -> LetterResult {
     let errors: Vec<f64> = outcomes.iter().map(|o| o.error * 1000.0).collect();
     let n = errors.len().max(1) as f64;
     let mean = errors.iter().sum::<f64>() / n;
     let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
-    let traveled: f64 = outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() + 0.0;
-    Ok(LetterResult {
+    // `+ 0.0` turns the empty sum's −0.0 into 0.0.
+    let traveled = outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() + 0.0;
+    LetterResult {
         letter: letter.letter,
         waypoints: waypoints.len(),
         time_s: watch.iterations as f64 / 30.0,
@@ -504,7 +533,7 @@ pub fn write_letter(
         reached: outcomes.len() == waypoints.len() && outcomes.iter().all(crate::Outcome::reached),
         target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
         path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
-    })
+    }
 }
 
 /// Writes each letter of `text` with the handwriting object (Sec. V-B).
@@ -542,50 +571,23 @@ pub fn contact_change_c(
     map: Controller<'_>,
     params: &WritingParams,
 ) -> Result<LetterResult, ExperimentError> {
-    let letter = Letter::new('C').ok_or(ExperimentError::NoLetter('C'))?;
     let (sides0, h0) = CONTACT_CHANGES[0];
-    let start = start_grasp(plant, &sides_m(sides0)?)?;
-    let setup = SimSetup::new(start, h0)?;
-    let waypoints = letter.waypoints_at(&setup.start);
-    let cp = params
-        .control
-        .tolerance(params.tolerance)
-        .max_iterations(params.max_iterations);
-    let mut c = controller(&setup, plant, map, cp)?;
+    let (letter, setup, waypoints, mut c) = prepare_letter('C', sides0, h0, plant, map, params)?;
     let mut watch = LetterWatch::default();
     let mut outcomes = Vec::new();
     for (i, w) in waypoints.iter().enumerate() {
         // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
-        let part = i.saturating_sub(1).min(2);
         if i >= 2 {
-            let (sides, h) = CONTACT_CHANGES[part];
+            let (sides, h) = CONTACT_CHANGES[(i - 1).min(2)];
             let grasp = start_grasp(plant, &sides_m(sides)?)?;
-            let frame = grasp.frame();
-            let pom = PomTransform::from_translation(
-                frame.rotation().inverse() * Vector3::new(0.0, 0.0, h),
-            )?;
+            let pom = SimSetup::pom_above(&grasp, h)?;
             let mut s = setup.sim.borrow_mut();
             s.grasp = grasp;
             s.pom = pom;
         }
         outcomes.push(c.reach(w, &mut watch)?);
     }
-    let errors: Vec<f64> = outcomes.iter().map(|o| o.error * 1000.0).collect();
-    let n = errors.len() as f64;
-    let mean = errors.iter().sum::<f64>() / n;
-    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
-    Ok(LetterResult {
-        letter: 'C',
-        waypoints: waypoints.len(),
-        time_s: watch.iterations as f64 / 30.0,
-        ptp_cm: letter.ptp_length() * 100.0,
-        traveled_cm: outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() * 100.0,
-        error_mm_mean: mean,
-        error_mm_sd: sd,
-        reached: outcomes.iter().all(crate::Outcome::reached),
-        target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
-        path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
-    })
+    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
 }
 
 /// One plant of the robustness experiment.

@@ -298,10 +298,7 @@ impl SimSetup {
     /// The energy model's error if the servo cap cannot be computed, a grasp-frame error for a
     /// non-finite height.
     pub fn new(grasp: Grasp, pom_height: f64) -> Result<Self, SimError> {
-        let frame = grasp.frame();
-        let offset = frame.rotation().inverse() * Vector3::new(0.0, 0.0, pom_height);
-        let pom = PomTransform::from_translation(offset)
-            .map_err(|e| SimError::Map(EnergyError::from(e)))?;
+        let pom = Self::pom_above(&grasp, pom_height)?;
         let max_step = servo_step_cap(&grasp, &pom).map_err(SimError::Map)?;
         let state = SimState { grasp, pom };
         let start = Point3::from(state.pom_pose().translation.vector);
@@ -310,6 +307,16 @@ impl SimSetup {
             start,
             max_step,
         })
+    }
+
+    /// The POM `height` above the grasp frame of `grasp` along the palm's z, with the grasp
+    /// frame's rotation (Sec. V-A).
+    ///
+    /// # Errors
+    /// [`SimError::Map`] for a non-finite height.
+    pub fn pom_above(grasp: &Grasp, height: f64) -> Result<PomTransform, SimError> {
+        let offset = grasp.frame().rotation().inverse() * Vector3::new(0.0, 0.0, height);
+        PomTransform::from_translation(offset).map_err(|e| SimError::Map(EnergyError::from(e)))
     }
 
     /// Resets the plant to `grasp` (the Table I rule after a missed waypoint).
