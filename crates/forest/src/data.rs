@@ -18,10 +18,27 @@ use crate::error::{ForestError, Result};
 /// # Ok::<(), forest::ForestError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "MatrixFields")]
 pub struct Matrix {
     rows: usize,
     cols: usize,
     data: Vec<f64>,
+}
+
+/// The serialized fields of a [`Matrix`], checked by [`Matrix::new`] on the way in.
+#[derive(Debug, Deserialize)]
+struct MatrixFields {
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+}
+
+impl TryFrom<MatrixFields> for Matrix {
+    type Error = ForestError;
+
+    fn try_from(f: MatrixFields) -> Result<Matrix> {
+        Matrix::new(f.rows, f.cols, f.data)
+    }
 }
 
 impl Matrix {

@@ -35,6 +35,7 @@ pub const MAX_FEATURES: usize = MAX_INDEX;
 /// # Ok::<(), forest::ForestError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "ForestFields")]
 pub struct Forest {
     pub(crate) n_features: usize,
     pub(crate) n_outputs: usize,
@@ -47,6 +48,46 @@ pub struct Forest {
     pub(crate) values: Vec<f64>,
     pub(crate) importances: Vec<f64>,
     pub(crate) oob: Option<R2>,
+}
+
+/// The serialized fields of a [`Forest`]: deserializing goes through them and
+/// [`Forest::validate`], so no deserializer (bincode, JSON, …) can produce a forest whose walks
+/// could loop or index out of bounds.
+#[derive(Debug, Deserialize)]
+pub(crate) struct ForestFields {
+    n_features: usize,
+    n_outputs: usize,
+    n_train: usize,
+    feature_names: Option<Vec<String>>,
+    target_names: Option<Vec<String>>,
+    params: ForestParams,
+    roots: Vec<u32>,
+    nodes: Vec<Node>,
+    values: Vec<f64>,
+    importances: Vec<f64>,
+    oob: Option<R2>,
+}
+
+impl TryFrom<ForestFields> for Forest {
+    type Error = ForestError;
+
+    fn try_from(f: ForestFields) -> Result<Forest> {
+        let forest = Forest {
+            n_features: f.n_features,
+            n_outputs: f.n_outputs,
+            n_train: f.n_train,
+            feature_names: f.feature_names,
+            target_names: f.target_names,
+            params: f.params,
+            roots: f.roots,
+            nodes: f.nodes,
+            values: f.values,
+            importances: f.importances,
+            oob: f.oob,
+        };
+        forest.validate()?;
+        Ok(forest)
+    }
 }
 
 impl Forest {

@@ -18,7 +18,7 @@
 use std::path::Path;
 
 use crate::error::{ForestError, Result};
-use crate::forest::Forest;
+use crate::forest::{Forest, ForestFields};
 use crate::layout::{LEAF, Node};
 
 /// The first eight bytes of a model file.
@@ -111,7 +111,7 @@ impl Forest {
         if stored != computed {
             return Err(ForestError::ChecksumMismatch { stored, computed });
         }
-        let (forest, used): (Forest, usize) =
+        let (fields, used): (ForestFields, usize) =
             bincode::serde::decode_from_slice(&body[HEADER..], bincode::config::standard())
                 .map_err(|e| ForestError::Decode {
                     message: e.to_string(),
@@ -124,7 +124,7 @@ impl Forest {
                 ),
             });
         }
-        forest.validate()?;
+        let forest = Forest::try_from(fields)?;
         if forest.n_features != h_features || forest.n_outputs != h_outputs {
             return Err(ForestError::Corrupt {
                 reason: format!(
@@ -156,7 +156,7 @@ impl Forest {
     }
 
     /// Checks that the tables form a forest that every query can walk safely.
-    fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let corrupt = |reason: String| Err(ForestError::Corrupt { reason });
         let (nf, k) = (self.n_features, self.n_outputs);
         if nf == 0 || k == 0 || nf > crate::forest::MAX_FEATURES {
@@ -194,8 +194,11 @@ impl Forest {
         if let Some(r) = self.roots.iter().find(|&&r| !ok_ref(r, None)) {
             return corrupt(format!("root {r:#x} out of range"));
         }
-        if self.importances.len() != nf {
-            return corrupt(format!("{} importances", self.importances.len()));
+        if self.importances.len() != nf || self.importances.iter().any(|v| !v.is_finite()) {
+            return corrupt(format!(
+                "{} importances or a non-finite one",
+                self.importances.len()
+            ));
         }
         let names_ok = |n: &Option<Vec<String>>, len| n.as_ref().is_none_or(|v| v.len() == len);
         if !names_ok(&self.feature_names, nf) || !names_ok(&self.target_names, k) {

@@ -514,3 +514,24 @@ fn one_row_fits_a_single_leaf() {
     assert!(f.oob_r2().is_none());
     assert_eq!(f.n_leaves(), 3);
 }
+
+#[test]
+fn any_deserializer_validates() {
+    // Through serde_json (which cannot hold the sentinel's +∞, written as null): a damaged
+    // forest is refused by deserialization itself, whatever the format.
+    let f = small_model();
+    let mut v: serde_json::Value = serde_json::to_value(&f).unwrap();
+    v["nodes"][0]["threshold"] = serde_json::json!(1.0e30);
+    let err = serde_json::from_value::<Forest>(v.clone()).unwrap_err();
+    assert!(
+        err.to_string().contains("node 0 is not the sentinel"),
+        "{err}"
+    );
+    // A matrix too: its shape and finiteness are checked on the way in.
+    let bad = serde_json::json!({"rows": 2, "cols": 2, "data": [1.0, 2.0, 3.0]});
+    let err = serde_json::from_value::<Matrix>(bad).unwrap_err();
+    assert!(
+        err.to_string().contains("expected 4 values, found 3"),
+        "{err}"
+    );
+}
