@@ -67,6 +67,9 @@ pub struct FitArgs {
     /// Print the K-fold cross-validated R² before fitting on all rows.
     #[arg(long)]
     pub cv: Option<usize>,
+    /// Adjacent feature values closer than this are not split between (scikit-learn: 1e-7).
+    #[arg(long, default_value_t = 1e-7)]
+    pub min_split_gap: f64,
     /// Where to write the model.
     #[arg(long)]
     pub out: PathBuf,
@@ -262,7 +265,8 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
         .n_trees(a.trees)
         .max_depth((a.depth > 0).then_some(a.depth))
         .seed(a.seed)
-        .n_threads(a.threads);
+        .n_threads(a.threads)
+        .min_split_gap(a.min_split_gap);
     params.validate().map_err(bad)?;
     println!(
         "{}: {} rows, {} features -> {} targets ({})",
@@ -380,7 +384,7 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
             .map_or(String::new(), |t| format!(" ({})", t.join(",")))
     );
     println!(
-        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, seed {}",
+        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, min_split_gap {:e}, seed {}",
         model.n_trees(),
         p.get_max_depth()
             .map_or("unlimited".to_string(), |d| d.to_string()),
@@ -388,6 +392,7 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
         p.get_min_samples_leaf(),
         p.get_max_features(),
         p.get_bootstrap(),
+        p.get_min_split_gap(),
         p.get_seed()
     );
     println!(
@@ -441,6 +446,7 @@ mod tests {
             seed: 1,
             threads: Some(1),
             cv: Some(3),
+            min_split_gap: 1e-7,
             out,
         }
     }

@@ -117,6 +117,7 @@ impl Forest {
             min_samples_leaf: params.min_samples_leaf,
             max_features,
             bootstrap: params.bootstrap,
+            min_split_gap: params.min_split_gap,
         };
         let pre = Presorted::new(data.x());
         let y = data.y().as_slice();

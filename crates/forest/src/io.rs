@@ -25,7 +25,7 @@ use crate::layout::{LEAF, Node};
 pub const MAGIC: [u8; 8] = *b"DXFOREST";
 
 /// The model format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 const HEADER: usize = 28;
 

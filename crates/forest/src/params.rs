@@ -73,6 +73,7 @@ impl MaxFeatures {
 /// | `oob_score` | false | same |
 /// | `seed` | 0 | `random_state` (different generator: same semantics, not the same draws) |
 /// | `n_threads` | rayon's default | `n_jobs` |
+/// | `min_split_gap` | 1e-7 | `FEATURE_THRESHOLD` (a constant there) |
 ///
 /// Setters never fail; [`ForestParams::validate`] (called by [`ForestParams::fit`]) checks the
 /// values once and names the bad one.
@@ -99,6 +100,7 @@ pub struct ForestParams {
     pub(crate) oob_score: bool,
     pub(crate) seed: u64,
     pub(crate) n_threads: Option<usize>,
+    pub(crate) min_split_gap: f64,
 }
 
 impl Default for ForestParams {
@@ -120,6 +122,7 @@ impl ForestParams {
             oob_score: false,
             seed: 0,
             n_threads: None,
+            min_split_gap: 1e-7,
         }
     }
 
@@ -183,6 +186,22 @@ impl ForestParams {
     pub fn n_threads(mut self, n: Option<usize>) -> Self {
         self.n_threads = n;
         self
+    }
+
+    /// The smallest gap between adjacent values of a feature that a split may fall in (≥ 0, in
+    /// the feature's units; default 1e-7, scikit-learn's `FEATURE_THRESHOLD`). A feature whose
+    /// range in a node is within it counts as constant there. Features whose informative
+    /// differences are this small (displacements in metres of a few micrometres) should be
+    /// scaled, or given a smaller gap.
+    pub fn min_split_gap(mut self, gap: f64) -> Self {
+        self.min_split_gap = gap;
+        self
+    }
+
+    /// The smallest split gap.
+    #[must_use]
+    pub fn get_min_split_gap(&self) -> f64 {
+        self.min_split_gap
     }
 
     /// The number of trees.
@@ -281,6 +300,13 @@ impl ForestParams {
                 "bootstrap on (no sample is out of bag)",
             );
         }
+        if !(self.min_split_gap.is_finite() && self.min_split_gap >= 0.0) {
+            return bad(
+                "min_split_gap",
+                self.min_split_gap.to_string(),
+                "a finite gap of at least 0",
+            );
+        }
         if self.n_threads == Some(0) {
             return bad("n_threads", "Some(0)".into(), "None or at least 1 thread");
         }
@@ -335,6 +361,14 @@ mod tests {
             "oob_score"
         );
         assert_eq!(name_of(ForestParams::new().n_threads(Some(0))), "n_threads");
+        assert_eq!(
+            name_of(ForestParams::new().min_split_gap(-1.0)),
+            "min_split_gap"
+        );
+        assert_eq!(
+            name_of(ForestParams::new().min_split_gap(f64::NAN)),
+            "min_split_gap"
+        );
         assert_eq!(
             ForestParams::new().n_trees(0).validate(),
             Err(ForestError::InvalidParameter {

@@ -11,10 +11,6 @@ use rand_chacha::ChaCha8Rng;
 use crate::data::Matrix;
 use crate::layout::{LEAF, Node};
 
-/// scikit-learn's `FEATURE_THRESHOLD`: adjacent values closer than this are not split between,
-/// and a feature whose range in a node is within it is constant there.
-pub(crate) const FEATURE_THRESHOLD: f64 = 1e-7;
-
 /// The training features in single precision, each column sorted by value (ties by row) as
 /// `(value, row)` entries, feature-major: sorted once per forest, filtered per tree.
 #[derive(Debug)]
@@ -55,6 +51,9 @@ pub(crate) struct TreeSettings {
     pub(crate) min_samples_leaf: usize,
     pub(crate) max_features: usize,
     pub(crate) bootstrap: bool,
+    /// Adjacent values closer than this are not split between, and a feature whose range in a
+    /// node is within it is constant there (scikit-learn's `FEATURE_THRESHOLD`).
+    pub(crate) min_split_gap: f64,
 }
 
 /// A grown tree in the compact layout with tree-local indices.
@@ -112,7 +111,7 @@ struct BuildNode {
 }
 
 /// The best split of one feature's sorted segment: (count going left, threshold).
-type ScanFn = fn(&[Entry], &[f64], &[f64], f64, usize, &mut f64) -> Option<(usize, f32)>;
+type ScanFn = fn(&[Entry], &[f64], &[f64], f64, usize, f64, &mut f64) -> Option<(usize, f32)>;
 
 const NONE: usize = usize::MAX;
 
@@ -240,7 +239,7 @@ pub(crate) fn grow(
                 f_j += n_found;
                 let feat = features[f_j];
                 let seg = &entries[feat * m + t.start..feat * m + t.end];
-                if f64::from(seg[n_node - 1].v) <= f64::from(seg[0].v) + FEATURE_THRESHOLD {
+                if f64::from(seg[n_node - 1].v) <= f64::from(seg[0].v) + s.min_split_gap {
                     features.swap(f_j, n_total);
                     n_found += 1;
                     n_total += 1;
@@ -254,6 +253,7 @@ pub(crate) fn grow(
                     &total,
                     w_node,
                     s.min_samples_leaf,
+                    s.min_split_gap,
                     &mut best_proxy,
                 ) {
                     best = Some((feat, n_left, thr));
@@ -466,6 +466,7 @@ fn scan_fixed<const K: usize>(
     total: &[f64],
     w_total: f64,
     min_leaf: usize,
+    gap: f64,
     best: &mut f64,
 ) -> Option<(usize, f32)> {
     let mut tot = [0.0; K];
@@ -482,7 +483,7 @@ fn scan_fixed<const K: usize>(
         }
         wl += st[K];
         let next = seg[p + 1].v;
-        if f64::from(next) <= f64::from(e.v) + FEATURE_THRESHOLD {
+        if f64::from(next) <= f64::from(e.v) + gap {
             continue;
         }
         let nl = p + 1;
@@ -512,6 +513,7 @@ fn scan_dyn(
     total: &[f64],
     w_total: f64,
     min_leaf: usize,
+    gap: f64,
     best: &mut f64,
 ) -> Option<(usize, f32)> {
     let k = total.len();
@@ -527,7 +529,7 @@ fn scan_dyn(
         }
         wl += st[k];
         let next = seg[p + 1].v;
-        if f64::from(next) <= f64::from(e.v) + FEATURE_THRESHOLD {
+        if f64::from(next) <= f64::from(e.v) + gap {
             continue;
         }
         let nl = p + 1;

@@ -348,12 +348,12 @@ fn specific_header_errors() {
         Err(ForestError::BadMagic { .. })
     ));
     let mut b = bytes.clone();
-    b[8] = 2;
+    b[8] = 1;
     assert_eq!(
         Forest::from_bytes(&b),
         Err(ForestError::UnsupportedVersion {
-            found: 2,
-            supported: 1
+            found: 1,
+            supported: 2
         })
     );
     let mut b = bytes.clone();
@@ -533,5 +533,26 @@ fn any_deserializer_validates() {
     assert!(
         err.to_string().contains("expected 4 values, found 3"),
         "{err}"
+    );
+}
+
+#[test]
+fn min_split_gap_decides_which_gaps_split() {
+    // Values 1e-8 apart (near 1e-3, where f32 resolves ~1e-10): scikit-learn's 1e-7 gap sees a
+    // constant feature and grows no split; a zero gap separates every sample.
+    let rows: Vec<[f64; 1]> = (0..40).map(|i| [1e-3 + f64::from(i) * 1e-8]).collect();
+    let y: Vec<[f64; 1]> = (0..40).map(|i| [f64::from(i)]).collect();
+    let data = Dataset::new(
+        Matrix::from_rows(&rows).unwrap(),
+        Matrix::from_rows(&y).unwrap(),
+    )
+    .unwrap();
+    let p = ForestParams::new().n_trees(1).bootstrap(false);
+    assert_eq!(p.clone().fit(&data).unwrap().n_internal_nodes(), 0);
+    let split = p.min_split_gap(0.0).fit(&data).unwrap();
+    assert_eq!(split.n_internal_nodes(), 39);
+    assert_eq!(
+        split.params().get_min_split_gap().to_bits(),
+        0.0f64.to_bits()
     );
 }
