@@ -321,6 +321,8 @@ pub fn termination_label(t: &Termination) -> String {
     match t {
         Termination::Reached => "reached".into(),
         Termination::IterationLimit => "iteration limit".into(),
+        // The simulated hand's message already says "grasp lost: …".
+        Termination::GraspLost(m) if m.starts_with("grasp lost") => m.clone(),
         Termination::GraspLost(m) => format!("grasp lost: {m}"),
         Termination::TrackerFailure(m) => format!("tracker failure: {m}"),
         Termination::HandFault(m) => format!("hand fault: {m}"),

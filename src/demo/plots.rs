@@ -620,6 +620,8 @@ mod tests {
     fn stars_have_ten_corners_within_their_radius() {
         let s = star(9.0);
         assert_eq!(s.len(), 10);
-        assert!(s.iter().all(|&(x, y)| x * x + y * y <= 82));
+        // Rounding to pixels moves a corner by at most half a pixel per axis.
+        assert!(s.iter().all(|&(x, y)| x * x + y * y <= 100));
+        assert!(s.iter().step_by(2).all(|&(x, y)| x * x + y * y >= 64));
     }
 }

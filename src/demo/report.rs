@@ -356,19 +356,36 @@ fn letter_table(o: &mut String, letters: &Letters, paper: &[PaperLetter]) {
     let written = letters.learned.iter().filter(|l| l.reached).count();
     let written_m = letters.model.iter().filter(|l| l.reached).count();
     let ptp: f64 = letters.learned.iter().map(|l| l.ptp_cm).sum();
-    let tl: f64 = letters.learned.iter().map(|l| l.traveled_cm).sum();
-    let tm: f64 = letters.model.iter().map(|l| l.traveled_cm).sum();
+    let first = |ls: &[LetterResult]| {
+        ls.iter()
+            .filter(|l| !l.reached && l.traveled_cm.abs() < 1e-9)
+            .count()
+    };
+    let plane = |ls: &[LetterResult]| ls.iter().map(plane_path_cm).sum::<f64>();
     let _ = writeln!(
         o,
-        "\nWritten to the end: {written} of {} with the learned map, {written_m} with the model \
-         map. Of the letters' {} cm of strokes the POM travelled {} cm (learned) and {} cm \
-         (model) before the grasp was lost or the waypoints ended; the waypoint error counts the \
-         waypoints attempted.\n",
-        letters.learned.len(),
+        "\nWritten to the end: {written} of {n} with the learned map, {written_m} of {n} with the \
+         model map. *Travelled* counts from the first waypoint on, as the paper's; {} of {n} \
+         letters (learned) and {} of {n} (model) lost the grasp on the way to their first \
+         waypoint, so their travelled distance is 0 and their waypoint error is that one \
+         waypoint's. The POM's whole path in the writing plane was {} cm (learned) and {} cm \
+         (model), against {} cm of strokes.\n",
+        first(&letters.learned),
+        first(&letters.model),
+        num(plane(&letters.learned), 2),
+        num(plane(&letters.model), 2),
         num(ptp, 2),
-        num(tl, 2),
-        num(tm, 2)
+        n = letters.learned.len(),
     );
+}
+
+/// The length of a letter's POM path in the writing plane, cm.
+fn plane_path_cm(l: &LetterResult) -> f64 {
+    l.path_xy
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum::<f64>()
+        * 100.0
 }
 
 fn letters(o: &mut String, r: &DemoResults) {
@@ -382,9 +399,10 @@ fn letters(o: &mut String, r: &DemoResults) {
     letter_table(o, &r.letters, &r.paper_letters);
     let _ = writeln!(
         o,
-        "Our letters fall short of the paper's: with the writing object the energy model loses \
-         the grasp within the first strokes (the same validity limit as in Table I), so the \
-         figures show the intended letters and how far the POM got.\n"
+        "Where our letters fall short of the paper's, it is the limit of Table I again: with the \
+         writing object the energy model's validity check (contact forces pressing and inside \
+         their friction cones) fails after a few iterations, and the run of the letter ends. \
+         The figures show the intended letters and how far the POM got.\n"
     );
     figure(o, "letters_abcde");
     let _ = writeln!(o, "## \"TROS\" (Fig. 1)\n");

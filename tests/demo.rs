@@ -1,0 +1,157 @@
+//! End to end: `dexmanip demo` at small sizes through the library API. The pipeline runs, every
+//! file is written, and the report's figures are the JSON's.
+
+use dexmanip::demo::{self, DemoError, DemoParams, DemoResults, FIGURES, FILES, Quiet};
+
+fn small() -> DemoParams {
+    DemoParams::quick()
+        .pairs(1500)
+        .triangles(30)
+        .trees(12)
+        .folds(3)
+        .waypoints(20)
+        .random_run(4)
+        .seed(5)
+}
+
+/// The report's line of the section headed `heading` that starts with `start`.
+fn line<'a>(report: &'a str, heading: &str, start: &str) -> &'a str {
+    let section = report
+        .split("\n## ")
+        .find(|s| s.starts_with(heading))
+        .unwrap_or_else(|| panic!("no section {heading:?}"));
+    section
+        .lines()
+        .find(|l| l.starts_with(start))
+        .unwrap_or_else(|| panic!("no line {start:?} in {heading:?}"))
+}
+
+fn cells(line: &str) -> Vec<&str> {
+    line.trim_matches('|').split('|').map(str::trim).collect()
+}
+
+#[test]
+fn the_demo_runs_and_the_report_is_the_json() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let results = demo::run(&small(), &out, &mut Quiet).expect("the demo runs");
+
+    for f in FILES {
+        assert!(out.join(f).is_file(), "{f} written");
+    }
+    for (stem, _) in FIGURES {
+        let png = std::fs::read(out.join(format!("plots/{stem}.png"))).expect("png");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
+        let svg = std::fs::read_to_string(out.join(format!("plots/{stem}.svg"))).expect("svg");
+        assert!(svg.starts_with("<svg"), "{stem}.svg is an SVG");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .expect("list")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+
+    // The sizes asked for.
+    let pairs = underactuated_energy::Dataset::load(&out.join("pairs.bin")).expect("dataset");
+    assert_eq!(pairs.len(), 1500);
+    pom_control::LearnedMap::load(out.join("map.bin")).expect("the model loads");
+    assert_eq!(results.table_one.learned.len(), 5);
+    assert_eq!(results.table_one.model.len(), 5);
+    assert!(results.table_one.learned.iter().all(|r| r.waypoints == 20));
+    assert_eq!(results.letters.learned.len(), 5);
+    assert_eq!(results.tros.model.len(), 4);
+    assert_eq!(results.contact_change.learned.len(), 1);
+    assert_eq!(results.random_run.runs.len(), 4);
+    assert_eq!(results.r2.as_ref().map(|cv| cv.folds.len()), Some(3));
+
+    // The JSON is the value returned, and the report is rendered from it.
+    let json = std::fs::read_to_string(out.join("results.json")).expect("json");
+    let parsed: DemoResults = serde_json::from_str(&json).expect("parses");
+    assert_eq!(parsed, results);
+    let report = std::fs::read_to_string(out.join("report.md")).expect("report");
+    assert_eq!(report, demo::render(&parsed));
+
+    // And its cells are the JSON's numbers, checked here independently of the renderer.
+    let t = &parsed.table_one;
+    for ((l, m), p) in t.learned.iter().zip(&t.model).zip(&t.paper) {
+        let row = cells(line(&report, "Table I", &format!("| {} |", l.object)));
+        let cell = |c: usize, d: f64| format!("{c}/{d:.1}");
+        assert_eq!(row[3], cell(p.completed_100, p.traveled_100_cm));
+        assert_eq!(row[4], cell(l.completed_100, l.traveled_100_cm));
+        assert_eq!(row[5], cell(m.completed_100, m.traveled_100_cm));
+        assert_eq!(row[6], cell(p.completed_300, p.traveled_300_cm));
+        assert_eq!(row[7], cell(l.completed_300, l.traveled_300_cm));
+        assert_eq!(row[8], cell(m.completed_300, m.traveled_300_cm));
+    }
+    let cv = parsed.r2.as_ref().expect("cross-validated");
+    let r2 = cells(line(&report, "Learned map", "| **mean** |"));
+    let k = cv.folds.len();
+    for (f, fold) in cv.folds.iter().enumerate() {
+        assert_eq!(r2[f + 1], format!("{:.4}", fold.mean));
+    }
+    assert_eq!(r2[k + 1], format!("**{:.4}**", cv.mean.mean));
+    assert_eq!(r2[k + 2], "0.965");
+    for (l, m) in parsed.letters.learned.iter().zip(&parsed.letters.model) {
+        let row = cells(line(&report, "Handwriting", &format!("| {} |", l.letter)));
+        assert_eq!(row[1], l.waypoints.to_string());
+        assert_eq!(row[2], format!("{:.2}", l.ptp_cm));
+        assert_eq!(row[4], format!("{:.1}", l.time_s));
+        assert_eq!(row[5], format!("{:.1}", m.time_s));
+        assert_eq!(row[13], if m.reached { "yes" } else { "no" });
+    }
+    for s in &parsed.stages {
+        let row = cells(line(&report, "Stage times", &format!("| {} |", s.stage)));
+        assert_eq!(row[1], format!("{:.2}", s.seconds));
+    }
+    for (stem, _) in FIGURES {
+        assert!(
+            report.contains(&format!("](plots/{stem}.png)")),
+            "{stem} embedded"
+        );
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_files_and_results() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = small()
+        .pairs(400)
+        .triangles(8)
+        .trees(4)
+        .folds(0)
+        .waypoints(5);
+    let mut a = demo::run(&p, &dir.path().join("a"), &mut Quiet).expect("first run");
+    let mut b = demo::run(&p, &dir.path().join("b"), &mut Quiet).expect("second run");
+    assert!(a.r2.is_none(), "0 folds skip the cross-validation");
+    a.stages.clear();
+    b.stages.clear();
+    assert_eq!(a, b);
+    for f in ["pairs.bin", "pairs.csv", "map.bin"] {
+        let read = |d: &str| std::fs::read(dir.path().join(d).join(f)).expect("read");
+        assert!(read("a") == read("b"), "{f} differs between runs");
+    }
+}
+
+#[test]
+fn a_file_as_the_output_directory_is_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("report");
+    std::fs::write(&file, b"not a directory").expect("write");
+    match demo::run(&small(), &file, &mut Quiet) {
+        Err(DemoError::OutDir { path, reason }) => {
+            assert_eq!(path, file);
+            assert_eq!(reason, "exists and is not a directory");
+        }
+        other => panic!("expected OutDir, got {other:?}"),
+    }
+    assert_eq!(std::fs::read(&file).expect("untouched"), b"not a directory");
+    assert!(matches!(
+        demo::run(&small().folds(1), &dir.path().join("o"), &mut Quiet),
+        Err(DemoError::InvalidParameter { name: "folds", .. })
+    ));
+    assert!(
+        !dir.path().join("o").exists(),
+        "nothing created for bad sizes"
+    );
+}
