@@ -7,6 +7,8 @@ use std::ops::Range;
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use pom_control::experiments::LetterResult;
 
@@ -198,11 +200,43 @@ fn star(r: f64) -> Vec<(i32, i32)> {
         .collect()
 }
 
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws a polyline as one-pixel lines side by side at `offsets` pixels along each segment's
+/// normal. plotters 0.3.7 fills a thick polyline as a polygon, which drops some horizontal
+/// strokes in bitmaps (T, E) and shoots spikes out of sharp turns; one-pixel lines are exact.
+fn thick_path<DB: DrawingBackend>(
+    chart: &mut Chart<'_, DB>,
+    points: &[(f64, f64)],
+    color: RGBColor,
+    offsets: &[i32],
+) -> Drawn {
+    for w in points.windows(2) {
+        let (a, b) = (chart.backend_coord(&w[0]), chart.backend_coord(&w[1]));
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = f64::from(dx).hypot(f64::from(dy));
+        if len < 0.5 {
+            continue;
+        }
+        let n = (-f64::from(dy) / len, f64::from(dx) / len);
+        chart
+            .draw_series(offsets.iter().map(|&k| {
+                let o = (
+                    (n.0 * f64::from(k)).round() as i32,
+                    (n.1 * f64::from(k)).round() as i32,
+                );
+                EmptyElement::at(w[0])
+                    + PathElement::new(vec![o, (o.0 + dx, o.1 + dy)], color.stroke_width(1))
+            }))
+            .map_err(s)?;
+    }
+    Ok(())
+}
+
 const MARGIN: u32 = 10;
 const X_LABELS: u32 = 40;
 const Y_LABELS: u32 = 55;
 const TITLE: u32 = 34;
-const LEGEND: u32 = 40;
 
 struct LettersFigure<'a> {
     learned: &'a [LetterResult],
@@ -225,13 +259,14 @@ const PANEL: u32 = 330;
 impl Figure for LettersFigure<'_> {
     fn size(&self) -> (u32, u32) {
         let n = self.learned.len().max(1) as u32;
-        (PANEL * n, PANEL + TITLE + LEGEND)
+        let w = PANEL * n;
+        (w, PANEL + TITLE + legend_height(w, 3))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(s)?;
-        let (_, h) = root.dim_in_pixel();
-        let (body, legend) = root.split_vertically(h - LEGEND);
+        let (w, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
         let panels = body.split_evenly((1, self.learned.len().max(1)));
         for (i, (panel, learned)) in panels.iter().zip(self.learned).enumerate() {
             self.panel(panel, learned, self.model.get(i))?;
@@ -301,33 +336,9 @@ impl LettersFigure<'_> {
             .y_labels(5)
             .draw()
             .map_err(s)?;
-        // Each stroke as five one-pixel lines side by side: plotters 0.3.7's bitmap fill of a
-        // thick line drops some horizontal strokes (T, E), and one-pixel lines are exact.
-        for w in targets.windows(2) {
-            let (a, b) = (chart.backend_coord(&w[0]), chart.backend_coord(&w[1]));
-            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-            let len = f64::from(dx).hypot(f64::from(dy));
-            if len < 0.5 {
-                continue;
-            }
-            let n = (-f64::from(dy) / len, f64::from(dx) / len);
-            chart
-                .draw_series((-2..=2).map(|k| {
-                    let o = (
-                        (n.0 * f64::from(k)).round() as i32,
-                        (n.1 * f64::from(k)).round() as i32,
-                    );
-                    EmptyElement::at(w[0])
-                        + PathElement::new(vec![o, (o.0 + dx, o.1 + dy)], INTENDED.stroke_width(1))
-                }))
-                .map_err(s)?;
-        }
+        thick_path(&mut chart, &targets, INTENDED, &[-2, -1, 0, 1, 2])?;
         for (path, color) in [(&path_m, MODEL), (&path_l, LEARNED)] {
-            if path.len() > 1 {
-                chart
-                    .draw_series(LineSeries::new(path.clone(), color.stroke_width(2)))
-                    .map_err(s)?;
-            }
+            thick_path(&mut chart, path, color, &[0, 1])?;
             // A path of one point (the grasp lost at once) still shows where the POM stood.
             if let Some(&last) = path.last() {
                 chart
@@ -370,29 +381,31 @@ enum Marker {
     Bar,
 }
 
+/// Width of one legend entry, and height of one legend row, pixels.
+const LEGEND_SLOT: u32 = 270;
+const LEGEND_ROW: u32 = 26;
+
+/// The height of a legend of `entries` in a figure `width` pixels wide (entries wrap to rows).
+fn legend_height(width: u32, entries: usize) -> u32 {
+    let cols = (width / LEGEND_SLOT).max(1) as usize;
+    entries.div_ceil(cols) as u32 * LEGEND_ROW + 14
+}
+
 fn legend_strip<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     entries: &[(&str, RGBColor, Marker)],
 ) -> Drawn {
-    let (w, h) = area.dim_in_pixel();
-    let slot = (w / entries.len().max(1) as u32) as i32;
-    let y = h as i32 / 2;
+    let (w, _) = area.dim_in_pixel();
+    let cols = (w / LEGEND_SLOT).max(1) as usize;
     for (i, (label, color, marker)) in entries.iter().enumerate() {
-        let x = i as i32 * slot + 20;
-        match marker {
-            Marker::Line => area
-                .draw(&PathElement::new(
-                    vec![(x, y), (x + 30, y)],
-                    color.stroke_width(4),
-                ))
-                .map_err(s)?,
-            Marker::Bar => area
-                .draw(&Rectangle::new(
-                    [(x + 8, y - 8), (x + 24, y + 8)],
-                    color.filled(),
-                ))
-                .map_err(s)?,
-        }
+        let x = (i % cols) as i32 * LEGEND_SLOT as i32 + 20;
+        let y = (i / cols) as i32 * LEGEND_ROW as i32 + LEGEND_ROW as i32 / 2 + 4;
+        let swatch = match marker {
+            Marker::Line => [(x, y - 2), (x + 30, y + 2)],
+            Marker::Bar => [(x + 8, y - 8), (x + 24, y + 8)],
+        };
+        area.draw(&Rectangle::new(swatch, color.filled()))
+            .map_err(s)?;
         area.draw(&Text::new(
             (*label).to_owned(),
             (x + 38, y - 8),
@@ -412,8 +425,8 @@ impl Figure for TableFigure<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(s)?;
-        let (_, h) = root.dim_in_pixel();
-        let (body, legend) = root.split_vertically(h - LEGEND);
+        let (w, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
         let t = &self.0.table_one;
         let panels = body.split_evenly((1, 2));
         for (budget, panel) in [100usize, 300].into_iter().zip(&panels) {
@@ -499,8 +512,8 @@ impl Figure for RandomFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(s)?;
         let run = &self.0.random_run;
-        let (_, h) = root.dim_in_pixel();
-        let (body, legend) = root.split_vertically(h - LEGEND);
+        let (w, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - legend_height(w, 4));
         let panels = body.split_evenly((1, 2));
         let reached = run.runs.iter().filter(|r| r.reached).count();
         let r = run.radius * 1000.0 * 1.15;
@@ -557,11 +570,7 @@ impl Figure for RandomFigure<'_> {
                         .draw_series(LineSeries::new(vec![first, goal], MODEL.stroke_width(1)))
                         .map_err(s)?;
                 }
-                if path.len() > 1 {
-                    chart
-                        .draw_series(LineSeries::new(path.clone(), LEARNED.stroke_width(2)))
-                        .map_err(s)?;
-                }
+                thick_path(&mut chart, &path, LEARNED, &[0, 1])?;
                 if w.reached {
                     chart
                         .draw_series(std::iter::once(Circle::new(goal, 5, LEARNED.filled())))
