@@ -362,20 +362,28 @@ fn letter_table(o: &mut String, letters: &Letters, paper: &[PaperLetter]) {
             .count()
     };
     let plane = |ls: &[LetterResult]| ls.iter().map(plane_path_cm).sum::<f64>();
-    let _ = writeln!(
+    let (fl, fm) = (first(&letters.learned), first(&letters.model));
+    let n = letters.learned.len();
+    let _ = write!(
         o,
         "\nWritten to the end: {written} of {n} with the learned map, {written_m} of {n} with the \
-         model map. *Travelled* counts from the first waypoint on, as the paper's; {} of {n} \
-         letters (learned) and {} of {n} (model) lost the grasp on the way to their first \
-         waypoint, so their travelled distance is 0 and their waypoint error is that one \
-         waypoint's. The POM's whole path in the writing plane was {} cm (learned) and {} cm \
-         (model), against {} cm of strokes.\n",
-        first(&letters.learned),
-        first(&letters.model),
+         model map. *Travelled* counts from the first waypoint on, as the paper's. "
+    );
+    if fl + fm > 0 {
+        let _ = write!(
+            o,
+            "{fl} of {n} letters (learned) and {fm} of {n} (model) lost the grasp on the way to \
+             their first waypoint, so their travelled distance is 0 and their waypoint error is \
+             that one waypoint's. "
+        );
+    }
+    let _ = writeln!(
+        o,
+        "The POM's whole path in the writing plane was {} cm (learned) and {} cm (model), \
+         against {} cm of strokes.\n",
         num(plane(&letters.learned), 2),
         num(plane(&letters.model), 2),
         num(ptp, 2),
-        n = letters.learned.len(),
     );
 }
 
