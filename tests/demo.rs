@@ -155,3 +155,47 @@ fn a_file_as_the_output_directory_is_refused_before_anything_runs() {
         "nothing created for bad sizes"
     );
 }
+
+#[test]
+fn the_command_runs_quick_and_refuses_a_file_with_exit_code_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_dexmanip"))
+        .args(["demo", "--quick", "--quiet", "--waypoints", "10", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    for stage in [
+        "collect pairs",
+        "3-fold cross-validation",
+        "train the forest",
+        "plots",
+    ] {
+        assert!(stdout.contains(stage), "{stage} timed in {stdout}");
+    }
+    assert!(
+        stdout
+            .lines()
+            .last()
+            .is_some_and(|l| l.starts_with("total ")),
+        "{stdout}"
+    );
+    assert!(out.join("report.md").is_file());
+
+    let file = dir.path().join("file");
+    std::fs::write(&file, b"x").expect("write");
+    let refused = std::process::Command::new(env!("CARGO_BIN_EXE_dexmanip"))
+        .args(["demo", "--quick", "--out"])
+        .arg(&file)
+        .output()
+        .expect("runs");
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("is not a directory"), "{stderr}");
+}
