@@ -123,24 +123,24 @@ fn controller<'a>(
     Ok(PomController::new(hand, tracker, map, params)?)
 }
 
-/// The plant's start grasp of an object with triangle `triangle`: the grasp near the model's
-/// nominal pose ([`Grasp::for_triangle`]) when it is valid; otherwise the valid equilibrium at
-/// this triangle, over a grid of actuations within ±0.3 rad of the nominal pose's, whose contact
-/// forces lie furthest inside their friction cones. The tapered object of the handwriting task is
-/// such a case on the Model O model: at the nominal pose one contact force lies just outside the
-/// cone of μ = 1.
+/// The plant's start grasp of an object with triangle `triangle`: of the grasp near the model's
+/// nominal pose ([`Grasp::for_triangle`]) and the valid equilibria at this triangle over a grid of
+/// actuations within ±0.3 rad of the nominal pose's (7³ solves, a few milliseconds), the one whose
+/// contact forces lie furthest inside their friction cones (the smallest worst cone angle). A grasp
+/// at the edge of validity is lost at the first step; the widest margin gives Alg. 1 the most room.
 ///
 /// # Errors
-/// [`EnergyError`] from [`Grasp::for_triangle`] when no grid point gives a valid grasp either.
+/// [`EnergyError`] from [`Grasp::for_triangle`] when neither it nor any grid point is valid.
 pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, ExperimentError> {
-    let first = match Grasp::for_triangle(plant.model.clone(), triangle, plant.settings) {
-        Ok(g) => return Ok(g),
-        Err(e) => e,
-    };
+    let worst_angle = |g: &Grasp| g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+    let (mut best, first_error) =
+        match Grasp::for_triangle(plant.model.clone(), triangle, plant.settings) {
+            Ok(g) => (Some((worst_angle(&g), g)), None),
+            Err(e) => (None, Some(e)),
+        };
     let nominal = plant.model.nominal_pose();
     let a0 = plant.model.actuation_for(&nominal);
     let offsets = [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
-    let mut best: Option<(f64, Grasp)> = None;
     for d0 in offsets {
         for d1 in offsets {
             for d2 in offsets {
@@ -150,14 +150,17 @@ pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, E
                 else {
                     continue;
                 };
-                let worst = g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+                let worst = worst_angle(&g);
                 if best.as_ref().is_none_or(|(w, _)| worst < *w) {
                     best = Some((worst, g));
                 }
             }
         }
     }
-    best.map(|(_, g)| g).ok_or(ExperimentError::Energy(first))
+    // With no valid candidate, report why the nominal-pose grasp failed.
+    best.map(|(_, g)| g).ok_or_else(|| {
+        ExperimentError::Energy(first_error.unwrap_or(EnergyError::NoGraspFound { attempts: 344 }))
+    })
 }
 
 fn sides_m(cm: [f64; 3]) -> Result<ContactTriangle, grasp_frame::GraspError> {

@@ -86,6 +86,11 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
     let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
     let g = start_grasp(&plant, &t).expect("a valid grasp exists on the actuation grid");
     assert!(g.validity().failure.is_none());
+    // The start grasp has at least the friction margin of the nominal-pose grasp.
+    let worst = |g: &Grasp| g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+    if let Ok(nominal) = Grasp::for_triangle(plant.model.clone(), &t, plant.settings) {
+        assert!(worst(&g) <= worst(&nominal) + 1e-12);
+    }
     for (a, b) in g.triangle().sides().iter().zip(t.sides()) {
         assert!((a - b).abs() < 1e-9);
     }
