@@ -625,6 +625,84 @@ mod tests {
         assert!(x.start.is_finite() && x.end.is_finite());
     }
 
+    fn letter(c: char, path: Vec<[f64; 2]>) -> LetterResult {
+        LetterResult {
+            letter: c,
+            waypoints: 2,
+            time_s: 0.0,
+            ptp_cm: 1.0,
+            traveled_cm: 0.0,
+            error_mm_mean: 1.0,
+            error_mm_sd: 0.0,
+            reached: false,
+            target_xy: vec![[0.0, 0.0], [0.01, 0.0]],
+            path_xy: path,
+        }
+    }
+
+    /// Results with nothing to draw but degenerate paths: no POM path, a single point, a path
+    /// standing still, no Table I rows, a waypoint run without a path.
+    fn degenerate() -> DemoResults {
+        use super::super::params::DemoParams;
+        use super::super::results::{Letters, RandomRun, TableOne, WaypointRun};
+        let letters = Letters {
+            learned: vec![
+                letter('A', vec![]),
+                letter('B', vec![[0.0, 0.0]]),
+                letter('C', vec![[0.0, 0.0], [0.0, 0.0]]),
+            ],
+            model: vec![letter('A', vec![])],
+        };
+        DemoResults {
+            params: DemoParams::quick(),
+            collection: underactuated_energy::CollectReport::default(),
+            r2: None,
+            paper_r2: 0.965,
+            table_one: TableOne {
+                learned: vec![],
+                model: vec![],
+                paper: vec![],
+            },
+            letters: letters.clone(),
+            tros: Letters {
+                learned: vec![],
+                model: vec![],
+            },
+            contact_change: letters,
+            paper_letters: vec![],
+            random_run: RandomRun {
+                object: 1,
+                start: [0.0, 0.0, 0.1],
+                radius: 0.025,
+                runs: vec![WaypointRun {
+                    goal: [0.01, 0.0, 0.1],
+                    path: vec![],
+                    reached: false,
+                    iterations: 0,
+                    error_mm: -1.0,
+                    termination: "tracker failure: no frame".into(),
+                }],
+            },
+            stages: vec![],
+        }
+    }
+
+    #[test]
+    fn degenerate_results_still_draw_and_render() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let r = degenerate();
+        let mut ticks = 0;
+        draw_all(&r, dir.path(), &mut |_, _| ticks += 1).expect("draws");
+        assert_eq!(ticks, FIGURES.len());
+        for (stem, _) in FIGURES {
+            let png = std::fs::read(dir.path().join(format!("{stem}.png"))).expect("png");
+            assert_eq!(&png[1..4], b"PNG");
+        }
+        let report = super::super::report::render(&r);
+        assert!(report.contains("Cross-validation was skipped"));
+        assert!(report.contains("| 1 | 10.0 | no | 0 | — | 0.0 | tracker failure: no frame |"));
+    }
+
     #[test]
     fn stars_have_ten_corners_within_their_radius() {
         let s = star(9.0);
