@@ -134,7 +134,16 @@ pub fn run(
         .seed(params.seed);
     let r2 = if params.folds > 0 {
         let label = format!("{}-fold cross-validation", params.folds);
-        Some(stages.run(&label, None, |_| {
+        Some(stages.run(&label, None, |tick| {
+            tick(
+                0,
+                &format!(
+                    "{} forests of {} trees on {} pairs each",
+                    params.folds,
+                    params.trees,
+                    pairs.len() - pairs.len() / params.folds
+                ),
+            );
             Ok(LearnedMap::cross_validate(
                 pairs.feature_matrix().to_vec(),
                 pairs.target_matrix().to_vec(),
@@ -146,7 +155,11 @@ pub fn run(
     } else {
         None
     };
-    let map = stages.run("train the forest", None, |_| {
+    let map = stages.run("train the forest", None, |tick| {
+        tick(
+            0,
+            &format!("{} trees on {} pairs", params.trees, pairs.len()),
+        );
         Ok(LearnedMap::train_on_pairs(&pairs, &forest)?)
     })?;
     stages.run("write model", None, |_| {
