@@ -227,13 +227,21 @@ fn table_one(o: &mut String, r: &DemoResults) {
         num(pp, 1)
     );
     let close = (lp - mp).abs() <= 0.2 * mp.max(1.0);
-    let _ = write!(
-        o,
-        "The exact model map completes {}%{}, so the shortfall is not the forest's: it is the \
-         hand model's workspace. ",
-        num(mp, 1),
-        if close { ", about the same" } else { "" }
-    );
+    if close {
+        let _ = write!(
+            o,
+            "The exact model map completes {}%, about the same, so the shortfall is not the \
+             forest's: it is the hand model's workspace. ",
+            num(mp, 1)
+        );
+    } else {
+        let _ = write!(
+            o,
+            "The exact model map completes {}%: the gap between the two maps is the forest's, \
+             the gap between the model map and the paper is the hand model's workspace. ",
+            num(mp, 1)
+        );
+    }
     let same_budget = t.learned.iter().all(|x| x.completed_100 == x.completed_300)
         && t.model.iter().all(|x| x.completed_100 == x.completed_300);
     if same_budget {
@@ -245,16 +253,49 @@ fn table_one(o: &mut String, r: &DemoResults) {
     }
     let travelled: Vec<f64> = t.learned.iter().map(|x| x.traveled_300_cm).collect();
     let mean_travel = travelled.iter().sum::<f64>() / travelled.len().max(1) as f64;
-    let _ = writeln!(
+    let mut lost: Vec<f64> = r
+        .random_run
+        .runs
+        .iter()
+        .filter(|w| w.termination.starts_with("grasp lost"))
+        .map(|w| path_length(&w.path) * 1000.0)
+        .collect();
+    lost.sort_by(f64::total_cmp);
+    let _ = write!(
         o,
-        "On this energy model the grasp is lost once the POM has moved about {} cm from its \
-         start (the mean path of a completed waypoint): the validity check of the energy model \
-         finds a contact force that stops pressing into the object or leaves its friction cone, \
-         and the run ends. The paper's physical hand, whose soft fingertips roll and comply, \
-         keeps the grasp over most of the 2.5 cm sphere. We do not tune the protocol to hide \
-         this: the waypoints, the threshold and the reset rule are the paper's.\n",
+        "Completed waypoints are reached along a mean path of {} cm. ",
         num(mean_travel, 1)
     );
+    if let Some(median) = lost.get(lost.len() / 2) {
+        let _ = write!(
+            o,
+            "In the random-waypoint run below, {} of {} waypoints end with the grasp lost, after a \
+             median path of {} mm. ",
+            lost.len(),
+            r.random_run.runs.len(),
+            num(*median, 1)
+        );
+    }
+    let _ = writeln!(
+        o,
+        "The grasp is lost when the energy model's validity check finds a contact force that \
+         stops pressing into the object or leaves its friction cone, or a joint at its limit; the \
+         run of that waypoint ends there. The paper's physical hand, whose soft fingertips roll \
+         and comply, keeps the grasp over most of the 2.5 cm sphere. We do not tune the protocol \
+         to hide this: the waypoints, the threshold and the reset rule are the paper's.\n"
+    );
+}
+
+/// The length of a path of palm-frame points, m.
+fn path_length(path: &[[f64; 3]]) -> f64 {
+    path.windows(2)
+        .map(|p| {
+            ((p[1][0] - p[0][0]).powi(2)
+                + (p[1][1] - p[0][1]).powi(2)
+                + (p[1][2] - p[0][2]).powi(2))
+            .sqrt()
+        })
+        .sum()
 }
 
 fn random_run(o: &mut String, r: &DemoResults) {
@@ -276,16 +317,7 @@ fn random_run(o: &mut String, r: &DemoResults) {
             + (w.goal[1] - run.start[1]).powi(2)
             + (w.goal[2] - run.start[2]).powi(2))
         .sqrt();
-        let len: f64 = w
-            .path
-            .windows(2)
-            .map(|p| {
-                ((p[1][0] - p[0][0]).powi(2)
-                    + (p[1][1] - p[0][1]).powi(2)
-                    + (p[1][2] - p[0][2]).powi(2))
-                .sqrt()
-            })
-            .sum();
+        let len = path_length(&w.path);
         let why = w.termination.replace('|', "/");
         let _ = writeln!(
             o,
