@@ -122,7 +122,8 @@ pub enum EvalCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
-    /// The letter C while the contacts change (Sec. V-C, Fig. 7A).
+    /// The letter C while the contacts change (Sec. V-C, Fig. 7A), and with the large, medium and
+    /// small objects (Fig. 7B–D).
     ContactChange {
         /// The map and output.
         #[command(flatten)]
@@ -276,12 +277,51 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                 control: map.control()?,
                 ..WritingParams::default()
             };
-            let r = experiments::contact_change_c(&map.plant()?, controller(&learned), &params)
+            let plant = map.plant()?;
+            // Fig. 7A: the contacts change while the letter is written; Fig. 7B–D: the large,
+            // medium and small objects, each with the POM 7.5 cm above the grasp frame.
+            let mut cases = vec![ContactCase {
+                case: "A: contacts change on one object".into(),
+                result: experiments::contact_change_c(&plant, controller(&learned), &params)
+                    .map_err(failed)?,
+            }];
+            for ((sides, _), name) in
+                experiments::CONTACT_CHANGES
+                    .iter()
+                    .zip(["B: large", "C: medium", "D: small"])
+            {
+                let result = experiments::write_letter(
+                    'C',
+                    *sides,
+                    experiments::WRITING_POM_HEIGHT,
+                    &plant,
+                    controller(&learned),
+                    &params,
+                )
                 .map_err(failed)?;
-            print_letters(std::slice::from_ref(&r));
-            write_json(&map.json, &LettersJson { letters: vec![r] })
+                cases.push(ContactCase {
+                    case: format!("{name} object {sides:?} cm"),
+                    result,
+                });
+            }
+            for c in &cases {
+                println!("Fig. 7{}", c.case);
+                print_letters(std::slice::from_ref(&c.result));
+            }
+            write_json(&map.json, &ContactJson { cases })
         }
     }
+}
+
+#[derive(Debug, Serialize)]
+struct ContactCase {
+    case: String,
+    result: LetterResult,
+}
+
+#[derive(Debug, Serialize)]
+struct ContactJson {
+    cases: Vec<ContactCase>,
 }
 
 #[derive(Debug, Serialize)]
