@@ -64,10 +64,10 @@ pub struct MapArgs {
 }
 
 impl MapArgs {
-    fn table_params(&self, waypoints: usize, seed: u64) -> Result<TableOneParams, CliError> {
+    fn table_params(&self, table: &TableArgs) -> Result<TableOneParams, CliError> {
         Ok(TableOneParams {
-            waypoints,
-            seed,
+            waypoints: table.waypoints,
+            seed: table.seed,
             control: self.control()?,
             ..TableOneParams::default()
         })
@@ -94,6 +94,17 @@ impl MapArgs {
     }
 }
 
+/// Table I's waypoints.
+#[derive(Debug, clap::Args)]
+pub struct TableArgs {
+    /// Waypoints per object (paper: 500).
+    #[arg(long, default_value_t = 500)]
+    pub waypoints: usize,
+    /// Seed of the waypoints (and of the tracker noise).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
 /// `dexmanip eval` subcommands.
 #[derive(Debug, clap::Subcommand)]
 pub enum EvalCommand {
@@ -102,12 +113,9 @@ pub enum EvalCommand {
         /// The map and output.
         #[command(flatten)]
         map: MapArgs,
-        /// Waypoints per object (paper: 500).
-        #[arg(long, default_value_t = 500)]
-        waypoints: usize,
-        /// Seed of the waypoints.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        /// The waypoints.
+        #[command(flatten)]
+        table: TableArgs,
     },
     /// The map learned on the nominal model on plants with springs ±30 %, links ±3 % and
     /// tracker noise 0.3 mm: Table I completion at 300 iterations.
@@ -115,12 +123,9 @@ pub enum EvalCommand {
         /// The map and output.
         #[command(flatten)]
         map: MapArgs,
-        /// Waypoints per object (paper: 500).
-        #[arg(long, default_value_t = 500)]
-        waypoints: usize,
-        /// Seed of the waypoints and the tracker noise.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        /// The waypoints.
+        #[command(flatten)]
+        table: TableArgs,
     },
     /// The letter C while the contacts change (Sec. V-C, Fig. 7A), and with the large, medium and
     /// small objects (Fig. 7B–D).
@@ -219,13 +224,9 @@ struct TableJson {
 pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
     match cmd {
-        EvalCommand::Table1 {
-            map,
-            waypoints,
-            seed,
-        } => {
+        EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
-            let params = map.table_params(*waypoints, *seed)?;
+            let params = map.table_params(table)?;
             let rows = experiments::table_one(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             println!(
@@ -252,13 +253,9 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             }
             write_json(&map.json, &TableJson { objects: rows })
         }
-        EvalCommand::Robustness {
-            map,
-            waypoints,
-            seed,
-        } => {
+        EvalCommand::Robustness { map, table } => {
             let learned = load_map(map)?;
-            let params = map.table_params(*waypoints, *seed)?;
+            let params = map.table_params(table)?;
             let rows = experiments::robustness(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
             println!("| plant | completed in 300 iter. | % | drop (pp) |");

@@ -337,6 +337,20 @@ fn run_table_budget(
     ))
 }
 
+/// One object's Table I setup: its start grasp, the simulation with the POM above it, and the
+/// object's seeded random waypoints around the start POM.
+fn table_setup(
+    object: &PaperObject,
+    plant: &Plant,
+    params: &TableOneParams,
+) -> Result<(Grasp, SimSetup, Vec<Point3<f64>>), ExperimentError> {
+    let start = start_grasp(plant, &sides_m(object.sides_cm)?)?;
+    let setup = SimSetup::new(start.clone(), params.pom_height)?;
+    let seed = params.seed + object.object as u64;
+    let waypoints = random_waypoints(&setup.start, params.radius, params.waypoints, seed);
+    Ok((start, setup, waypoints))
+}
+
 /// Table I for one object: both budgets.
 ///
 /// # Errors
@@ -348,14 +362,7 @@ pub fn table_one_object(
     params: &TableOneParams,
 ) -> Result<TableOneRow, ExperimentError> {
     let triangle = sides_m(object.sides_cm)?;
-    let start = start_grasp(plant, &triangle)?;
-    let setup = SimSetup::new(start.clone(), params.pom_height)?;
-    let waypoints = random_waypoints(
-        &setup.start,
-        params.radius,
-        params.waypoints,
-        params.seed + object.object as u64,
-    );
+    let (start, setup, waypoints) = table_setup(object, plant, params)?;
     let base = params.control.tolerance(params.tolerance);
     let (c100, t100) = run_table_budget(
         &setup,
@@ -684,17 +691,9 @@ pub fn robustness(
     for (name, plant) in robustness_plants(base, params.seed)? {
         let mut completed = 0;
         for object in &TABLE_ONE {
-            let triangle = sides_m(object.sides_cm)?;
-            let Ok(start) = start_grasp(&plant, &triangle) else {
+            let Ok((start, setup, waypoints)) = table_setup(object, &plant, params) else {
                 continue;
             };
-            let setup = SimSetup::new(start.clone(), params.pom_height)?;
-            let waypoints = random_waypoints(
-                &setup.start,
-                params.radius,
-                params.waypoints,
-                params.seed + object.object as u64,
-            );
             let cp = params
                 .control
                 .tolerance(params.tolerance)
