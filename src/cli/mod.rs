@@ -32,7 +32,7 @@ pub enum Command {
     Collect(collect::Args),
     /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²).
     Train(control::TrainArgs),
-    /// The paper's experiments in simulation: table1, contact-change.
+    /// The paper's experiments in simulation: table1, robustness, contact-change.
     #[command(subcommand)]
     Eval(control::EvalCommand),
     /// Write capital letters with the POM (the handwriting task, Sec. V-B).
