@@ -129,25 +129,36 @@ impl FingerSpec {
     }
 }
 
-/// A hand (file format): exactly three fingers, finger i holding contact p(i+1) of Eq. 7, each
-/// driven by its own tendon and actuator.
+/// A hand (file format): three or more fingers, three of which hold the object, the finger
+/// `holding[i]` holding contact p(i+1) of Eq. 7; each holding finger is driven by its own tendon
+/// and actuator.
+///
+/// Without `holding` the hand has exactly three fingers and finger i holds contact p(i+1) (the
+/// Model O's convention). The other fingers are *idle*: they do not touch the object and do not
+/// enter the equilibrium (see [`HandModel::idle_fingers`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HandSpec {
     /// A name for reports.
     #[serde(default)]
     pub name: String,
-    /// The three fingers.
+    /// The fingers (at least three).
     pub fingers: Vec<FingerSpec>,
+    /// The indices into `fingers` of the fingers holding contacts p1, p2 and p3, in that order
+    /// (distinct). `None` (the default; omitted from files) means `[0, 1, 2]` and then the hand
+    /// has exactly three fingers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holding: Option<[usize; 3]>,
 }
 
 impl HandSpec {
-    /// A hand with no fingers yet.
+    /// A hand with no fingers yet (and `holding` unset).
     #[must_use]
     pub fn new(name: &str) -> Self {
         Self {
             name: name.to_owned(),
             fingers: Vec::new(),
+            holding: None,
         }
     }
 
@@ -158,29 +169,78 @@ impl HandSpec {
         self
     }
 
+    /// Sets which fingers hold contacts p1, p2 and p3 (indices into the fingers).
+    #[must_use]
+    pub fn holding(mut self, holding: [usize; 3]) -> Self {
+        self.holding = Some(holding);
+        self
+    }
+
     /// Validates the spec into a [`HandModel`].
     ///
+    /// The finger count is checked first (at least three; exactly three without `holding`), then
+    /// `holding` (every index in range, no index repeated), then every finger, holding or idle.
+    ///
     /// # Errors
-    /// [`EnergyError::InvalidModel`] naming the first bad field.
+    /// [`EnergyError::InvalidModel`] naming the first bad field: `fingers` for a wrong finger
+    /// count, `holding[k]` for an index out of range or repeated, `fingers[i]…` for a bad finger.
     pub fn build(&self) -> Result<HandModel> {
-        if self.fingers.len() != 3 {
+        let n = self.fingers.len();
+        if n < 3 {
             return Err(invalid(
                 "fingers".into(),
-                self.fingers.len() as f64,
-                "a hand needs exactly three fingers (one per contact of the grasp frame)",
+                n as f64,
+                "a hand needs at least three fingers (one per contact of the grasp frame)",
             ));
         }
-        let mut fingers = Vec::with_capacity(3);
+        let holding = match self.holding {
+            None if n == 3 => [0, 1, 2],
+            None => {
+                return Err(invalid(
+                    "fingers".into(),
+                    n as f64,
+                    "a hand with more than three fingers must name the three holding the object in `holding`",
+                ));
+            }
+            Some(h) => {
+                for (k, &i) in h.iter().enumerate() {
+                    if i >= n {
+                        return Err(invalid(
+                            format!("holding[{k}]"),
+                            i as f64,
+                            "must be the index of a finger (less than the number of fingers)",
+                        ));
+                    }
+                    if h[..k].contains(&i) {
+                        return Err(invalid(
+                            format!("holding[{k}]"),
+                            i as f64,
+                            "must differ from the other holding fingers (one finger per contact)",
+                        ));
+                    }
+                }
+                h
+            }
+        };
+        let mut all = Vec::with_capacity(n);
         for (i, f) in self.fingers.iter().enumerate() {
-            fingers.push(build_finger(i, f)?);
+            all.push(Some(build_finger(i, f)?));
         }
+        // The holding fingers in contact order; the rest, in spec order, are idle.
+        let fingers: Vec<FingerModel> = holding
+            .iter()
+            .filter_map(|&i| all.get_mut(i).and_then(Option::take))
+            .collect();
+        let idle: Vec<FingerModel> = all.into_iter().flatten().collect();
         let mut offsets = [0usize; 4];
-        for i in 0..3 {
-            offsets[i + 1] = offsets[i] + fingers[i].joints.len();
+        for (i, f) in fingers.iter().enumerate() {
+            offsets[i + 1] = offsets[i] + f.joints.len();
         }
         Ok(HandModel {
             spec: self.clone(),
             fingers,
+            idle,
+            holding,
             offsets,
         })
     }
@@ -435,15 +495,25 @@ pub mod model_o {
     pub const NOMINAL_DISTAL: f64 = 0.82;
 }
 
-/// A validated hand: three planar fingers, finger i holding contact p(i+1) of the grasp frame
-/// (Eq. 7) and driven by actuator i through its tendon (Eq. 5).
+/// A validated hand: three planar fingers holding the object, finger i of [`HandModel::fingers`]
+/// holding contact p(i+1) of the grasp frame (Eq. 7) and driven by actuator i through its tendon
+/// (Eq. 5), and any number of idle fingers ([`HandModel::idle_fingers`]) that do not touch the
+/// object.
+///
+/// Everything that simulates the hand (joint vectors, actuations, the equilibrium, validity,
+/// grasps, transition maps) is about the three holding fingers only.
 ///
 /// Serialises as its [`HandSpec`]; deserialising validates.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "HandSpec", into = "HandSpec")]
 pub struct HandModel {
     spec: HandSpec,
+    /// The holding fingers in contact order: `fingers[i]` is `spec.fingers[holding[i]]`.
     pub(crate) fingers: Vec<FingerModel>,
+    /// The other fingers, in spec order.
+    idle: Vec<FingerModel>,
+    /// The spec indices of the fingers holding p1, p2, p3.
+    holding: [usize; 3],
     /// Index of each finger's first joint in the hand's joint vector, and the total.
     pub(crate) offsets: [usize; 4],
 }
@@ -509,7 +579,7 @@ impl HandModel {
         serde_json::to_string_pretty(&self.spec).expect("a HandSpec always serialises")
     }
 
-    /// The model's spec (its file form).
+    /// The model's spec (its file form): every finger, holding and idle, and `holding`.
     #[must_use]
     pub fn spec(&self) -> &HandSpec {
         &self.spec
@@ -546,10 +616,32 @@ impl HandModel {
         spec.build()
     }
 
-    /// The fingers (finger i holds contact p(i+1)).
+    /// The three fingers holding the object, in contact order: finger i holds contact p(i+1)
+    /// and is driven by actuator i, and `fingers()[i]` is the spec's finger `holding()[i]`. Joint
+    /// vectors, actuations and the "finger" of errors index these fingers.
     #[must_use]
     pub fn fingers(&self) -> &[FingerModel] {
         &self.fingers
+    }
+
+    /// The fingers that do not hold the object, in the spec's order (empty for a three-finger
+    /// hand).
+    ///
+    /// An idle finger is not simulated: it does not touch the object, has no joints in the
+    /// hand's joint vector and no actuator in its actuation, its springs are not in the energy
+    /// and it does not enter the equilibrium or the validity checks. Its configuration is left
+    /// to the caller (e.g. held open, out of the way); the model does not check that it stays
+    /// clear of the object or of the holding fingers.
+    #[must_use]
+    pub fn idle_fingers(&self) -> &[FingerModel] {
+        &self.idle
+    }
+
+    /// The indices into the spec's fingers of the fingers holding contacts p1, p2 and p3 (the
+    /// spec's `holding`, `[0, 1, 2]` when it is unset).
+    #[must_use]
+    pub fn holding(&self) -> [usize; 3] {
+        self.holding
     }
 
     /// The total number of joints (the length of a joint-angle vector).
@@ -676,7 +768,7 @@ mod tests {
             EnergyError::InvalidModel {
                 field: "fingers".into(),
                 value: 2.0,
-                reason: "a hand needs exactly three fingers (one per contact of the grasp frame)"
+                reason: "a hand needs at least three fingers (one per contact of the grasp frame)"
             }
         );
         let mut spec = HandModel::model_o().spec().clone();
@@ -689,6 +781,150 @@ mod tests {
                 reason: "a finger needs at least one joint"
             }
         );
+    }
+
+    /// The Model O's fingers and a fourth (a copy of the thumb moved to the palm's −y edge),
+    /// reordered as [+x finger, thumb, extra, −x finger] so that `holding = [1, 0, 3]` is
+    /// still physically the Model O.
+    fn four_fingers() -> HandSpec {
+        let o = HandModel::model_o().spec().clone();
+        let mut extra = o.fingers[0].clone();
+        extra.base = [0.0, -0.045, 0.021];
+        extra.closing_azimuth = std::f64::consts::FRAC_PI_2;
+        HandSpec::new("Model O with an idle fourth finger")
+            .finger(o.fingers[1].clone())
+            .finger(o.fingers[0].clone())
+            .finger(extra)
+            .finger(o.fingers[2].clone())
+            .holding([1, 0, 3])
+    }
+
+    #[test]
+    fn holding_fingers_are_the_solver_fingers() {
+        let o = HandModel::model_o();
+        assert_eq!(o.holding(), [0, 1, 2]);
+        assert!(o.idle_fingers().is_empty());
+        assert_eq!(o.spec().holding, None);
+        let spec = four_fingers();
+        let m = spec.build().expect("valid four-finger hand");
+        assert_eq!(m.holding(), [1, 0, 3]);
+        assert_eq!(m.fingers(), o.fingers());
+        assert_eq!(m.idle_fingers().len(), 1);
+        assert_eq!(
+            m.idle_fingers()[0],
+            build_finger(2, &spec.fingers[2]).expect("valid")
+        );
+        assert_eq!(m.offsets, o.offsets);
+        assert_eq!(m.joint_count(), 6);
+        assert_eq!(m.spec(), &spec);
+        // The file form keeps every finger and `holding`; a three-finger file has no `holding`.
+        let text = m.to_json();
+        assert!(text.contains("\"holding\""), "{text}");
+        assert!(!o.to_json().contains("holding"));
+        let back = HandModel::from_json(&text).expect("own output parses");
+        assert_eq!(back, m);
+        let via_serde: HandModel = serde_json::from_str(&serde_json::to_string(&m).expect("ser"))
+            .expect("serde round trip");
+        assert_eq!(via_serde, m);
+        // Scaling keeps the holding fingers.
+        let s = m.scaled(Scale::default()).expect("unit scale");
+        assert_eq!(s, m);
+        // Any three of four fingers, in any order.
+        let m = four_fingers().holding([3, 2, 0]).build().expect("valid");
+        assert_eq!(m.holding(), [3, 2, 0]);
+        assert_eq!(m.idle_fingers(), &[o.fingers()[0].clone()][..]);
+    }
+
+    #[test]
+    fn holding_errors_are_named() {
+        let err = |spec: HandSpec| spec.build().unwrap_err();
+        assert_eq!(
+            err(four_fingers().holding([1, 4, 3])),
+            EnergyError::InvalidModel {
+                field: "holding[1]".into(),
+                value: 4.0,
+                reason: "must be the index of a finger (less than the number of fingers)"
+            }
+        );
+        assert_eq!(
+            err(four_fingers().holding([1, 0, 1])),
+            EnergyError::InvalidModel {
+                field: "holding[2]".into(),
+                value: 1.0,
+                reason: "must differ from the other holding fingers (one finger per contact)"
+            }
+        );
+        // Four fingers need `holding`.
+        let mut spec = four_fingers();
+        spec.holding = None;
+        assert_eq!(
+            err(spec),
+            EnergyError::InvalidModel {
+                field: "fingers".into(),
+                value: 4.0,
+                reason: "a hand with more than three fingers must name the three holding the object in `holding`"
+            }
+        );
+        // Two fingers with `holding` (which cannot name three of them): too few fingers first.
+        let mut spec = HandModel::model_o().spec().clone().holding([0, 1, 2]);
+        spec.fingers.pop();
+        assert_eq!(
+            err(spec),
+            EnergyError::InvalidModel {
+                field: "fingers".into(),
+                value: 2.0,
+                reason: "a hand needs at least three fingers (one per contact of the grasp frame)"
+            }
+        );
+        // Idle fingers are validated too, named by their index in the spec.
+        let mut spec = four_fingers();
+        spec.fingers[2].joints[1].stiffness = f64::INFINITY;
+        assert_eq!(
+            err(spec),
+            EnergyError::InvalidModel {
+                field: "fingers[2].joints[1].stiffness".into(),
+                value: f64::INFINITY,
+                reason: "must be finite and positive"
+            }
+        );
+        // An explicit `holding` on three fingers may reorder them.
+        let m = HandModel::model_o()
+            .spec()
+            .clone()
+            .holding([2, 0, 1])
+            .build()
+            .expect("valid");
+        assert_eq!(m.fingers()[0], HandModel::model_o().fingers()[2]);
+        assert!(m.idle_fingers().is_empty());
+    }
+
+    #[test]
+    fn three_finger_files_without_holding_still_load() {
+        // A model file written before `holding` existed (the Model O, compact).
+        let joints = r#"[{"link_length": 0.0625, "stiffness": 0.178, "pulley_radius": 0.00635,
+            "lower": 0.0, "upper": 3.141592653589793, "nominal": 1.25},
+            {"link_length": 0.0375, "stiffness": 0.49, "pulley_radius": 0.008,
+            "lower": 0.0, "upper": 1.5707963267948966, "nominal": 0.82}]"#;
+        let o = HandModel::model_o();
+        let tip = o.spec().fingers[0].tip_offset;
+        let finger = |i: usize| {
+            let f = &o.spec().fingers[i];
+            format!(
+                r#"{{"base": {:?}, "closing_azimuth": {:?}, "joints": {joints},
+                "tip_offset": {:?}, "contact_normal_angle": {:?}, "actuator_radius": 0.0105}}"#,
+                f.base, f.closing_azimuth, tip, f.contact_normal_angle
+            )
+        };
+        let text = format!(
+            r#"{{"name": "Yale OpenHand Model O", "fingers": [{}, {}, {}]}}"#,
+            finger(0),
+            finger(1),
+            finger(2)
+        );
+        let m = HandModel::from_json(&text).expect("an old file loads");
+        assert_eq!(m, o);
+        assert_eq!(m.holding(), [0, 1, 2]);
+        assert_eq!(m.to_json(), o.to_json());
     }
 
     #[test]

@@ -17,9 +17,11 @@ enum Kind {
     OptionalNumber,
     String,
     Numbers(usize),
+    /// `null` or an array of this many non-negative integers (finger indices).
+    OptionalIndices(usize),
 }
 
-const HAND_FIELDS: [(&str, bool); 2] = [("name", false), ("fingers", true)];
+const HAND_FIELDS: [(&str, bool); 3] = [("name", false), ("fingers", true), ("holding", false)];
 const FINGER_FIELDS: [(&str, Kind, bool); 5] = [
     ("base", Kind::Numbers(3), true),
     ("closing_azimuth", Kind::Number, true),
@@ -71,6 +73,11 @@ fn first_problem(v: &Value) -> Option<(String, String)> {
     if let Some(name) = root.get("name") {
         if let Some(p) = check(name, Kind::String) {
             return Some(("name".into(), p));
+        }
+    }
+    if let Some(holding) = root.get("holding") {
+        if let Some(p) = check(holding, Kind::OptionalIndices(3)) {
+            return Some(("holding".into(), p));
         }
     }
     let Some(fingers) = root.get("fingers") else {
@@ -142,6 +149,13 @@ fn check(v: &Value, kind: Kind) -> Option<String> {
             Value::Array(items) if items.len() == n && items.iter().all(Value::is_number) => None,
             _ => Some(format!("must be an array of {n} numbers")),
         },
+        Kind::OptionalIndices(n) => match v {
+            Value::Null => None,
+            Value::Array(items) if items.len() == n && items.iter().all(Value::is_u64) => None,
+            _ => Some(format!(
+                "must be null or an array of {n} finger indices (non-negative integers)"
+            )),
+        },
         _ => None,
     }
 }
@@ -177,6 +191,23 @@ mod tests {
         assert_eq!(field_of(&text).as_deref(), Some("fingers[0].base"));
         assert_eq!(field_of("{\"name\": \"x\"}").as_deref(), Some("fingers"));
         assert_eq!(field_of("[1, 2]").as_deref(), Some("(root)"));
+        // `holding` is three finger indices.
+        for bad in ["[0, 1]", "[0, 1, -2]", "[0, 1.5, 2]", "\"all\""] {
+            let text = good.replacen(
+                "\"fingers\"",
+                &format!("\"holding\": {bad}, \"fingers\""),
+                1,
+            );
+            assert!(
+                matches!(parse(&text).unwrap_err(), EnergyError::ModelFile { field: Some(f), message }
+                    if f == "holding" && message.starts_with("must be null or an array of 3 finger indices")),
+                "{bad}"
+            );
+        }
+        let text = good.replacen("\"fingers\"", "\"holding\": null, \"fingers\"", 1);
+        assert_eq!(parse(&text).expect("null is no holding").holding, None);
+        let text = good.replacen("\"fingers\"", "\"holding\": [2, 0, 1], \"fingers\"", 1);
+        assert_eq!(parse(&text).expect("indices").holding, Some([2, 0, 1]));
         // Malformed JSON has no field to name; serde's message gives the line and column.
         assert!(matches!(
             parse("{\"fingers\": [").unwrap_err(),

@@ -555,3 +555,64 @@ fn slack_tendons_release_instead_of_pushing() {
     assert!(flex >= a[0] - 1e-12);
     assert!(slack.constraint_residual <= 1e-10);
 }
+
+/// The Model O's three fingers and an idle fourth, reordered so that `holding = [3, 0, 2]` is
+/// physically the Model O: the thumb is spec finger 3, the +x finger 0 and the −x finger 2.
+fn model_o_with_an_idle_finger() -> HandModel {
+    let o = HandModel::model_o().spec().clone();
+    let mut extra = o.fingers[0].clone();
+    extra.base = [0.0, -0.045, 0.021];
+    extra.closing_azimuth = std::f64::consts::FRAC_PI_2;
+    underactuated_energy::HandSpec::new("Model O and an idle finger")
+        .finger(o.fingers[1].clone())
+        .finger(extra)
+        .finger(o.fingers[2].clone())
+        .finger(o.fingers[0].clone())
+        .holding([3, 0, 2])
+        .build()
+        .expect("a valid four-finger hand")
+}
+
+fn assert_close(a: &[f64], b: &[f64], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (x, y) in a.iter().zip(b) {
+        assert!((x - y).abs() <= 1e-12, "{what}: {x} vs {y}");
+    }
+}
+
+#[test]
+fn idle_fingers_leave_the_grasps_unchanged() {
+    let four = Arc::new(model_o_with_an_idle_finger());
+    assert_eq!(four.holding(), [3, 0, 2]);
+    assert_eq!(four.idle_fingers().len(), 1);
+    assert_eq!(four.spec().fingers.len(), 4);
+    let back = HandModel::from_json(&four.to_json()).expect("round trip");
+    assert_eq!(&back, four.as_ref());
+    for sides in TABLE_ONE {
+        let t = ContactTriangle::from_sides(sides[0], sides[1], sides[2]).expect("Table I");
+        let plain = Grasp::for_triangle(model(), &t, GraspSettings::default()).expect("graspable");
+        let g = Grasp::for_triangle(Arc::clone(&four), &t, GraspSettings::default())
+            .expect("graspable with an idle finger");
+        assert_close(g.joint_angles(), plain.joint_angles(), "q*");
+        assert_close(&g.actuation(), &plain.actuation(), "actuation");
+        assert_close(
+            &g.equilibrium().tensions,
+            &plain.equilibrium().tensions,
+            "tensions",
+        );
+        for (p, q) in g.contacts().iter().zip(plain.contacts()) {
+            assert!((p - q).norm() <= 1e-12, "{sides:?}: {p} vs {q}");
+        }
+        assert_eq!(g.validity().is_valid(), plain.validity().is_valid());
+        let (jg, jp) = (
+            g.transition_map().expect("valid"),
+            plain.transition_map().expect("valid"),
+        );
+        assert!((jg - jp).amax() <= 1e-12 * jp.amax().max(1.0));
+        let da = [0.02, -0.01, 0.005];
+        let ((ng, tg), (np, tp)) = (g.step(&da).expect("step"), plain.step(&da).expect("step"));
+        assert_close(ng.joint_angles(), np.joint_angles(), "stepped q*");
+        assert!((tg.translation - tp.translation).norm() <= 1e-12);
+        assert!((tg.rotation - tp.rotation).norm() <= 1e-12);
+    }
+}
