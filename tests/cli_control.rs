@@ -1,13 +1,8 @@
 //! `dexmanip train`, `eval` and `write` as a user runs them, at small sizes.
 
-use std::process::{Command, Output};
+mod common;
 
-fn dexmanip(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dexmanip"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::dexmanip;
 
 #[test]
 fn collect_train_and_evaluate_a_small_map() {

@@ -1,13 +1,8 @@
 //! `dexmanip grasp`, `--help` and `--version` as a user runs them.
 
-use std::process::{Command, Output};
+mod common;
 
-fn dexmanip(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dexmanip"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use common::dexmanip;
 
 #[test]
 fn grasp_json_answers_eq_7() {

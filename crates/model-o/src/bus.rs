@@ -586,13 +586,7 @@ impl<T: Transport> Bus<T> {
     /// As [`sync_read`](Self::sync_read).
     pub fn bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
         self.send(BROADCAST_ID, &Instruction::BulkRead(entries.to_vec()))?;
-        let expected: Vec<Expected> = entries
-            .iter()
-            .map(|e| Expected {
-                id: e.id,
-                length: e.length,
-            })
-            .collect();
+        let expected = expected_of(entries);
         self.collect_each(&expected)
     }
 
@@ -625,13 +619,7 @@ impl<T: Transport> Bus<T> {
     /// As [`sync_read`](Self::sync_read).
     pub fn fast_bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
         self.send(BROADCAST_ID, &Instruction::FastBulkRead(entries.to_vec()))?;
-        let expected: Vec<Expected> = entries
-            .iter()
-            .map(|e| Expected {
-                id: e.id,
-                length: e.length,
-            })
-            .collect();
+        let expected = expected_of(entries);
         self.collect_fast(&expected)
     }
 
@@ -703,4 +691,15 @@ impl<T: Transport> Bus<T> {
         }
         Ok(out)
     }
+}
+
+/// The replies a bulk read expects: one per entry, of its length.
+fn expected_of(entries: &[BulkReadEntry]) -> Vec<Expected> {
+    entries
+        .iter()
+        .map(|e| Expected {
+            id: e.id,
+            length: e.length,
+        })
+        .collect()
 }
