@@ -5,7 +5,7 @@ use std::cell::RefCell;
 use std::sync::Arc;
 
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{EnergyError, Result};
@@ -48,6 +48,9 @@ pub struct Grasp {
     pub(crate) frame: GraspFrame,
     pub(crate) validity: ValidityReport,
     pub(crate) settings: GraspSettings,
+    /// The contact normals in grasp-frame coordinates: with rolling contacts the object's face
+    /// normals (fixed in the object, set when the grasp is formed), otherwise the fingertips'.
+    pub(crate) object_normals: [Vector3<f64>; 3],
 }
 
 impl Grasp {
@@ -67,18 +70,22 @@ impl Grasp {
         settings.validity.validate()?;
         let t = triangle.sides();
         let eq = with_workspace(|ws| solve_with(&model, &a, &t, start, &settings.solve, ws, None))?;
-        Self::finish(model, triangle, a, eq, settings)
+        Self::finish(model, triangle, a, eq, settings, None)
     }
 
+    /// Checks an equilibrium and builds the grasp. `object_normals` are the contact normals in
+    /// grasp-frame coordinates carried from the previous grasp (used with rolling contacts);
+    /// `None` for a newly formed grasp, whose normals are the fingertips'.
     pub(crate) fn finish(
         model: Arc<HandModel>,
         triangle: ContactTriangle,
         a: [f64; 3],
         eq: Equilibrium,
         settings: GraspSettings,
+        object_normals: Option<[Vector3<f64>; 3]>,
     ) -> Result<Self> {
         let t = triangle.sides();
-        let mu = multipliers(&eq);
+        let mu = multipliers(&model, &eq);
         // The reduced Hessian is only needed when the constraints leave freedom.
         let free = eq
             .bounds
@@ -86,6 +93,10 @@ impl Grasp {
             .filter(|b| **b == crate::solver::BoundState::Free)
             .count();
         let needs_hessian = free > mu.len();
+        let contacts = model.contacts(&eq.joint_angles)?;
+        let frame = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2])?;
+        let rotation = frame.rotation();
+        let mut normals = [Vector3::zeros(); 3];
         let validity = with_workspace(|ws| {
             ws.ev.eval(
                 &model,
@@ -95,11 +106,20 @@ impl Grasp {
                 &eq.taut,
                 needs_hessian.then_some(&mu[..]),
             );
-            report(&eq, &ws.ev, &mu, &settings.validity)
+            let tips = [0, 1, 2].map(|i| ws.ev.kin[i].normal);
+            match object_normals {
+                Some(n) if model.rolling_contacts() => {
+                    normals = n;
+                    let palm = n.map(|v| rotation * v);
+                    report(&eq, &ws.ev, &mu, &settings.validity, Some(&palm))
+                }
+                _ => {
+                    normals = tips.map(|v| rotation.inverse() * v);
+                    report(&eq, &ws.ev, &mu, &settings.validity, None)
+                }
+            }
         });
         let validity = validity.into_result()?;
-        let contacts = model.contacts(&eq.joint_angles)?;
-        let frame = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2])?;
         Ok(Self {
             model,
             triangle,
@@ -109,6 +129,7 @@ impl Grasp {
             frame,
             validity,
             settings,
+            object_normals: normals,
         })
     }
 
@@ -158,7 +179,14 @@ impl Grasp {
                 Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
             )
         })?;
-        let next = Self::finish(Arc::clone(&self.model), self.triangle, a, eq, self.settings)?;
+        let next = Self::finish(
+            Arc::clone(&self.model),
+            self.triangle,
+            a,
+            eq,
+            self.settings,
+            Some(self.object_normals),
+        )?;
         let twist = Twist::between(self.frame.pose(), next.frame.pose());
         Ok((next, twist))
     }
@@ -241,6 +269,23 @@ impl Grasp {
     #[must_use]
     pub fn validity(&self) -> &ValidityReport {
         &self.validity
+    }
+
+    /// The contact normals the validity check uses, palm frame: with rolling contacts
+    /// ([`crate::HandSpec::rolling_contacts`]) the object's face normals, which were the
+    /// fingertips' normals when the grasp was formed and turn with the grasp frame; otherwise the
+    /// fingertips' normals at the contacts.
+    #[must_use]
+    pub fn contact_normals(&self) -> [Vector3<f64>; 3] {
+        let r = self.frame.rotation();
+        self.object_normals.map(|v| r * v)
+    }
+
+    /// [`Grasp::contact_normals`] in grasp-frame coordinates (constant along the steps of a grasp
+    /// with rolling contacts).
+    #[must_use]
+    pub fn object_normals(&self) -> [Vector3<f64>; 3] {
+        self.object_normals
     }
 
     /// The settings used for steps.

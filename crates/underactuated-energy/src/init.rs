@@ -97,8 +97,9 @@ impl RandomGraspParams {
 
 impl Grasp {
     /// The grasp at joint angles `q` (rad): T is the triangle of the fingertips and a the
-    /// actuation that keeps the tendons taut there; for models with freedom the equilibrium at
-    /// that a and T is then solved from q.
+    /// actuation that keeps the tendons taut there (for elastic tendons, stretched by the rigid
+    /// hand's tensions at q, so that q is an equilibrium of the elastic hand too); for models with
+    /// freedom the equilibrium at that a and T is then solved from q.
     ///
     /// # Errors
     /// [`EnergyError::JointLimit`] for an angle outside the limits, the triangle errors of
@@ -113,7 +114,7 @@ impl Grasp {
         check_limits(&model, q)?;
         let p = model.contacts(q)?;
         let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
-        let a = model.actuation_for(q);
+        let a = holding_actuation(&model, q, &triangle.sides(), &settings)?;
         Self::solve(model, triangle, a, q, settings)
     }
 
@@ -196,7 +197,7 @@ impl Grasp {
                 let attempt = pose_for_triangle(&model, &triangle.sides(), &start).and_then(|q| {
                     check_limits(&model, &q)?;
                     // Keep T exactly as asked: q meets it to 1e-12 m (below the solver tolerance).
-                    let a = model.actuation_for(&q);
+                    let a = holding_actuation(&model, &q, &triangle.sides(), &settings)?;
                     Self::solve(Arc::clone(&model), *triangle, a, &q, settings)
                 });
                 match attempt {
@@ -262,6 +263,31 @@ impl Grasp {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         Self::random(model, &mut rng, params, settings).map(|(g, _)| g)
     }
+}
+
+/// The actuation that holds the hand at `q` with triangle `t`: for rigid tendons the tendon
+/// equation's a = Σ r θ / r_a; an elastic tendon is stretched further by τ/k_t, τ the tension the
+/// rigid hand needs at q (from Jᵀμ = ∇E), so that q is an equilibrium of the elastic hand with the
+/// same multipliers.
+pub(crate) fn holding_actuation(
+    model: &HandModel,
+    q: &[f64],
+    t: &[f64; 3],
+    settings: &GraspSettings,
+) -> Result<[f64; 3]> {
+    let mut a = model.actuation_for(q);
+    if !model.has_elastic_tendons() {
+        return Ok(a);
+    }
+    let rigid = model.with_tendon_stiffness(None)?;
+    let eq = crate::solver::solve(&rigid, &a, t, q, &settings.solve)?;
+    for (f, af) in a.iter_mut().enumerate() {
+        let fm = &model.fingers()[f];
+        if let Some(k) = fm.tendon_stiffness() {
+            *af += eq.tensions[f] / (k * fm.actuator_radius());
+        }
+    }
+    Ok(a)
 }
 
 fn check_limits(model: &HandModel, q: &[f64]) -> Result<()> {

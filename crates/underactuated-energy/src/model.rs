@@ -97,6 +97,11 @@ pub struct FingerSpec {
     pub contact_normal_angle: f64,
     /// The actuator pulley radius r_a, m (Eq. 5).
     pub actuator_radius: f64,
+    /// The tendon's series stiffness k_t, N/m: `None` (the default; omitted from files) is a
+    /// rigid tendon (Eq. 5 as a constraint); a value makes the tendon a spring of that stiffness,
+    /// adding ½ k_t (r_a a − Σ r θ)² to the energy (its tension is k_t times the stretch).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tendon_stiffness: Option<f64>,
 }
 
 impl FingerSpec {
@@ -110,7 +115,15 @@ impl FingerSpec {
             tip_offset: [0.0, 0.0],
             contact_normal_angle: 0.0,
             actuator_radius,
+            tendon_stiffness: None,
         }
+    }
+
+    /// Makes the tendon elastic with series stiffness `k` (N/m), or rigid for `None`.
+    #[must_use]
+    pub fn tendon_stiffness(mut self, k: Option<f64>) -> Self {
+        self.tendon_stiffness = k;
+        self
     }
 
     /// Appends a joint (proximal first).
@@ -149,6 +162,15 @@ pub struct HandSpec {
     /// has exactly three fingers.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub holding: Option<[usize; 3]>,
+    /// Whether the fingertips roll on the object (default `false`; omitted from files when
+    /// false). `false`: each contact's normal is the fingertip's normal at its contact point
+    /// (`contact_normal_angle` on the last link). `true`: the fingertip rolls on a face of the
+    /// object, so the contact normal is the face's normal, fixed in the object: it is the
+    /// fingertip's normal when the grasp is formed and then turns with the grasp frame. The
+    /// contact *point* stays the listed tip point either way (the rolling displacement along the
+    /// tip arc is not modelled).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rolling_contacts: bool,
 }
 
 impl HandSpec {
@@ -159,7 +181,15 @@ impl HandSpec {
             name: name.to_owned(),
             fingers: Vec::new(),
             holding: None,
+            rolling_contacts: false,
         }
+    }
+
+    /// Sets whether the fingertips roll on the object ([`HandSpec::rolling_contacts`]).
+    #[must_use]
+    pub fn rolling_contacts(mut self, rolling: bool) -> Self {
+        self.rolling_contacts = rolling;
+        self
     }
 
     /// Appends a finger.
@@ -335,6 +365,9 @@ fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
         ));
     }
     positive(format!("{p}.actuator_radius"), f.actuator_radius)?;
+    if let Some(k) = f.tendon_stiffness {
+        positive(format!("{p}.tendon_stiffness"), k)?;
+    }
     let (s, c) = f.closing_azimuth.sin_cos();
     let x_axis = Vector3::new(-c, -s, 0.0);
     let z_axis = Vector3::z();
@@ -348,6 +381,7 @@ fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
         tip_offset: f.tip_offset,
         contact_normal_angle: f.contact_normal_angle,
         actuator_radius: f.actuator_radius,
+        tendon_stiffness: f.tendon_stiffness,
     })
 }
 
@@ -377,6 +411,8 @@ pub struct FingerModel {
     pub(crate) tip_offset: [f64; 2],
     pub(crate) contact_normal_angle: f64,
     pub(crate) actuator_radius: f64,
+    /// k_t, N/m, for an elastic tendon; `None` for a rigid one.
+    pub(crate) tendon_stiffness: Option<f64>,
 }
 
 impl FingerModel {
@@ -402,6 +438,32 @@ impl FingerModel {
     #[must_use]
     pub fn actuator_radius(&self) -> f64 {
         self.actuator_radius
+    }
+
+    /// The tendon's series stiffness k_t, N/m (`None`: a rigid tendon).
+    #[must_use]
+    pub fn tendon_stiffness(&self) -> Option<f64> {
+        self.tendon_stiffness
+    }
+
+    /// The tendon's constraint value c = Σ r_j θ_j − r_a a, m: zero for a taut rigid tendon; for
+    /// an elastic one −c is its stretch.
+    pub(crate) fn tendon_gap(&self, angles: &[f64], a: f64) -> f64 {
+        self.joints
+            .iter()
+            .zip(angles)
+            .map(|(j, t)| j.pulley_radius * t)
+            .sum::<f64>()
+            - self.actuator_radius * a
+    }
+
+    /// The tension k_t·(r_a a − Σ r θ) of an elastic tendon at joint angles `angles` and actuation
+    /// `a`, N (negative: the tendon would have to push); `None` for a rigid tendon, whose tension
+    /// is a multiplier of the equilibrium.
+    #[must_use]
+    pub fn elastic_tension(&self, angles: &[f64], a: f64) -> Option<f64> {
+        self.tendon_stiffness
+            .map(|k| -k * self.tendon_gap(angles, a))
     }
 
     /// The joint limits `(lower, upper)`, rad.
@@ -614,6 +676,54 @@ impl HandModel {
             }
         }
         spec.build()
+    }
+
+    /// The same hand with every tendon's series stiffness set to `k` (N/m; `None`: rigid
+    /// tendons), idle fingers included.
+    ///
+    /// # Errors
+    /// [`EnergyError::InvalidModel`] for a stiffness that is not finite and positive.
+    pub fn with_tendon_stiffness(&self, k: Option<f64>) -> Result<Self> {
+        let mut spec = self.spec.clone();
+        for f in &mut spec.fingers {
+            f.tendon_stiffness = k;
+        }
+        spec.build()
+    }
+
+    /// Whether the fingertips roll on the object: contact normals fixed in the object rather than
+    /// on the fingertips ([`HandSpec::rolling_contacts`]).
+    #[must_use]
+    pub fn rolling_contacts(&self) -> bool {
+        self.spec.rolling_contacts
+    }
+
+    /// The same hand with rolling contacts on or off.
+    #[must_use]
+    pub fn with_rolling_contacts(&self, rolling: bool) -> Self {
+        let mut out = self.clone();
+        out.spec.rolling_contacts = rolling;
+        out
+    }
+
+    /// Whether any holding finger has an elastic tendon.
+    #[must_use]
+    pub fn has_elastic_tendons(&self) -> bool {
+        self.fingers.iter().any(|f| f.tendon_stiffness.is_some())
+    }
+
+    /// The total elastic energy at joint angles `q` and actuation `a`: the joint springs (Eq. 8)
+    /// and the elastic tendons' ½ k_t (r_a a − Σ r θ)², J.
+    #[must_use]
+    pub fn energy_at(&self, q: &[f64], a: &[f64; 3]) -> f64 {
+        self.energy(q)
+            + (0..3)
+                .filter_map(|i| {
+                    let f = &self.fingers[i];
+                    f.tendon_stiffness
+                        .map(|k| 0.5 * k * f.tendon_gap(&q[self.finger_joints(i)], a[i]).powi(2))
+                })
+                .sum::<f64>()
     }
 
     /// The three fingers holding the object, in contact order: finger i holds contact p(i+1)

@@ -19,15 +19,22 @@ enum Kind {
     Numbers(usize),
     /// `null` or an array of this many non-negative integers (finger indices).
     OptionalIndices(usize),
+    Bool,
 }
 
-const HAND_FIELDS: [(&str, bool); 3] = [("name", false), ("fingers", true), ("holding", false)];
-const FINGER_FIELDS: [(&str, Kind, bool); 5] = [
+const HAND_FIELDS: [(&str, bool); 4] = [
+    ("name", false),
+    ("fingers", true),
+    ("holding", false),
+    ("rolling_contacts", false),
+];
+const FINGER_FIELDS: [(&str, Kind, bool); 6] = [
     ("base", Kind::Numbers(3), true),
     ("closing_azimuth", Kind::Number, true),
     ("tip_offset", Kind::Numbers(2), false),
     ("contact_normal_angle", Kind::Number, false),
     ("actuator_radius", Kind::Number, true),
+    ("tendon_stiffness", Kind::OptionalNumber, false),
 ];
 const JOINT_FIELDS: [(&str, Kind, bool); 7] = [
     ("link_length", Kind::Number, true),
@@ -78,6 +85,11 @@ fn first_problem(v: &Value) -> Option<(String, String)> {
     if let Some(holding) = root.get("holding") {
         if let Some(p) = check(holding, Kind::OptionalIndices(3)) {
             return Some(("holding".into(), p));
+        }
+    }
+    if let Some(rolling) = root.get("rolling_contacts") {
+        if let Some(p) = check(rolling, Kind::Bool) {
+            return Some(("rolling_contacts".into(), p));
         }
     }
     let Some(fingers) = root.get("fingers") else {
@@ -145,6 +157,7 @@ fn check(v: &Value, kind: Kind) -> Option<String> {
             Some("must be a number or null".into())
         }
         Kind::String if !v.is_string() => Some("must be a string".into()),
+        Kind::Bool if !v.is_boolean() => Some("must be true or false".into()),
         Kind::Numbers(n) => match v {
             Value::Array(items) if items.len() == n && items.iter().all(Value::is_number) => None,
             _ => Some(format!("must be an array of {n} numbers")),

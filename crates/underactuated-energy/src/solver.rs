@@ -183,8 +183,8 @@ impl Evaluation {
         let n = model.joint_count();
         self.n = n;
         self.rows.clear();
-        for (f, on) in taut.iter().enumerate() {
-            if *on {
+        for f in 0..3 {
+            if rigid_row(model, taut, f) {
                 self.rows.push(Row::Tendon(f));
             }
         }
@@ -237,6 +237,13 @@ impl Evaluation {
             for (j, joint) in fm.joints.iter().enumerate() {
                 self.grad[off + j] = joint.stiffness * (q[off + j] - joint.rest_angle);
             }
+            // An elastic tendon's ½ k_t c²: gradient k_t c r_j.
+            if let Some(k) = fm.tendon_stiffness {
+                let c = fm.tendon_gap(&q[model.finger_joints(f)], a[f]);
+                for (j, joint) in fm.joints.iter().enumerate() {
+                    self.grad[off + j] += k * c * joint.pulley_radius;
+                }
+            }
         }
         if let Some(mu) = mu {
             self.hessian(model, mu);
@@ -249,8 +256,18 @@ impl Evaluation {
         self.hess.resize(n * n, 0.0);
         for f in 0..3 {
             let off = model.offsets[f];
-            for (j, joint) in model.fingers[f].joints.iter().enumerate() {
+            let fm = &model.fingers[f];
+            for (j, joint) in fm.joints.iter().enumerate() {
                 self.hess[(off + j) * n + off + j] = joint.stiffness;
+            }
+            // An elastic tendon's ½ k_t c²: Hessian k_t r_j r_k.
+            if let Some(k) = fm.tendon_stiffness {
+                for (j, jj) in fm.joints.iter().enumerate() {
+                    for (l, jl) in fm.joints.iter().enumerate() {
+                        self.hess[(off + j) * n + off + l] +=
+                            k * jj.pulley_radius * jl.pulley_radius;
+                    }
+                }
             }
         }
         // Column index → (finger, sign, local joint) for the two fingers of a pair.
@@ -422,13 +439,17 @@ pub(crate) fn solve_with(
     let mut bounds = vec![BoundState::Free; n];
     let mut taut = [true; 3];
     let mut mu: Vec<f64> = match initial_multipliers {
-        Some((tau, lam)) => tau.iter().chain(lam.iter()).copied().collect(),
-        None => vec![0.0; 6],
+        Some((tau, lam)) => (0..3)
+            .filter(|&f| rigid_row(model, &taut, f))
+            .map(|f| tau[f])
+            .chain(lam.iter().copied())
+            .collect(),
+        None => vec![0.0; 3 + (0..3).filter(|&f| rigid_row(model, &taut, f)).count()],
     };
     let mut last_residual = f64::INFINITY;
     let mut stationarity = vec![0.0; n];
     for iteration in 1..=options.max_iterations {
-        let m = taut.iter().filter(|x| **x).count() + 3;
+        let m = (0..3).filter(|&f| rigid_row(model, &taut, f)).count() + 3;
         let nf = bounds.iter().filter(|b| **b == BoundState::Free).count();
         if nf < m {
             return Err(limit_error(model, &q, &bounds, &lo, &hi));
@@ -519,6 +540,12 @@ pub(crate) fn solve_with(
                 continue;
             }
             let mut tensions = [0.0; 3];
+            for (f, tension) in tensions.iter_mut().enumerate() {
+                if let Some(e) = model.fingers[f].elastic_tension(&q[model.finger_joints(f)], a[f])
+                {
+                    *tension = e;
+                }
+            }
             let mut contact_forces = [0.0; 3];
             for (r, row) in ws.ev.rows.iter().enumerate() {
                 match *row {
@@ -533,7 +560,7 @@ pub(crate) fn solve_with(
                 }
             }
             return Ok(Equilibrium {
-                energy: model.energy(&q),
+                energy: model.energy_at(&q, a),
                 joint_angles: q,
                 tensions,
                 contact_forces,
@@ -644,6 +671,10 @@ fn active_set_change(
     if options.slack_tendons {
         let mut r = 0;
         for f in 0..3 {
+            if model.fingers[f].tendon_stiffness.is_some() {
+                // An elastic tendon is never released: its energy decides its tension.
+                continue;
+            }
             if taut[f] {
                 if mu[r] < -1e-12 {
                     return Some(Change::Slacken(f));
@@ -677,15 +708,14 @@ fn factor_free(ws: &mut Workspace, transpose: bool) -> bool {
 
 impl Workspace {
     fn ev_tendon_violation(&self, model: &HandModel, q: &[f64], a: &[f64; 3], f: usize) -> f64 {
-        let fm = &model.fingers[f];
-        let off = model.offsets[f];
-        fm.joints
-            .iter()
-            .enumerate()
-            .map(|(j, jm)| jm.pulley_radius * q[off + j])
-            .sum::<f64>()
-            - fm.actuator_radius * a[f]
+        model.fingers[f].tendon_gap(&q[model.finger_joints(f)], a[f])
     }
+}
+
+/// Whether finger `f`'s tendon is an active constraint row: taut and rigid (an elastic tendon is
+/// part of the energy instead).
+pub(crate) fn rigid_row(model: &HandModel, taut: &[bool; 3], f: usize) -> bool {
+    taut[f] && model.fingers[f].tendon_stiffness.is_none()
 }
 
 /// ∇E − Jᵀμ for every joint, into `out`.

@@ -2,8 +2,9 @@
 //! POM's ∂p/∂a.
 //!
 //! At an equilibrium F(q, μ; a) = [∇E − Jᵀμ; h(q, a)] = 0, so
-//! `[W −Jᵀ; J 0] [∂q/∂a; ∂μ/∂a] = [0; −∂h/∂a]`, with ∂c_i/∂a_i = −r_a,i for the tendons and 0 for
-//! the triangle. The contacts move with v_i = J_i ∂q/∂a, and the grasp frame (Eq. 7) with
+//! `[W −Jᵀ; J 0] [∂q/∂a; ∂μ/∂a] = [−∂(∇E)/∂a; −∂h/∂a]`, with ∂c_i/∂a_i = −r_a,i for the rigid
+//! tendons, 0 for the triangle, and ∂(∇E)_j/∂a_i = −k_t r_a,i r_j on the joints of a finger with an
+//! elastic tendon (0 otherwise). The contacts move with v_i = J_i ∂q/∂a, and the grasp frame (Eq. 7) with
 //! ġ_o = (v1 + v2 + v3)/3 and angular velocity ω = ½ Σ_k g_k × ġ_k — the first-order form of
 //! DESIGN.md's twist (Δp, Δφ) per unit actuation.
 
@@ -25,7 +26,7 @@ impl Grasp {
         let model = &self.model;
         let eq = &self.equilibrium;
         let t = self.triangle.sides();
-        let mu = multipliers(eq);
+        let mu = multipliers(model, eq);
         with_workspace(|ws| {
             ws.ev.eval(
                 model,
@@ -45,9 +46,19 @@ impl Grasp {
             for act in 0..3 {
                 ws.rhs.clear();
                 ws.rhs.resize(nf + m, 0.0);
+                let fm = &model.fingers[act];
                 for (r, row) in ws.ev.rows.iter().enumerate() {
                     if *row == Row::Tendon(act) {
-                        ws.rhs[nf + r] = model.fingers[act].actuator_radius;
+                        ws.rhs[nf + r] = fm.actuator_radius;
+                    }
+                }
+                // An elastic tendon: ∂(∇E)_j/∂a = −k_t r_a r_j on the finger's joints.
+                if let Some(k) = fm.tendon_stiffness {
+                    let off = model.finger_joints(act).start;
+                    for (x, &j) in ws.free.iter().enumerate() {
+                        if model.finger_joints(act).contains(&j) {
+                            ws.rhs[x] = k * fm.actuator_radius * fm.joints[j - off].pulley_radius;
+                        }
                     }
                 }
                 let mut rhs = std::mem::take(&mut ws.rhs);

@@ -204,7 +204,9 @@ impl ValidityReport {
 /// Checks an equilibrium of `model` at actuation `a` and triangle `t`.
 ///
 /// Contact normals are the fingertips' outward surface normals at the contact (each finger's
-/// `contact_normal_angle` from its last link), so the check needs no object shape.
+/// `contact_normal_angle` from its last link), so the check needs no object shape. (A grasp of a
+/// hand with rolling contacts checks its steps against the object's normals instead: see
+/// [`crate::HandSpec::rolling_contacts`] and [`crate::Grasp::object_normals`].)
 ///
 /// # Errors
 /// [`EnergyError::InvalidParameter`] for bad thresholds, [`EnergyError::DimensionMismatch`] for an
@@ -219,26 +221,29 @@ pub fn check(
     params.validate()?;
     model.check_q(&eq.joint_angles)?;
     let mut ev = Evaluation::default();
-    let mu = multipliers(eq);
+    let mu = multipliers(model, eq);
     ev.eval(model, &eq.joint_angles, a, t, &eq.taut, Some(&mu));
-    Ok(report(eq, &ev, &mu, params))
+    Ok(report(eq, &ev, &mu, params, None))
 }
 
 /// The multipliers of an equilibrium in row order (taut tendons, then the pairs).
-pub(crate) fn multipliers(eq: &Equilibrium) -> Vec<f64> {
+pub(crate) fn multipliers(model: &HandModel, eq: &Equilibrium) -> Vec<f64> {
     let mut mu: Vec<f64> = (0..3)
-        .filter(|f| eq.taut[*f])
+        .filter(|&f| crate::solver::rigid_row(model, &eq.taut, f))
         .map(|f| eq.tensions[f])
         .collect();
     mu.extend_from_slice(&eq.contact_forces);
     mu
 }
 
+/// The validity report of an evaluated equilibrium; `normals` are the contact normals (palm
+/// frame) when they are not the fingertips' (rolling contacts).
 pub(crate) fn report(
     eq: &Equilibrium,
     ev: &Evaluation,
     mu: &[f64],
     params: &ValidityParams,
+    normals: Option<&[Vector3<f64>; 3]>,
 ) -> ValidityReport {
     let n = ev.n;
     let free: Vec<usize> = (0..n)
@@ -297,7 +302,7 @@ pub(crate) fn report(
     let mut cone_angles = [0.0; 3];
     let mut heights = [0.0; 3];
     for i in 0..3 {
-        let nrm = ev.kin[i].normal;
+        let nrm = normals.map_or(ev.kin[i].normal, |n| n[i]);
         normal_forces[i] = forces[i].dot(&nrm);
         let fnorm = forces[i].norm();
         cone_angles[i] = if fnorm > 0.0 {
