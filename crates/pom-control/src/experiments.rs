@@ -139,7 +139,15 @@ pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, E
             Err(e) => (None, Some(e)),
         };
     let nominal = plant.model.nominal_pose();
-    let a0 = plant.model.actuation_for(&nominal);
+    let mut a0 = plant.model.actuation_for(&nominal);
+    // Elastic tendons: the grid is centred on the nominal pose's actuation plus the tendon
+    // stretch of the nominal-pose grasp (none for rigid tendons).
+    if let Some((_, g)) = &best {
+        let taut = plant.model.actuation_for(g.joint_angles());
+        for i in 0..3 {
+            a0[i] += g.actuation()[i] - taut[i];
+        }
+    }
     let offsets = [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
     for d0 in offsets {
         for d1 in offsets {

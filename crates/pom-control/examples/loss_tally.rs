@@ -1,0 +1,153 @@
+//! Tallies what ends each Table I waypoint and each letter under the exact model map: reached,
+//! iteration limit, or which check lost the grasp, with the POM's distance from its start.
+//!
+//! `cargo run --release -p pom-control --example loss_tally`
+
+use std::collections::BTreeMap;
+
+use pom_control::experiments::{
+    Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT_CM, WRITING_POM_HEIGHT, random_waypoints,
+    start_grasp,
+};
+use pom_control::letters::Letter;
+use pom_control::sim::{ModelMap, SimSetup, SimTracker};
+use pom_control::{NoObserver, PomController, Termination};
+
+fn kind(t: &Termination) -> String {
+    match t {
+        Termination::Reached => "reached".into(),
+        Termination::IterationLimit => "iteration limit".into(),
+        Termination::GraspLost(s) => {
+            // "grasp lost: <energy error>": keep the error's words and small indices, drop
+            // its measured values.
+            let words: Vec<&str> = s
+                .trim_start_matches("grasp lost: ")
+                .split_whitespace()
+                .map(|w| {
+                    let w = w.trim_end_matches([',', ':', ';']);
+                    if w.len() > 1 && w.chars().any(|c| c.is_ascii_digit()) {
+                        "#"
+                    } else {
+                        w
+                    }
+                })
+                .collect();
+            let side = if s.contains("outside its limits") {
+                let angle: f64 = s
+                    .split(" at ")
+                    .nth(1)
+                    .and_then(|r| r.split_whitespace().next())
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN);
+                if angle < 0.5 {
+                    " [lower stop]"
+                } else {
+                    " [upper stop]"
+                }
+            } else {
+                ""
+            };
+            format!("lost: {}{side}", words.join(" "))
+        }
+        other => format!("{other:?}"),
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut plant = Plant::nominal();
+    if let Some(k) = std::env::var("KT").ok().and_then(|v| v.parse::<f64>().ok()) {
+        plant.model = std::sync::Arc::new(plant.model.with_tendon_stiffness(Some(k))?);
+    }
+    if std::env::var("ROLL").is_ok() {
+        plant.model = std::sync::Arc::new(plant.model.with_rolling_contacts(true));
+    }
+    if let Some(mu) = std::env::var("MU").ok().and_then(|v| v.parse::<f64>().ok()) {
+        plant.settings.validity = plant.settings.validity.friction(mu);
+    }
+    let params = TableOneParams::default();
+    let mut total: BTreeMap<String, (usize, f64)> = BTreeMap::new();
+    for object in &TABLE_ONE {
+        let s = object.sides_cm;
+        let tri =
+            grasp_frame::ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0)?;
+        let start = start_grasp(&plant, &tri)?;
+        let setup = SimSetup::new(start.clone(), params.pom_height)?;
+        let wps = random_waypoints(
+            &setup.start,
+            params.radius,
+            params.waypoints,
+            params.seed + object.object as u64,
+        );
+        let hand = pom_control::sim::SimHand::new(setup.sim.clone(), setup.max_step)?;
+        let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
+        let map = ModelMap::new(setup.sim.clone());
+        let cp = params
+            .control
+            .tolerance(params.tolerance)
+            .max_iterations(300);
+        let mut c = PomController::new(hand, tracker, map, cp)?;
+        let mut tally: BTreeMap<String, (usize, f64)> = BTreeMap::new();
+        for w in &wps {
+            let o = c.reach(w, &mut NoObserver)?;
+            let pom = setup.sim.borrow().pom_pose().translation.vector;
+            let dist = (pom - setup.start.coords).norm();
+            let k = kind(&o.termination);
+            let e = tally.entry(k.clone()).or_default();
+            e.0 += 1;
+            e.1 += dist;
+            let e = total.entry(k).or_default();
+            e.0 += 1;
+            e.1 += dist;
+            if !o.reached() {
+                setup.reset(start.clone());
+            }
+        }
+        println!(
+            "object {} T={:?} cm, servo cap {:.4} rad",
+            object.object, s, setup.max_step
+        );
+        for (k, (n, d)) in &tally {
+            println!(
+                "  {k:100} {n:4}  POM {:.1} mm from start (mean)",
+                1000.0 * d / *n as f64
+            );
+        }
+    }
+    println!("all objects (300 it.)");
+    for (k, (n, d)) in &total {
+        println!(
+            "  {k:100} {n:4}  POM {:.1} mm from start (mean)",
+            1000.0 * d / *n as f64
+        );
+    }
+    for ch in ['A', 'B', 'C', 'D', 'E'] {
+        let s = WRITING_OBJECT_CM;
+        let tri =
+            grasp_frame::ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0)?;
+        let start = start_grasp(&plant, &tri)?;
+        let setup = SimSetup::new(start, WRITING_POM_HEIGHT)?;
+        let letter = Letter::new(ch).ok_or("letter")?;
+        let wps = letter.waypoints_at(&setup.start);
+        let hand = pom_control::sim::SimHand::new(setup.sim.clone(), setup.max_step)?;
+        let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
+        let map = ModelMap::new(setup.sim.clone());
+        let cp = pom_control::ControllerParams::new()
+            .tolerance(2e-3)
+            .max_iterations(300);
+        let mut c = PomController::new(hand, tracker, map, cp)?;
+        let outs = c.run_waypoints(&wps, &mut NoObserver)?;
+        print!("letter {ch}: ");
+        for (i, o) in outs.iter().enumerate() {
+            let pom = setup.sim.borrow().pom_pose().translation.vector;
+            print!(
+                "wp{i} {} ({} it, ε {:.1} mm, POM {:.1} mm from start); ",
+                kind(&o.termination),
+                o.iterations,
+                o.error * 1000.0,
+                (pom - setup.start.coords).norm() * 1000.0
+            );
+        }
+        println!();
+    }
+    Ok(())
+}
