@@ -14,6 +14,9 @@ fn equilibria_match_slsqp() {
     assert_eq!(results.len(), problems.len());
     let (mut worst, mut freedom, mut invalid) = (0.0f64, 0, 0);
     let (mut slack_problems, mut slack) = (0, 0);
+    // Model O problems failing a check that uses the contact normals (the object's normals,
+    // carried from the start grasp).
+    let mut normal_checks = 0;
     for (i, (p, r)) in problems.iter().zip(results).enumerate() {
         // SLSQP may stop on "iteration limit" or "positive directional derivative" at a point
         // that is already exact (a square problem has nothing left to minimise): judge it by
@@ -48,6 +51,13 @@ fn equilibria_match_slsqp() {
         );
         if !p.valid {
             invalid += 1;
+            normal_checks += usize::from(
+                p.kind.starts_with("model_o")
+                    && matches!(
+                        p.failure.as_deref(),
+                        Some("OutsideFrictionCone" | "NotPressing")
+                    ),
+            );
             assert_eq!(r["failure"].as_str(), p.failure.as_deref(), "problem {i}");
         }
         freedom += usize::from(p.kind == "three_joint");
@@ -69,8 +79,10 @@ fn equilibria_match_slsqp() {
     assert!(slack > 0, "no slack tendon among the slack-able problems");
     // Both verdicts occur, so the comparison of verdicts is not vacuous.
     assert!(invalid > 0 && invalid < problems.len(), "{invalid} invalid");
+    assert!(normal_checks > 0, "no Model O problem fails a contact-normal check");
     eprintln!(
-        "worst |Δq| = {worst:e} rad over {} problems, {invalid} invalid, {slack} slack tendons",
+        "worst |Δq| = {worst:e} rad over {} problems, {invalid} invalid ({normal_checks} Model O \
+         on a contact-normal check), {slack} slack tendons",
         problems.len()
     );
 }

@@ -3,7 +3,8 @@
 Reads {"mode": "check" | "bench", "repeats": int, "problems": [...]} (schema in docs/model.md) on
 stdin; writes {"results": [{"q", "success", "nit", "valid", "failure", "seconds"}]} on stdout.
 The kinematics, energy, constraints and validity checks are re-implemented here from the model
-file alone, independently of the Rust code.
+file (and, for a model with "object_normals", the problem's start grasp) alone, independently of
+the Rust code.
 """
 import json
 import math
@@ -96,8 +97,36 @@ def taut_tendons(hand, q, a, t, prob):
     return [bool(abs(h[i]) <= 1e-8) for i in range(3)]
 
 
+def grasp_rotation(p):
+    """The rotation of the grasp frame (Eq. 7) of contacts p1, p2, p3: columns g_x, g_y, g_z."""
+    gx = (p[1] - p[0]) / np.linalg.norm(p[1] - p[0])
+    gz = np.cross(p[2] - p[1], gx)
+    gz /= np.linalg.norm(gz)
+    return np.stack([gx, np.cross(gz, gx), gz], axis=1)
+
+
+def contact_normals(hand, q, prob):
+    """The normals of the checks at q: the fingertips' or, with "object_normals", the object's:
+    the start grasp's fingertip normals projected onto its contact plane, carried with the grasp
+    frame to q."""
+    kin = [hand.finger(i, th) for i, th in enumerate(hand.split(q))]
+    if not prob["model"].get("object_normals", False):
+        return [k[2] for k in kin]
+    start = np.array(prob["start"])
+    k0 = [hand.finger(i, th) for i, th in enumerate(hand.split(start))]
+    r0 = grasp_rotation([k[0] for k in k0])
+    r = grasp_rotation([k[0] for k in kin])
+    out = []
+    for k in k0:
+        local = r0.T @ k[2]
+        local[2] = 0.0
+        out.append(r @ (local / np.linalg.norm(local)))
+    return out
+
+
 def validity(hand, q, a, t, prob):
     h, J_all, kin = hand.constraints(q, a, t)
+    normals = contact_normals(hand, q, prob)
     taut = taut_tendons(hand, q, a, t, prob)
     rows = [i for i in range(3) if taut[i]] + [3, 4, 5]
     J = J_all[rows]
@@ -123,7 +152,7 @@ def validity(hand, q, a, t, prob):
         forces[j] += lam[k] * e
     max_angle = math.atan(prob["friction"])
     for i in range(3):
-        fn = float(forces[i] @ kin[i][2])
+        fn = float(forces[i] @ normals[i])
         if not fn > 0.0:
             return False, "NotPressing"
         ang = math.acos(max(-1.0, min(1.0, fn / np.linalg.norm(forces[i]))))

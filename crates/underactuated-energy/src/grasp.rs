@@ -48,8 +48,8 @@ pub struct Grasp {
     pub(crate) frame: GraspFrame,
     pub(crate) validity: ValidityReport,
     pub(crate) settings: GraspSettings,
-    /// The contact normals in grasp-frame coordinates: with rolling contacts the object's face
-    /// normals (fixed in the object, set when the grasp is formed), otherwise the fingertips'.
+    /// The contact normals in grasp-frame coordinates: with object normals the object's (fixed in
+    /// the object, set when the grasp is formed), otherwise the fingertips'.
     pub(crate) object_normals: [Vector3<f64>; 3],
 }
 
@@ -74,8 +74,8 @@ impl Grasp {
     }
 
     /// Checks an equilibrium and builds the grasp. `object_normals` are the contact normals in
-    /// grasp-frame coordinates carried from the previous grasp (used with rolling contacts);
-    /// `None` for a newly formed grasp, whose normals are the fingertips'.
+    /// grasp-frame coordinates carried from the previous grasp (used with object normals); `None`
+    /// for a newly formed grasp, whose normals are then set from the fingertips'.
     pub(crate) fn finish(
         model: Arc<HandModel>,
         triangle: ContactTriangle,
@@ -107,16 +107,29 @@ impl Grasp {
                 needs_hessian.then_some(&mu[..]),
             );
             let tips = [0, 1, 2].map(|i| ws.ev.kin[i].normal);
-            match object_normals {
-                Some(n) if model.rolling_contacts() => {
-                    normals = n;
-                    let palm = n.map(|v| rotation * v);
-                    report(&eq, &ws.ev, &mu, &settings.validity, Some(&palm))
-                }
-                _ => {
-                    normals = tips.map(|v| rotation.inverse() * v);
-                    report(&eq, &ws.ev, &mu, &settings.validity, None)
-                }
+            normals = match object_normals {
+                Some(n) if model.object_normals() => n,
+                // A newly formed grasp (or fingertip normals): the fingertips' normals, projected
+                // onto the contact plane (the grasp frame's x–y plane) for object normals.
+                _ => tips.map(|v| {
+                    let mut local = rotation.inverse() * v;
+                    if model.object_normals() {
+                        local.z = 0.0;
+                        let norm = local.norm();
+                        if norm > 1e-9 {
+                            local /= norm;
+                        } else {
+                            local = rotation.inverse() * v;
+                        }
+                    }
+                    local
+                }),
+            };
+            if model.object_normals() {
+                let palm = normals.map(|v| rotation * v);
+                report(&eq, &ws.ev, &mu, &settings.validity, Some(&palm))
+            } else {
+                report(&eq, &ws.ev, &mu, &settings.validity, None)
             }
         });
         let validity = validity.into_result()?;
@@ -271,10 +284,10 @@ impl Grasp {
         &self.validity
     }
 
-    /// The contact normals the validity check uses, palm frame: with rolling contacts
-    /// ([`crate::HandSpec::rolling_contacts`]) the object's face normals, which were the
-    /// fingertips' normals when the grasp was formed and turn with the grasp frame; otherwise the
-    /// fingertips' normals at the contacts.
+    /// The contact normals the validity check uses, palm frame: with object normals
+    /// ([`crate::HandSpec::object_normals`]) the object's, which were the fingertips' normals
+    /// projected onto the contact plane when the grasp was formed and turn with the grasp frame;
+    /// otherwise the fingertips' normals at the contacts.
     #[must_use]
     pub fn contact_normals(&self) -> [Vector3<f64>; 3] {
         let r = self.frame.rotation();
@@ -282,9 +295,9 @@ impl Grasp {
     }
 
     /// [`Grasp::contact_normals`] in grasp-frame coordinates (constant along the steps of a grasp
-    /// with rolling contacts).
+    /// with object normals).
     #[must_use]
-    pub fn object_normals(&self) -> [Vector3<f64>; 3] {
+    pub fn contact_normals_in_frame(&self) -> [Vector3<f64>; 3] {
         self.object_normals
     }
 

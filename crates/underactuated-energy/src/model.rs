@@ -162,15 +162,16 @@ pub struct HandSpec {
     /// has exactly three fingers.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub holding: Option<[usize; 3]>,
-    /// Whether the fingertips roll on the object (default `false`; omitted from files when
-    /// false). `false`: each contact's normal is the fingertip's normal at its contact point
-    /// (`contact_normal_angle` on the last link). `true`: the fingertip rolls on a face of the
-    /// object, so the contact normal is the face's normal, fixed in the object: it is the
-    /// fingertip's normal when the grasp is formed and then turns with the grasp frame. The
-    /// contact *point* stays the listed tip point either way (the rolling displacement along the
-    /// tip arc is not modelled).
+    /// Which normals the friction cones and the pressing check use (default `false`; omitted
+    /// from files when false). `false`: each contact's normal is the fingertip's outward normal
+    /// at its contact point (`contact_normal_angle` on the last link), turning with the finger.
+    /// `true`: the object's surface normal, fixed in the object. The soft fingertip conforms to
+    /// the object's face, and the faces at the three contacts are taken perpendicular to the
+    /// contact plane (a prism held around its sides): when the grasp is formed each normal is the
+    /// fingertip's normal projected onto the plane of the three contacts, and from then on it
+    /// turns with the grasp frame (Eq. 7). The kinematics are the same either way.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub rolling_contacts: bool,
+    pub object_normals: bool,
 }
 
 impl HandSpec {
@@ -181,14 +182,14 @@ impl HandSpec {
             name: name.to_owned(),
             fingers: Vec::new(),
             holding: None,
-            rolling_contacts: false,
+            object_normals: false,
         }
     }
 
-    /// Sets whether the fingertips roll on the object ([`HandSpec::rolling_contacts`]).
+    /// Sets whether the contact normals are the object's ([`HandSpec::object_normals`]).
     #[must_use]
-    pub fn rolling_contacts(mut self, rolling: bool) -> Self {
-        self.rolling_contacts = rolling;
+    pub fn object_normals(mut self, object_normals: bool) -> Self {
+        self.object_normals = object_normals;
         self
     }
 
@@ -622,7 +623,8 @@ impl HandModel {
                 .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
             spec = spec.finger(finger);
         }
-        spec.build()
+        // Soft fingertips conform to the object's faces: the friction cones are the object's.
+        spec.object_normals(true).build()
     }
 
     /// A hand read from a JSON model file (the [`HandSpec`] schema, documented in
@@ -691,18 +693,18 @@ impl HandModel {
         spec.build()
     }
 
-    /// Whether the fingertips roll on the object: contact normals fixed in the object rather than
-    /// on the fingertips ([`HandSpec::rolling_contacts`]).
+    /// Whether the contact normals are the object's, fixed in the object, rather than the
+    /// fingertips' ([`HandSpec::object_normals`]).
     #[must_use]
-    pub fn rolling_contacts(&self) -> bool {
-        self.spec.rolling_contacts
+    pub fn object_normals(&self) -> bool {
+        self.spec.object_normals
     }
 
-    /// The same hand with rolling contacts on or off.
+    /// The same hand with object or fingertip contact normals ([`HandSpec::object_normals`]).
     #[must_use]
-    pub fn with_rolling_contacts(&self, rolling: bool) -> Self {
+    pub fn with_object_normals(&self, object_normals: bool) -> Self {
         let mut out = self.clone();
-        out.spec.rolling_contacts = rolling;
+        out.spec.object_normals = object_normals;
         out
     }
 
@@ -1032,6 +1034,8 @@ mod tests {
             finger(2)
         );
         let m = HandModel::from_json(&text).expect("an old file loads");
+        // Files written before `object_normals` existed keep the fingertip normals.
+        let o = o.with_object_normals(false);
         assert_eq!(m, o);
         assert_eq!(m.holding(), [0, 1, 2]);
         assert_eq!(m.to_json(), o.to_json());

@@ -26,7 +26,7 @@ const HAND_FIELDS: [(&str, bool); 4] = [
     ("name", false),
     ("fingers", true),
     ("holding", false),
-    ("rolling_contacts", false),
+    ("object_normals", false),
 ];
 const FINGER_FIELDS: [(&str, Kind, bool); 6] = [
     ("base", Kind::Numbers(3), true),
@@ -87,9 +87,9 @@ fn first_problem(v: &Value) -> Option<(String, String)> {
             return Some(("holding".into(), p));
         }
     }
-    if let Some(rolling) = root.get("rolling_contacts") {
-        if let Some(p) = check(rolling, Kind::Bool) {
-            return Some(("rolling_contacts".into(), p));
+    if let Some(object_normals) = root.get("object_normals") {
+        if let Some(p) = check(object_normals, Kind::Bool) {
+            return Some(("object_normals".into(), p));
         }
     }
     let Some(fingers) = root.get("fingers") else {

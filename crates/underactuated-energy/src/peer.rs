@@ -8,12 +8,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::init::RandomGraspParams;
 use crate::model::{HandModel, HandSpec};
 use crate::solver::{Equilibrium, solve};
-use crate::validity::check;
 
 /// One equilibrium problem: minimise the model's energy from `start` subject to the tendons at
 /// `actuation`, the triangle `triangle` and the joint limits; plus our answer.
@@ -94,8 +93,21 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
         let Ok(eq) = solve(&model, &a, &t, grasp.joint_angles(), &options) else {
             continue;
         };
-        let Ok(report) = check(&model, &eq, &a, &t, &settings.validity) else {
-            continue;
+        // The verdict as a step of the start grasp would give it (with object normals, the
+        // start grasp's normals carried with the grasp frame).
+        let (valid, failure) = match Grasp::finish(
+            Arc::clone(&model),
+            grasp.triangle(),
+            a,
+            eq.clone(),
+            settings,
+            Some(grasp.contact_normals_in_frame()),
+        ) {
+            Ok(_) => (true, None),
+            Err(EnergyError::InvalidGrasp { reason }) => {
+                (false, Some(failure_name(&reason).to_owned()))
+            }
+            Err(_) => continue,
         };
         out.push(PeerProblem {
             kind: kind.to_owned(),
@@ -110,8 +122,8 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
             min_height: 0.005,
             multipliers: multipliers6(&eq),
             solution: eq.joint_angles,
-            valid: report.is_valid(),
-            failure: report.failure.map(|f| failure_name(&f).to_owned()),
+            valid,
+            failure,
         });
     }
     Ok(out)

@@ -205,8 +205,8 @@ impl ValidityReport {
 ///
 /// Contact normals are the fingertips' outward surface normals at the contact (each finger's
 /// `contact_normal_angle` from its last link), so the check needs no object shape. (A grasp of a
-/// hand with rolling contacts checks its steps against the object's normals instead: see
-/// [`crate::HandSpec::rolling_contacts`] and [`crate::Grasp::object_normals`].)
+/// hand with object normals is checked against the object's normals instead: see
+/// [`crate::HandSpec::object_normals`] and [`crate::Grasp::contact_normals`].)
 ///
 /// # Errors
 /// [`EnergyError::InvalidParameter`] for bad thresholds, [`EnergyError::DimensionMismatch`] for an
@@ -237,7 +237,7 @@ pub(crate) fn multipliers(model: &HandModel, eq: &Equilibrium) -> Vec<f64> {
 }
 
 /// The validity report of an evaluated equilibrium; `normals` are the contact normals (palm
-/// frame) when they are not the fingertips' (rolling contacts).
+/// frame) when they are not the fingertips' (object normals).
 pub(crate) fn report(
     eq: &Equilibrium,
     ev: &Evaluation,

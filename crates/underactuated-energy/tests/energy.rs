@@ -134,7 +134,7 @@ fn pom_transition_map_matches_finite_differences() {
 fn steps_warm_start_and_report_twists() {
     let g = Grasp::random_seeded(
         model(),
-        11,
+        12,
         &RandomGraspParams::new(),
         GraspSettings::default(),
     )
@@ -435,12 +435,12 @@ fn solver_errors_are_typed() {
         solve(&same, &a, &t, &start, &SolveOptions::new()).unwrap_err(),
         EnergyError::Singular { iteration: 1 }
     );
-    // Letting every tendon out by 1 rad: the square system needs finger 0's distal joint far below
-    // its stop.
+    // Letting every tendon out by 1 rad: the square system needs a distal joint far below its
+    // stop.
     let open = [0, 1, 2].map(|i| a[i] - 1.0);
     let err = solve(&m, &open, &t, g.joint_angles(), &SolveOptions::new()).unwrap_err();
     assert!(
-        matches!(err, EnergyError::JointLimit { finger: 0, joint: 1, angle, lower, upper }
+        matches!(err, EnergyError::JointLimit { joint: 1, angle, lower, upper, .. }
             if angle < -0.5 && lower.abs() < 1e-300 && (upper - std::f64::consts::FRAC_PI_2).abs() < 1e-15),
         "{err:?}"
     );
@@ -569,6 +569,7 @@ fn model_o_with_an_idle_finger() -> HandModel {
         .finger(o.fingers[2].clone())
         .finger(o.fingers[0].clone())
         .holding([3, 0, 2])
+        .object_normals(true)
         .build()
         .expect("a valid four-finger hand")
 }

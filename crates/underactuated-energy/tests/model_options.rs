@@ -1,5 +1,5 @@
 //! The model options beyond the paper's rigid hand: elastic tendons (`tendon_stiffness`) and
-//! rolling contacts (`rolling_contacts`).
+//! the object's contact normals (`object_normals`).
 
 use std::sync::Arc;
 
@@ -219,44 +219,52 @@ fn elastic_random_grasps_are_valid() {
 }
 
 #[test]
-fn rolling_contact_normals_turn_with_the_object() {
-    let fixed = Arc::new(HandModel::model_o());
-    let rolling = Arc::new(HandModel::model_o().with_rolling_contacts(true));
+fn object_normals_lie_in_the_contact_plane_and_turn_with_the_object() {
+    let fixed = Arc::new(HandModel::model_o().with_object_normals(false));
+    let object = Arc::new(HandModel::model_o());
+    assert!(object.object_normals() && !fixed.object_normals());
     let t = table_object();
     // A wide cone, so that both grasps stay valid along the walk.
     let settings = wide_cone();
     let gf = Grasp::for_triangle(Arc::clone(&fixed), &t, settings).expect("ok");
-    let gr = Grasp::for_triangle(Arc::clone(&rolling), &t, settings).expect("ok");
-    // A newly formed grasp: the object's normals are the fingertips' normals there.
+    let go = Grasp::for_triangle(Arc::clone(&object), &t, settings).expect("ok");
+    assert_eq!(gf.joint_angles(), go.joint_angles());
+    // A newly formed grasp: the object's normals are the fingertips' normals projected onto the
+    // contact plane.
+    let gz = go.frame().rotation() * Vector3::z();
     for i in 0..3 {
         let tip = fixed.fingers()[i]
             .contact_normal(&gf.joint_angles()[fixed.finger_joints(i)])
             .expect("valid");
-        assert!((gr.contact_normals()[i] - tip).amax() < 1e-12);
         assert!((gf.contact_normals()[i] - tip).amax() < 1e-12);
+        let projected = (tip - gz * gz.dot(&tip)).normalize();
+        assert!((go.contact_normals()[i] - projected).amax() < 1e-12);
+        assert!(go.contact_normals_in_frame()[i].z.abs() < 1e-15);
     }
-    let (mut a, mut b) = (gf, gr);
+    let (mut a, mut b) = (gf, go);
     for _ in 0..5 {
         a = a.step(&[0.02, -0.01, 0.0]).expect("small step").0;
         b = b.step(&[0.02, -0.01, 0.0]).expect("small step").0;
     }
     // The same equilibrium either way (the normals enter only the validity check) …
     assert_eq!(a.joint_angles(), b.joint_angles());
-    // … but the rolling normals are fixed in the grasp frame while the fingertip normals turn
+    // … but the object's normals are fixed in the grasp frame while the fingertip normals turn
     // with the fingers.
-    let start = Grasp::for_triangle(rolling, &t, settings).expect("ok");
+    let start = Grasp::for_triangle(object, &t, settings).expect("ok");
+    let angle = |v: &Vector3<f64>, w: &Vector3<f64>| v.normalize().dot(w).clamp(-1.0, 1.0).acos();
     for i in 0..3 {
-        assert!((b.object_normals()[i] - start.object_normals()[i]).amax() < 1e-12);
+        let n0 = start.contact_normals_in_frame()[i];
+        assert!((b.contact_normals_in_frame()[i] - n0).amax() < 1e-12);
         let r = b.frame().rotation();
-        assert!((b.contact_normals()[i] - r * start.object_normals()[i]).amax() < 1e-12);
+        assert!((b.contact_normals()[i] - r * n0).amax() < 1e-12);
         let tip = a.model().fingers()[i]
             .contact_normal(&a.joint_angles()[a.model().finger_joints(i)])
             .expect("valid");
         assert!((a.contact_normals()[i] - tip).amax() < 1e-12);
-        let angle =
-            |v: &Vector3<f64>, w: &Vector3<f64>| (v.normalize().dot(w)).clamp(-1.0, 1.0).acos();
         let expect = angle(&a.validity().contact_forces[i], &b.contact_normals()[i]);
         assert!((b.validity().cone_angles[i] - expect).abs() < 1e-9);
+        let expect = angle(&a.validity().contact_forces[i], &tip);
+        assert!((a.validity().cone_angles[i] - expect).abs() < 1e-9);
     }
 }
 
@@ -264,19 +272,18 @@ fn rolling_contact_normals_turn_with_the_object() {
 fn model_file_options_round_trip_and_are_validated() {
     let m = HandModel::model_o()
         .with_tendon_stiffness(Some(1.5e4))
-        .expect("valid")
-        .with_rolling_contacts(true);
+        .expect("valid");
     let text = m.to_json();
     assert!(text.contains("\"tendon_stiffness\": 15000.0"), "{text}");
-    assert!(text.contains("\"rolling_contacts\": true"));
+    assert!(text.contains("\"object_normals\": true"));
     let back = HandModel::from_json(&text).expect("round trip");
     assert_eq!(back, m);
-    assert!(back.rolling_contacts() && back.has_elastic_tendons());
+    assert!(back.object_normals() && back.has_elastic_tendons());
     // Defaults: omitted from files, rigid tendons and fingertip normals.
-    let plain = HandModel::model_o().to_json();
-    assert!(!plain.contains("tendon_stiffness") && !plain.contains("rolling_contacts"));
+    let plain = HandModel::model_o().with_object_normals(false).to_json();
+    assert!(!plain.contains("tendon_stiffness") && !plain.contains("object_normals"));
     let p = HandModel::from_json(&plain).expect("valid");
-    assert!(!p.rolling_contacts() && !p.has_elastic_tendons());
+    assert!(!p.object_normals() && !p.has_elastic_tendons());
     // Bad values are typed errors naming the field.
     let err = HandModel::model_o()
         .with_tendon_stiffness(Some(-1.0))
@@ -298,9 +305,9 @@ fn model_file_options_round_trip_and_are_validated() {
         HandModel::from_json(&bad),
         Err(EnergyError::ModelFile { field: Some(f), .. }) if f == "fingers[0].tendon_stiffness"
     ));
-    let bad = text.replace("\"rolling_contacts\": true", "\"rolling_contacts\": 1");
+    let bad = text.replace("\"object_normals\": true", "\"object_normals\": 1");
     assert!(matches!(
         HandModel::from_json(&bad),
-        Err(EnergyError::ModelFile { field: Some(f), .. }) if f == "rolling_contacts"
+        Err(EnergyError::ModelFile { field: Some(f), .. }) if f == "object_normals"
     ));
 }
