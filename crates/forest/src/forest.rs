@@ -9,6 +9,7 @@ use crate::data::Dataset;
 use crate::error::{ForestError, Result};
 use crate::eval::R2;
 use crate::layout::{LEAF, MAX_INDEX, Node};
+use crate::pages;
 use crate::params::ForestParams;
 use crate::tree::{GrownTree, Presorted, TreeSettings, grow};
 
@@ -86,11 +87,21 @@ impl TryFrom<ForestFields> for Forest {
             oob: f.oob,
         };
         forest.validate()?;
-        Ok(forest)
+        Ok(forest.on_huge_pages())
     }
 }
 
 impl Forest {
+    /// Moves the node and value tables of a decoded forest to allocations advised for huge pages
+    /// (see `pages`; a fitted forest allocates them so in the first place).
+    fn on_huge_pages(self) -> Forest {
+        Forest {
+            nodes: pages::copy_of(&self.nodes),
+            values: pages::copy_of(&self.values),
+            ..self
+        }
+    }
+
     /// Fits a forest to `data` with `params` (the same as [`ForestParams::fit`]).
     ///
     /// Trees are grown in parallel with rayon (on a pool of `params.n_threads` threads when set);
@@ -298,9 +309,9 @@ fn assemble(
             max: MAX_INDEX,
         });
     }
-    let mut values = Vec::with_capacity(total_rows * k);
+    let mut values = pages::with_capacity(total_rows * k);
     values.extend_from_slice(data.y().as_slice());
-    let mut nodes = Vec::with_capacity(total_nodes + 1);
+    let mut nodes = pages::with_capacity(total_nodes + 1);
     nodes.push(Node::SENTINEL);
     let mut roots = Vec::with_capacity(trees.len());
     let mut importance_sum = vec![0.0; nf];

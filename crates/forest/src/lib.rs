@@ -6,6 +6,7 @@ mod eval;
 mod forest;
 mod io;
 mod layout;
+mod pages;
 mod params;
 mod predict;
 pub mod synthetic;
