@@ -61,6 +61,9 @@ pub struct MapArgs {
     /// Friction coefficient μ of the simulated plant's fingertips (default: the energy model's).
     #[arg(long)]
     pub friction: Option<f64>,
+    /// Stop just inside the threshold d instead of aiming the last step at the goal itself.
+    #[arg(long)]
+    pub no_land: bool,
 }
 
 impl MapArgs {
@@ -87,7 +90,9 @@ impl MapArgs {
     }
 
     fn control(&self) -> Result<ControllerParams, CliError> {
-        let p = ControllerParams::new().speed(self.speed_mm / 1000.0);
+        let p = ControllerParams::new()
+            .speed(self.speed_mm / 1000.0)
+            .land(!self.no_land);
         p.validate()
             .map_err(|e| CliError::BadInput(format!("--speed-mm: {e}")))?;
         Ok(p)

@@ -58,8 +58,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(k) = std::env::var("KT").ok().and_then(|v| v.parse::<f64>().ok()) {
         plant.model = std::sync::Arc::new(plant.model.with_tendon_stiffness(Some(k))?);
     }
-    if std::env::var("ROLL").is_ok() {
-        plant.model = std::sync::Arc::new(plant.model.with_rolling_contacts(true));
+    if let (Some(rp), Some(rd)) = (
+        std::env::var("REST_P")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok()),
+        std::env::var("REST_D")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok()),
+    ) {
+        let mut spec = plant.model.spec().clone();
+        for f in &mut spec.fingers {
+            f.joints[0].rest_angle = rp;
+            f.joints[1].rest_angle = rd;
+        }
+        plant.model = std::sync::Arc::new(spec.build()?);
+    }
+    if std::env::var("FIXED").is_ok() {
+        plant.model = std::sync::Arc::new(plant.model.with_object_normals(false));
     }
     if let Some(mu) = std::env::var("MU").ok().and_then(|v| v.parse::<f64>().ok()) {
         plant.settings.validity = plant.settings.validity.friction(mu);
@@ -127,6 +142,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let start = start_grasp(&plant, &tri)?;
         let setup = SimSetup::new(start, WRITING_POM_HEIGHT)?;
         let letter = Letter::new(ch).ok_or("letter")?;
+        if std::env::var("ONLY").is_ok_and(|v| !v.contains(ch)) {
+            continue;
+        }
         let wps = letter.waypoints_at(&setup.start);
         let hand = pom_control::sim::SimHand::new(setup.sim.clone(), setup.max_step)?;
         let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;

@@ -28,12 +28,15 @@ pub enum GoalMode {
 /// motion it asks for (the distance ε from the POM to its goal, for the whole twist) becomes
 ///
 /// ```text
-/// step = min(ε, speed · clamp(ε / slow_radius, min_fraction, 1))
+/// step = ε                                                if land and ε ≤ d + speed
+///        min(ε, speed · clamp(ε / slow_radius, min_fraction, 1))  otherwise
 /// ```
 ///
 /// i.e. `speed` metres per iteration far from the goal, slowing linearly inside `slow_radius` (the
 /// scaling Sec. V-B suggests to reduce waypoint error) but never below `min_fraction · speed`, so
-/// the POM does not stall short of the threshold d.
+/// the POM does not stall short of the threshold d. With `land` (the default) the last step aims at
+/// the goal itself once it is within d plus one step: otherwise the POM stops just inside the
+/// threshold, and the final error ε is close to d whatever the map's accuracy.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ControllerParams {
     /// The goal threshold d, m (paper: 1 mm in Table I, 2 mm in the handwriting task).
@@ -46,6 +49,9 @@ pub struct ControllerParams {
     pub slow_radius: f64,
     /// Smallest fraction of `speed` the reference shrinks to.
     pub min_fraction: f64,
+    /// Whether the last step aims at the goal itself once it is within `tolerance + speed`.
+    #[serde(default = "land_default")]
+    pub land: bool,
     /// Consecutive failed observations tolerated (the hand holds still) before giving up.
     pub tracker_retries: usize,
     /// How a position goal becomes a grasp-frame goal.
@@ -60,6 +66,7 @@ impl Default for ControllerParams {
             speed: 1e-3,
             slow_radius: 4e-3,
             min_fraction: 0.3,
+            land: true,
             tracker_retries: 3,
             goal: GoalMode::Pivot,
         }
@@ -68,7 +75,7 @@ impl Default for ControllerParams {
 
 impl ControllerParams {
     /// The defaults: d = 1 mm, 300 iterations, 1 mm per iteration, slowing inside 4 mm to no less
-    /// than 0.3 mm per iteration, three tracker retries.
+    /// than 0.3 mm per iteration, the last step landing on the goal, three tracker retries.
     #[must_use]
     pub fn new() -> Self {
         Self::default()
@@ -99,6 +106,13 @@ impl ControllerParams {
     #[must_use]
     pub fn slow_radius(mut self, r: f64) -> Self {
         self.slow_radius = r;
+        self
+    }
+
+    /// Sets whether the last step aims at the goal itself (see the type's docs).
+    #[must_use]
+    pub fn land(mut self, land: bool) -> Self {
+        self.land = land;
         self
     }
 
@@ -182,10 +196,18 @@ impl ControllerParams {
         if epsilon.is_nan() || epsilon <= f64::EPSILON {
             return Twist::zero();
         }
-        let fraction = (epsilon / self.slow_radius).clamp(self.min_fraction, 1.0);
-        let length = (self.speed * fraction).min(epsilon);
+        let length = if self.land && epsilon <= self.tolerance + self.speed {
+            epsilon
+        } else {
+            let fraction = (epsilon / self.slow_radius).clamp(self.min_fraction, 1.0);
+            (self.speed * fraction).min(epsilon)
+        };
         Twist::between(grasp.pose(), goal.pose()).scaled(length / epsilon)
     }
+}
+
+fn land_default() -> bool {
+    true
 }
 
 /// Why Alg. 1 stopped.

@@ -410,3 +410,34 @@ proptest! {
         prop_assert!(p.worst_violation <= 1e-12, "{}", p.worst_violation);
     }
 }
+
+#[test]
+fn the_last_step_lands_on_the_goal() {
+    // A linear plant and its exact map: with landing the final step aims at the goal itself, so
+    // the final error is well below d (measured 0.58 mm for d = 2 mm: the pivoting goal frame is
+    // not the plant's straight line); without it the POM stops just inside d (1.75 mm).
+    let d = 2e-3;
+    let base = ControllerParams::new().tolerance(d);
+    let offset = Vector3::new(0.0123, -0.0041, 0.0022);
+    let (shared, mut c) = setup(wide(), 1.0, base);
+    let goal = start_pom(&shared) + offset;
+    let landed = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(landed.termination, Termination::Reached);
+    assert!(landed.error < 0.4 * d, "{landed:?}");
+    let (shared, mut c) = setup(wide(), 1.0, base.land(false));
+    let goal = start_pom(&shared) + offset;
+    let short = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    assert_eq!(short.termination, Termination::Reached);
+    assert!(short.error > 0.75 * d && short.error < d, "{short:?}");
+    // The reference itself: the whole remaining twist inside d + speed, the slowed step outside.
+    let x = GraspFrame::from_pose(Isometry3::identity()).expect("finite pose");
+    let g = GraspFrame::from_pose(Isometry3::translation(0.0025, 0.0, 0.0)).expect("finite pose");
+    let full = base.car_vel(&x, &g, 0.0025);
+    assert!((full.translation.x - 0.0025).abs() < 1e-15);
+    let slowed = base.land(false).car_vel(&x, &g, 0.0025);
+    // speed 1 mm × 2.5/4 = 0.625 mm.
+    assert!(
+        (slowed.translation.x - 0.000625).abs() < 1e-12,
+        "{slowed:?}"
+    );
+}
