@@ -1,7 +1,13 @@
-//! Tallies what ends each Table I waypoint and each letter under the exact model map: reached,
-//! iteration limit, or which check lost the grasp, with the POM's distance from its start.
+//! Tallies what ends each Table I waypoint (300 iterations) and each letter A–E under the exact
+//! model map: reached, iteration limit, or which check lost the grasp (numbers dropped, joint
+//! stops marked upper or lower), with the POM's mean distance from its start when it ended.
 //!
 //! `cargo run --release -p pom-control --example loss_tally`
+//!
+//! Variants of the plant and controller, from the environment (for diagnosis only):
+//! `FIXED=1` the fingertip normals instead of the object's, `KT=<N/m>` elastic tendons,
+//! `MU=<μ>` the friction coefficient, `REST_P=<rad> REST_D=<rad>` the springs' rest angles,
+//! `NOLAND=1` no landing step, `ONLY=<letters>` the letters to write.
 
 use std::collections::BTreeMap;
 
