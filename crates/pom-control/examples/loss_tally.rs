@@ -105,7 +105,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let cp = params
             .control
             .tolerance(params.tolerance)
-            .max_iterations(300);
+            .max_iterations(300)
+            .land(std::env::var("NOLAND").is_err());
         let mut c = PomController::new(hand, tracker, map, cp)?;
         let mut tally: BTreeMap<String, (usize, f64)> = BTreeMap::new();
         for w in &wps {
@@ -157,7 +158,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let map = ModelMap::new(setup.sim.clone());
         let cp = pom_control::ControllerParams::new()
             .tolerance(2e-3)
-            .max_iterations(300);
+            .max_iterations(300)
+            .land(std::env::var("NOLAND").is_err());
         let mut c = PomController::new(hand, tracker, map, cp)?;
         let outs = c.run_waypoints(&wps, &mut NoObserver)?;
         print!("letter {ch}: ");
