@@ -133,9 +133,40 @@ fn controller<'a>(
 /// [`EnergyError`] from [`Grasp::for_triangle`] when neither it nor any grid point is valid.
 pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, ExperimentError> {
     let worst_angle = |g: &Grasp| g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+    best_candidate(plant, triangle, worst_angle)
+}
+
+/// The plant's grasp of an object with triangle `triangle` that puts a POM `pom_height` above its
+/// grasp frame nearest `target` seen from above: of the same candidates as [`start_grasp`], the
+/// one whose POM is closest to `target` in the palm's x–y plane. This is how the object settles
+/// after it is pushed down in the grasp (Sec. V-C): near where it was, not at an unrelated pose
+/// (its height changes with the POM distance).
+///
+/// # Errors
+/// As [`start_grasp`].
+pub fn grasp_near(
+    plant: &Plant,
+    triangle: &ContactTriangle,
+    pom_height: f64,
+    target: &Point3<f64>,
+) -> Result<Grasp, ExperimentError> {
+    let distance = |g: &Grasp| match SimSetup::pom_above(g, pom_height) {
+        Ok(t) => (t.pom_position(&g.frame()) - target).xy().norm(),
+        Err(_) => f64::INFINITY,
+    };
+    best_candidate(plant, triangle, distance)
+}
+
+/// Of the nominal-pose grasp and the valid grid grasps of `triangle`, the one with the least
+/// `cost` (the first of equal ones, in a fixed order).
+fn best_candidate(
+    plant: &Plant,
+    triangle: &ContactTriangle,
+    cost: impl Fn(&Grasp) -> f64,
+) -> Result<Grasp, ExperimentError> {
     let (mut best, first_error) =
         match Grasp::for_triangle(plant.model.clone(), triangle, plant.settings) {
-            Ok(g) => (Some((worst_angle(&g), g)), None),
+            Ok(g) => (Some((cost(&g), g)), None),
             Err(e) => (None, Some(e)),
         };
     let nominal = plant.model.nominal_pose();
@@ -158,9 +189,9 @@ pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, E
                 else {
                     continue;
                 };
-                let worst = worst_angle(&g);
-                if best.as_ref().is_none_or(|(w, _)| worst < *w) {
-                    best = Some((worst, g));
+                let c = cost(&g);
+                if best.as_ref().is_none_or(|(w, _)| c < *w) {
+                    best = Some((c, g));
                 }
             }
         }
@@ -579,8 +610,11 @@ pub const CONTACT_CHANGES: [([f64; 3], f64); 3] = [
 
 /// The letter C while the object slides down in the grasp (Fig. 7A): the first stroke with the
 /// large triangle, the long edge with the medium one, the last stroke with the small one; at each
-/// change the plant re-grasps the object with the new triangle and the POM's distance changes, and
-/// Alg. 1 sees only the new contacts and POM.
+/// change the plant re-grasps the object with the new triangle ([`grasp_near`]: the candidate
+/// grasp whose POM is nearest, seen from above, the POM before the change, as an object pushed
+/// down in the grasp settles near where it was) and the POM's distance changes; the rest of the
+/// letter is written in the plane parallel to the palm through the POM's new height (the paper
+/// judges Fig. 7A "in a top-down view"). Alg. 1 sees only the new contacts and POM.
 ///
 /// # Errors
 /// Setup errors.
@@ -593,17 +627,25 @@ pub fn contact_change_c(
     let (letter, setup, waypoints, mut c) = prepare_letter('C', sides0, h0, plant, map, params)?;
     let mut watch = LetterWatch::default();
     let mut outcomes = Vec::new();
-    for (i, w) in waypoints.iter().enumerate() {
+    let mut waypoints = waypoints;
+    for i in 0..waypoints.len() {
         // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
         if i >= 2 {
             let (sides, h) = CONTACT_CHANGES[(i - 1).min(2)];
-            let grasp = start_grasp(plant, &sides_m(sides)?)?;
+            let here = Point3::from(setup.sim.borrow().pom_pose().translation.vector);
+            let grasp = grasp_near(plant, &sides_m(sides)?, h, &here)?;
             let pom = SimSetup::pom_above(&grasp, h)?;
             let mut s = setup.sim.borrow_mut();
             s.grasp = grasp;
             s.pom = pom;
+            // The letter goes on in the plane parallel to the palm through the POM's new height
+            // (the paper's "top-down view").
+            let z = s.pom_pose().translation.vector.z;
+            for w in &mut waypoints[i..] {
+                w.z = z;
+            }
         }
-        outcomes.push(c.reach(w, &mut watch)?);
+        outcomes.push(c.reach(&waypoints[i], &mut watch)?);
     }
     Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
 }

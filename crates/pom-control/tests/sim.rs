@@ -104,6 +104,10 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
     )
     .expect("runs");
     assert_eq!((r.letter, r.waypoints), ('A', 7));
+    // With the object's contact normals the Model O writes the whole letter, and the last step
+    // lands well inside d = 2 mm.
+    assert!(r.reached, "{r:?}");
+    assert!(r.error_mm_mean < 1.0, "{}", r.error_mm_mean);
     assert!((r.ptp_cm - 3.92).abs() < 1e-9);
     assert!(r.error_mm_mean.is_finite() && r.error_mm_sd.is_finite() && r.traveled_cm >= 0.0);
     assert_eq!(r.target_xy.len(), 7);
@@ -131,4 +135,35 @@ fn robustness_plants_differ_from_the_nominal_model() {
         assert_ne!(p.model.as_ref(), nominal.model.as_ref(), "{name}");
     }
     assert!((plants[5].1.noise - 3e-4).abs() < 1e-15);
+}
+
+#[test]
+fn contact_changes_regrasp_near_the_pom_and_write_on() {
+    use pom_control::experiments::{
+        CONTACT_CHANGES, WritingParams, contact_change_c, grasp_near, start_grasp,
+    };
+    let plant = Plant::nominal();
+    let cm = |s: [f64; 3]| ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0);
+    let (s0, h0) = CONTACT_CHANGES[0];
+    let g0 = start_grasp(&plant, &cm(s0).expect("valid")).expect("graspable");
+    let here = SimSetup::pom_above(&g0, h0)
+        .expect("finite")
+        .pom_position(&g0.frame());
+    let (s1, h1) = CONTACT_CHANGES[1];
+    let t1 = cm(s1).expect("valid");
+    let near = grasp_near(&plant, &t1, h1, &here).expect("graspable");
+    let fresh = start_grasp(&plant, &t1).expect("graspable");
+    let xy = |g: &Grasp, h: f64| {
+        (SimSetup::pom_above(g, h)
+            .expect("finite")
+            .pom_position(&g.frame())
+            - here)
+            .xy()
+            .norm()
+    };
+    assert!(near.validity().is_valid());
+    assert!(xy(&near, h1) <= xy(&fresh, h1) + 1e-12);
+    let r = contact_change_c(&plant, Controller::Model, &WritingParams::default()).expect("runs");
+    assert_eq!(r.waypoints, 4);
+    assert!(r.reached, "{r:?}");
 }
