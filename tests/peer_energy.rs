@@ -79,7 +79,10 @@ fn equilibria_match_slsqp() {
     assert!(slack > 0, "no slack tendon among the slack-able problems");
     // Both verdicts occur, so the comparison of verdicts is not vacuous.
     assert!(invalid > 0 && invalid < problems.len(), "{invalid} invalid");
-    assert!(normal_checks > 0, "no Model O problem fails a contact-normal check");
+    assert!(
+        normal_checks > 0,
+        "no Model O problem fails a contact-normal check"
+    );
     eprintln!(
         "worst |Δq| = {worst:e} rad over {} problems, {invalid} invalid ({normal_checks} Model O \
          on a contact-normal check), {slack} slack tendons",
