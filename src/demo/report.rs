@@ -437,13 +437,16 @@ fn letters(o: &mut String, r: &DemoResults) {
          are the physical hand's.\n"
     );
     letter_table(o, &r.letters, &r.paper_letters);
-    let _ = writeln!(
-        o,
-        "Where our letters fall short of the paper's, it is the limit of Table I again: with the \
-         writing object the energy model's validity check (contact forces pressing and inside \
-         their friction cones) fails after a few iterations, and the run of the letter ends. \
-         The figures show the intended letters and how far the POM got.\n"
-    );
+    let short = |ls: &[LetterResult]| ls.iter().filter(|l| !l.reached).count();
+    if short(&r.letters.learned) + short(&r.letters.model) > 0 {
+        let _ = writeln!(
+            o,
+            "A letter not written to the end met the limit of Table I: the plant's grasp failed \
+             the energy model's validity check (a joint at its stop, or contact forces no longer \
+             pressing or inside their friction cones) and the run of the letter ended there. The \
+             figures show the intended letters and how far the POM got.\n"
+        );
+    }
     figure(o, "letters_abcde");
     let _ = writeln!(o, "## \"TROS\" (Fig. 1)\n");
     letter_table(o, &r.tros, &r.paper_letters);
