@@ -1,5 +1,7 @@
 //! End-to-end tests of the energy model: grasps, solves, transition maps, errors.
 
+mod common;
+
 use std::sync::Arc;
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
@@ -21,42 +23,6 @@ const TABLE_ONE: [[f64; 3]; 6] = [
 
 fn model() -> Arc<HandModel> {
     Arc::new(HandModel::model_o())
-}
-
-fn fd_check(g: &Grasp, tol_rel: f64) {
-    let map = g.transition_map().expect("valid grasp");
-    let h = 1e-6;
-    for act in 0..3 {
-        let mut up = g.actuation();
-        up[act] += h;
-        let mut dn = g.actuation();
-        dn[act] -= h;
-        let frame_at = |a: [f64; 3]| {
-            let eq = g.solve_warm(&a).expect("small step converges");
-            let p = g.model().contacts(&eq.joint_angles).expect("valid q");
-            GraspFrame::from_contacts(p[0], p[1], p[2]).expect("valid contacts")
-        };
-        let tw = Twist::between(frame_at(dn).pose(), frame_at(up).pose()).scaled(1.0 / (2.0 * h));
-        let col = map.column(act);
-        let fd = Vector3::new(tw.translation.x, tw.translation.y, tw.translation.z);
-        let fr = tw.rotation;
-        let scale = col.amax();
-        for r in 0..3 {
-            assert!(
-                (col[r] - fd[r]).abs() <= tol_rel * scale,
-                "act {act} row {r}: {} vs {}",
-                col[r],
-                fd[r]
-            );
-            assert!(
-                (col[3 + r] - fr[r]).abs() <= tol_rel * scale,
-                "act {act} row {}: {} vs {}",
-                3 + r,
-                col[3 + r],
-                fr[r]
-            );
-        }
-    }
 }
 
 #[test]
@@ -87,7 +53,7 @@ fn table_one_objects_are_grasped_exactly() {
         for (p, f) in g.contacts().iter().zip(g.validity().contact_forces) {
             assert!(f.dot(&(o - p)) > 0.0);
         }
-        fd_check(&g, 2e-5);
+        common::transition_map_matches_central_differences(&g, 2e-5);
     }
 }
 
@@ -482,7 +448,7 @@ fn freedom_model_is_decided_by_the_energy() {
     // The energy is minimal: feasible perturbations (re-solved) never lower it.
     let (next, _) = g.step(&[0.01, 0.0, 0.0]).expect("small step");
     assert!(next.equilibrium().energy.is_finite());
-    fd_check(&g, 1e-4);
+    common::transition_map_matches_central_differences(&g, 1e-4);
     assert!(eq.bounds.iter().all(|b| *b == BoundState::Free));
     // The same equilibrium with springs a hundred times weaker is a saddle: the contact terms of
     // the Lagrangian's Hessian dominate.

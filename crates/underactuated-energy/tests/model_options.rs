@@ -1,9 +1,11 @@
 //! The model options beyond the paper's rigid hand: elastic tendons (`tendon_stiffness`) and
 //! the object's contact normals (`object_normals`).
 
+mod common;
+
 use std::sync::Arc;
 
-use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
+use grasp_frame::{ContactTriangle, PomTransform};
 use nalgebra::Vector3;
 use underactuated_energy::{
     BoundState, EnergyError, Grasp, GraspSettings, HandModel, RandomGraspParams, SolveOptions,
@@ -23,6 +25,18 @@ fn table_object() -> ContactTriangle {
     ContactTriangle::from_sides(0.074, 0.048, 0.078).expect("Table I object 3")
 }
 
+/// The elastic hand and its grasp of Table I's object 3.
+fn elastic_grasp() -> (Arc<HandModel>, Grasp) {
+    let model = elastic();
+    let g = Grasp::for_triangle(
+        Arc::clone(&model),
+        &table_object(),
+        GraspSettings::default(),
+    )
+    .expect("graspable");
+    (model, g)
+}
+
 /// The gradient of the energy (springs and tendons) by central differences, at `q` and `a`.
 fn energy_gradient_fd(model: &HandModel, q: &[f64], a: &[f64; 3]) -> Vec<f64> {
     let h = 1e-6;
@@ -39,13 +53,7 @@ fn energy_gradient_fd(model: &HandModel, q: &[f64], a: &[f64; 3]) -> Vec<f64> {
 
 #[test]
 fn elastic_tendons_are_an_energy_minimum_with_their_tensions() {
-    let model = elastic();
-    let g = Grasp::for_triangle(
-        Arc::clone(&model),
-        &table_object(),
-        GraspSettings::default(),
-    )
-    .expect("graspable");
+    let (model, g) = elastic_grasp();
     let eq = g.equilibrium();
     assert!(eq.constraint_residual <= 1e-10);
     assert!(
@@ -108,40 +116,9 @@ fn elastic_tendons_are_an_energy_minimum_with_their_tensions() {
 
 #[test]
 fn elastic_transition_maps_match_central_differences() {
-    let model = elastic();
-    let g = Grasp::for_triangle(
-        Arc::clone(&model),
-        &table_object(),
-        GraspSettings::default(),
-    )
-    .expect("graspable");
-    let map = g.transition_map().expect("valid grasp");
+    let (_, g) = elastic_grasp();
+    common::transition_map_matches_central_differences(&g, 1e-4);
     let h = 1e-6;
-    for act in 0..3 {
-        let mut up = g.actuation();
-        up[act] += h;
-        let mut dn = g.actuation();
-        dn[act] -= h;
-        let frame_at = |a: [f64; 3]| {
-            let eq = g.solve_warm(&a).expect("small step converges");
-            let p = g.model().contacts(&eq.joint_angles).expect("valid q");
-            GraspFrame::from_contacts(p[0], p[1], p[2]).expect("valid contacts")
-        };
-        let tw = Twist::between(frame_at(dn).pose(), frame_at(up).pose()).scaled(1.0 / (2.0 * h));
-        let col = map.column(act);
-        let scale = col.amax();
-        assert!(scale > 0.0);
-        for r in 0..3 {
-            assert!(
-                (col[r] - tw.translation[r]).abs() <= 1e-4 * scale,
-                "{act} {r}"
-            );
-            assert!(
-                (col[3 + r] - tw.rotation[r]).abs() <= 1e-4 * scale,
-                "{act} {r}"
-            );
-        }
-    }
     let pom = PomTransform::from_translation(Vector3::new(0.0, 0.0, 0.05)).expect("finite");
     let pm = g.pom_transition_map(&pom).expect("valid");
     for act in 0..3 {
