@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::data::Dataset;
 use crate::error::{ForestError, Result};
 use crate::eval::R2;
-use crate::layout::{LEAF, MAX_INDEX, Node};
+use crate::layout::{self, Block, LEAF, MAX_INDEX, Node};
 use crate::pages;
 use crate::params::ForestParams;
 use crate::tree::{GrownTree, Presorted, TreeSettings, grow};
@@ -20,8 +20,9 @@ pub const MAX_FEATURES: usize = MAX_INDEX;
 ///
 /// The prediction for a row is the mean over the trees of the leaf's output vector. Internal
 /// nodes send `x[feature] as f32 <= threshold` left (scikit-learn's single-precision convention),
-/// and are stored in a flat, depth-first, 16-byte-per-node layout shared by all trees (see the
-/// crate docs), which [`Forest::predict_into`] walks several trees at a time without allocating.
+/// and are stored in a flat, depth-first, 16-byte-per-node layout shared by all trees, walked in
+/// 32-byte two-level blocks when the forest has at most 256 features (see the crate docs);
+/// [`Forest::predict_into`] walks several trees at a time without allocating.
 ///
 /// # Example
 /// ```
@@ -35,7 +36,7 @@ pub const MAX_FEATURES: usize = MAX_INDEX;
 /// assert!((out[0] - 1.5).abs() < 0.1);
 /// # Ok::<(), forest::ForestError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(try_from = "ForestFields")]
 pub struct Forest {
     pub(crate) n_features: usize,
@@ -44,11 +45,71 @@ pub struct Forest {
     pub(crate) feature_names: Option<Vec<String>>,
     pub(crate) target_names: Option<Vec<String>>,
     pub(crate) params: ForestParams,
+    /// Each tree's root reference into `tables`.
     pub(crate) roots: Vec<u32>,
-    pub(crate) nodes: Vec<Node>,
+    pub(crate) tables: Tables,
     pub(crate) values: Vec<f64>,
     pub(crate) importances: Vec<f64>,
     pub(crate) oob: Option<R2>,
+}
+
+/// What the trees are walked in: two-level blocks, or the stored nodes themselves (forests of
+/// more than 256 features, or nodes not in fitting's preorder).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Tables {
+    /// Blocks (`roots` are block references), and the number of internal nodes they hold.
+    Blocks {
+        blocks: Vec<Block>,
+        n_internal: usize,
+    },
+    /// Nodes (`roots` are node references).
+    Nodes(Vec<Node>),
+}
+
+/// A forest's serialized form: the fields of [`ForestFields`] in their order, the trees as nodes.
+#[derive(Serialize)]
+struct ForestOut<'a> {
+    n_features: usize,
+    n_outputs: usize,
+    n_train: usize,
+    feature_names: &'a Option<Vec<String>>,
+    target_names: &'a Option<Vec<String>>,
+    params: &'a ForestParams,
+    roots: &'a [u32],
+    nodes: &'a [Node],
+    values: &'a [f64],
+    importances: &'a [f64],
+    oob: &'a Option<R2>,
+}
+
+impl Serialize for Forest {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        let wide;
+        let (roots, nodes) = match &self.tables {
+            Tables::Nodes(nodes) => (&self.roots[..], &nodes[..]),
+            Tables::Blocks { blocks, .. } => {
+                wide = layout::from_blocks(blocks, &self.roots);
+                (&wide.1[..], &wide.0[..])
+            }
+        };
+        ForestOut {
+            n_features: self.n_features,
+            n_outputs: self.n_outputs,
+            n_train: self.n_train,
+            feature_names: &self.feature_names,
+            target_names: &self.target_names,
+            params: &self.params,
+            roots,
+            nodes,
+            values: &self.values,
+            importances: &self.importances,
+            oob: &self.oob,
+        }
+        .serialize(serializer)
+    }
 }
 
 /// The serialized fields of a [`Forest`]: deserializing goes through them and
@@ -81,22 +142,36 @@ impl TryFrom<ForestFields> for Forest {
             target_names: f.target_names,
             params: f.params,
             roots: f.roots,
-            nodes: f.nodes,
+            tables: Tables::Nodes(f.nodes),
             values: f.values,
             importances: f.importances,
             oob: f.oob,
         };
         forest.validate()?;
-        Ok(forest.on_huge_pages())
+        Ok(forest.walkable())
     }
 }
 
 impl Forest {
-    /// Moves the node and value tables of a decoded forest to allocations advised for huge pages
-    /// (see `pages`; a fitted forest allocates them so in the first place).
-    fn on_huge_pages(self) -> Forest {
+    /// The forest as queries walk it: its nodes turned into blocks where they can be (see
+    /// `layout`), the tables in allocations advised for huge pages (see `pages`).
+    fn walkable(self) -> Forest {
+        let Tables::Nodes(nodes) = &self.tables else {
+            return self;
+        };
+        let (tables, roots) = match layout::to_blocks(nodes, &self.roots, self.n_features) {
+            Some((blocks, roots)) => (
+                Tables::Blocks {
+                    blocks: pages::copy_of(&blocks),
+                    n_internal: nodes.len() - 1,
+                },
+                roots,
+            ),
+            None => (Tables::Nodes(pages::copy_of(nodes)), self.roots.clone()),
+        };
         Forest {
-            nodes: pages::copy_of(&self.nodes),
+            roots,
+            tables,
             values: pages::copy_of(&self.values),
             ..self
         }
@@ -190,13 +265,16 @@ impl Forest {
     /// The total number of internal (split) nodes.
     #[must_use]
     pub fn n_internal_nodes(&self) -> usize {
-        self.nodes.len() - 1
+        match &self.tables {
+            Tables::Blocks { n_internal, .. } => *n_internal,
+            Tables::Nodes(nodes) => nodes.len() - 1,
+        }
     }
 
     /// The total number of leaves (each tree has one more leaf than internal nodes).
     #[must_use]
     pub fn n_leaves(&self) -> usize {
-        self.nodes.len() - 1 + self.roots.len()
+        self.n_internal_nodes() + self.roots.len()
     }
 
     /// The rows of the leaf value table (training targets first, then multi-sample leaf means).
@@ -213,7 +291,10 @@ impl Forest {
                 .map_or(0, |v| v.iter().map(|s| s.len() + size_of::<String>()).sum())
         };
         size_of::<Self>()
-            + self.nodes.len() * size_of::<Node>()
+            + match &self.tables {
+                Tables::Blocks { blocks, .. } => blocks.len() * size_of::<Block>(),
+                Tables::Nodes(nodes) => nodes.len() * size_of::<Node>(),
+            }
             + self.values.len() * size_of::<f64>()
             + self.roots.len() * size_of::<u32>()
             + self.importances.len() * size_of::<f64>()
@@ -231,10 +312,25 @@ impl Forest {
             while let Some((r, d)) = stack.pop() {
                 if r & LEAF != 0 {
                     deepest = deepest.max(d);
-                } else {
-                    let n = &self.nodes[r as usize];
-                    stack.push((n.left, d + 1));
-                    stack.push((n.right, d + 1));
+                    continue;
+                }
+                match &self.tables {
+                    Tables::Nodes(nodes) => {
+                        let n = &nodes[r as usize];
+                        stack.push((n.left, d + 1));
+                        stack.push((n.right, d + 1));
+                    }
+                    Tables::Blocks { blocks, .. } => {
+                        let b = &blocks[r as usize];
+                        for side in 0..2 {
+                            if b.child_is_leaf(side) {
+                                stack.push((b.refs[2 * side], d + 1));
+                            } else {
+                                stack.push((b.refs[2 * side], d + 2));
+                                stack.push((b.refs[2 * side + 1], d + 2));
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -278,7 +374,12 @@ impl Forest {
     pub(crate) fn leaf_row(&self, root: u32, row: &[f64]) -> usize {
         let mut c = root;
         while c & LEAF == 0 {
-            c = self.nodes[c as usize].child(row);
+            c = match &self.tables {
+                Tables::Nodes(nodes) => nodes[c as usize].child(row),
+                Tables::Blocks { blocks, .. } => {
+                    blocks[c as usize].child(|f, t| (row[f] as f32) <= t)
+                }
+            };
         }
         (c & !LEAF) as usize
     }
@@ -309,9 +410,9 @@ fn assemble(
             max: MAX_INDEX,
         });
     }
-    let mut values = pages::with_capacity(total_rows * k);
+    let mut values = Vec::with_capacity(total_rows * k);
     values.extend_from_slice(data.y().as_slice());
-    let mut nodes = pages::with_capacity(total_nodes + 1);
+    let mut nodes = Vec::with_capacity(total_nodes + 1);
     nodes.push(Node::SENTINEL);
     let mut roots = Vec::with_capacity(trees.len());
     let mut importance_sum = vec![0.0; nf];
@@ -375,10 +476,125 @@ fn assemble(
         // The thread count does not shape the model: it is not recorded.
         params: params.clone().n_threads(None),
         roots,
-        nodes,
+        tables: Tables::Nodes(nodes),
         values,
         importances,
         oob: None,
     };
-    Ok((forest, in_bag))
+    Ok((forest.walkable(), in_bag))
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::data::Matrix;
+    use crate::synthetic::regression_15x3;
+
+    /// The same forest walked in its nodes rather than its blocks.
+    fn in_nodes(f: &Forest) -> Forest {
+        let Tables::Blocks { blocks, .. } = &f.tables else {
+            panic!("a fitted forest of 15 features is walked in blocks");
+        };
+        let (nodes, roots) = layout::from_blocks(blocks, &f.roots);
+        Forest {
+            roots,
+            tables: Tables::Nodes(nodes),
+            ..f.clone()
+        }
+    }
+
+    #[test]
+    fn blocks_walk_as_the_nodes_do() {
+        let data = regression_15x3(3000, 4).unwrap();
+        let f = ForestParams::new()
+            .n_trees(12)
+            .seed(2)
+            .oob_score(true)
+            .fit(&data)
+            .unwrap();
+        let wide = in_nodes(&f);
+        assert_eq!(f.n_internal_nodes(), wide.n_internal_nodes());
+        assert_eq!(f.n_leaves(), wide.n_leaves());
+        assert_eq!(f.max_tree_depth(), wide.max_tree_depth());
+        assert!(f.max_tree_depth() > 10);
+        let test = regression_15x3(400, 5).unwrap();
+        assert_eq!(
+            f.predict(test.x()).unwrap(),
+            wide.predict(test.x()).unwrap()
+        );
+        for row in test.x().iter_rows() {
+            assert_eq!(f.predict_row(row).unwrap(), wide.predict_row(row).unwrap());
+            for (&a, &b) in f.roots.iter().zip(&wide.roots) {
+                assert_eq!(f.leaf_row(a, row), wide.leaf_row(b, row));
+            }
+        }
+        // The file holds the nodes: both give the same bytes, which load back into blocks.
+        let bytes = f.to_bytes().unwrap();
+        assert_eq!(bytes, wide.to_bytes().unwrap());
+        let back = Forest::from_bytes(&bytes).unwrap();
+        assert!(matches!(back.tables, Tables::Blocks { .. }));
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn more_than_256_features_walk_the_nodes() {
+        let (n, nf) = (60, 300);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let x: Vec<f64> = (0..n * nf).map(|_| rng.random_range(-1.0..1.0)).collect();
+        // The target depends on feature 299, beyond a byte.
+        let y: Vec<f64> = x.chunks(nf).map(|r| r[299] + 0.1 * r[3]).collect();
+        let data = Dataset::new(
+            Matrix::new(n, nf, x).unwrap(),
+            Matrix::new(n, 1, y).unwrap(),
+        )
+        .unwrap();
+        let f = ForestParams::new().n_trees(4).fit(&data).unwrap();
+        assert!(matches!(f.tables, Tables::Nodes(_)));
+        assert!(f.feature_importances()[299] > 0.5);
+        let batch = f.predict(data.x()).unwrap();
+        for (i, row) in data.x().iter_rows().enumerate() {
+            let one = f.predict_row(row).unwrap();
+            assert_eq!(one[0].to_bits(), batch.get(i, 0).unwrap().to_bits());
+        }
+        let back = Forest::from_bytes(&f.to_bytes().unwrap()).unwrap();
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn nodes_out_of_fitting_order_stay_nodes() {
+        let leaf = |r: u32| LEAF | r;
+        let node = |left, right| Node {
+            threshold: 0.5,
+            feature: 0,
+            left,
+            right,
+        };
+        // Root 1's children are 2 and 4: node 3 lies between them, unreachable, so blocks could
+        // not give these nodes back.
+        let nodes = [
+            Node::SENTINEL,
+            node(2, 4),
+            node(leaf(0), leaf(1)),
+            node(leaf(0), leaf(1)),
+            node(leaf(1), leaf(0)),
+        ];
+        assert!(layout::to_blocks(&nodes, &[1], 1).is_none());
+        // Without the stray node they can.
+        let nodes = [
+            Node::SENTINEL,
+            node(2, 3),
+            node(leaf(0), leaf(1)),
+            node(leaf(1), leaf(0)),
+        ];
+        let (blocks, roots) = layout::to_blocks(&nodes, &[1, leaf(1)], 1).unwrap();
+        assert_eq!(roots, [1, leaf(1)]);
+        assert_eq!(blocks.len(), 2);
+        assert_eq!(
+            layout::from_blocks(&blocks, &roots),
+            (nodes.to_vec(), vec![1, leaf(1)])
+        );
+    }
 }

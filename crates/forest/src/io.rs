@@ -18,7 +18,7 @@
 use std::path::Path;
 
 use crate::error::{ForestError, Result};
-use crate::forest::{Forest, ForestFields};
+use crate::forest::{Forest, ForestFields, Tables};
 use crate::layout::{LEAF, Node};
 
 /// The first eight bytes of a model file.
@@ -172,27 +172,30 @@ impl Forest {
             return corrupt(format!("non-finite leaf value {v}"));
         }
         let n_rows = self.values.len() / k;
-        let n_nodes = self.nodes.len();
-        let ok_ref = |r: u32, after: Option<usize>| {
-            if r & LEAF != 0 {
-                ((r & !LEAF) as usize) < n_rows
-            } else {
-                r > 0 && (r as usize) < n_nodes && after.is_none_or(|a| r as usize > a)
+        // Blocks are only ever built from nodes that passed these checks.
+        if let Tables::Nodes(nodes) = &self.tables {
+            let n_nodes = nodes.len();
+            let ok_ref = |r: u32, after: Option<usize>| {
+                if r & LEAF != 0 {
+                    ((r & !LEAF) as usize) < n_rows
+                } else {
+                    r > 0 && (r as usize) < n_nodes && after.is_none_or(|a| r as usize > a)
+                }
+            };
+            if nodes.first() != Some(&Node::SENTINEL) {
+                return corrupt("node 0 is not the sentinel".into());
             }
-        };
-        if self.nodes.first() != Some(&Node::SENTINEL) {
-            return corrupt("node 0 is not the sentinel".into());
-        }
-        for (i, n) in self.nodes.iter().enumerate().skip(1) {
-            if n.feature as usize >= nf || n.threshold.is_nan() {
-                return corrupt(format!("node {i}: feature {} of {nf}", n.feature));
+            for (i, n) in nodes.iter().enumerate().skip(1) {
+                if n.feature as usize >= nf || n.threshold.is_nan() {
+                    return corrupt(format!("node {i}: feature {} of {nf}", n.feature));
+                }
+                if !ok_ref(n.left, Some(i)) || !ok_ref(n.right, Some(i)) {
+                    return corrupt(format!("node {i}: child out of range or backwards"));
+                }
             }
-            if !ok_ref(n.left, Some(i)) || !ok_ref(n.right, Some(i)) {
-                return corrupt(format!("node {i}: child out of range or backwards"));
+            if let Some(r) = self.roots.iter().find(|&&r| !ok_ref(r, None)) {
+                return corrupt(format!("root {r:#x} out of range"));
             }
-        }
-        if let Some(r) = self.roots.iter().find(|&&r| !ok_ref(r, None)) {
-            return corrupt(format!("root {r:#x} out of range"));
         }
         if self.importances.len() != nf || self.importances.iter().any(|v| !v.is_finite()) {
             return corrupt(format!(

@@ -9,11 +9,13 @@ use rayon::prelude::*;
 
 use crate::data::Matrix;
 use crate::error::{ForestError, Result};
-use crate::forest::Forest;
-use crate::layout::{LEAF, Node};
+use crate::forest::{Forest, Tables};
+use crate::layout::LEAF;
 
-/// Rows walking one tree together in batch prediction (best of 8, 12 and 16 measured).
-const LANES: usize = 12;
+/// Rows walking one tree together in batch prediction. Measured with blocks on the paper's
+/// forest: 4 → 54,000, 6 → 66,000, 8 → 78,000, 10 → 86,000, 12 → 62,000 and 16 → 62,000 rows/s
+/// (from 12 on the lanes no longer fit the registers).
+const LANES: usize = 10;
 
 /// Walks in flight in [`Forest::predict_into`].
 const ROW_LANES: usize = 24;
@@ -126,15 +128,26 @@ impl Forest {
             for (d, s) in xf.iter_mut().zip(row) {
                 *d = *s as f32;
             }
-            self.walk_row(out, |n: &Node| {
-                if xf[n.feature as usize & (SMALL - 1)] <= n.threshold {
-                    n.left
-                } else {
-                    n.right
-                }
-            });
+            match &self.tables {
+                Tables::Blocks { blocks, .. } => self.walk_row(out, |i| {
+                    blocks[i as usize].child(|f, t| xf[f & (SMALL - 1)] <= t)
+                }),
+                Tables::Nodes(nodes) => self.walk_row(out, |i| {
+                    let n = &nodes[i as usize];
+                    if xf[n.feature as usize & (SMALL - 1)] <= n.threshold {
+                        n.left
+                    } else {
+                        n.right
+                    }
+                }),
+            }
         } else {
-            self.walk_row(out, |n: &Node| n.child(row));
+            match &self.tables {
+                Tables::Blocks { blocks, .. } => self.walk_row(out, |i| {
+                    blocks[i as usize].child(|f, t| (row[f] as f32) <= t)
+                }),
+                Tables::Nodes(nodes) => self.walk_row(out, |i| nodes[i as usize].child(row)),
+            }
         }
     }
 
@@ -144,7 +157,7 @@ impl Forest {
     /// lane takes the next tree at once, so as many memory accesses are in flight at every step.
     /// Trees go in windows of `WINDOW`, whose leaves are summed in tree order.
     #[inline(always)]
-    fn walk_row(&self, out: &mut [f64], child: impl Fn(&Node) -> u32) {
+    fn walk_row(&self, out: &mut [f64], child: impl Fn(u32) -> u32) {
         let k = self.n_outputs;
         out.fill(0.0);
         let mut leaves = [0u32; WINDOW];
@@ -171,7 +184,7 @@ impl Forest {
             }
             while cur != [0; ROW_LANES] {
                 for j in 0..ROW_LANES {
-                    let r = child(&self.nodes[cur[j] as usize]);
+                    let r = child(cur[j]);
                     if r & LEAF == 0 {
                         cur[j] = r;
                     } else {
@@ -203,7 +216,16 @@ impl Forest {
             33..=64 => self.predict_block_padded::<64>(xb, ob),
             f => {
                 let rows: Vec<&[f64]> = xb.chunks_exact(f).collect();
-                self.walk_block(&rows, ob, |row: &&[f64], n: &Node| n.child(row));
+                match &self.tables {
+                    Tables::Blocks { blocks, .. } => {
+                        self.walk_block(&rows, ob, |row: &&[f64], i| {
+                            blocks[i as usize].child(|f, t| (row[f] as f32) <= t)
+                        });
+                    }
+                    Tables::Nodes(nodes) => {
+                        self.walk_block(&rows, ob, |row: &&[f64], i| nodes[i as usize].child(row));
+                    }
+                }
             }
         }
     }
@@ -219,19 +241,25 @@ impl Forest {
             .collect();
         // `feature & (P - 1)` is the feature itself (every index is below n_features ≤ P); it
         // only lets the compiler drop the bounds check.
-        self.walk_block(&xs, ob, |row: &[f32; P], n: &Node| {
-            if row[n.feature as usize & (P - 1)] <= n.threshold {
-                n.left
-            } else {
-                n.right
-            }
-        });
+        match &self.tables {
+            Tables::Blocks { blocks, .. } => self.walk_block(&xs, ob, |row: &[f32; P], i| {
+                blocks[i as usize].child(|f, t| row[f & (P - 1)] <= t)
+            }),
+            Tables::Nodes(nodes) => self.walk_block(&xs, ob, |row: &[f32; P], i| {
+                let n = &nodes[i as usize];
+                if row[n.feature as usize & (P - 1)] <= n.threshold {
+                    n.left
+                } else {
+                    n.right
+                }
+            }),
+        }
     }
 
     /// Sums the leaf vectors of every tree for each row of `rows` into `ob` (`n_outputs` per
     /// row), tree by tree, `LANES` rows in lock-step, and divides by the tree count.
     #[inline(always)]
-    fn walk_block<R>(&self, rows: &[R], ob: &mut [f64], child: impl Fn(&R, &Node) -> u32) {
+    fn walk_block<R>(&self, rows: &[R], ob: &mut [f64], child: impl Fn(&R, u32) -> u32) {
         let k = self.n_outputs;
         ob.fill(0.0);
         for &root in &self.roots {
@@ -244,21 +272,13 @@ impl Forest {
                 if let Ok(full) = <&[R; LANES]>::try_from(group) {
                     while cur != [0; LANES] {
                         for j in 0..LANES {
-                            park(
-                                child(&full[j], &self.nodes[cur[j] as usize]),
-                                &mut cur[j],
-                                &mut leaf[j],
-                            );
+                            park(child(&full[j], cur[j]), &mut cur[j], &mut leaf[j]);
                         }
                     }
                 } else {
                     while cur != [0; LANES] {
                         for (j, row) in group.iter().enumerate() {
-                            park(
-                                child(row, &self.nodes[cur[j] as usize]),
-                                &mut cur[j],
-                                &mut leaf[j],
-                            );
+                            park(child(row, cur[j]), &mut cur[j], &mut leaf[j]);
                         }
                     }
                 }
