@@ -1,8 +1,8 @@
 //! The forest against scikit-learn's `RandomForestRegressor` at the paper's size, in one run:
 //! 29,000 × 15 → 3 (the synthetic set of `forest::synthetic`), 200 trees, depth 30, all features,
 //! bootstrap. Prints fit time (2 threads / `n_jobs=2`), single-row predict latency (median and
-//! p99), batch rows/s on one thread, model size in memory, test R² on 10,000 held-out rows, and
-//! the ratios.
+//! p99), batch rows/s on one thread (best of three passes), model size in memory, test R² on
+//! 10,000 held-out rows, and the ratios.
 //!
 //! Run: `cargo bench --bench forest_vs_sklearn` (needs the peers venv: `tests/peers/setup.sh`).
 //! Environment: `FOREST_BENCH_TREES` (default 200) to try a smaller forest.
@@ -77,9 +77,17 @@ fn main() {
     }
     lat.sort_by(f64::total_cmp);
     let (med_ours, p99_ours) = (percentile(&lat, 0.5), percentile(&lat, 0.99));
-    let t = Instant::now();
-    let pred_ours = model.predict(test.x()).expect("batch");
-    let batch_ours = test.n_rows() as f64 / t.elapsed().as_secs_f64();
+    // Batch throughput: best of three passes (each about a tenth of a second), all printed, as
+    // for the fit.
+    let mut batches = Vec::new();
+    let mut pred = None;
+    for _ in 0..3 {
+        let t = Instant::now();
+        pred = Some(model.predict(test.x()).expect("batch"));
+        batches.push(test.n_rows() as f64 / t.elapsed().as_secs_f64());
+    }
+    let pred_ours = pred.expect("three passes");
+    let batch_ours = batches.iter().copied().fold(0.0, f64::max);
     let t = Instant::now();
     let pred_par = model.predict_par(test.x()).expect("batch");
     let batch_par = test.n_rows() as f64 / t.elapsed().as_secs_f64();
@@ -139,7 +147,7 @@ fn main() {
     );
     println!(
         "{:<34} {:>14.0} {:>14.0} {:>12.3}",
-        "batch, 1 thread (rows/s)",
+        "batch, 1 thread (rows/s; best of 3)",
         batch_ours,
         num("batch_rows_per_s"),
         num("batch_rows_per_s") / batch_ours
@@ -169,5 +177,6 @@ fn main() {
         r2_ours.per_output, r2_sk.per_output
     );
     println!("our three fit times (s): {fits:.3?}");
+    println!("our three batch passes (rows/s): {batches:.0?}");
     println!("load average at end: {}", load().trim());
 }
