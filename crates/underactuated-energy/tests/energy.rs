@@ -72,13 +72,7 @@ fn random_grasps_are_seeded_and_valid() {
 
 #[test]
 fn pom_transition_map_matches_finite_differences() {
-    let g = Grasp::random_seeded(
-        model(),
-        3,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 3);
     let pom = PomTransform::from_translation(Vector3::new(0.0, 0.0, 0.05)).expect("finite");
     let map = g.pom_transition_map(&pom).expect("valid");
     let h = 1e-6;
@@ -98,13 +92,7 @@ fn pom_transition_map_matches_finite_differences() {
 
 #[test]
 fn steps_warm_start_and_report_twists() {
-    let g = Grasp::random_seeded(
-        model(),
-        12,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 12);
     let (next, twist) = g.step(&[0.01, 0.0, -0.01]).expect("small step");
     assert!(
         next.equilibrium().iterations <= 4,
@@ -128,13 +116,7 @@ fn steps_warm_start_and_report_twists() {
 
 #[test]
 fn bad_steps_are_typed_errors() {
-    let g = Grasp::random_seeded(
-        model(),
-        5,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 5);
     assert_eq!(
         g.step(&[0.0; 2]).unwrap_err(),
         EnergyError::DimensionMismatch {
@@ -175,13 +157,7 @@ fn bad_steps_are_typed_errors() {
 
 #[test]
 fn invalid_grasps_name_the_check() {
-    let g = Grasp::random_seeded(
-        model(),
-        5,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 5);
     let q = g.joint_angles().to_vec();
     // A friction coefficient of 0.01 puts every real contact force outside its cone.
     let strict = GraspSettings {
@@ -281,13 +257,7 @@ fn initialisation_errors_are_typed() {
     // An impossible triangle cannot even be built.
     assert!(ContactTriangle::from_sides(0.01, 0.01, 0.05).is_err());
     // Contacts from a grasp round-trip through inverse kinematics.
-    let g = Grasp::random_seeded(
-        Arc::clone(&m),
-        2,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(Arc::clone(&m), 2);
     let back = Grasp::from_contacts(Arc::clone(&m), g.contacts(), GraspSettings::default())
         .expect("reachable");
     for (x, y) in back.joint_angles().iter().zip(g.joint_angles()) {
@@ -308,13 +278,7 @@ fn initialisation_errors_are_typed() {
     // tendons then follow that pose and the energy decides the equilibrium (a different one: with
     // freedom, contacts alone do not fix the hand's state), on the same triangle.
     let demo = Arc::new(HandModel::three_joint_demo());
-    let g3 = Grasp::random_seeded(
-        Arc::clone(&demo),
-        1,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g3 = common::random_grasp(Arc::clone(&demo), 1);
     let back3 = Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), GraspSettings::default())
         .expect("reachable");
     let [s1, s2] = [back3.triangle().sides(), g3.triangle().sides()];
@@ -346,13 +310,7 @@ fn initialisation_errors_are_typed() {
 #[test]
 fn solver_errors_are_typed() {
     let m = HandModel::model_o();
-    let g = Grasp::random_seeded(
-        model(),
-        4,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 4);
     let t = g.triangle().sides();
     let a = g.actuation();
     let far = vec![0.2; 6];
@@ -425,13 +383,7 @@ fn solver_errors_are_typed() {
 #[test]
 fn freedom_model_is_decided_by_the_energy() {
     let demo = Arc::new(HandModel::three_joint_demo());
-    let g = Grasp::random_seeded(
-        Arc::clone(&demo),
-        1,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(Arc::clone(&demo), 1);
     let eq = g.equilibrium();
     assert_eq!(eq.joint_angles.len(), 9);
     assert!(eq.constraint_residual <= 1e-10);
@@ -488,13 +440,7 @@ fn models_and_grasps_cross_threads() {
 
 #[test]
 fn slack_tendons_release_instead_of_pushing() {
-    let g = Grasp::random_seeded(
-        model(),
-        9,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(model(), 9);
     let t = g.triangle().sides();
     let m = g.model();
     // Let tendon 0 out far: taut, it would have to push.

@@ -8,8 +8,7 @@ use std::sync::Arc;
 use grasp_frame::{ContactTriangle, PomTransform};
 use nalgebra::Vector3;
 use underactuated_energy::{
-    BoundState, EnergyError, Grasp, GraspSettings, HandModel, RandomGraspParams, SolveOptions,
-    solve,
+    BoundState, EnergyError, Grasp, GraspSettings, HandModel, SolveOptions, solve,
 };
 
 /// The Model O with elastic tendons of 20 kN/m.
@@ -184,13 +183,7 @@ fn elastic_tendons_hold_a_joint_at_its_stop() {
 
 #[test]
 fn elastic_random_grasps_are_valid() {
-    let g = Grasp::random_seeded(
-        elastic(),
-        4,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("found");
+    let g = common::random_grasp(elastic(), 4);
     assert!(g.validity().is_valid());
     assert!(g.equilibrium().tensions.iter().all(|t| *t > 0.0));
 }

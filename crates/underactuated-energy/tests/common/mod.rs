@@ -2,7 +2,9 @@
 
 use grasp_frame::{GraspFrame, Twist};
 use nalgebra::Vector3;
-use underactuated_energy::Grasp;
+use std::sync::Arc;
+
+use underactuated_energy::{Grasp, GraspSettings, HandModel, RandomGraspParams};
 
 /// Every column of `g`'s transition map (∂X/∂a) equals central differences of the solver's
 /// grasp frame to `tol_rel` of the column's largest entry.
@@ -40,4 +42,15 @@ pub(crate) fn transition_map_matches_central_differences(g: &Grasp, tol_rel: f64
             );
         }
     }
+}
+
+/// A random valid grasp of `model` with the default parameters and settings, seeded.
+pub(crate) fn random_grasp(model: Arc<HandModel>, seed: u64) -> Grasp {
+    Grasp::random_seeded(
+        model,
+        seed,
+        &RandomGraspParams::new(),
+        GraspSettings::default(),
+    )
+    .expect("a random grasp is found")
 }
