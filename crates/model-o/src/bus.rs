@@ -576,7 +576,7 @@ impl<T: Transport> Bus<T> {
                 ids: ids.to_vec(),
             },
         )?;
-        let expected: Vec<Expected> = ids.iter().map(|&id| Expected { id, length }).collect();
+        let expected = expected_same(ids, length);
         self.collect_each(&expected)
     }
 
@@ -609,7 +609,7 @@ impl<T: Transport> Bus<T> {
                 ids: ids.to_vec(),
             },
         )?;
-        let expected: Vec<Expected> = ids.iter().map(|&id| Expected { id, length }).collect();
+        let expected = expected_same(ids, length);
         self.collect_fast(&expected)
     }
 
@@ -691,6 +691,11 @@ impl<T: Transport> Bus<T> {
         }
         Ok(out)
     }
+}
+
+/// The replies a sync read expects: `length` bytes from each of `ids`.
+fn expected_same(ids: &[u8], length: u16) -> Vec<Expected> {
+    ids.iter().map(|&id| Expected { id, length }).collect()
 }
 
 /// The replies a bulk read expects: one per entry, of its length.
