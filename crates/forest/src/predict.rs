@@ -17,8 +17,12 @@ use crate::layout::LEAF;
 /// (from 12 on the lanes no longer fit the registers).
 const LANES: usize = 10;
 
-/// Walks in flight in [`Forest::predict_into`].
-const ROW_LANES: usize = 24;
+/// Walks in flight in [`Forest::predict_into`], each prefetching its next block as soon as it
+/// knows it. Measured on the paper's forest, median of distinct rows / of one row repeated:
+/// 24 → 12.5 / 4.3 µs, 32 → 11.5 / 4.5 µs, 40 → 10.6 / 4.6 µs, 48 → 10.5 / 4.9 µs; 24 walks
+/// without the prefetch took 22.3 / 4.2 µs (more walks did not help them: the loads of the walks
+/// behind a miss wait in the reorder buffer, a prefetch does not).
+const ROW_LANES: usize = 32;
 
 /// Trees per window of [`Forest::predict_into`] (their leaves are kept on the stack).
 const WINDOW: usize = 256;
@@ -129,24 +133,36 @@ impl Forest {
                 *d = *s as f32;
             }
             match &self.tables {
-                Tables::Blocks { blocks, .. } => self.walk_row(out, |i| {
-                    blocks[i as usize].child(|f, t| xf[f & (SMALL - 1)] <= t)
-                }),
-                Tables::Nodes(nodes) => self.walk_row(out, |i| {
-                    let n = &nodes[i as usize];
-                    if xf[n.feature as usize & (SMALL - 1)] <= n.threshold {
-                        n.left
-                    } else {
-                        n.right
-                    }
-                }),
+                Tables::Blocks { blocks, .. } => self.walk_row(
+                    out,
+                    |i| blocks[i as usize].child(|f, t| xf[f & (SMALL - 1)] <= t),
+                    |i| prefetch(blocks, i),
+                ),
+                Tables::Nodes(nodes) => self.walk_row(
+                    out,
+                    |i| {
+                        let n = &nodes[i as usize];
+                        if xf[n.feature as usize & (SMALL - 1)] <= n.threshold {
+                            n.left
+                        } else {
+                            n.right
+                        }
+                    },
+                    |i| prefetch(nodes, i),
+                ),
             }
         } else {
             match &self.tables {
-                Tables::Blocks { blocks, .. } => self.walk_row(out, |i| {
-                    blocks[i as usize].child(|f, t| (row[f] as f32) <= t)
-                }),
-                Tables::Nodes(nodes) => self.walk_row(out, |i| nodes[i as usize].child(row)),
+                Tables::Blocks { blocks, .. } => self.walk_row(
+                    out,
+                    |i| blocks[i as usize].child(|f, t| (row[f] as f32) <= t),
+                    |i| prefetch(blocks, i),
+                ),
+                Tables::Nodes(nodes) => self.walk_row(
+                    out,
+                    |i| nodes[i as usize].child(row),
+                    |i| prefetch(nodes, i),
+                ),
             }
         }
     }
@@ -155,9 +171,12 @@ impl Forest {
     ///
     /// `ROW_LANES` walks advance in lock-step; a walk that reaches its leaf records it and its
     /// lane takes the next tree at once, so as many memory accesses are in flight at every step.
-    /// Trees go in windows of `WINDOW`, whose leaves are summed in tree order.
+    /// A walk prefetches its next block (`prefetch`) the moment it knows it, a round of the other
+    /// walks before it reads it: the memory accesses then overlap even when the processor's
+    /// reorder buffer is full of instructions waiting behind one miss. Trees go in windows of
+    /// `WINDOW`, whose leaves are summed in tree order.
     #[inline(always)]
-    fn walk_row(&self, out: &mut [f64], child: impl Fn(u32) -> u32) {
+    fn walk_row(&self, out: &mut [f64], child: impl Fn(u32) -> u32, prefetch: impl Fn(u32)) {
         let k = self.n_outputs;
         out.fill(0.0);
         let mut leaves = [0u32; WINDOW];
@@ -186,6 +205,7 @@ impl Forest {
                 for j in 0..ROW_LANES {
                     let r = child(cur[j]);
                     if r & LEAF == 0 {
+                        prefetch(r);
                         cur[j] = r;
                     } else {
                         leaves[tree[j]] = r;
@@ -296,6 +316,24 @@ impl Forest {
         let n = self.roots.len() as f64;
         ob.iter_mut().for_each(|o| *o /= n);
     }
+}
+
+/// Asks the processor to start loading `table[i]` into cache, if `i` is in range. A hint: it
+/// changes no value and never faults. Other architectures than x86-64 skip it.
+#[inline(always)]
+fn prefetch<T>(table: &[T], i: u32) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(entry) = table.get(i as usize) {
+        // SAFETY: `_mm_prefetch` needs SSE, which every x86-64 processor has; it reads no
+        // memory architecturally (only a cache line, from an address of `table` here) and
+        // cannot fault.
+        unsafe {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(entry).cast());
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (table, i);
 }
 
 /// Moves a walk to child reference `r` without branching: an internal node becomes the cursor;
