@@ -66,6 +66,16 @@ pub(crate) enum Tables {
     Nodes(Vec<Node>),
 }
 
+impl Tables {
+    /// The bytes the blocks or nodes take.
+    pub(crate) fn bytes(&self) -> usize {
+        match self {
+            Tables::Blocks { blocks, .. } => blocks.len() * size_of::<Block>(),
+            Tables::Nodes(nodes) => nodes.len() * size_of::<Node>(),
+        }
+    }
+}
+
 /// A forest's serialized form: the fields of [`ForestFields`] in their order, the trees as nodes.
 #[derive(Serialize)]
 struct ForestOut<'a> {
@@ -291,10 +301,7 @@ impl Forest {
                 .map_or(0, |v| v.iter().map(|s| s.len() + size_of::<String>()).sum())
         };
         size_of::<Self>()
-            + match &self.tables {
-                Tables::Blocks { blocks, .. } => blocks.len() * size_of::<Block>(),
-                Tables::Nodes(nodes) => nodes.len() * size_of::<Node>(),
-            }
+            + self.tables.bytes()
             + self.values.len() * size_of::<f64>()
             + self.roots.len() * size_of::<u32>()
             + self.importances.len() * size_of::<f64>()
