@@ -14,7 +14,7 @@ use crate::forest::{Forest, Tables};
 use crate::layout::LEAF;
 
 /// Rows walking one tree together in batch prediction. Measured with blocks on the paper's
-/// forest: 4 → 54,000, 6 → 66,000, 8 → 78,000, 10 → 86,000, 12 → 62,000 and 16 → 62,000 rows/s
+/// forest, before the next tree was prefetched: 4 → 54,000, 6 → 66,000, 8 → 78,000, 10 → 86,000, 12 → 62,000 and 16 → 62,000 rows/s
 /// (from 12 on the lanes no longer fit the registers).
 const LANES: usize = 10;
 
