@@ -14,15 +14,17 @@ use crate::forest::{Forest, Tables};
 use crate::layout::LEAF;
 
 /// Rows walking one tree together in batch prediction. Measured with blocks on the paper's
-/// forest, before the next tree was prefetched: 4 → 54,000, 6 → 66,000, 8 → 78,000, 10 → 86,000, 12 → 62,000 and 16 → 62,000 rows/s
-/// (from 12 on the lanes no longer fit the registers).
+/// forest, before the next tree was prefetched: 4 → 54,000, 6 → 66,000, 8 → 78,000,
+/// 10 → 86,000, 12 → 62,000 and 16 → 62,000 rows/s (from 12 on the lanes no longer fit the
+/// registers); with it, 8 and 10 lanes measured alike (130,000–145,000), 12 and 16 slower
+/// (72,000–97,000).
 const LANES: usize = 10;
 
 /// Walks in flight in [`Forest::predict_into`], each prefetching its next block as soon as it
 /// knows it. Measured on the paper's forest, median of distinct rows / of one row repeated:
-/// 24 → 12.5 / 4.3 µs, 32 → 11.5 / 4.5 µs, 40 → 10.6 / 4.6 µs, 48 → 10.5 / 4.9 µs; 24 walks
-/// without the prefetch took 22.3 / 4.2 µs (more walks did not help them: the loads of the walks
-/// behind a miss wait in the reorder buffer, a prefetch does not).
+/// 24 → 12.5 / 4.3 µs, 32 → 11.5–12.5 / 4.5 µs, 40 → 10.6 / 4.6 µs, 48 → 10.5 / 4.9 µs;
+/// 24 walks without the prefetch took 22.3 / 4.2 µs (more walks did not help them: the loads
+/// of the walks behind a miss wait in the reorder buffer, a prefetch does not).
 const ROW_LANES: usize = 32;
 
 /// Trees per window of [`Forest::predict_into`] (their leaves are kept on the stack).
@@ -33,7 +35,7 @@ const WINDOW: usize = 256;
 const BLOCK: usize = 4096;
 
 /// Batch prediction goes tree-major, fetching each tree whole, when a block has at least one row
-/// per this many cache lines of the mean tree (the paper's forest: 4,500 lines, so 563 rows);
+/// per this many cache lines of the mean tree (the paper's forest: 4,585 lines, so 574 rows);
 /// smaller blocks go row by row through the one-row walk. Measured there, rows/s: row by row
 /// 89,000–100,000 at any size; tree-major with whole trees fetched 5,200 for 10 rows, 40,000 for
 /// 100, 85,000 for 300, 105,000–113,000 for 600, 147,000 for 10,000; tree-major without the
@@ -106,9 +108,22 @@ impl Forest {
         Ok(Matrix::from_parts_unchecked(x.rows(), k, out))
     }
 
+    /// Whether the trees' internal roots ascend, so that each tree's entries run from its root
+    /// to the next tree's (true of every forest this crate fits or loads into blocks; a model
+    /// file could hold its trees in another order).
+    fn trees_in_order(&self) -> bool {
+        let mut internal = self.roots.iter().filter(|&&r| r & LEAF == 0);
+        let mut last = internal.next();
+        internal.all(|r| {
+            let ascends = last < Some(r);
+            last = Some(r);
+            ascends
+        })
+    }
+
     /// Tree `t`'s entries in `table` (its blocks or nodes, from its root to the next internal
-    /// root): empty for a leaf root, a tree past the last, or trees out of order (the range is
-    /// only a prefetch hint).
+    /// root) when [`trees_in_order`](Self::trees_in_order): empty for a leaf root or a tree past
+    /// the last. A prefetch hint only.
     fn tree_entries<'a, T>(&self, table: &'a [T], t: usize) -> &'a [T] {
         let Some(&root) = self.roots.get(t) else {
             return &[];
@@ -328,7 +343,8 @@ impl Forest {
     /// `table` holds the trees' blocks or nodes. A tree's entries are contiguous, so while one
     /// tree is walked the next one's are prefetched, a slice per group of rows, in address order:
     /// the rows then find it in cache instead of missing on its lines one random step at a time
-    /// (the first tree is prefetched whole before the walk starts).
+    /// (the first tree is prefetched whole before the walk starts). Trees out of order are not
+    /// prefetched: their spans are unknown.
     #[inline(always)]
     fn walk_block<R, T>(
         &self,
@@ -341,9 +357,17 @@ impl Forest {
         ob.fill(0.0);
         let per_line = (64 / size_of::<T>()).max(1);
         let groups = rows.len().div_ceil(LANES).max(1);
-        prefetch_all(self.tree_entries(table, 0), per_line);
+        let in_order = self.trees_in_order();
+        let entries = |t| {
+            if in_order {
+                self.tree_entries(table, t)
+            } else {
+                &[]
+            }
+        };
+        prefetch_all(entries(0), per_line);
         for (t, &root) in self.roots.iter().enumerate() {
-            let next = self.tree_entries(table, t + 1);
+            let next = entries(t + 1);
             let mut ahead = next.chunks(next.len().div_ceil(groups * per_line).max(1) * per_line);
             for (group, outs) in rows.chunks(LANES).zip(ob.chunks_mut(LANES * k)) {
                 if let Some(part) = ahead.next() {
@@ -397,9 +421,9 @@ fn prefetch_all<T>(entries: &[T], per_line: usize) {
 fn prefetch<T>(table: &[T], i: u32) {
     #[cfg(target_arch = "x86_64")]
     if let Some(entry) = table.get(i as usize) {
-        // SAFETY: `_mm_prefetch` needs SSE, which every x86-64 processor has; it reads no
-        // memory architecturally (only a cache line, from an address of `table` here) and
-        // cannot fault.
+        // SAFETY: `_mm_prefetch`'s only target feature, SSE, is enabled on every x86-64 target;
+        // it reads no memory architecturally (it may fetch a cache line, here of an entry of
+        // `table`) and cannot fault.
         unsafe {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
             _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(entry).cast());
@@ -424,29 +448,59 @@ mod tests {
     use crate::params::ForestParams;
     use crate::synthetic::regression_15x3;
 
-    #[test]
-    fn small_and_large_batches_take_their_paths_and_agree_bit_for_bit() {
-        let train = regression_15x3(3000, 1).unwrap();
-        let f = ForestParams::new().n_trees(6).seed(4).fit(&train).unwrap();
-        let q = regression_15x3(2000, 2).unwrap();
-        assert!(f.row_by_row(3), "a few rows go row by row");
-        assert!(!f.row_by_row(q.n_rows()), "a large batch goes tree-major");
-        let large = f.predict(q.x()).unwrap();
-        let par = f.predict_par(q.x()).unwrap();
-        let small = Matrix::new(3, q.n_features(), q.x().as_slice()[..3 * 15].to_vec()).unwrap();
-        let small = f.predict(&small).unwrap();
-        let mut out = [0.0; 3];
-        for (i, row) in q.x().iter_rows().enumerate() {
+    /// Asserts that `predict` and `predict_par` of `x` and of its first three rows equal
+    /// `predict_into` row by row, bit for bit.
+    fn batches_agree_with_rows(f: &Forest, x: &Matrix) {
+        let full = f.predict(x).unwrap();
+        let par = f.predict_par(x).unwrap();
+        let nf = x.cols();
+        let few = Matrix::new(3, nf, x.as_slice()[..3 * nf].to_vec()).unwrap();
+        let few = f.predict(&few).unwrap();
+        let mut out = vec![0.0; f.n_outputs()];
+        for (i, row) in x.iter_rows().enumerate() {
             f.predict_into(row, &mut out).unwrap();
             for (j, o) in out.iter().enumerate() {
                 let bits = o.to_bits();
-                assert_eq!(bits, large.get(i, j).unwrap().to_bits(), "row {i}");
+                assert_eq!(bits, full.get(i, j).unwrap().to_bits(), "row {i}");
                 assert_eq!(bits, par.get(i, j).unwrap().to_bits(), "row {i}");
                 if i < 3 {
-                    assert_eq!(bits, small.get(i, j).unwrap().to_bits(), "row {i}");
+                    assert_eq!(bits, few.get(i, j).unwrap().to_bits(), "row {i}");
                 }
             }
         }
+    }
+
+    #[test]
+    fn batches_on_both_sides_of_the_switch_agree_bit_for_bit() {
+        let train = regression_15x3(3000, 1).unwrap();
+        let f = ForestParams::new().n_trees(6).seed(4).fit(&train).unwrap();
+        assert!(f.trees_in_order());
+        assert!(f.row_by_row(3), "a few rows go row by row");
+        assert!(!f.row_by_row(BLOCK), "a full block goes tree-major");
+        // Two blocks and a last one of three rows, which goes row by row.
+        let q = regression_15x3(2 * BLOCK + 3, 2).unwrap();
+        batches_agree_with_rows(&f, q.x());
+    }
+
+    #[test]
+    fn trees_out_of_order_predict_alike_without_their_spans() {
+        let train = regression_15x3(2000, 3).unwrap();
+        let f = ForestParams::new().n_trees(5).seed(2).fit(&train).unwrap();
+        let Tables::Blocks { blocks, .. } = &f.tables else {
+            panic!("15 features are walked in blocks");
+        };
+        // The nodes with the trees listed last first, as a model file could hold them.
+        let (nodes, mut roots) = crate::layout::from_blocks(blocks, &f.roots);
+        roots.reverse();
+        let reversed = Forest {
+            roots,
+            tables: Tables::Nodes(nodes),
+            ..f.clone()
+        };
+        assert!(!reversed.trees_in_order());
+        assert!(reversed.row_by_row(3) && !reversed.row_by_row(BLOCK));
+        let q = regression_15x3(BLOCK + 3, 4).unwrap();
+        batches_agree_with_rows(&reversed, q.x());
     }
 
     #[test]
@@ -461,5 +515,15 @@ mod tests {
         assert_eq!(spans.iter().sum::<usize>() + 1, blocks.len());
         assert!(spans.iter().all(|&n| n > 0));
         assert!(f.tree_entries(blocks, 4).is_empty());
+        // The same in the nodes (as a forest of more than 256 features is walked).
+        let (nodes, roots) = crate::layout::from_blocks(blocks, &f.roots);
+        let wide = Forest {
+            roots,
+            tables: Tables::Nodes(nodes.clone()),
+            ..f.clone()
+        };
+        assert!(wide.trees_in_order());
+        let spans: usize = (0..4).map(|t| wide.tree_entries(&nodes, t).len()).sum();
+        assert_eq!(spans + 1, nodes.len());
     }
 }
