@@ -45,13 +45,16 @@ fn write_example(path: &std::path::Path) -> std::io::Result<()> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    // The generated table and the saved model go to a directory of this run's own, removed at
+    // the end, so that runs at the same time do not share files.
+    let dir = tempfile::tempdir()?;
     let (path, targets) = match args.as_slice() {
         [path, targets] => (
             path.clone(),
             targets.split(',').map(str::to_owned).collect(),
         ),
         [] => {
-            let path = std::env::temp_dir().join("dexmanip-forest-example.csv");
+            let path = dir.path().join("example.csv");
             write_example(&path)?;
             (
                 path.display().to_string(),
@@ -103,7 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, importance) in names.iter().zip(forest.feature_importances()) {
         println!("importance of {name}: {importance:.3}");
     }
-    let file = std::env::temp_dir().join("dexmanip-forest-example.bin");
+    let file = dir.path().join("model.bin");
     forest.save(&file)?;
     let loaded = Forest::load(&file)?;
     let fitted = r2_score(data.y(), &loaded.predict(data.x())?)?;

@@ -1,5 +1,8 @@
 //! Runs every example of the workspace's root package (built by `cargo test` before the tests
 //! run) and checks what it prints, so the examples users start from keep working.
+//!
+//! `cargo test --test examples` alone does not build the examples: it runs whatever binaries an
+//! earlier build left (`cargo build --examples` builds them).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -22,7 +25,7 @@ fn run(name: &str) -> String {
     let output = Command::new(&path).output().unwrap_or_else(|e| {
         panic!(
             "running {}: {e} (`cargo test` builds the examples; with `--test examples` alone \
-                 it does not: add `--examples`)",
+                 it does not: `cargo build --examples` does)",
             path.display()
         )
     });
@@ -68,6 +71,8 @@ fn custom_hand_collects_the_pairs_it_asks_for() {
 #[test]
 fn forest_csv_learns_its_table_and_reloads_the_model() {
     let out = run("forest_csv");
+    // y1 = sin(3 x1) + x2², y2 = x1 x3 without noise: 100 trees explain nearly all of it
+    // (0.986 when written).
     let cv = number_after(&out, "5-fold R²: ");
     assert!(cv > 0.95, "5-fold R² {cv}:\n{out}");
     // The reloaded model fits its own training rows better than held-out folds.
@@ -79,6 +84,7 @@ fn forest_csv_learns_its_table_and_reloads_the_model() {
         .map(|l| number_after(l, ": "))
         .collect();
     assert_eq!(importances.len(), 3, "{out}");
+    // They sum to one; each is printed to three decimals.
     assert!(
         (importances.iter().sum::<f64>() - 1.0).abs() < 2e-3,
         "{out}"
