@@ -11,7 +11,8 @@ use underactuated_energy::{
     Solver, collect,
 };
 
-fn warm_solve(c: &mut Criterion) {
+/// The Model O and the seeded random grasp both solve benches start from.
+fn model_o_grasp() -> (Arc<HandModel>, Grasp) {
     let model = Arc::new(HandModel::model_o());
     let g = Grasp::random_seeded(
         Arc::clone(&model),
@@ -20,6 +21,11 @@ fn warm_solve(c: &mut Criterion) {
         GraspSettings::default(),
     )
     .expect("a random grasp");
+    (model, g)
+}
+
+fn warm_solve(c: &mut Criterion) {
+    let (model, g) = model_o_grasp();
     let a = g.actuation().map(|v| v + 0.01);
     let t = g.triangle().sides();
     let start = g.joint_angles().to_vec();
@@ -38,14 +44,7 @@ fn warm_solve(c: &mut Criterion) {
 }
 
 fn cold_solve(c: &mut Criterion) {
-    let model = Arc::new(HandModel::model_o());
-    let g = Grasp::random_seeded(
-        Arc::clone(&model),
-        3,
-        &RandomGraspParams::new(),
-        GraspSettings::default(),
-    )
-    .expect("a random grasp");
+    let (model, g) = model_o_grasp();
     let contacts = g.contacts();
     c.bench_function("cold_grasp_from_ik_model_o", |b| {
         b.iter(|| {

@@ -111,12 +111,9 @@ impl FingerModel {
         Ok(())
     }
 
-    /// Closed-form inverse kinematics of a two-joint finger: the joint angles that put the contact
-    /// at `target` (palm frame), choosing the elbow branch inside the joint limits (the one closer
-    /// to the nominal pose if both are).
-    ///
-    /// `finger` only labels errors.
-    pub(crate) fn inverse_2r(&self, finger: usize, target: &Point3<f64>) -> Result<[f64; 2]> {
+    /// `target` relative to the finger's base, checked to lie in the finger's plane (within
+    /// 1 nm). `finger` only labels errors.
+    fn in_plane(&self, finger: usize, target: &Point3<f64>) -> Result<Vector3<f64>> {
         const PLANE_TOLERANCE: f64 = 1e-9;
         let rel = target - self.base;
         let off_plane = rel.dot(&self.axis);
@@ -127,6 +124,16 @@ impl FingerModel {
                 tolerance: PLANE_TOLERANCE,
             });
         }
+        Ok(rel)
+    }
+
+    /// Closed-form inverse kinematics of a two-joint finger: the joint angles that put the contact
+    /// at `target` (palm frame), choosing the elbow branch inside the joint limits (the one closer
+    /// to the nominal pose if both are).
+    ///
+    /// `finger` only labels errors.
+    pub(crate) fn inverse_2r(&self, finger: usize, target: &Point3<f64>) -> Result<[f64; 2]> {
+        let rel = self.in_plane(finger, target)?;
         let (x, z) = (rel.dot(&self.x_axis), rel.dot(&self.z_axis));
         let l1 = self.joints[0].link_length;
         let a = self.joints[1].link_length + self.tip_offset[0];
@@ -193,17 +200,8 @@ impl FingerModel {
     /// nominal pose (least squares) that put the contact at `target`, by Gauss–Newton steps on
     /// the minimum-norm correction in the finger plane. `finger` only labels errors.
     pub(crate) fn inverse_nr(&self, finger: usize, target: &Point3<f64>) -> Result<Vec<f64>> {
-        const PLANE_TOLERANCE: f64 = 1e-9;
         const ITERATIONS: usize = 100;
-        let rel = target - self.base;
-        let off_plane = rel.dot(&self.axis);
-        if off_plane.abs() > PLANE_TOLERANCE {
-            return Err(EnergyError::OutOfPlane {
-                finger,
-                distance: off_plane.abs(),
-                tolerance: PLANE_TOLERANCE,
-            });
-        }
+        let rel = self.in_plane(finger, target)?;
         let n = self.joints.len();
         let nominal: Vec<f64> = self.joints.iter().map(|j| j.nominal).collect();
         let mut q = nominal.clone();
