@@ -38,6 +38,10 @@ pub struct Args {
     /// fingertip normal).
     #[arg(long, default_value_t = 1.0)]
     pub friction: f64,
+    /// The validity rule of every step: `paper` (Eq. 9 as written: force closure when the
+    /// grasp is formed, no joint stops) or `physical` (joint stops, force checks every step).
+    #[arg(long, default_value = "paper", value_parser = super::control::parse_rule)]
+    pub rule: underactuated_energy::ValidityRule,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -78,7 +82,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .step_size(lo, hi)
         .settings(GraspSettings {
             validity: ValidityParams::new().friction(args.friction),
-            ..GraspSettings::default()
+            ..GraspSettings::with_rule(args.rule)
         });
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -105,6 +109,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         data.to_csv(csv)
             .map_err(|e| CliError::Failed(e.to_string()))?;
     }
+    println!("rule: {}", args.rule);
     println!("pairs: {}", report.pairs);
     println!("triangles: {}", report.triangles);
     println!("rejected grasps: {}", report.rejected_grasps);

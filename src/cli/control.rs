@@ -9,6 +9,7 @@ use pom_control::experiments::{
 };
 use pom_control::{ControllerParams, LearnedMap};
 use serde::Serialize;
+use underactuated_energy::ValidityRule;
 
 use super::CliError;
 
@@ -55,15 +56,25 @@ pub struct MapArgs {
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Length of the Cartesian velocity reference far from the goal, mm per iteration.
-    #[arg(long, default_value_t = 1.0)]
-    pub speed_mm: f64,
+    /// Length of the Cartesian velocity reference far from the goal, mm per iteration (default:
+    /// the protocol's: 0.25 for Table I and the robustness runs, 1 for the letters).
+    #[arg(long)]
+    pub speed_mm: Option<f64>,
     /// Friction coefficient μ of the simulated plant's fingertips (default: the energy model's).
     #[arg(long)]
     pub friction: Option<f64>,
     /// Stop just inside the threshold d instead of aiming the last step at the goal itself.
     #[arg(long)]
     pub no_land: bool,
+    /// The simulated plant's validity rule: `paper` (Eq. 9 as written: force closure when the
+    /// grasp is formed, no joint stops) or `physical` (joint stops, force checks every step).
+    #[arg(long, default_value = "paper", value_parser = parse_rule)]
+    pub rule: ValidityRule,
+}
+
+/// Parses `--rule`.
+pub(crate) fn parse_rule(s: &str) -> Result<ValidityRule, String> {
+    s.parse().map_err(|e: underactuated_energy::EnergyError| e.to_string())
 }
 
 impl MapArgs {
@@ -71,13 +82,21 @@ impl MapArgs {
         Ok(TableOneParams {
             waypoints: table.waypoints,
             seed: table.seed,
-            control: self.control()?,
+            control: self.control(experiments::TABLE_ONE_SPEED)?,
             ..TableOneParams::default()
         })
     }
 
+    fn writing_params(&self) -> Result<WritingParams, CliError> {
+        let d = WritingParams::default();
+        Ok(WritingParams {
+            control: self.control(d.control.speed)?,
+            ..d
+        })
+    }
+
     fn plant(&self) -> Result<Plant, CliError> {
-        let mut plant = Plant::nominal();
+        let mut plant = Plant::with_rule(self.rule);
         if let Some(mu) = self.friction {
             if !(mu.is_finite() && mu > 0.0) {
                 return Err(CliError::BadInput(format!(
@@ -89,10 +108,9 @@ impl MapArgs {
         Ok(plant)
     }
 
-    fn control(&self) -> Result<ControllerParams, CliError> {
-        let p = ControllerParams::new()
-            .speed(self.speed_mm / 1000.0)
-            .land(!self.no_land);
+    fn control(&self, default_speed: f64) -> Result<ControllerParams, CliError> {
+        let speed = self.speed_mm.map_or(default_speed, |mm| mm / 1000.0);
+        let p = ControllerParams::new().speed(speed).land(!self.no_land);
         p.validate()
             .map_err(|e| CliError::BadInput(format!("--speed-mm: {e}")))?;
         Ok(p)
@@ -275,10 +293,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
-            let params = WritingParams {
-                control: map.control()?,
-                ..WritingParams::default()
-            };
+            let params = map.writing_params()?;
             let plant = map.plant()?;
             // Fig. 7A: the contacts change while the letter is written; Fig. 7B–D: the large,
             // medium and small objects, each with the POM 7.5 cm above the grasp frame.
@@ -379,10 +394,7 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
         )));
     }
     let learned = load_map(&args.map)?;
-    let params = WritingParams {
-        control: args.map.control()?,
-        ..WritingParams::default()
-    };
+    let params = args.map.writing_params()?;
     let letters = experiments::write_text(
         &args.text,
         &args.map.plant()?,

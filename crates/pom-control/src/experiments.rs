@@ -8,7 +8,7 @@ use nalgebra::{Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel};
+use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel, ValidityRule};
 
 use crate::controller::{ControlObserver, ControllerParams, PathRecorder, PomController};
 use crate::learned::{LearnedMap, LearnedMapError};
@@ -94,7 +94,8 @@ pub struct Plant {
 }
 
 impl Plant {
-    /// The nominal Model O with the energy model's default settings, a perfect tracker.
+    /// The nominal Model O with the energy model's default settings (the `physical` rule), a
+    /// perfect tracker.
     #[must_use]
     pub fn nominal() -> Self {
         Self {
@@ -103,6 +104,21 @@ impl Plant {
             seed: 0,
             settings: GraspSettings::default(),
         }
+    }
+
+    /// The nominal Model O under validity rule `rule`, a perfect tracker.
+    #[must_use]
+    pub fn with_rule(rule: ValidityRule) -> Self {
+        Self {
+            settings: GraspSettings::with_rule(rule),
+            ..Self::nominal()
+        }
+    }
+
+    /// The plant's validity rule.
+    #[must_use]
+    pub fn rule(&self) -> ValidityRule {
+        self.settings.rule
     }
 }
 
@@ -284,6 +300,14 @@ pub struct TableOneParams {
     pub control: ControllerParams,
 }
 
+/// Table I's Cartesian speed, m of POM motion per iteration: 0.25 mm. The paper does not state
+/// one. Its Table I implies it: the sphere's radius (2.5 cm) is 100 such steps, and the completed
+/// waypoints' mean travel grows from 1.7–1.9 cm at 100 iterations to 2.0–2.4 cm at 300, so
+/// waypoints further than about 2 cm needed more than 100 iterations — at 1 mm per iteration every
+/// waypoint of the sphere is within 50 iterations and the two budgets could not differ as they do.
+/// `docs/fidelity.md` shows 1 mm beside it.
+pub const TABLE_ONE_SPEED: f64 = 0.25e-3;
+
 impl Default for TableOneParams {
     fn default() -> Self {
         Self {
@@ -292,7 +316,7 @@ impl Default for TableOneParams {
             tolerance: 1e-3,
             pom_height: 0.05,
             seed: 1,
-            control: ControllerParams::new(),
+            control: ControllerParams::new().speed(TABLE_ONE_SPEED),
         }
     }
 }
@@ -316,6 +340,16 @@ pub struct TableOneRow {
     pub traveled_300_cm: f64,
     /// Waypoints run.
     pub waypoints: usize,
+    /// Missed waypoints (300 iterations) that ended within 5 mm of their goal (the paper: 73 % of
+    /// its misses).
+    pub near_misses_300: usize,
+    /// The reachable bound: waypoints within d of a POM the plant reaches from its start grasp
+    /// by valid steps ([`crate::workspace::reachable_set`]).
+    pub reachable: usize,
+    /// Reachable waypoints missed at 300 iterations (the controller's misses, not the hand's).
+    pub missed_reachable_300: usize,
+    /// The fraction of the waypoint sphere within d of a reachable POM (4,000 seeded samples).
+    pub reachable_fraction: f64,
 }
 
 /// `n` distinct waypoints uniform in the ball of `radius` around `centre`, seeded.
@@ -344,8 +378,16 @@ pub fn random_waypoints(
     out
 }
 
+/// One budget's run of a waypoint list: completed, mean path length of the completed (m), and
+/// each waypoint's outcome (reached, final distance in m).
+struct BudgetRun {
+    completed: usize,
+    traveled: f64,
+    outcomes: Vec<(bool, f64)>,
+}
+
 /// Runs a waypoint list with the Table I rules: continue from a reached waypoint, reset the plant
-/// to its start grasp after a missed one. Returns (completed, mean path length of completed, m).
+/// to its start grasp after a missed one.
 fn run_table_budget(
     setup: &SimSetup,
     start: &Grasp,
@@ -353,12 +395,14 @@ fn run_table_budget(
     map: Controller<'_>,
     waypoints: &[Point3<f64>],
     params: ControllerParams,
-) -> Result<(usize, f64), ExperimentError> {
+) -> Result<BudgetRun, ExperimentError> {
     setup.reset(start.clone());
     let mut c = controller(setup, plant, map, params)?;
     let (mut completed, mut traveled) = (0usize, 0.0);
+    let mut outcomes = Vec::with_capacity(waypoints.len());
     for w in waypoints {
         let o = c.reach(w, &mut crate::NoObserver)?;
+        outcomes.push((o.reached(), o.error));
         if o.reached() {
             completed += 1;
             traveled += o.traveled;
@@ -366,28 +410,42 @@ fn run_table_budget(
             setup.reset(start.clone());
         }
     }
-    Ok((
+    Ok(BudgetRun {
         completed,
-        if completed > 0 {
+        traveled: if completed > 0 {
             traveled / completed as f64
         } else {
             0.0
         },
-    ))
+        outcomes,
+    })
 }
 
-/// One object's Table I setup: its start grasp, the simulation with the POM above it, and the
-/// object's seeded random waypoints around the start POM.
+/// One object's Table I setup: its start grasp ([`start_grasp`]), the simulation with the POM
+/// `params.pom_height` above it, and the object's seeded random waypoints around the start POM
+/// (seed `params.seed + object`, object numbered as in Table I).
+///
+/// # Errors
+/// [`ExperimentError`] if the plant cannot grasp the object.
+pub fn table_one_setup(
+    triangle: &ContactTriangle,
+    object: usize,
+    plant: &Plant,
+    params: &TableOneParams,
+) -> Result<(Grasp, SimSetup, Vec<Point3<f64>>), ExperimentError> {
+    let start = start_grasp(plant, triangle)?;
+    let setup = SimSetup::new(start.clone(), params.pom_height)?;
+    let seed = params.seed + object as u64;
+    let waypoints = random_waypoints(&setup.start, params.radius, params.waypoints, seed);
+    Ok((start, setup, waypoints))
+}
+
 fn table_setup(
     object: &PaperObject,
     plant: &Plant,
     params: &TableOneParams,
 ) -> Result<(Grasp, SimSetup, Vec<Point3<f64>>), ExperimentError> {
-    let start = start_grasp(plant, &sides_m(object.sides_cm)?)?;
-    let setup = SimSetup::new(start.clone(), params.pom_height)?;
-    let seed = params.seed + object.object as u64;
-    let waypoints = random_waypoints(&setup.start, params.radius, params.waypoints, seed);
-    Ok((start, setup, waypoints))
+    table_one_setup(&sides_m(object.sides_cm)?, object.object, plant, params)
 }
 
 /// Table I for one object: both budgets.
@@ -403,7 +461,7 @@ pub fn table_one_object(
     let triangle = sides_m(object.sides_cm)?;
     let (start, setup, waypoints) = table_setup(object, plant, params)?;
     let base = params.control.tolerance(params.tolerance);
-    let (c100, t100) = run_table_budget(
+    let r100 = run_table_budget(
         &setup,
         &start,
         plant,
@@ -411,7 +469,7 @@ pub fn table_one_object(
         &waypoints,
         base.max_iterations(100),
     )?;
-    let (c300, t300) = run_table_budget(
+    let r300 = run_table_budget(
         &setup,
         &start,
         plant,
@@ -419,15 +477,49 @@ pub fn table_one_object(
         &waypoints,
         base.max_iterations(300),
     )?;
+    let pom = setup.sim.borrow().pom;
+    let set = crate::workspace::reachable_set(
+        &start,
+        &pom,
+        &setup.start,
+        &crate::workspace::WorkspaceParams {
+            region_radius: params.radius + 2e-3,
+            ..crate::workspace::WorkspaceParams::default()
+        },
+    )?;
+    let inside: Vec<bool> = waypoints
+        .iter()
+        .map(|w| set.contains(w, params.tolerance))
+        .collect();
+    let missed_reachable_300 = inside
+        .iter()
+        .zip(&r300.outcomes)
+        .filter(|(i, (reached, _))| **i && !*reached)
+        .count();
+    let near_misses_300 = r300
+        .outcomes
+        .iter()
+        .filter(|(reached, e)| !*reached && *e <= 5e-3)
+        .count();
     Ok(TableOneRow {
         object: object.object,
         sides_cm: object.sides_cm,
         radius_cm: triangle.virtual_radius() * 100.0,
-        completed_100: c100,
-        traveled_100_cm: t100 * 100.0,
-        completed_300: c300,
-        traveled_300_cm: t300 * 100.0,
+        completed_100: r100.completed,
+        traveled_100_cm: r100.traveled * 100.0,
+        completed_300: r300.completed,
+        traveled_300_cm: r300.traveled * 100.0,
         waypoints: params.waypoints,
+        near_misses_300,
+        reachable: inside.iter().filter(|i| **i).count(),
+        missed_reachable_300,
+        reachable_fraction: set.fraction_of_ball(
+            &setup.start,
+            params.radius,
+            params.tolerance,
+            4000,
+            params.seed,
+        ),
     })
 }
 
@@ -748,7 +840,7 @@ pub fn robustness(
                 .control
                 .tolerance(params.tolerance)
                 .max_iterations(300);
-            completed += run_table_budget(&setup, &start, &plant, map, &waypoints, cp)?.0;
+            completed += run_table_budget(&setup, &start, &plant, map, &waypoints, cp)?.completed;
         }
         let total = params.waypoints * TABLE_ONE.len();
         let percent = 100.0 * completed as f64 / total as f64;

@@ -1,9 +1,35 @@
 //! The learned map: a random forest over the grasp-frame feature encoding (Sec. III, IV-B).
+//!
+//! # Step honouring
+//!
+//! The forest learns ȧ from pairs whose steps Ẋ have the collection's sizes (for the Model O about
+//! 1 mm of POM motion). Asked for a much smaller or larger step, a forest returns a training-sized
+//! ȧ whatever it is asked: its leaves are averages of training targets. So the map asks the forest
+//! for the requested *direction* at the training data's median step size and scales the answer by
+//! the requested size over that median (the transition map is smooth, so ȧ is linear in a small
+//! Ẋ). A step's size is `sqrt(|Δp|² + (L·|Δφ|)²)` with L = [`STEP_LEVER`]: the displacement of a
+//! point L from the grasp-frame origin, so that the tilting steps that move a POM count by what
+//! they move it.
+//!
+//! # Map files
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `DXMPMAP1` |
+//! | 4 | header length n (u32, little-endian) |
+//! | 4 | CRC-32 (IEEE) of the header (u32) |
+//! | n | the header: [`MapInfo`] as JSON |
+//! | … | the forest's own checked file ([`forest::Forest::to_bytes`]) |
+//!
+//! A bare forest file (the format before the header) still loads, with an empty [`MapInfo`]: no
+//! rule or hand recorded and no step normalisation.
 
 use std::path::Path;
 
 use forest::{Dataset, Forest, ForestParams, Matrix};
 use grasp_frame::{ContactTriangle, FEATURE_COUNT, FEATURE_NAMES, GraspFrame, Twist, features};
+use serde::{Deserialize, Serialize};
+use underactuated_energy::ValidityRule;
 
 use crate::map::TransitionMap;
 
@@ -24,6 +50,20 @@ pub enum LearnedMapError {
         /// Its output count.
         outputs: usize,
     },
+    /// A map file whose header is damaged.
+    #[error("map file header: {message}")]
+    Header {
+        /// What is wrong.
+        message: String,
+    },
+    /// The map file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
     /// The training rows and targets do not line up.
     #[error("{rows} feature rows but {targets} target rows")]
     Rows {
@@ -34,10 +74,61 @@ pub enum LearnedMapError {
     },
 }
 
-/// h: (X, Ẋ, T) → ȧ as a multi-output random forest over [`grasp_frame::features::encode`].
+/// h: (X, Ẋ, T) → ȧ as a multi-output random forest over [`grasp_frame::features::encode`], with
+/// the step normalisation of the module docs and the [`MapInfo`] of its training data.
 #[derive(Debug, Clone)]
 pub struct LearnedMap {
     forest: Forest,
+    info: MapInfo,
+    normalise: bool,
+}
+
+/// The lever of a step's size, m: a rotation Δφ counts as the displacement |Δφ|·L of a point this
+/// far from the grasp-frame origin (Table I's POM height, 5 cm).
+pub const STEP_LEVER: f64 = 0.05;
+
+/// A step's size for the map's normalisation: `sqrt(|Δp|² + (L·|Δφ|)²)`, m (L = [`STEP_LEVER`]).
+#[must_use]
+pub fn step_size(step: &Twist) -> f64 {
+    (step.translation.norm_squared() + (STEP_LEVER * step.rotation.norm()).powi(2)).sqrt()
+}
+
+/// What a map knows of its training data, written in its file's header.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct MapInfo {
+    /// The validity rule the pairs were collected under (`None`: not recorded).
+    pub rule: Option<ValidityRule>,
+    /// The name of the hand model the pairs were collected on (`None`: not recorded).
+    pub hand: Option<String>,
+    /// The median [`step_size`] of the training steps, m (`None`: no normalisation).
+    pub reference_step: Option<f64>,
+    /// The number of training pairs.
+    pub pairs: usize,
+}
+
+const MAP_MAGIC: [u8; 8] = *b"DXMPMAP1";
+/// The largest header a map file may declare, bytes.
+const MAX_HEADER: usize = 1 << 16;
+
+/// The median step size of feature rows (columns 9–14 are Ẋ), or `None` without positive steps.
+fn median_step(features: &[f64]) -> Option<f64> {
+    let mut sizes: Vec<f64> = features
+        .chunks_exact(FEATURE_COUNT)
+        .map(|r| {
+            let t = Twist::new(
+                nalgebra::Vector3::new(r[9], r[10], r[11]),
+                nalgebra::Vector3::new(r[12], r[13], r[14]),
+            );
+            step_size(&t)
+        })
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .collect();
+    if sizes.is_empty() {
+        return None;
+    }
+    let mid = sizes.len() / 2;
+    let (_, m, _) = sizes.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
 }
 
 /// The names of the learned map's outputs: one actuator step per finger, rad.
@@ -54,9 +145,16 @@ impl LearnedMap {
         targets: Vec<f64>,
         params: &ForestParams,
     ) -> Result<Self, LearnedMapError> {
+        let info = MapInfo {
+            reference_step: median_step(&features),
+            pairs: features.len() / FEATURE_COUNT,
+            ..MapInfo::default()
+        };
         let data = dataset(features, targets)?;
         Ok(Self {
             forest: Forest::fit(&data, params)?,
+            info,
+            normalise: true,
         })
     }
 
@@ -68,11 +166,16 @@ impl LearnedMap {
         pairs: &underactuated_energy::Dataset,
         params: &ForestParams,
     ) -> Result<Self, LearnedMapError> {
-        Self::train(
+        let mut map = Self::train(
             pairs.feature_matrix().to_vec(),
             pairs.target_matrix().to_vec(),
             params,
-        )
+        )?;
+        if let Some(p) = pairs.provenance() {
+            map.info.rule = Some(p.rule);
+            map.info.hand = Some(p.hand.clone());
+        }
+        Ok(map)
     }
 
     /// Seeded shuffled k-fold cross-validated R² of `params` on the data (paper: 5 folds, 0.965).
@@ -90,18 +193,38 @@ impl LearnedMap {
         Ok(forest::cross_validate(&data, params, folds, seed)?)
     }
 
-    /// Wraps a fitted forest, checking its shape.
+    /// Wraps a fitted forest, checking its shape, with `info` about its training data.
     ///
     /// # Errors
-    /// [`LearnedMapError::Shape`] unless it maps [`FEATURE_COUNT`] features to 3 outputs.
-    pub fn from_forest(forest: Forest) -> Result<Self, LearnedMapError> {
+    /// [`LearnedMapError::Shape`] unless it maps [`FEATURE_COUNT`] features to 3 outputs,
+    /// [`LearnedMapError::Header`] for a reference step that is not finite and positive.
+    pub fn from_forest_with_info(forest: Forest, info: MapInfo) -> Result<Self, LearnedMapError> {
         if forest.n_features() != FEATURE_COUNT || forest.n_outputs() != 3 {
             return Err(LearnedMapError::Shape {
                 features: forest.n_features(),
                 outputs: forest.n_outputs(),
             });
         }
-        Ok(Self { forest })
+        if let Some(r) = info.reference_step {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(LearnedMapError::Header {
+                    message: format!("reference step {r} m must be finite and positive"),
+                });
+            }
+        }
+        Ok(Self {
+            forest,
+            info,
+            normalise: true,
+        })
+    }
+
+    /// Wraps a fitted forest, checking its shape (no [`MapInfo`]: no step normalisation).
+    ///
+    /// # Errors
+    /// [`LearnedMapError::Shape`] unless it maps [`FEATURE_COUNT`] features to 3 outputs.
+    pub fn from_forest(forest: Forest) -> Result<Self, LearnedMapError> {
+        Self::from_forest_with_info(forest, MapInfo::default())
     }
 
     /// The forest.
@@ -110,20 +233,94 @@ impl LearnedMap {
         &self.forest
     }
 
-    /// Saves the map (the forest's versioned, checksummed file).
-    ///
-    /// # Errors
-    /// The forest's I/O errors.
-    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LearnedMapError> {
-        Ok(self.forest.save(path)?)
+    /// What the map knows of its training data.
+    #[must_use]
+    pub fn info(&self) -> &MapInfo {
+        &self.info
     }
 
-    /// Loads a map saved by [`LearnedMap::save`].
+    /// Whether queries are normalised to the training step size (the default when the
+    /// reference step is known; see the module docs). Off, the forest is asked the raw step, as
+    /// before the normalisation existed: for measurements only.
+    #[must_use]
+    pub fn normalise_steps(mut self, on: bool) -> Self {
+        self.normalise = on;
+        self
+    }
+
+    /// The map file's bytes: the header and the forest's file.
     ///
     /// # Errors
-    /// The forest's file errors, and [`LearnedMapError::Shape`] for a forest of another shape.
+    /// The forest's encoding errors.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, LearnedMapError> {
+        let header = serde_json::to_vec(&self.info).map_err(|e| LearnedMapError::Header {
+            message: e.to_string(),
+        })?;
+        let forest = self.forest.to_bytes()?;
+        let mut out = Vec::with_capacity(16 + header.len() + forest.len());
+        out.extend_from_slice(&MAP_MAGIC);
+        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
+        out.extend_from_slice(&crc32fast::hash(&header).to_le_bytes());
+        out.extend_from_slice(&header);
+        out.extend_from_slice(&forest);
+        Ok(out)
+    }
+
+    /// Reads a map file's bytes (or a bare forest file's, with an empty [`MapInfo`]).
+    ///
+    /// # Errors
+    /// [`LearnedMapError::Header`] for a damaged header, the forest's file errors, and
+    /// [`LearnedMapError::Shape`] for a forest of another shape.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, LearnedMapError> {
+        if bytes.len() < 8 || bytes[..8] != MAP_MAGIC {
+            return Self::from_forest(Forest::from_bytes(bytes)?);
+        }
+        let bad = |message: String| LearnedMapError::Header { message };
+        if bytes.len() < 16 {
+            return Err(bad(format!("truncated: {} bytes", bytes.len())));
+        }
+        let len = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
+        let crc = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes"));
+        if len > MAX_HEADER || bytes.len() < 16 + len {
+            return Err(bad(format!(
+                "declares {len} header bytes, the file holds {}",
+                bytes.len().saturating_sub(16)
+            )));
+        }
+        let header = &bytes[16..16 + len];
+        let found = crc32fast::hash(header);
+        if found != crc {
+            return Err(bad(format!(
+                "checksum mismatch: header {crc:#010x}, bytes {found:#010x}"
+            )));
+        }
+        let info: MapInfo = serde_json::from_slice(header).map_err(|e| bad(e.to_string()))?;
+        Self::from_forest_with_info(Forest::from_bytes(&bytes[16 + len..])?, info)
+    }
+
+    /// Saves the map file (header and forest).
+    ///
+    /// # Errors
+    /// [`LearnedMapError::Io`] when the file cannot be written.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LearnedMapError> {
+        let path = path.as_ref();
+        std::fs::write(path, self.to_bytes()?).map_err(|e| LearnedMapError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Loads a map saved by [`LearnedMap::save`] (or a bare forest file).
+    ///
+    /// # Errors
+    /// [`LearnedMapError::Io`] when the file cannot be read, else as [`LearnedMap::from_bytes`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self, LearnedMapError> {
-        Self::from_forest(Forest::load(path)?)
+        let path = path.as_ref();
+        let bytes = std::fs::read(path).map_err(|e| LearnedMapError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_bytes(&bytes)
     }
 }
 
@@ -156,7 +353,18 @@ impl TransitionMap for LearnedMap {
         triangle: &ContactTriangle,
         out: &mut [f64],
     ) -> Result<(), Self::Error> {
-        let f = features::encode(grasp, step, triangle);
-        Ok(self.forest.predict_into(&f, out)?)
+        let size = step_size(step);
+        match self.info.reference_step {
+            Some(r) if self.normalise && size > 0.0 && size.is_finite() => {
+                let scale = size / r;
+                let f = features::encode(grasp, &step.scaled(1.0 / scale), triangle);
+                self.forest.predict_into(&f, out)?;
+                for v in out.iter_mut() {
+                    *v *= scale;
+                }
+            }
+            _ => self.forest.predict_into(&features::encode(grasp, step, triangle), out)?,
+        }
+        Ok(())
     }
 }

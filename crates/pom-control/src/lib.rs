@@ -9,6 +9,7 @@ pub mod letters;
 mod map;
 pub mod sim;
 mod tracker;
+pub mod workspace;
 
 pub use controller::{
     ControlObserver, ControllerParams, GoalMode, NoObserver, Outcome, PathRecorder, PomController,
@@ -16,6 +17,6 @@ pub use controller::{
 };
 pub use error::{ControlError, Result};
 pub use hand::{ActuatorLimits, Hand};
-pub use learned::{LearnedMap, LearnedMapError, TARGET_NAMES};
+pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, TARGET_NAMES, step_size};
 pub use map::TransitionMap;
 pub use tracker::{Observation, Tracker};

@@ -82,7 +82,8 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
     use pom_control::experiments::{
         ExperimentError, WRITING_OBJECT_CM, WritingParams, start_grasp, write_letter,
     };
-    let plant = Plant::nominal();
+    // The paper's rule: under the physical one the URDF's distal stop (1.24 rad) ends the letter.
+    let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
     let t = ContactTriangle::from_sides(0.075, 0.080, 0.078).expect("valid");
     let g = start_grasp(&plant, &t).expect("a valid grasp exists on the actuation grid");
     assert!(g.validity().failure.is_none());
@@ -104,8 +105,8 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
     )
     .expect("runs");
     assert_eq!((r.letter, r.waypoints), ('A', 7));
-    // With the object's contact normals the Model O writes the whole letter, and the last step
-    // lands well inside d = 2 mm.
+    // Under the paper's rule the Model O writes the whole letter, and the last step lands well
+    // inside d = 2 mm.
     assert!(r.reached, "{r:?}");
     assert!(r.error_mm_mean < 1.0, "{}", r.error_mm_mean);
     assert!((r.ptp_cm - 3.92).abs() < 1e-9);
@@ -142,7 +143,7 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
     use pom_control::experiments::{
         CONTACT_CHANGES, WritingParams, contact_change_c, grasp_near, start_grasp,
     };
-    let plant = Plant::nominal();
+    let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
     let cm = |s: [f64; 3]| ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0);
     let (s0, h0) = CONTACT_CHANGES[0];
     let g0 = start_grasp(&plant, &cm(s0).expect("valid")).expect("graspable");

@@ -266,6 +266,10 @@ pub fn collect(
         data.append(r.data);
     }
     report.pairs = data.len();
+    let data = data.with_provenance(Some(crate::dataset::Provenance {
+        hand: model.spec().name.clone(),
+        rule: params.settings.rule,
+    }));
     report.mean_step_translation = tsum / data.len() as f64;
     report.mean_step_rotation = rsum / data.len() as f64;
     Ok((data, report))

@@ -6,13 +6,13 @@
 //! | bytes | content |
 //! |---|---|
 //! | 8 | magic `DXMPAIRS` |
-//! | 4 | format version (u32, currently 1) |
+//! | 4 | format version (u32, currently 2; version 1, without the provenance, is still read) |
 //! | 8 | rows (u64) |
 //! | 4 | feature columns (u32, 18) |
 //! | 4 | target columns (u32, 3) |
 //! | 8 | payload length in bytes (u64) |
 //! | 4 | CRC-32 (IEEE) of the payload (u32) |
-//! | … | payload: bincode 2 (standard config) of the serde struct `{features, targets, triangles}` |
+//! | … | payload: bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}` (version 1: without `provenance`) |
 
 use std::io::Write;
 use std::path::Path;
@@ -21,11 +21,12 @@ use grasp_frame::{FEATURE_COUNT, FEATURE_NAMES};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{EnergyError, Result};
+use crate::rule::ValidityRule;
 
 /// The dataset file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
 /// The dataset file format version this code writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// The target names: the actuation step of each actuator, rad.
 pub const TARGET_NAMES: [&str; 3] = ["da_1", "da_2", "da_3"];
 /// The number of targets.
@@ -38,6 +39,25 @@ const HEADER_LEN: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
 /// cross-validation).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Dataset {
+    features: Vec<f64>,
+    targets: Vec<f64>,
+    triangles: Vec<u32>,
+    provenance: Option<Provenance>,
+}
+
+/// Where a dataset's pairs came from: the hand and the validity rule they were collected under
+/// (written by [`crate::collect()`]; `None` for rows pushed by hand or a version-1 file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The hand model's name ([`crate::HandSpec::name`]).
+    pub hand: String,
+    /// The validity rule of every step.
+    pub rule: ValidityRule,
+}
+
+/// The version-1 payload (no provenance).
+#[derive(Deserialize)]
+struct DatasetV1 {
     features: Vec<f64>,
     targets: Vec<f64>,
     triangles: Vec<u32>,
@@ -69,6 +89,19 @@ impl Dataset {
         self.targets.extend_from_slice(targets);
         self.triangles.push(triangle);
         Ok(())
+    }
+
+    /// The hand and rule the pairs were collected under, when known.
+    #[must_use]
+    pub fn provenance(&self) -> Option<&Provenance> {
+        self.provenance.as_ref()
+    }
+
+    /// Sets the provenance.
+    #[must_use]
+    pub fn with_provenance(mut self, provenance: Option<Provenance>) -> Self {
+        self.provenance = provenance;
+        self
     }
 
     pub(crate) fn append(&mut self, other: Dataset) {
@@ -179,7 +212,7 @@ impl Dataset {
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
         let version = u32_at(8);
-        if version != FORMAT_VERSION {
+        if version != FORMAT_VERSION && version != 1 {
             return Err(EnergyError::UnsupportedVersion {
                 found: version,
                 supported: FORMAT_VERSION,
@@ -221,12 +254,24 @@ impl Dataset {
                 ),
             });
         }
-        let (data, used): (Dataset, usize) =
-            bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(
-                |e| EnergyError::CorruptDataset {
-                    message: e.to_string(),
-                },
-            )?;
+        let corrupt = |e: bincode::error::DecodeError| EnergyError::CorruptDataset {
+            message: e.to_string(),
+        };
+        let (data, used): (Dataset, usize) = if version == 1 {
+            let (v1, used): (DatasetV1, usize) =
+                bincode::serde::decode_from_slice(payload, bincode::config::standard())
+                    .map_err(corrupt)?;
+            let data = Dataset {
+                features: v1.features,
+                targets: v1.targets,
+                triangles: v1.triangles,
+                provenance: None,
+            };
+            (data, used)
+        } else {
+            bincode::serde::decode_from_slice(payload, bincode::config::standard())
+                .map_err(corrupt)?
+        };
         if used != payload.len()
             || data.len() as u64 != rows
             || data.features.len() != data.len() * FEATURE_COUNT

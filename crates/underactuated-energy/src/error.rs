@@ -135,6 +135,18 @@ pub enum EnergyError {
         /// Which check failed, with its values.
         reason: Invalidity,
     },
+    /// A validity rule name that is not a preset.
+    #[error("unknown validity rule {name:?}: the rules are paper and physical")]
+    UnknownRule {
+        /// The name given.
+        name: String,
+    },
+    /// A validity rule whose parts contradict each other or its name.
+    #[error("contradictory validity rule: {message}")]
+    ContradictoryRule {
+        /// What contradicts what.
+        message: String,
+    },
     /// A random grasp could not be found.
     #[error("no valid random grasp in {attempts} attempts")]
     NoGraspFound {

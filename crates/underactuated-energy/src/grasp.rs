@@ -10,16 +10,39 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{EnergyError, Result};
 use crate::model::HandModel;
+use crate::rule::ValidityRule;
 use crate::solver::{Equilibrium, SolveOptions, Workspace, solve_with};
 use crate::validity::{ValidityParams, ValidityReport, multipliers, report};
 
-/// The solver options and validity thresholds a grasp uses for its steps.
+/// The solver options, validity thresholds and validity rule a grasp uses for its steps.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct GraspSettings {
-    /// Options of every equilibrium solve.
+    /// Options of every equilibrium solve (the rule decides their joint stops).
     pub solve: SolveOptions,
     /// Thresholds of every validity check.
     pub validity: ValidityParams,
+    /// Which checks apply when a grasp is formed and after each step, and whether the joints
+    /// stop at their limits (default: [`ValidityRule::physical`]).
+    #[serde(default)]
+    pub rule: ValidityRule,
+}
+
+impl GraspSettings {
+    /// The default solver options and thresholds under `rule`.
+    #[must_use]
+    pub fn with_rule(rule: ValidityRule) -> Self {
+        Self {
+            rule,
+            ..Self::default()
+        }
+    }
+
+    /// The options of every solve of a grasp: [`GraspSettings::solve`] with the rule's joint
+    /// stops.
+    #[must_use]
+    pub fn solve_options(&self) -> SolveOptions {
+        self.solve.joint_stops(self.rule.joint_stops())
+    }
 }
 
 thread_local! {
@@ -69,13 +92,15 @@ impl Grasp {
         let model = model.into();
         settings.validity.validate()?;
         let t = triangle.sides();
-        let eq = with_workspace(|ws| solve_with(&model, &a, &t, start, &settings.solve, ws, None))?;
+        let opts = settings.solve_options();
+        let eq = with_workspace(|ws| solve_with(&model, &a, &t, start, &opts, ws, None))?;
         Self::finish(model, triangle, a, eq, settings, None)
     }
 
     /// Checks an equilibrium and builds the grasp. `object_normals` are the contact normals in
     /// grasp-frame coordinates carried from the previous grasp (used with object normals); `None`
-    /// for a newly formed grasp, whose normals are then set from the fingertips'.
+    /// for a newly formed grasp, whose normals are then set from the fingertips'. The checks are
+    /// the rule's for a grasp being formed (`None`) or reached by a step.
     pub(crate) fn finish(
         model: Arc<HandModel>,
         triangle: ContactTriangle,
@@ -85,6 +110,7 @@ impl Grasp {
         object_normals: Option<[Vector3<f64>; 3]>,
     ) -> Result<Self> {
         let t = triangle.sides();
+        let checks = settings.rule.checks(object_normals.is_none());
         let mu = multipliers(&model, &eq);
         // The reduced Hessian is only needed when the constraints leave freedom.
         let free = eq
@@ -127,9 +153,9 @@ impl Grasp {
             };
             if model.object_normals() {
                 let palm = normals.map(|v| rotation * v);
-                report(&eq, &ws.ev, &mu, &settings.validity, Some(&palm))
+                report(&eq, &ws.ev, &mu, &settings.validity, Some(&palm), checks)
             } else {
-                report(&eq, &ws.ev, &mu, &settings.validity, None)
+                report(&eq, &ws.ev, &mu, &settings.validity, None, checks)
             }
         });
         let validity = validity.into_result()?;
@@ -187,7 +213,7 @@ impl Grasp {
                 &a,
                 &t,
                 &self.equilibrium.joint_angles,
-                &self.settings.solve,
+                &self.settings.solve_options(),
                 ws,
                 Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
             )
@@ -217,7 +243,7 @@ impl Grasp {
                 a,
                 &t,
                 &self.equilibrium.joint_angles,
-                &self.settings.solve,
+                &self.settings.solve_options(),
                 ws,
                 Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
             )

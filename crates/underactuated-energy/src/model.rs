@@ -527,28 +527,41 @@ impl Default for Scale {
     }
 }
 
-/// The Model O's numbers (DESIGN.md; each cited in `docs/model.md`).
+/// The Model O's numbers (DESIGN.md; each cited with its source in `docs/model.md` and
+/// `docs/fidelity.md`). Geometry and joint ranges are the GRAB Lab's Model O URDF
+/// (`openhand_simulation`, `model_o/model_o.urdf`) where it gives them; the tip from the OpenHand
+/// CAD; pulleys and springs estimated, as the paper estimates them.
 pub mod model_o {
-    /// Proximal link, pivot to pivot, m.
-    pub const PROXIMAL_LINK: f64 = 0.0625;
-    /// Distal pivot to the centre of the fingertip arc, m.
+    /// Proximal link, pivot to pivot, m (URDF: 62 mm).
+    pub const PROXIMAL_LINK: f64 = 0.062;
+    /// Distal pivot to the centre of the fingertip arc, m (OpenHand CAD).
     pub const DISTAL_TO_ARC_CENTRE: f64 = 0.0375;
-    /// Radius of the fingertip arc, m (tip ≈ 48 mm from the distal pivot).
+    /// Radius of the fingertip arc, m (tip ≈ 48 mm from the distal pivot; OpenHand CAD).
     pub const TIP_ARC_RADIUS: f64 = 0.0105;
-    /// Height of the proximal pivots above the palm, m.
+    /// Height of the proximal pivots above the palm, m (OpenHand CAD).
     pub const PIVOT_HEIGHT: f64 = 0.021;
-    /// Finger bases (x, y) in the palm frame, m: thumb, then the fingers at +x and −x.
-    pub const BASES_XY: [[f64; 2]; 3] = [[0.0, 0.040], [0.026, -0.0304], [-0.026, -0.0304]];
-    /// Actuator pulley radius r_a, m.
+    /// Finger bases (x, y) in the palm frame, m: thumb, then the fingers at +x and −x (URDF:
+    /// thumb at (0, +34) mm, fingers at (±27, −34) mm).
+    pub const BASES_XY: [[f64; 2]; 3] = [[0.0, 0.034], [0.027, -0.034], [-0.027, -0.034]];
+    /// Proximal joint range, rad (URDF: 0–3.0).
+    pub const PROXIMAL_RANGE: (f64, f64) = (0.0, 3.0);
+    /// Distal joint range, rad (URDF: 0–1.24; whether the URDF's distal zero is the straight
+    /// finger is not settled by the file).
+    pub const DISTAL_RANGE: (f64, f64) = (0.0, 1.24);
+    /// Actuator pulley radius r_a, m (estimated).
     pub const R_A: f64 = 0.0105;
-    /// Proximal pulley radius r_p, m.
+    /// Proximal pulley radius r_p, m (estimated).
     pub const R_P: f64 = 0.00635;
-    /// Distal pulley radius r_d, m.
+    /// Distal pulley radius r_d, m (estimated).
     pub const R_D: f64 = 0.008;
-    /// Proximal spring stiffness k_p, N·m/rad.
+    /// Proximal spring stiffness k_p, N·m/rad (estimated).
     pub const K_P: f64 = 0.178;
-    /// Distal spring stiffness k_d, N·m/rad.
+    /// Distal spring stiffness k_d, N·m/rad (estimated).
     pub const K_D: f64 = 0.49;
+    /// Spring rest angles (proximal, distal), rad: a convention (θ = 0, the finger lying open
+    /// outward), since no source gives the open hand's pose; `docs/fidelity.md` shows the effect
+    /// of an upright proximal rest.
+    pub const REST: (f64, f64) = (0.0, 0.0);
     /// The contact's position on the tip arc and the contact normal: this angle from the distal
     /// link's axis towards the pad (estimated: half-way between the tip's end and its pad).
     pub const CONTACT_ARC_ANGLE: f64 = std::f64::consts::FRAC_PI_4;
@@ -615,9 +628,14 @@ impl HandModel {
         for (i, [x, y]) in BASES_XY.into_iter().enumerate() {
             let (s, c) = CONTACT_ARC_ANGLE.sin_cos();
             let finger = FingerSpec::new(Point3::new(x, y, PIVOT_HEIGHT), closing_azimuths[i], R_A)
-                .joint(JointSpec::new(PROXIMAL_LINK, K_P, R_P, 0.0, PI).nominal(NOMINAL_PROXIMAL))
                 .joint(
-                    JointSpec::new(DISTAL_TO_ARC_CENTRE, K_D, R_D, 0.0, PI / 2.0)
+                    JointSpec::new(PROXIMAL_LINK, K_P, R_P, PROXIMAL_RANGE.0, PROXIMAL_RANGE.1)
+                        .rest_angle(REST.0)
+                        .nominal(NOMINAL_PROXIMAL),
+                )
+                .joint(
+                    JointSpec::new(DISTAL_TO_ARC_CENTRE, K_D, R_D, DISTAL_RANGE.0, DISTAL_RANGE.1)
+                        .rest_angle(REST.1)
                         .nominal(NOMINAL_DISTAL),
                 )
                 .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
@@ -847,9 +865,9 @@ mod tests {
         assert_eq!(m.joint_count(), 6);
         let (lo, hi) = m.actuator_limits()[0];
         assert!(lo.abs() < 1e-15);
-        assert!((hi - (R_P_PI + 0.008 * PI / 2.0) / 0.0105).abs() < 1e-12);
+        // The URDF's ranges: proximal 0–3.0 rad, distal 0–1.24 rad.
+        assert!((hi - (0.00635 * 3.0 + 0.008 * 1.24) / 0.0105).abs() < 1e-12);
     }
-    const R_P_PI: f64 = 0.00635 * PI;
 
     #[test]
     fn bad_fields_are_named() {

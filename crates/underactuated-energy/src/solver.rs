@@ -27,6 +27,12 @@ pub struct SolveOptions {
     tolerance: f64,
     max_step: f64,
     slack_tendons: bool,
+    #[serde(default = "stops_default")]
+    joint_stops: bool,
+}
+
+fn stops_default() -> bool {
+    true
 }
 
 impl Default for SolveOptions {
@@ -45,6 +51,7 @@ impl SolveOptions {
             tolerance: 1e-11,
             max_step: 0.3,
             slack_tendons: false,
+            joint_stops: true,
         }
     }
 
@@ -81,6 +88,21 @@ impl SolveOptions {
     #[must_use]
     pub fn allows_slack(&self) -> bool {
         self.slack_tendons
+    }
+
+    /// Whether the joint limits bound the solve (the default). Without stops the limits are
+    /// ignored: the joints may turn as far as the constraints take them. A [`crate::Grasp`] sets
+    /// this from its [`crate::ValidityRule`].
+    #[must_use]
+    pub fn joint_stops(mut self, stops: bool) -> Self {
+        self.joint_stops = stops;
+        self
+    }
+
+    /// Whether the joint limits bound the solve.
+    #[must_use]
+    pub fn has_joint_stops(&self) -> bool {
+        self.joint_stops
     }
 
     fn validate(&self) -> Result<()> {
@@ -426,8 +448,13 @@ pub(crate) fn solve_with(
     let mut hi = Vec::with_capacity(n);
     for f in &model.fingers {
         for joint in &f.joints {
-            lo.push(joint.lower);
-            hi.push(joint.upper);
+            if options.joint_stops {
+                lo.push(joint.lower);
+                hi.push(joint.upper);
+            } else {
+                lo.push(f64::NEG_INFINITY);
+                hi.push(f64::INFINITY);
+            }
         }
     }
     q.extend(

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{EnergyError, Result};
 use crate::model::HandModel;
+use crate::rule::Checks;
 use crate::solver::{BoundState, Equilibrium, Evaluation, PAIRS, Row};
 
 /// The thresholds of the validity check, validated when used.
@@ -223,7 +224,7 @@ pub fn check(
     let mut ev = Evaluation::default();
     let mu = multipliers(model, eq);
     ev.eval(model, &eq.joint_angles, a, t, &eq.taut, Some(&mu));
-    Ok(report(eq, &ev, &mu, params, None))
+    Ok(report(eq, &ev, &mu, params, None, Checks::ALL))
 }
 
 /// The multipliers of an equilibrium in row order (taut tendons, then the pairs).
@@ -237,13 +238,15 @@ pub(crate) fn multipliers(model: &HandModel, eq: &Equilibrium) -> Vec<f64> {
 }
 
 /// The validity report of an evaluated equilibrium; `normals` are the contact normals (palm
-/// frame) when they are not the fingertips' (object normals).
+/// frame) when they are not the fingertips' (object normals). Only the `checks` asked for can
+/// fail (the quantities are always computed); stability is always checked.
 pub(crate) fn report(
     eq: &Equilibrium,
     ev: &Evaluation,
     mu: &[f64],
     params: &ValidityParams,
     normals: Option<&[Vector3<f64>; 3]>,
+    checks: Checks,
 ) -> ValidityReport {
     let n = ev.n;
     let free: Vec<usize> = (0..n)
@@ -337,13 +340,13 @@ pub(crate) fn report(
     };
     let max_angle = params.friction.atan();
     let mut failure = None;
-    if !(condition <= params.max_condition) {
+    if checks.forces && !(condition <= params.max_condition) {
         failure = Some(Invalidity::IllConditioned {
             condition,
             bound: params.max_condition,
         });
     }
-    if failure.is_none() {
+    if failure.is_none() && checks.tension {
         for f in 0..3 {
             if eq.taut[f] && !(eq.tensions[f] >= params.min_tension) {
                 failure = Some(Invalidity::NegativeTension {
@@ -355,7 +358,7 @@ pub(crate) fn report(
             }
         }
     }
-    if failure.is_none() {
+    if failure.is_none() && checks.forces {
         for i in 0..3 {
             if !(heights[i] >= params.min_height) {
                 failure = Some(Invalidity::BelowPalm {
@@ -367,7 +370,7 @@ pub(crate) fn report(
             }
         }
     }
-    if failure.is_none() {
+    if failure.is_none() && checks.forces {
         for i in 0..3 {
             if !(normal_forces[i] > 0.0) {
                 failure = Some(Invalidity::NotPressing {
