@@ -143,6 +143,7 @@ mod tests {
             model: None,
             step: vec![0.01, 0.03],
             friction: 1.0,
+            rule: underactuated_energy::ValidityRule::paper(),
             quiet: true,
         }
     }

@@ -170,7 +170,15 @@ pub struct WriteArgs {
 }
 
 fn load_map(args: &MapArgs) -> Result<Option<LearnedMap>, CliError> {
-    match (args.controller, &args.map) {
+    load_learned(args.controller, &args.map)
+}
+
+/// The learned map of `--map` for `--controller learned` (`None` for the model map).
+pub(crate) fn load_learned(
+    controller: ControllerChoice,
+    map: &Option<PathBuf>,
+) -> Result<Option<LearnedMap>, CliError> {
+    match (controller, map) {
         (ControllerChoice::Model, _) => Ok(None),
         (ControllerChoice::Learned, Some(path)) => LearnedMap::load(path).map(Some).map_err(|e| {
             CliError::BadInput(format!("cannot load the map {}: {e}", path.display()))
@@ -237,7 +245,105 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
 
 #[derive(Debug, Serialize)]
 struct TableJson {
+    run: RunInfo,
     objects: Vec<experiments::TableOneRow>,
+}
+
+/// What every experiment's JSON says of its run: the plant's rule and the map's.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct RunInfo {
+    /// The simulated plant's validity rule.
+    pub(crate) plant_rule: ValidityRule,
+    /// `learned` or `model`.
+    pub(crate) controller: &'static str,
+    /// The rule the learned map's pairs were collected under (`None`: the model map, or a map
+    /// file that does not record it).
+    pub(crate) map_rule: Option<ValidityRule>,
+    /// The hand the learned map was trained on, when recorded.
+    pub(crate) map_hand: Option<String>,
+    /// True when the map was trained under another rule than the plant's.
+    pub(crate) rule_mismatch: bool,
+}
+
+/// The run's [`RunInfo`]; warns loudly on stderr when the map's rule is not the plant's.
+pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> RunInfo {
+    let info = map.as_ref().map(|m| m.info().clone()).unwrap_or_default();
+    let rule_mismatch = info.rule.is_some_and(|r| r != plant_rule);
+    if rule_mismatch {
+        eprintln!(
+            "warning: the map was trained on pairs collected under the {} rule, but the plant \
+             runs under the {} rule: its figures are not those of either rule",
+            info.rule.map_or("unknown", |r| r.name()),
+            plant_rule.name()
+        );
+    } else if map.is_some() && info.rule.is_none() {
+        eprintln!(
+            "warning: the map file does not record the rule its pairs were collected under \
+             (a map from before rules were recorded); the plant runs under the {} rule",
+            plant_rule.name()
+        );
+    }
+    RunInfo {
+        plant_rule,
+        controller: if map.is_some() { "learned" } else { "model" },
+        map_rule: info.rule,
+        map_hand: info.hand,
+        rule_mismatch,
+    }
+}
+
+/// Prints our Table I beside the paper's, with the near misses and the reachable bound.
+fn print_table_one(rows: &[experiments::TableOneRow]) {
+    println!(
+        "| object | T (cm) | radius (cm) | completed/traveled (cm), 100 iter. | paper | 300 iter. | paper | misses within 5 mm | reachable bound | reachable missed |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let (mut c100, mut c300, mut p100, mut p300, mut reach, mut near, mut missed) =
+        (0, 0, 0, 0, 0, 0, 0);
+    for (r, p) in rows.iter().zip(&TABLE_ONE) {
+        let misses = r.waypoints - r.completed_300;
+        println!(
+            "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {} of {} | {} ({:.0} % of the sphere) | {} |",
+            r.object,
+            r.sides_cm[0],
+            r.sides_cm[1],
+            r.sides_cm[2],
+            r.radius_cm,
+            r.completed_100,
+            r.traveled_100_cm,
+            p.completed_100,
+            p.traveled_100_cm,
+            r.completed_300,
+            r.traveled_300_cm,
+            p.completed_300,
+            p.traveled_300_cm,
+            r.near_misses_300,
+            misses,
+            r.reachable,
+            r.reachable_fraction * 100.0,
+            r.missed_reachable_300
+        );
+        c100 += r.completed_100;
+        c300 += r.completed_300;
+        p100 += p.completed_100;
+        p300 += p.completed_300;
+        reach += r.reachable;
+        near += r.near_misses_300;
+        missed += r.waypoints - r.completed_300;
+    }
+    let share = |a: usize, b: usize| {
+        if b == 0 {
+            0.0
+        } else {
+            100.0 * a as f64 / b as f64
+        }
+    };
+    println!(
+        "| all | | | {c100} ({:.1} % of the paper's) | {p100} | {c300} ({:.1} % of the paper's) | {p300} | {near} of {missed} ({:.0} %; paper 73 %) | {reach} | |",
+        share(c100, p100),
+        share(c300, p300),
+        share(near, missed)
+    );
 }
 
 /// Runs `dexmanip eval …`.
@@ -249,32 +355,18 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     match cmd {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
+            let info = run_info(&learned, map.rule);
             let params = map.table_params(table)?;
             let rows = experiments::table_one(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
-            println!(
-                "| object | T (cm) | radius (cm) | completed/traveled (cm), 100 iter. | paper | 300 iter. | paper |"
-            );
-            println!("|---|---|---|---|---|---|---|");
-            for (r, p) in rows.iter().zip(&TABLE_ONE) {
-                println!(
-                    "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} |",
-                    r.object,
-                    r.sides_cm[0],
-                    r.sides_cm[1],
-                    r.sides_cm[2],
-                    r.radius_cm,
-                    r.completed_100,
-                    r.traveled_100_cm,
-                    p.completed_100,
-                    p.traveled_100_cm,
-                    r.completed_300,
-                    r.traveled_300_cm,
-                    p.completed_300,
-                    p.traveled_300_cm
-                );
-            }
-            write_json(&map.json, &TableJson { objects: rows })
+            print_table_one(&rows);
+            write_json(
+                &map.json,
+                &TableJson {
+                    run: info,
+                    objects: rows,
+                },
+            )
         }
         EvalCommand::Robustness { map, table } => {
             let learned = load_map(map)?;

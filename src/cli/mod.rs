@@ -13,6 +13,7 @@ pub mod demo;
 pub mod forest;
 pub mod grasp;
 pub mod servo;
+pub mod workspace;
 
 /// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
 #[derive(Debug, Parser)]
@@ -41,6 +42,9 @@ pub enum Command {
     Grasp(grasp::Args),
     /// Random-forest regression on CSV files: fit, predict, info.
     Forest(forest::Args),
+    /// The reachable POM set of a grasp under a validity rule (flood fill), with Table I's
+    /// waypoints inside it.
+    Workspace(workspace::Args),
     /// Dynamixel servos: scan, ping, read, write, monitor, and an emulated bus (emulate).
     Servo(servo::Args),
 }
@@ -81,6 +85,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Write(args) => control::write(&args),
         Command::Grasp(args) => grasp::run(&args),
         Command::Servo(args) => servo::run(&args),
+        Command::Workspace(args) => workspace::run(&args),
         Command::Forest(args) => forest::run(&args),
     }
 }

@@ -29,7 +29,7 @@ pub use params::DemoParams;
 pub use pipeline::{
     DemoObserver, FILES, LETTERS, Quiet, WORD, run, termination_label, write_results,
 };
-pub use plots::{FIGURES, draw_all, register_font};
+pub use plots::{FIGURES, draw_all, draw_workspace, register_font};
 pub use report::{num, render, table_cell};
 pub use results::{
     DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, StageTime, TableOne, WaypointRun,

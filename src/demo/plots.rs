@@ -712,3 +712,132 @@ mod tests {
         assert!(s.iter().step_by(2).all(|&(x, y)| x * x + y * y >= 64));
     }
 }
+
+/// The reachable workspace of a grasp (`dexmanip workspace --plot`): three projections of the
+/// reached POMs with Table I's sphere and its waypoints (inside the reachable set ●, outside ✕).
+struct WorkspaceFigure<'a> {
+    set: &'a pom_control::workspace::ReachableSet,
+    waypoints: &'a [nalgebra::Point3<f64>],
+    inside: &'a [bool],
+    radius: f64,
+}
+
+impl Figure for WorkspaceFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1350, 500)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        root.fill(&WHITE).map_err(s)?;
+        let (w, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
+        let panels = body.split_evenly((1, 3));
+        let c = self.set.start;
+        let r = self.radius * 1000.0 * 1.25;
+        let inside = self.inside.iter().filter(|i| **i).count();
+        for ((a, b, name), panel) in [(0usize, 1usize, "x, y (from above)"), (0, 2, "x, z"), (1, 2, "y, z")]
+            .into_iter()
+            .zip(&panels)
+        {
+            let title = format!(
+                "{name}: {} POMs, {inside}/{} waypoints inside",
+                self.set.poms.len(),
+                self.waypoints.len()
+            );
+            let area = panel.titled(&title, ("sans-serif", 15)).map_err(s)?;
+            let rel = |p: &nalgebra::Point3<f64>| ((p[a] - c[a]) * 1000.0, (p[b] - c[b]) * 1000.0);
+            let mut chart = ChartBuilder::on(&area)
+                .margin(MARGIN)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(-r..r, -r..r)
+                .map_err(s)?;
+            let axes = ["x", "y", "z"];
+            chart
+                .configure_mesh()
+                .light_line_style(WHITE)
+                .x_desc(format!("{} from the start POM (mm)", axes[a]))
+                .y_desc(format!("{} from the start POM (mm)", axes[b]))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(s)?;
+            chart
+                .draw_series(
+                    self.set
+                        .poms
+                        .iter()
+                        .map(|p| Circle::new(rel(p), 1, LEARNED.mix(0.35).filled())),
+                )
+                .map_err(s)?;
+            let sphere = (0..=120).map(|i| {
+                let t = std::f64::consts::TAU * f64::from(i) / 120.0;
+                (self.radius * 1000.0 * t.cos(), self.radius * 1000.0 * t.sin())
+            });
+            chart
+                .draw_series(LineSeries::new(sphere, RGBColor(240, 150, 150).stroke_width(1)))
+                .map_err(s)?;
+            for (p, ins) in self.waypoints.iter().zip(self.inside) {
+                if *ins {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(rel(p), 3, MODEL.filled())))
+                        .map_err(s)?;
+                } else {
+                    chart
+                        .draw_series(std::iter::once(Cross::new(rel(p), 3, MISSED.stroke_width(1))))
+                        .map_err(s)?;
+                }
+            }
+        }
+        legend_strip(
+            &legend,
+            &[
+                ("reachable POMs", LEARNED, Marker::Bar),
+                ("waypoints inside", MODEL, Marker::Bar),
+                ("waypoints outside", MISSED, Marker::Bar),
+            ],
+        )
+    }
+}
+
+/// Draws the reachable workspace figure to `path` (`.svg` for SVG, anything else PNG).
+///
+/// # Errors
+/// [`DemoError::Plot`] when drawing fails, [`DemoError::Io`] when the write fails.
+pub fn draw_workspace(
+    set: &pom_control::workspace::ReachableSet,
+    waypoints: &[nalgebra::Point3<f64>],
+    inside: &[bool],
+    radius: f64,
+    path: &Path,
+) -> Result<()> {
+    register_font()?;
+    let figure = WorkspaceFigure {
+        set,
+        waypoints,
+        inside,
+        radius,
+    };
+    let fail = |reason: String| DemoError::Plot {
+        name: path.display().to_string(),
+        reason,
+    };
+    let (w, h) = figure.size();
+    if path.extension().is_some_and(|e| e == "svg") {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+            figure.draw(&root).map_err(fail)?;
+            root.present().map_err(|e| fail(s(e)))?;
+        }
+        return write_atomically(path, svg.as_bytes());
+    }
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        figure.draw(&root).map_err(fail)?;
+        root.present().map_err(|e| fail(s(e)))?;
+    }
+    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
+    write_atomically(path, &png)
+}

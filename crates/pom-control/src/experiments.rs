@@ -532,8 +532,11 @@ pub fn table_one(
     map: Controller<'_>,
     params: &TableOneParams,
 ) -> Result<Vec<TableOneRow>, ExperimentError> {
+    // Objects are independent simulations: run them in parallel (each is seeded by its object
+    // number, so the rows are the same on any number of threads).
+    use rayon::prelude::*;
     TABLE_ONE
-        .iter()
+        .par_iter()
         .map(|o| table_one_object(o, plant, map, params))
         .collect()
 }

@@ -1,0 +1,253 @@
+//! `dexmanip workspace`: the reachable POM set of a grasp under a validity rule.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use grasp_frame::ContactTriangle;
+use pom_control::experiments::{self, PaperObject, TABLE_ONE, TableOneParams};
+use pom_control::workspace::{WorkspaceParams, reachable_set};
+use serde::Serialize;
+use underactuated_energy::ValidityRule;
+
+use super::CliError;
+use super::control::{ControllerChoice, load_learned, parse_rule};
+
+/// Arguments of `dexmanip workspace`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Table I's object (1–5).
+    #[arg(long, conflicts_with = "sides")]
+    pub object: Option<usize>,
+    /// Or the contact triangle T, cm: "t12,t23,t31".
+    #[arg(long)]
+    pub sides: Option<String>,
+    /// The validity rule: `paper` or `physical`.
+    #[arg(long, default_value = "paper", value_parser = parse_rule)]
+    pub rule: ValidityRule,
+    /// The lattice spacing in POM space at the start grasp, mm.
+    #[arg(long, default_value_t = 1.0)]
+    pub spacing_mm: f64,
+    /// Table I's waypoints to test against the reachable set (seed as in `eval table1`).
+    #[arg(long, default_value_t = 500)]
+    pub waypoints: usize,
+    /// Seed of the waypoints.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also run Table I's protocol (300 iterations) with this map and count the reachable
+    /// waypoints it missed.
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerChoice>,
+    /// The learned map, with `--controller learned`.
+    #[arg(long)]
+    pub map: Option<PathBuf>,
+    /// Write the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Draw the reachable cloud here (three projections; `.png` or `.svg`).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// What `dexmanip workspace` reports (SI: metres).
+#[derive(Debug, Serialize)]
+pub struct WorkspaceReport {
+    /// The rule's name and parts.
+    pub rule: ValidityRule,
+    /// T, m.
+    pub sides: [f64; 3],
+    /// The Table I object, 0 for a triangle given by its sides.
+    pub object: usize,
+    /// The lattice spacing at the start grasp, m.
+    pub spacing: f64,
+    /// Nodes expanded.
+    pub expanded: usize,
+    /// Reached POM positions.
+    pub reached: usize,
+    /// Whether the fill stopped at its node limit.
+    pub truncated: bool,
+    /// Fraction of Table I's sphere (2.5 cm) within 1 mm of a reached POM.
+    pub sphere_fraction: f64,
+    /// Table I's waypoints within 1 mm of a reached POM.
+    pub waypoints_inside: usize,
+    /// Waypoints tested.
+    pub waypoints: usize,
+    /// With `--controller`: waypoints completed at 300 iterations.
+    pub completed_300: Option<usize>,
+    /// With `--controller`: waypoints inside the reachable set that the controller missed.
+    pub missed_inside: Option<usize>,
+    /// Seconds taken by the fill.
+    pub fill_seconds: f64,
+    /// The start POM, palm frame, m.
+    pub start: [f64; 3],
+    /// The reached POMs, palm frame, m.
+    pub poms: Vec<[f64; 3]>,
+}
+
+fn parse_sides(text: &str) -> Result<[f64; 3], CliError> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|c| c.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| CliError::BadInput(format!("--sides {text:?}: three numbers in cm")))?;
+    match v.as_slice() {
+        [a, b, c] => Ok([*a, *b, *c]),
+        _ => Err(CliError::BadInput(format!(
+            "--sides {text:?}: three numbers in cm, found {}",
+            v.len()
+        ))),
+    }
+}
+
+/// Runs `dexmanip workspace`.
+///
+/// # Errors
+/// [`CliError::BadInput`] for a bad object, triangle, step or map, or a grasp that cannot be
+/// formed; [`CliError::Failed`] when a run or a write fails.
+pub fn run(args: &Args) -> Result<(), CliError> {
+    let (object, sides_cm) = match (&args.object, &args.sides) {
+        (Some(n), None) => {
+            let o = TABLE_ONE.iter().find(|o| o.object == *n).ok_or_else(|| {
+                CliError::BadInput(format!("--object {n}: Table I's objects are 1–5"))
+            })?;
+            (o.object, o.sides_cm)
+        }
+        (None, Some(s)) => (0, parse_sides(s)?),
+        _ => {
+            return Err(CliError::BadInput(
+                "name the object: --object N (Table I) or --sides \"t12,t23,t31\" (cm)".into(),
+            ));
+        }
+    };
+    let triangle =
+        ContactTriangle::from_sides(sides_cm[0] / 100.0, sides_cm[1] / 100.0, sides_cm[2] / 100.0)
+            .map_err(|e| CliError::BadInput(format!("--sides: {e}")))?;
+    if args.waypoints == 0 {
+        return Err(CliError::BadInput("--waypoints must be at least 1".into()));
+    }
+    let learned = match args.controller {
+        Some(c) => load_learned(c, &args.map)?,
+        None => None,
+    };
+    let plant = experiments::Plant::with_rule(args.rule);
+    let params = TableOneParams {
+        waypoints: args.waypoints,
+        seed: args.seed,
+        ..TableOneParams::default()
+    };
+    let (start, setup, waypoints) = experiments::table_one_setup(&triangle, object, &plant, &params)
+        .map_err(|e| {
+            CliError::BadInput(format!(
+                "the Model O cannot form a grasp of T = {sides_cm:?} cm under the {} rule: {e}",
+                args.rule.name()
+            ))
+        })?;
+    let pom = setup.sim.borrow().pom;
+    let clock = Instant::now();
+    let set = reachable_set(
+        &start,
+        &pom,
+        &setup.start,
+        &WorkspaceParams {
+            spacing: args.spacing_mm / 1000.0,
+            region_radius: params.radius + 2e-3,
+            ..WorkspaceParams::default()
+        },
+    )
+    .map_err(|e| CliError::BadInput(format!("--spacing-mm: {e}")))?;
+    let fill_seconds = clock.elapsed().as_secs_f64();
+    let inside: Vec<bool> = waypoints
+        .iter()
+        .map(|w| set.contains(w, params.tolerance))
+        .collect();
+    let (completed_300, missed_inside) = match args.controller {
+        None => (None, None),
+        Some(_) => {
+            let o = PaperObject {
+                object,
+                sides_cm,
+                ..TABLE_ONE[0]
+            };
+            let map = learned.as_ref().map_or(
+                experiments::Controller::Model,
+                experiments::Controller::Learned,
+            );
+            let row = experiments::table_one_object(&o, &plant, map, &params)
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            (Some(row.completed_300), Some(row.missed_reachable_300))
+        }
+    };
+    let report = WorkspaceReport {
+        rule: args.rule,
+        sides: triangle.sides(),
+        object,
+        spacing: args.spacing_mm / 1000.0,
+        expanded: set.expanded,
+        reached: set.poms.len(),
+        truncated: set.truncated,
+        sphere_fraction: set.fraction_of_ball(
+            &setup.start,
+            params.radius,
+            params.tolerance,
+            4000,
+            args.seed,
+        ),
+        waypoints_inside: inside.iter().filter(|i| **i).count(),
+        waypoints: waypoints.len(),
+        completed_300,
+        missed_inside,
+        fill_seconds,
+        start: [setup.start.x, setup.start.y, setup.start.z],
+        poms: set.poms.iter().map(|p| [p.x, p.y, p.z]).collect(),
+    };
+    print_report(&report);
+    if let Some(path) = &args.plot {
+        crate::demo::draw_workspace(&set, &waypoints, &inside, params.radius, path)
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+    }
+    if let Some(path) = &args.json {
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
+        crate::demo::write_atomically(path, text.as_bytes())
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+    }
+    Ok(())
+}
+
+fn print_report(r: &WorkspaceReport) {
+    println!("rule: {}", r.rule);
+    println!(
+        "T: {:.1}, {:.1}, {:.1} cm (object {})",
+        r.sides[0] * 100.0,
+        r.sides[1] * 100.0,
+        r.sides[2] * 100.0,
+        if r.object == 0 {
+            "custom".to_owned()
+        } else {
+            r.object.to_string()
+        }
+    );
+    println!(
+        "flood fill: {} nodes expanded, {} POMs reached, lattice {:.2} mm{}, {:.2} s",
+        r.expanded,
+        r.reached,
+        r.spacing * 1000.0,
+        if r.truncated {
+            " (stopped at the node limit)"
+        } else {
+            ""
+        },
+        r.fill_seconds
+    );
+    println!(
+        "Table I's sphere (2.5 cm) within 1 mm of a reachable POM: {:.1} %",
+        r.sphere_fraction * 100.0
+    );
+    println!(
+        "waypoints inside the reachable set: {}/{}",
+        r.waypoints_inside, r.waypoints
+    );
+    if let (Some(c), Some(m)) = (r.completed_300, r.missed_inside) {
+        println!("completed in 300 iterations: {c}/{}", r.waypoints);
+        println!("reachable waypoints the controller missed: {m}");
+    }
+}
