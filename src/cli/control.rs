@@ -150,6 +150,16 @@ pub enum EvalCommand {
         #[command(flatten)]
         table: TableArgs,
     },
+    /// How the achieved POM step follows the requested one (median ratio over Table I's
+    /// objects), for requests of 0.1–1.5 mm per iteration.
+    Steps {
+        /// The map and output.
+        #[command(flatten)]
+        map: MapArgs,
+        /// The requests.
+        #[command(flatten)]
+        steps: StepArgs,
+    },
     /// The letter C while the contacts change (Sec. V-C, Fig. 7A), and with the large, medium and
     /// small objects (Fig. 7B–D).
     ContactChange {
@@ -157,6 +167,24 @@ pub enum EvalCommand {
         #[command(flatten)]
         map: MapArgs,
     },
+}
+
+/// Arguments of `dexmanip eval steps`.
+#[derive(Debug, clap::Args)]
+pub struct StepArgs {
+    /// Requested POM steps, mm per iteration.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.1, 0.25, 0.5, 1.0, 1.5])]
+    pub requests_mm: Vec<f64>,
+    /// Waypoints per Table I object, each approached from the start grasp.
+    #[arg(long, default_value_t = 40)]
+    pub waypoints: usize,
+    /// Iterations per waypoint.
+    #[arg(long, default_value_t = 20)]
+    pub iterations: usize,
+    /// Ask the forest the raw request instead of normalising it to the training step size
+    /// (the map before step honouring, for comparison).
+    #[arg(long)]
+    pub raw: bool,
 }
 
 /// Arguments of `dexmanip write`.
@@ -383,6 +411,49 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             }
             write_json(&map.json, &RobustnessJson { plants: rows })
         }
+        EvalCommand::Steps { map, steps } => {
+            let learned = load_map(map)?.map(|m| m.normalise_steps(!steps.raw));
+            let info = run_info(&learned, map.rule);
+            if steps.waypoints == 0 || steps.iterations == 0 || steps.requests_mm.is_empty() {
+                return Err(CliError::BadInput(
+                    "--waypoints, --iterations and --requests-mm need at least one each".into(),
+                ));
+            }
+            let plant = map.plant()?;
+            println!(
+                "| requested (mm) | median achieved / requested | 10th–90th percentile | iterations | without the servo cap: median | 10th–90th |"
+            );
+            println!("|---|---|---|---|---|---|");
+            let mut rows = Vec::new();
+            for &mm in &steps.requests_mm {
+                if !(mm.is_finite() && mm > 0.0 && mm <= 10.0) {
+                    return Err(CliError::BadInput(format!(
+                        "--requests-mm {mm}: each request must lie in (0, 10] mm"
+                    )));
+                }
+                let run = |cap| {
+                    experiments::step_honouring(
+                        &plant,
+                        controller(&learned),
+                        mm / 1000.0,
+                        steps.waypoints,
+                        steps.iterations,
+                        cap,
+                    )
+                    .map_err(failed)
+                };
+                let (r, free) = (run(true)?, run(false)?);
+                println!(
+                    "| {mm} | {:.3} | {:.3}–{:.3} | {} | {:.3} | {:.3}–{:.3} |",
+                    r.median_ratio, r.p10, r.p90, r.samples, free.median_ratio, free.p10, free.p90
+                );
+                rows.push(StepsRow {
+                    servo_cap: r,
+                    map_alone: free,
+                });
+            }
+            write_json(&map.json, &StepsJson { run: info, raw: steps.raw, steps: rows })
+        }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
             let params = map.writing_params()?;
@@ -420,6 +491,19 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             write_json(&map.json, &ContactJson { cases })
         }
     }
+}
+
+#[derive(Debug, Serialize)]
+struct StepsRow {
+    servo_cap: experiments::StepHonouring,
+    map_alone: experiments::StepHonouring,
+}
+
+#[derive(Debug, Serialize)]
+struct StepsJson {
+    run: RunInfo,
+    raw: bool,
+    steps: Vec<StepsRow>,
 }
 
 #[derive(Debug, Serialize)]
