@@ -12,8 +12,12 @@ pub const PAPER_LETTERS: [(char, usize, f64); 5] = [
     ('E', 7, 0.0285),
 ];
 
-/// The height of letters F–Z, m (A–E are scaled to the paper's point-to-point lengths).
-pub const LETTER_HEIGHT: f64 = 0.015;
+/// The cap height of every letter, m: one font for all 26 capitals. The paper gives A–E only by
+/// their waypoint counts and point-to-point lengths (the table under Fig. 5); drawn at a common
+/// height with each of A–E as wide as its paper length needs, their mean width equals the height
+/// at 9.3 mm (A 16.4, B 8.6, C 4.9, D 11.2, E 5.6 mm wide), so the other letters are drawn in
+/// square boxes of that height (a unit stroke box 1 wide and 1 tall).
+pub const LETTER_HEIGHT: f64 = 0.0093;
 
 /// Strokes in a unit box (u right, v up), in writing order; the POM visits each point in turn.
 fn unit_strokes(c: char) -> Option<&'static [(f64, f64)]> {
@@ -147,23 +151,24 @@ pub struct Letter {
 }
 
 impl Letter {
-    /// The letter `c` (case-insensitive), or `None` for anything but A–Z. A–E are scaled so their
-    /// point-to-point length equals the paper's; the others are [`LETTER_HEIGHT`] tall.
+    /// The letter `c` (case-insensitive), or `None` for anything but A–Z. Every letter is
+    /// [`LETTER_HEIGHT`] tall; A–E are as wide as makes their point-to-point length the paper's,
+    /// the others as wide as tall.
     #[must_use]
     pub fn new(c: char) -> Option<Self> {
         let c = c.to_ascii_uppercase();
         let unit = unit_strokes(c)?;
-        let unit_ptp = ptp(unit.iter().map(|&(u, v)| [u, v]));
-        let scale = PAPER_LETTERS
-            .iter()
-            .find(|(l, _, _)| *l == c)
-            .map_or(LETTER_HEIGHT, |(_, _, length)| length / unit_ptp);
         let (umax, vmax) = unit
             .iter()
             .fold((0.0f64, 0.0f64), |(a, b), &(u, v)| (a.max(u), b.max(v)));
+        let height = LETTER_HEIGHT / vmax;
+        let width = PAPER_LETTERS
+            .iter()
+            .find(|(l, _, _)| *l == c)
+            .map_or(height, |(_, _, length)| width_for(unit, height, *length));
         let waypoints = unit
             .iter()
-            .map(|&(u, v)| [(u - umax / 2.0) * scale, (v - vmax / 2.0) * scale])
+            .map(|&(u, v)| [(u - umax / 2.0) * width, (v - vmax / 2.0) * height])
             .collect();
         Some(Self {
             letter: c,
@@ -188,6 +193,26 @@ impl Letter {
     }
 }
 
+/// The horizontal scale at which the unit strokes, `height` tall, have point-to-point length
+/// `length` (bisection: the length grows with the width). A length the height alone exceeds
+/// gives the narrowest letter, width 0.
+fn width_for(unit: &[(f64, f64)], height: f64, length: f64) -> f64 {
+    let at = |w: f64| ptp(unit.iter().map(|&(u, v)| [u * w, v * height]));
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if at(lo) >= length {
+        return lo;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if at(mid) < length {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 fn ptp(points: impl Iterator<Item = [f64; 2]>) -> f64 {
     let mut length = 0.0;
     let mut last: Option<[f64; 2]> = None;
@@ -210,11 +235,41 @@ mod tests {
             let l = Letter::new(c).expect("defined");
             assert_eq!(l.waypoints.len(), n, "{c}");
             assert!(
-                (l.ptp_length() - length).abs() <= 0.1 * length,
+                (l.ptp_length() - length).abs() <= 1e-9,
                 "{c}: {}",
                 l.ptp_length()
             );
         }
+    }
+
+    fn extent(l: &Letter) -> (f64, f64) {
+        let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for w in &l.waypoints {
+            u0 = u0.min(w[0]);
+            u1 = u1.max(w[0]);
+            v0 = v0.min(w[1]);
+            v1 = v1.max(w[1]);
+        }
+        (u1 - u0, v1 - v0)
+    }
+
+    #[test]
+    fn every_capital_has_the_one_cap_height_and_a_e_average_square() {
+        for c in 'A'..='Z' {
+            let l = Letter::new(c).expect("defined");
+            let (_, h) = extent(&l);
+            assert!((h - LETTER_HEIGHT).abs() < 1e-12, "{c}: {h} m tall");
+        }
+        // The documented reason for the height: A–E's mean width is the height (within 5 %).
+        let mean_width = PAPER_LETTERS
+            .iter()
+            .map(|(c, _, _)| extent(&Letter::new(*c).expect("defined")).0)
+            .sum::<f64>()
+            / 5.0;
+        assert!(
+            (mean_width - LETTER_HEIGHT).abs() <= 0.05 * LETTER_HEIGHT,
+            "{mean_width}"
+        );
     }
 
     #[test]
