@@ -1,7 +1,7 @@
 //! End to end: `dexmanip demo` at small sizes through the library API. The pipeline runs, every
 //! file is written, and the report's figures are the JSON's.
 
-use dexmanip::demo::{self, DemoError, DemoParams, DemoResults, FIGURES, FILES, Quiet};
+use dexmanip::demo::{self, DemoError, DemoParams, DemoResults, FIGURES, Quiet, figure_stem};
 
 fn small() -> DemoParams {
     DemoParams::quick()
@@ -12,6 +12,14 @@ fn small() -> DemoParams {
         .waypoints(20)
         .random_run(4)
         .seed(5)
+}
+
+/// The part of the report under the rule named `rule`.
+fn rule_part<'a>(report: &'a str, rule: &str) -> &'a str {
+    report
+        .split("\n# Under the ")
+        .find(|s| s.starts_with(&format!("{rule} rule")))
+        .unwrap_or_else(|| panic!("no part for the {rule} rule"))
 }
 
 /// The report's line of the section headed `heading` that starts with `start`.
@@ -36,14 +44,18 @@ fn the_demo_runs_and_the_report_is_the_json() {
     let out = dir.path().join("out");
     let results = demo::run(&small(), &out, &mut Quiet).expect("the demo runs");
 
-    for f in FILES {
-        assert!(out.join(f).is_file(), "{f} written");
+    for f in demo::files(&small()) {
+        assert!(out.join(&f).is_file(), "{f} written");
     }
     for (stem, _) in FIGURES {
-        let png = std::fs::read(out.join(format!("plots/{stem}.png"))).expect("png");
-        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
-        let svg = std::fs::read_to_string(out.join(format!("plots/{stem}.svg"))).expect("svg");
-        assert!(svg.starts_with("<svg"), "{stem}.svg is an SVG");
+        for rule in ["paper", "physical"] {
+            let stem = figure_stem(stem, rule);
+            let png = std::fs::read(out.join(format!("plots/{stem}.png"))).expect("png");
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
+            let svg =
+                std::fs::read_to_string(out.join(format!("plots/{stem}.svg"))).expect("svg");
+            assert!(svg.starts_with("<svg"), "{stem}.svg is an SVG");
+        }
     }
     let leftovers: Vec<_> = std::fs::read_dir(&out)
         .expect("list")
@@ -52,18 +64,29 @@ fn the_demo_runs_and_the_report_is_the_json() {
         .collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
 
-    // The sizes asked for.
-    let pairs = underactuated_energy::Dataset::load(&out.join("pairs.bin")).expect("dataset");
-    assert_eq!(pairs.len(), 1500);
-    pom_control::LearnedMap::load(out.join("map.bin")).expect("the model loads");
-    assert_eq!(results.table_one.learned.len(), 5);
-    assert_eq!(results.table_one.model.len(), 5);
-    assert!(results.table_one.learned.iter().all(|r| r.waypoints == 20));
-    assert_eq!(results.letters.learned.len(), 5);
-    assert_eq!(results.tros.model.len(), 4);
-    assert_eq!(results.contact_change.learned.len(), 1);
-    assert_eq!(results.random_run.runs.len(), 4);
-    assert_eq!(results.r2.as_ref().map(|cv| cv.folds.len()), Some(3));
+    // Both rules ran, each recorded in its dataset and map.
+    assert_eq!(results.runs.len(), 2);
+    for run in &results.runs {
+        let name = run.name();
+        let pairs = underactuated_energy::Dataset::load(&out.join(format!("pairs-{name}.bin")))
+            .expect("dataset");
+        assert_eq!(pairs.len(), 1500);
+        assert_eq!(pairs.provenance().map(|p| p.rule), Some(run.rule));
+        let map = pom_control::LearnedMap::load(out.join(format!("map-{name}.bin")))
+            .expect("the model loads");
+        assert_eq!(map.info().rule, Some(run.rule));
+        assert_eq!(run.table_one.learned.len(), 5);
+        assert_eq!(run.table_one.model.len(), 5);
+        assert!(run.table_one.learned.iter().all(|r| r.waypoints == 20));
+        assert_eq!(run.letters.learned.len(), 5);
+        assert_eq!(run.tros.model.len(), 4);
+        assert_eq!(run.alphabet.learned.len(), 26);
+        assert_eq!(run.contact_change.learned.len(), 1);
+        assert_eq!(run.random_run.runs.len(), 4);
+        assert_eq!(run.r2.as_ref().map(|cv| cv.folds.len()), Some(3));
+    }
+    assert_eq!(results.runs[0].rule, underactuated_energy::ValidityRule::paper());
+    assert_eq!(results.runs[1].rule, underactuated_energy::ValidityRule::physical());
 
     // The JSON is the value returned, and the report is rendered from it.
     let json = std::fs::read_to_string(out.join("results.json")).expect("json");
@@ -73,43 +96,49 @@ fn the_demo_runs_and_the_report_is_the_json() {
     assert_eq!(report, demo::render(&parsed));
 
     // And its cells are the JSON's numbers, checked here independently of the renderer.
-    let t = &parsed.table_one;
-    for ((l, m), p) in t.learned.iter().zip(&t.model).zip(&t.paper) {
-        let row = cells(line(&report, "Table I", &format!("| {} |", l.object)));
-        let cell = |c: usize, d: f64| format!("{c}/{d:.1}");
-        assert_eq!(row[3], cell(p.completed_100, p.traveled_100_cm));
-        assert_eq!(row[4], cell(l.completed_100, l.traveled_100_cm));
-        assert_eq!(row[5], cell(m.completed_100, m.traveled_100_cm));
-        assert_eq!(row[6], cell(p.completed_300, p.traveled_300_cm));
-        assert_eq!(row[7], cell(l.completed_300, l.traveled_300_cm));
-        assert_eq!(row[8], cell(m.completed_300, m.traveled_300_cm));
-    }
-    let cv = parsed.r2.as_ref().expect("cross-validated");
-    let r2 = cells(line(&report, "Learned map", "| **mean** |"));
-    let k = cv.folds.len();
-    for (f, fold) in cv.folds.iter().enumerate() {
-        assert_eq!(r2[f + 1], format!("{:.4}", fold.mean));
-    }
-    assert_eq!(r2[k + 1], format!("**{:.4}**", cv.mean.mean));
-    assert_eq!(r2[k + 2], "0.965");
-    for (l, m) in parsed.letters.learned.iter().zip(&parsed.letters.model) {
-        let row = cells(line(&report, "Handwriting", &format!("| {} |", l.letter)));
-        assert_eq!(row[1], l.waypoints.to_string());
-        assert_eq!(row[2], format!("{:.2}", l.ptp_cm));
-        assert_eq!(row[4], format!("{:.1}", l.time_s));
-        assert_eq!(row[5], format!("{:.1}", m.time_s));
-        assert_eq!(row[13], if m.reached { "yes" } else { "no" });
+    for run in &parsed.runs {
+        let part = rule_part(&report, run.name());
+        let t = &run.table_one;
+        for ((l, m), p) in t.learned.iter().zip(&t.model).zip(&parsed.paper_table_one) {
+            let row = cells(line(part, "Table I", &format!("| {} |", l.object)));
+            let cell = |c: usize, d: f64| format!("{c}/{d:.1}");
+            assert_eq!(row[3], cell(p.completed_100, p.traveled_100_cm));
+            assert_eq!(row[4], cell(l.completed_100, l.traveled_100_cm));
+            assert_eq!(row[5], cell(m.completed_100, m.traveled_100_cm));
+            assert_eq!(row[6], cell(p.completed_300, p.traveled_300_cm));
+            assert_eq!(row[7], cell(l.completed_300, l.traveled_300_cm));
+            assert_eq!(row[8], cell(m.completed_300, m.traveled_300_cm));
+        }
+        let cv = run.r2.as_ref().expect("cross-validated");
+        let r2 = cells(line(part, "Learned map", "| **mean** |"));
+        let k = cv.folds.len();
+        for (f, fold) in cv.folds.iter().enumerate() {
+            assert_eq!(r2[f + 1], format!("{:.4}", fold.mean));
+        }
+        assert_eq!(r2[k + 1], format!("**{:.4}**", cv.mean.mean));
+        assert_eq!(r2[k + 2], "0.965");
+        for (l, m) in run.letters.learned.iter().zip(&run.letters.model) {
+            let row = cells(line(part, "Handwriting", &format!("| {} |", l.letter)));
+            assert_eq!(row[1], l.waypoints.to_string());
+            assert_eq!(row[2], format!("{:.2}", l.ptp_cm));
+            assert_eq!(row[4], format!("{:.1}", l.time_s));
+            assert_eq!(row[5], format!("{:.1}", m.time_s));
+            assert_eq!(row[13], if m.reached { "yes" } else { "no" });
+        }
+        for (stem, _) in FIGURES {
+            let stem = figure_stem(stem, run.name());
+            assert!(report.contains(&format!("](plots/{stem}.png)")), "{stem} embedded");
+        }
     }
     for s in &parsed.stages {
         let row = cells(line(&report, "Stage times", &format!("| {} |", s.stage)));
         assert_eq!(row[1], format!("{:.2}", s.seconds));
     }
-    for (stem, _) in FIGURES {
-        assert!(
-            report.contains(&format!("](plots/{stem}.png)")),
-            "{stem} embedded"
-        );
-    }
+    // The summary puts each rule's Table I totals beside the paper's.
+    let summary = cells(line(&report, "Both rules", "| Table I, 300 iterations |"));
+    assert_eq!(summary[1], "2088/2500 (83.5%)");
+    let total: usize = parsed.runs[0].table_one.learned.iter().map(|r| r.completed_300).sum();
+    assert!(summary[2].starts_with(&format!("{total}/100 ")), "{summary:?}");
 }
 
 #[test]
@@ -123,12 +152,15 @@ fn the_same_seed_gives_the_same_files_and_results() {
         .waypoints(5);
     let mut a = demo::run(&p, &dir.path().join("a"), &mut Quiet).expect("first run");
     let mut b = demo::run(&p, &dir.path().join("b"), &mut Quiet).expect("second run");
-    assert!(a.r2.is_none(), "0 folds skip the cross-validation");
+    assert!(
+        a.runs.iter().all(|r| r.r2.is_none()),
+        "0 folds skip the cross-validation"
+    );
     a.stages.clear();
     b.stages.clear();
     assert_eq!(a, b);
-    for f in ["pairs.bin", "pairs.csv", "map.bin"] {
-        let read = |d: &str| std::fs::read(dir.path().join(d).join(f)).expect("read");
+    for f in demo::files(&p) {
+        let read = |d: &str| std::fs::read(dir.path().join(d).join(&f)).expect("read");
         assert!(read("a") == read("b"), "{f} differs between runs");
     }
 }
@@ -172,9 +204,9 @@ fn the_command_runs_quick_and_refuses_a_file_with_exit_code_2() {
         String::from_utf8_lossy(&run.stderr)
     );
     for stage in [
-        "collect pairs",
-        "3-fold cross-validation",
-        "train the forest",
+        "paper: collect pairs",
+        "paper: 3-fold cross-validation",
+        "physical: train the forest",
         "plots",
     ] {
         assert!(stdout.contains(stage), "{stage} timed in {stdout}");

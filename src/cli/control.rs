@@ -331,7 +331,7 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
     for (r, p) in rows.iter().zip(&TABLE_ONE) {
         let misses = r.waypoints - r.completed_300;
         println!(
-            "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {} of {} | {} ({:.0} % of the sphere) | {} |",
+            "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {} of {} | {} | {} |",
             r.object,
             r.sides_cm[0],
             r.sides_cm[1],
@@ -347,15 +347,18 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
             p.traveled_300_cm,
             r.near_misses_300,
             misses,
-            r.reachable,
-            r.reachable_fraction * 100.0,
+            match (r.reachable, r.reachable_fraction) {
+                (Some(n), Some(f)) => format!("{n} ({:.0} % of the sphere)", f * 100.0),
+                _ => "—".into(),
+            },
             r.missed_reachable_300
+                .map_or_else(|| "—".to_owned(), |m| m.to_string())
         );
         c100 += r.completed_100;
         c300 += r.completed_300;
         p100 += p.completed_100;
         p300 += p.completed_300;
-        reach += r.reachable;
+        reach += r.reachable.unwrap_or(0);
         near += r.near_misses_300;
         missed += r.waypoints - r.completed_300;
     }

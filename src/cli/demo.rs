@@ -35,6 +35,9 @@ pub struct Args {
     /// Override the Table I waypoints per object.
     #[arg(long)]
     pub waypoints: Option<usize>,
+    /// Run one validity rule only (`paper` or `physical`); both by default.
+    #[arg(long, value_parser = super::control::parse_rule)]
+    pub rule: Option<underactuated_energy::ValidityRule>,
     /// No progress bars (stage times are still printed).
     #[arg(long)]
     pub quiet: bool,
@@ -48,7 +51,8 @@ impl Args {
         } else {
             DemoParams::paper()
         }
-        .seed(self.seed);
+        .seed(self.seed)
+        .rule(self.rule);
         if let Some(n) = self.pairs {
             p = p.pairs(n);
         }
@@ -133,30 +137,48 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         other => CliError::Failed(other.to_string()),
     })?;
     let total = start.elapsed().as_secs_f64();
-    let learned: usize = results
-        .table_one
-        .learned
-        .iter()
-        .map(|r| r.completed_300)
-        .sum();
-    let model: usize = results
-        .table_one
-        .model
-        .iter()
-        .map(|r| r.completed_300)
-        .sum();
-    let of: usize = results.table_one.learned.iter().map(|r| r.waypoints).sum();
-    if let Some(cv) = &results.r2 {
+    for run in &results.runs {
+        let sum = |rows: &[pom_control::experiments::TableOneRow], f: fn(&pom_control::experiments::TableOneRow) -> usize| {
+            rows.iter().map(f).sum::<usize>()
+        };
+        let t = &run.table_one;
+        let of = sum(&t.learned, |r| r.waypoints);
+        if let Some(cv) = &run.r2 {
+            println!(
+                "{}: R² ({}-fold) {:.4} (paper: {})",
+                run.name(),
+                cv.folds.len(),
+                cv.mean.mean,
+                results.paper_r2
+            );
+        }
         println!(
-            "R² ({}-fold): {:.4} (paper: {})",
-            cv.folds.len(),
-            cv.mean.mean,
-            results.paper_r2
+            "{}: Table I, 100 / 300 iterations: learned {}/{} of {of}, model map {}/{}, reachable bound {} (paper: 1427/2088 of 2500)",
+            run.name(),
+            sum(&t.learned, |r| r.completed_100),
+            sum(&t.learned, |r| r.completed_300),
+            sum(&t.model, |r| r.completed_100),
+            sum(&t.model, |r| r.completed_300),
+            if t.learned.iter().all(|r| r.reachable.is_some()) {
+                sum(&t.learned, |r| r.reachable.unwrap_or(0)).to_string()
+            } else {
+                "not computed".to_owned()
+            },
+        );
+        let written = |ls: &[pom_control::experiments::LetterResult]| {
+            ls.iter().filter(|l| l.reached).count()
+        };
+        println!(
+            "{}: written to the end (learned / model): A–E {}/{} of 5, TROS {}/{} of 4, A–Z {}/{} of 26",
+            run.name(),
+            written(&run.letters.learned),
+            written(&run.letters.model),
+            written(&run.tros.learned),
+            written(&run.tros.model),
+            written(&run.alphabet.learned),
+            written(&run.alphabet.model),
         );
     }
-    println!(
-        "Table I, 300 iterations: learned {learned}/{of}, model map {model}/{of} (paper: 2088/2500)"
-    );
     println!("report: {}", args.out.join("report.md").display());
     println!("total {total:.2} s");
     Ok(())
@@ -176,6 +198,7 @@ mod tests {
             trees: None,
             folds: None,
             waypoints: None,
+            rule: None,
             quiet: true,
         }
     }

@@ -173,7 +173,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             );
             let row = experiments::table_one_object(&o, &plant, map, &params)
                 .map_err(|e| CliError::Failed(e.to_string()))?;
-            (Some(row.completed_300), Some(row.missed_reachable_300))
+            (Some(row.completed_300), row.missed_reachable_300)
         }
     };
     let report = WorkspaceReport {

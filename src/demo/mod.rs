@@ -11,7 +11,8 @@
 //! ```no_run
 //! use dexmanip::demo::{self, DemoParams, Quiet};
 //! let results = demo::run(&DemoParams::quick(), "dexmanip-out".as_ref(), &mut Quiet)?;
-//! println!("Table I, object 1: {} waypoints", results.table_one.learned[0].completed_300);
+//! let paper = &results.runs[0];
+//! println!("Table I, object 1: {} waypoints", paper.table_one.learned[0].completed_300);
 //! # Ok::<(), dexmanip::demo::DemoError>(())
 //! ```
 
@@ -27,10 +28,12 @@ pub use error::{DemoError, Result};
 pub use files::{prepare_out_dir, save_atomically, write_atomically};
 pub use params::DemoParams;
 pub use pipeline::{
-    DemoObserver, FILES, LETTERS, Quiet, WORD, run, termination_label, write_results,
+    ALPHABET, DemoObserver, FILES, LETTERS, Quiet, RULE_FILES, WORD, files, run, termination_label,
+    write_results,
 };
-pub use plots::{FIGURES, draw_all, draw_workspace, register_font};
+pub use plots::{FIGURES, draw_all, draw_workspace, figure_stem, register_font};
 pub use report::{num, render, table_cell};
 pub use results::{
-    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, StageTime, TableOne, WaypointRun,
+    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, RuleRun, StageTime, TableOne,
+    WaypointRun,
 };

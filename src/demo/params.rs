@@ -1,6 +1,7 @@
 //! The demo's sizes: the paper's, a quick run, or your own.
 
 use serde::{Deserialize, Serialize};
+use underactuated_energy::ValidityRule;
 
 use super::error::{DemoError, Result};
 
@@ -35,6 +36,13 @@ pub struct DemoParams {
     pub random_run: usize,
     /// Seed of the collection and the forest; Table I's waypoints use `seed + 1`.
     pub seed: u64,
+    /// The one validity rule to run, or `None` for both (`paper`, then `physical`).
+    #[serde(default)]
+    pub rule: Option<ValidityRule>,
+    /// Whether Table I computes each object's reachable bound (a flood fill of a few seconds per
+    /// object).
+    #[serde(default)]
+    pub reachable: bool,
 }
 
 impl Default for DemoParams {
@@ -55,10 +63,13 @@ impl DemoParams {
             waypoints: 500,
             random_run: 10,
             seed: 0,
+            rule: None,
+            reachable: true,
         }
     }
 
-    /// A small run: 3,000 pairs over 60 triangles, 30 trees, 3 folds, 100 waypoints per object.
+    /// A small run: 3,000 pairs over 60 triangles, 30 trees, 3 folds, 100 waypoints per object,
+    /// no reachable bound.
     pub fn quick() -> Self {
         Self {
             pairs: 3_000,
@@ -69,6 +80,8 @@ impl DemoParams {
             waypoints: 100,
             random_run: 10,
             seed: 0,
+            rule: None,
+            reachable: false,
         }
     }
 
@@ -118,6 +131,27 @@ impl DemoParams {
     pub fn seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self
+    }
+
+    /// Sets whether Table I computes the reachable bound.
+    pub fn reachable(mut self, on: bool) -> Self {
+        self.reachable = on;
+        self
+    }
+
+    /// Runs only `rule` (`None`: both, paper then physical).
+    pub fn rule(mut self, rule: Option<ValidityRule>) -> Self {
+        self.rule = rule;
+        self
+    }
+
+    /// The rules to run, in order.
+    #[must_use]
+    pub fn rules(&self) -> Vec<ValidityRule> {
+        match self.rule {
+            Some(r) => vec![r],
+            None => vec![ValidityRule::paper(), ValidityRule::physical()],
+        }
     }
 
     /// Checks the sizes (the crates check the rest when they run).

@@ -6,18 +6,19 @@ use std::time::Instant;
 use forest::ForestParams;
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use pom_control::experiments::{
-    self, Controller, ExperimentError, LetterResult, Plant, TABLE_ONE, TableOneParams, TableOneRow,
+    self, Controller, ExperimentError, LetterResult, Plant, TABLE_ONE, TableOneParams,
     WRITING_OBJECT_CM, WRITING_POM_HEIGHT, WritingParams,
 };
 use pom_control::sim::{SimHand, SimSetup, SimTracker};
 use pom_control::{LearnedMap, PathRecorder, PomController, Termination, TransitionMap};
-use underactuated_energy::{CollectParams, HandModel};
+use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
 
 use super::error::{DemoError, Result};
 use super::files::{prepare_out_dir, save_atomically, write_atomically};
 use super::params::DemoParams;
 use super::results::{
-    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, StageTime, TableOne, WaypointRun,
+    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, RuleRun, StageTime, TableOne,
+    WaypointRun,
 };
 use super::{plots, report};
 
@@ -43,14 +44,26 @@ pub struct Quiet;
 
 impl DemoObserver for Quiet {}
 
-/// The files of a demo run, relative to the output directory.
-pub const FILES: [&str; 5] = [
-    "pairs.bin",
-    "pairs.csv",
-    "map.bin",
-    "results.json",
-    "report.md",
-];
+/// The files of a demo run that do not depend on the rules, relative to the output directory.
+pub const FILES: [&str; 2] = ["results.json", "report.md"];
+
+/// The files of each rule's run, with `{rule}` for the rule's name (`paper`, `physical`).
+pub const RULE_FILES: [&str; 3] = ["pairs-{rule}.bin", "pairs-{rule}.csv", "map-{rule}.bin"];
+
+/// Every file a demo run with `params` writes (the plots aside), relative to the output directory.
+#[must_use]
+pub fn files(params: &DemoParams) -> Vec<String> {
+    let mut out: Vec<String> = FILES.iter().map(|f| (*f).to_owned()).collect();
+    for rule in params.rules() {
+        for f in RULE_FILES {
+            out.push(f.replace("{rule}", rule.name()));
+        }
+    }
+    out
+}
+
+/// The letters of the alphabet run.
+pub const ALPHABET: &str = "ABCDEFGHIJKLMNOPQRSTUVWXYZ";
 
 struct Stages<'a, O: DemoObserver> {
     observer: &'a mut O,
@@ -86,9 +99,9 @@ impl underactuated_energy::Observer for CollectTicks<'_> {
     }
 }
 
-/// Runs the whole demo with `params`, writing into `out` (created if needed): the dataset
-/// (`pairs.bin`, `pairs.csv`), the learned map (`map.bin`), `results.json`, `report.md` and the
-/// plots under `plots/`. Every file is written through a temporary sibling and a rename.
+/// Runs the whole demo with `params`, writing into `out` (created if needed): for each rule the
+/// dataset (`pairs-{rule}.bin`, `pairs-{rule}.csv`) and the learned map (`map-{rule}.bin`), then
+/// `results.json`, `report.md` and the plots under `plots/`. Every file is written through a temporary sibling and a rename.
 ///
 /// # Errors
 /// [`DemoError::InvalidParameter`] and [`DemoError::OutDir`] before anything runs; the crates'
@@ -105,27 +118,61 @@ pub fn run(
         observer,
         times: Vec::new(),
     };
+    let mut runs = Vec::new();
+    for rule in params.rules() {
+        runs.push(rule_run(&mut stages, params, rule, out)?);
+    }
+    let mut results = DemoResults {
+        params: *params,
+        runs,
+        paper_r2: PAPER_R2,
+        paper_table_one: TABLE_ONE.to_vec(),
+        paper_letters: PaperLetter::table(),
+        stages: Vec::new(),
+    };
+    let plots_dir = out.join("plots");
+    let figures = plots::FIGURES.len() * results.runs.len();
+    stages.run("plots", Some(figures), |tick| {
+        plots::draw_all(&results, &plots_dir, tick)
+    })?;
+    results.stages = stages.times;
+    write_results(&results, out)?;
+    Ok(results)
+}
+
+/// The pipeline under one rule: collect, write, cross-validate, train, write the map, Table I,
+/// the letters and the random-waypoint run, each map against a plant under the same rule.
+fn rule_run<O: DemoObserver>(
+    stages: &mut Stages<'_, O>,
+    params: &DemoParams,
+    rule: ValidityRule,
+    out: &Path,
+) -> Result<RuleRun> {
+    let name = rule.name();
     let model = HandModel::model_o();
     let collect = CollectParams::new()
         .pairs(params.pairs)
         .triangles(params.triangles)
-        .seed(params.seed);
-    let (pairs, collection) = stages.run("collect pairs", Some(params.triangles), |tick| {
-        Ok(underactuated_energy::collect(
-            &model,
-            &collect,
-            &mut CollectTicks(tick),
-        )?)
-    })?;
-    stages.run("write dataset", Some(2), |tick| {
-        save_atomically(&out.join("pairs.bin"), |p| {
-            pairs.save(p).map_err(|e| io(p, e))
-        })?;
-        tick(1, "pairs.bin");
-        save_atomically(&out.join("pairs.csv"), |p| {
-            pairs.to_csv(p).map_err(|e| io(p, e))
-        })?;
-        tick(2, "pairs.csv");
+        .seed(params.seed)
+        .settings(GraspSettings::with_rule(rule));
+    let (pairs, collection) = stages.run(
+        &format!("{name}: collect pairs"),
+        Some(params.triangles),
+        |tick| {
+            Ok(underactuated_energy::collect(
+                &model,
+                &collect,
+                &mut CollectTicks(tick),
+            )?)
+        },
+    )?;
+    stages.run(&format!("{name}: write dataset"), Some(2), |tick| {
+        let bin = format!("pairs-{name}.bin");
+        save_atomically(&out.join(&bin), |p| pairs.save(p).map_err(|e| io(p, e)))?;
+        tick(1, &bin);
+        let csv = format!("pairs-{name}.csv");
+        save_atomically(&out.join(&csv), |p| pairs.to_csv(p).map_err(|e| io(p, e)))?;
+        tick(2, &csv);
         Ok(())
     })?;
     let forest = ForestParams::paper()
@@ -133,7 +180,7 @@ pub fn run(
         .max_depth(Some(params.depth))
         .seed(params.seed);
     let r2 = if params.folds > 0 {
-        let label = format!("{}-fold cross-validation", params.folds);
+        let label = format!("{name}: {}-fold cross-validation", params.folds);
         Some(stages.run(&label, None, |tick| {
             tick(
                 0,
@@ -155,107 +202,92 @@ pub fn run(
     } else {
         None
     };
-    let map = stages.run("train the forest", None, |tick| {
+    let map = stages.run(&format!("{name}: train the forest"), None, |tick| {
         tick(
             0,
             &format!("{} trees on {} pairs", params.trees, pairs.len()),
         );
         Ok(LearnedMap::train_on_pairs(&pairs, &forest)?)
     })?;
-    stages.run("write model", None, |_| {
-        save_atomically(&out.join("map.bin"), |p| map.save(p).map_err(|e| io(p, e)))
+    stages.run(&format!("{name}: write model"), None, |_| {
+        save_atomically(&out.join(format!("map-{name}.bin")), |p| {
+            map.save(p).map_err(|e| io(p, e))
+        })
     })?;
     drop(pairs);
 
-    let plant = Plant::nominal();
+    let plant = Plant::with_rule(rule);
     let table = TableOneParams {
         waypoints: params.waypoints,
         seed: params.seed + 1,
+        reachable: params
+            .reachable
+            .then(pom_control::workspace::WorkspaceParams::default),
         ..TableOneParams::default()
     };
-    let learned_rows = table_one_stage(
-        &mut stages,
-        "Table I, learned map",
+    let (learned_rows, model_rows) = stages.run(
+        &format!("{name}: Table I, learned and model maps"),
+        Some(TABLE_ONE.len()),
+        |tick| {
+            // The objects run in parallel; the bar moves when all are done.
+            let mut rows = experiments::table_one_maps(
+                &plant,
+                &[Controller::Learned(&map), Controller::Model],
+                &table,
+                &|_| {},
+            )?;
+            tick(TABLE_ONE.len(), "5 objects");
+            let model = rows.pop().unwrap_or_default();
+            let learned = rows.pop().unwrap_or_default();
+            Ok((learned, model))
+        },
+    )?;
+    let learned = letters_stage(
+        stages,
+        &format!("{name}: letters, learned map"),
         &plant,
         Controller::Learned(&map),
-        &table,
     )?;
-    let model_rows = table_one_stage(
-        &mut stages,
-        "Table I, model map",
+    let model = letters_stage(
+        stages,
+        &format!("{name}: letters, model map"),
         &plant,
         Controller::Model,
-        &table,
     )?;
-    let (letters_l, tros_l, c_l) = letters_stage(
-        &mut stages,
-        "letters, learned map",
-        &plant,
-        Controller::Learned(&map),
+    let random_run = stages.run(
+        &format!("{name}: random-waypoint run"),
+        Some(params.random_run),
+        |tick| random_waypoint_run(&plant, &map, &table, params.random_run, tick),
     )?;
-    let (letters_m, tros_m, c_m) =
-        letters_stage(&mut stages, "letters, model map", &plant, Controller::Model)?;
-
-    let random_run = stages.run("random-waypoint run", Some(params.random_run), |tick| {
-        random_waypoint_run(&plant, &map, &table, params.random_run, tick)
-    })?;
-    drop(map);
-
-    let mut results = DemoResults {
-        params: *params,
+    let pair = |l: Vec<LetterResult>, m: Vec<LetterResult>| Letters {
+        learned: l,
+        model: m,
+    };
+    Ok(RuleRun {
+        rule,
         collection,
         r2,
-        paper_r2: PAPER_R2,
         table_one: TableOne {
             learned: learned_rows,
             model: model_rows,
-            paper: TABLE_ONE.to_vec(),
         },
-        letters: Letters {
-            learned: letters_l,
-            model: letters_m,
-        },
-        tros: Letters {
-            learned: tros_l,
-            model: tros_m,
-        },
-        contact_change: Letters {
-            learned: vec![c_l],
-            model: vec![c_m],
-        },
-        paper_letters: PaperLetter::table(),
+        letters: pair(learned.letters, model.letters),
+        tros: pair(learned.tros, model.tros),
+        alphabet: pair(learned.alphabet, model.alphabet),
+        contact_change: pair(vec![learned.changed], vec![model.changed]),
         random_run,
-        stages: Vec::new(),
-    };
-    let plots_dir = out.join("plots");
-    stages.run("plots", Some(plots::FIGURES.len()), |tick| {
-        plots::draw_all(&results, &plots_dir, tick)
-    })?;
-    results.stages = stages.times;
-    write_results(&results, out)?;
-    Ok(results)
-}
-
-fn table_one_stage<O: DemoObserver>(
-    stages: &mut Stages<'_, O>,
-    name: &str,
-    plant: &Plant,
-    c: Controller<'_>,
-    table: &TableOneParams,
-) -> Result<Vec<TableOneRow>> {
-    stages.run(name, Some(TABLE_ONE.len()), |tick| {
-        let mut rows = Vec::with_capacity(TABLE_ONE.len());
-        for (i, object) in TABLE_ONE.iter().enumerate() {
-            rows.push(experiments::table_one_object(object, plant, c, table)?);
-            tick(i + 1, &format!("object {}", object.object));
-        }
-        Ok(rows)
     })
 }
 
-type Written = (Vec<LetterResult>, Vec<LetterResult>, LetterResult);
+/// What one map wrote.
+struct Written {
+    letters: Vec<LetterResult>,
+    tros: Vec<LetterResult>,
+    alphabet: Vec<LetterResult>,
+    changed: LetterResult,
+}
 
-/// A–E, TROS and the contact-change C with one map.
+/// A–E, TROS, the alphabet and the contact-change C with one map.
 fn letters_stage<O: DemoObserver>(
     stages: &mut Stages<'_, O>,
     name: &str,
@@ -263,7 +295,7 @@ fn letters_stage<O: DemoObserver>(
     c: Controller<'_>,
 ) -> Result<Written> {
     let writing = WritingParams::default();
-    let count = LETTERS.len() + WORD.len() + 1;
+    let count = LETTERS.len() + WORD.len() + ALPHABET.len() + 1;
     stages.run(name, Some(count), |tick| {
         let mut done = 0;
         let mut word = |text: &str| -> Result<Vec<LetterResult>> {
@@ -284,9 +316,15 @@ fn letters_stage<O: DemoObserver>(
         };
         let letters = word(LETTERS)?;
         let tros = word(WORD)?;
+        let alphabet = word(ALPHABET)?;
         let changed = experiments::contact_change_c(plant, c, &writing)?;
         tick(count, "C, contacts changing");
-        Ok((letters, tros, changed))
+        Ok(Written {
+            letters,
+            tros,
+            alphabet,
+            changed,
+        })
     })
 }
 

@@ -14,10 +14,11 @@ use pom_control::experiments::LetterResult;
 
 use super::error::{DemoError, Result};
 use super::files::write_atomically;
-use super::results::DemoResults;
+use super::results::{DemoResults, RuleRun};
 
-/// The figures: (file stem under `plots/`, caption).
-pub const FIGURES: [(&str, &str); 5] = [
+/// The figures of each rule's run: (file stem under `plots/`, caption). Each is drawn once per
+/// rule as `<stem>_<rule>.png` and `.svg` (`letters_abcde_paper.png`, …).
+pub const FIGURES: [(&str, &str); 6] = [
     (
         "letters_abcde",
         "Letters A–E seen from above (as Fig. 5): waypoints (start ■, connecting ●, finish ★), the intended path, and the POM path with the learned and the model map",
@@ -27,18 +28,28 @@ pub const FIGURES: [(&str, &str); 5] = [
         "“TROS” seen from above (as Fig. 1), same legend",
     ),
     (
+        "letters_alphabet",
+        "All 26 capitals at one cap height, seen from above, same legend",
+    ),
+    (
         "contact_change_c",
-        "The letter C while the contacts change (as Fig. 7A): ▲ marks the waypoints where the object is re-grasped with a smaller triangle",
+        "The letter C while the contacts change (as Fig. 7A): ▲ marks the waypoints at which the object is pushed down and re-grasped with a smaller triangle; the path jumps there (no stroke)",
     ),
     (
         "table_one",
-        "Table I: waypoints completed per object within 100 and 300 iterations, % of those run, the paper's beside ours",
+        "Table I: waypoints completed per object within 100 and 300 iterations, % of those run, the paper's beside ours, with the reachable bound",
     ),
     (
         "random_waypoints",
         "Random-waypoint run on object 1 with the learned map (as Fig. 4): the projected straight path (blue) and the POM path (green), seen from above and from the side",
     ),
 ];
+
+/// The file stem of figure `stem` for the rule named `rule`.
+#[must_use]
+pub fn figure_stem(stem: &str, rule: &str) -> String {
+    format!("{stem}_{rule}")
+}
 
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
@@ -73,7 +84,8 @@ trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn;
 }
 
-/// Draws every figure of [`FIGURES`] into `dir` as `<stem>.svg` and `<stem>.png`.
+/// Draws every figure of [`FIGURES`] for every rule's run into `dir` as `<stem>_<rule>.svg` and
+/// `.png`.
 ///
 /// # Errors
 /// [`DemoError::Plot`] when drawing or encoding fails, [`DemoError::Io`] when a write fails.
@@ -83,33 +95,61 @@ pub fn draw_all(
     tick: &mut dyn FnMut(usize, &str),
 ) -> Result<()> {
     register_font()?;
-    let [abcde, tros, c, table, random] = FIGURES.map(|(stem, _)| stem);
-    render(
-        &LettersFigure::new(&results.letters.learned, &results.letters.model, &[]),
-        dir,
-        abcde,
-    )?;
-    tick(1, abcde);
-    render(
-        &LettersFigure::new(&results.tros.learned, &results.tros.model, &[]),
-        dir,
-        tros,
-    )?;
-    tick(2, tros);
-    render(
-        &LettersFigure::new(
-            &results.contact_change.learned,
-            &results.contact_change.model,
-            &[2, 3],
-        ),
-        dir,
-        c,
-    )?;
-    tick(3, c);
-    render(&TableFigure(results), dir, table)?;
-    tick(4, table);
-    render(&RandomFigure(results), dir, random)?;
-    tick(5, random);
+    let [abcde, tros, alphabet, c, table, random] = FIGURES.map(|(stem, _)| stem);
+    let mut done = 0;
+    for run in &results.runs {
+        let name = run.name();
+        let mut draw = |figure: &dyn Fn(&Path, &str) -> Result<()>, stem: &str| -> Result<()> {
+            let stem = figure_stem(stem, name);
+            figure(dir, &stem)?;
+            done += 1;
+            tick(done, &stem);
+            Ok(())
+        };
+        draw(
+            &|d, st| {
+                render(
+                    &LettersFigure::new(&run.letters.learned, &run.letters.model, 5),
+                    d,
+                    st,
+                )
+            },
+            abcde,
+        )?;
+        draw(
+            &|d, st| render(&LettersFigure::new(&run.tros.learned, &run.tros.model, 4), d, st),
+            tros,
+        )?;
+        draw(
+            &|d, st| {
+                render(
+                    &LettersFigure::new(&run.alphabet.learned, &run.alphabet.model, 7),
+                    d,
+                    st,
+                )
+            },
+            alphabet,
+        )?;
+        draw(
+            &|d, st| {
+                render(
+                    &LettersFigure::new(
+                        &run.contact_change.learned,
+                        &run.contact_change.model,
+                        1,
+                    ),
+                    d,
+                    st,
+                )
+            },
+            c,
+        )?;
+        draw(
+            &|d, st| render(&TableFigure(run, &results.paper_table_one), d, st),
+            table,
+        )?;
+        draw(&|d, st| render(&RandomFigure(run), d, st), random)?;
+    }
     Ok(())
 }
 
@@ -241,33 +281,54 @@ const TITLE: u32 = 34;
 struct LettersFigure<'a> {
     learned: &'a [LetterResult],
     model: &'a [LetterResult],
-    changes: &'a [usize],
+    /// Panels per row.
+    columns: usize,
 }
 
 impl<'a> LettersFigure<'a> {
-    fn new(learned: &'a [LetterResult], model: &'a [LetterResult], changes: &'a [usize]) -> Self {
+    fn new(learned: &'a [LetterResult], model: &'a [LetterResult], columns: usize) -> Self {
         Self {
             learned,
             model,
-            changes,
+            columns: columns.max(1),
         }
     }
+
+    fn grid(&self) -> (usize, usize) {
+        let n = self.learned.len().max(1);
+        let cols = self.columns.min(n);
+        (n.div_ceil(cols), cols)
+    }
+}
+
+/// The pieces of a letter's path between its re-grasp jumps, in mm.
+fn pieces(l: &LetterResult) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for &b in l.path_breaks.iter().chain(std::iter::once(&l.path_xy.len())) {
+        let b = b.min(l.path_xy.len());
+        if b > start {
+            out.push(l.path_xy[start..b].iter().map(mm).collect());
+        }
+        start = start.max(b);
+    }
+    out
 }
 
 const PANEL: u32 = 330;
 
 impl Figure for LettersFigure<'_> {
     fn size(&self) -> (u32, u32) {
-        let n = self.learned.len().max(1) as u32;
-        let w = PANEL * n;
-        (w, PANEL + TITLE + legend_height(w, 3))
+        let (rows, cols) = self.grid();
+        let w = PANEL * cols as u32;
+        (w, PANEL * rows as u32 + TITLE + legend_height(w, 3))
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(s)?;
         let (w, h) = root.dim_in_pixel();
         let (body, legend) = root.split_vertically(h - legend_height(w, 3));
-        let panels = body.split_evenly((1, self.learned.len().max(1)));
+        let panels = body.split_evenly(self.grid());
         for (i, (panel, learned)) in panels.iter().zip(self.learned).enumerate() {
             self.panel(panel, learned, self.model.get(i))?;
         }
@@ -309,12 +370,14 @@ impl LettersFigure<'_> {
             h.saturating_sub(2 * MARGIN + X_LABELS),
         );
         let targets: Vec<(f64, f64)> = learned.target_xy.iter().map(mm).collect();
-        let path_l: Vec<(f64, f64)> = learned.path_xy.iter().map(mm).collect();
-        let path_m: Vec<(f64, f64)> = model
-            .map(|m| m.path_xy.iter().map(mm).collect())
-            .unwrap_or_default();
+        let path_l = pieces(learned);
+        let path_m = model.map(pieces).unwrap_or_default();
         let (xr, yr) = equal_ranges(
-            targets.iter().chain(&path_l).chain(&path_m).copied(),
+            targets
+                .iter()
+                .chain(path_l.iter().flatten())
+                .chain(path_m.iter().flatten())
+                .copied(),
             plot,
             2.0,
             10.0,
@@ -338,9 +401,11 @@ impl LettersFigure<'_> {
             .map_err(s)?;
         thick_path(&mut chart, &targets, INTENDED, &[-2, -1, 0, 1, 2])?;
         for (path, color) in [(&path_m, MODEL), (&path_l, LEARNED)] {
-            thick_path(&mut chart, path, color, &[0, 1])?;
+            for piece in path {
+                thick_path(&mut chart, piece, color, &[0, 1])?;
+            }
             // A path of one point (the grasp lost at once) still shows where the POM stood.
-            if let Some(&last) = path.last() {
+            if let Some(&last) = path.last().and_then(|p| p.last()) {
                 chart
                     .draw_series(std::iter::once(Circle::new(last, 3, color.filled())))
                     .map_err(s)?;
@@ -361,7 +426,7 @@ impl LettersFigure<'_> {
                         EmptyElement::at(p) + Polygon::new(star(9.0), style),
                     ))
                     .map_err(s)?;
-            } else if self.changes.contains(&i) {
+            } else if learned.changes.contains(&i) {
                 chart
                     .draw_series(std::iter::once(TriangleMarker::new(p, 8, style)))
                     .map_err(s)?;
@@ -416,7 +481,7 @@ fn legend_strip<DB: DrawingBackend>(
     Ok(())
 }
 
-struct TableFigure<'a>(&'a DemoResults);
+struct TableFigure<'a>(&'a RuleRun, &'a [pom_control::experiments::PaperObject]);
 
 impl Figure for TableFigure<'_> {
     fn size(&self) -> (u32, u32) {
@@ -452,7 +517,7 @@ impl Figure for TableFigure<'_> {
                 .map_err(s)?;
             let pick = |c100: usize, c300: usize| if budget == 100 { c100 } else { c300 };
             let mut bars = Vec::new();
-            for (i, p) in t.paper.iter().enumerate() {
+            for (i, p) in self.1.iter().enumerate() {
                 bars.push((i, -0.28, PAPER, pick(p.completed_100, p.completed_300), 500));
             }
             for (i, r) in t.learned.iter().enumerate() {
@@ -502,7 +567,7 @@ impl Figure for TableFigure<'_> {
     }
 }
 
-struct RandomFigure<'a>(&'a DemoResults);
+struct RandomFigure<'a>(&'a RuleRun);
 
 impl Figure for RandomFigure<'_> {
     fn size(&self) -> (u32, u32) {
@@ -637,7 +702,21 @@ mod tests {
             reached: false,
             target_xy: vec![[0.0, 0.0], [0.01, 0.0]],
             path_xy: path,
+            path_breaks: vec![],
+            changes: vec![],
         }
+    }
+
+    #[test]
+    fn a_regrasp_splits_the_path_and_is_no_stroke() {
+        let mut l = letter('C', vec![[0.0, 0.0], [0.001, 0.0], [0.005, 0.005], [0.006, 0.005]]);
+        l.path_breaks = vec![2];
+        let p = pieces(&l);
+        assert_eq!(p.len(), 2);
+        assert_eq!(p[0], vec![(0.0, 0.0), (1.0, 0.0)]);
+        assert_eq!(p[1].len(), 2);
+        l.path_breaks = vec![0, 9];
+        assert_eq!(pieces(&l).len(), 1, "empty pieces are dropped");
     }
 
     /// Results with nothing to draw but degenerate paths: no POM path, a single point, a path
@@ -653,23 +732,24 @@ mod tests {
             ],
             model: vec![letter('A', vec![])],
         };
-        DemoResults {
-            params: DemoParams::quick(),
+        let run = super::super::results::RuleRun {
+            rule: underactuated_energy::ValidityRule::paper(),
             collection: underactuated_energy::CollectReport::default(),
             r2: None,
-            paper_r2: 0.965,
             table_one: TableOne {
                 learned: vec![],
                 model: vec![],
-                paper: vec![],
             },
             letters: letters.clone(),
             tros: Letters {
                 learned: vec![],
                 model: vec![],
             },
+            alphabet: Letters {
+                learned: vec![],
+                model: vec![],
+            },
             contact_change: letters,
-            paper_letters: vec![],
             random_run: RandomRun {
                 object: 1,
                 start: [0.0, 0.0, 0.1],
@@ -683,6 +763,13 @@ mod tests {
                     termination: "tracker failure: no frame".into(),
                 }],
             },
+        };
+        DemoResults {
+            params: DemoParams::quick(),
+            runs: vec![run],
+            paper_r2: 0.965,
+            paper_table_one: vec![],
+            paper_letters: vec![],
             stages: vec![],
         }
     }
@@ -695,7 +782,8 @@ mod tests {
         draw_all(&r, dir.path(), &mut |_, _| ticks += 1).expect("draws");
         assert_eq!(ticks, FIGURES.len());
         for (stem, _) in FIGURES {
-            let png = std::fs::read(dir.path().join(format!("{stem}.png"))).expect("png");
+            let png = std::fs::read(dir.path().join(format!("{}.png", figure_stem(stem, "paper"))))
+                .expect("png");
             assert_eq!(&png[1..4], b"PNG");
         }
         let report = super::super::report::render(&r);

@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use pom_control::TARGET_NAMES;
 use pom_control::experiments::{CONTACT_CHANGES, LetterResult, TableOneRow};
 
-use super::plots::FIGURES;
-use super::results::{DemoResults, Letters, PaperLetter};
+use super::plots::{FIGURES, figure_stem};
+use super::results::{DemoResults, Letters, PaperLetter, RuleRun};
 
 /// `x` with `digits` decimals; `-0.00` prints as `0.00` and a non-finite value as `—`.
 #[must_use]
@@ -28,18 +28,23 @@ pub fn table_cell(completed: usize, traveled_cm: f64) -> String {
     format!("{completed}/{}", num(traveled_cm, 1))
 }
 
+fn opt(n: Option<usize>) -> String {
+    n.map_or_else(|| "—".to_owned(), |n| n.to_string())
+}
+
 fn pct(n: usize, of: usize) -> String {
     num(100.0 * n as f64 / of.max(1) as f64, 1)
 }
 
-fn figure(out: &mut String, stem: &str) {
+fn figure(out: &mut String, stem: &str, rule: &str) {
     let caption = FIGURES
         .iter()
         .find(|(s, _)| *s == stem)
         .map_or("", |(_, c)| c);
+    let file = figure_stem(stem, rule);
     let _ = writeln!(
         out,
-        "\n![{caption}](plots/{stem}.png)\n\n*{caption}* ([SVG](plots/{stem}.svg))\n"
+        "\n![{caption}](plots/{file}.png)\n\n*{caption}; {rule} rule* ([SVG](plots/{file}.svg))\n"
     );
 }
 
@@ -63,19 +68,146 @@ pub fn render(r: &DemoResults) -> String {
         p.pairs, p.triangles, p.trees, p.depth, p.folds, p.waypoints, p.seed
     );
     stages(&mut o, r);
-    data(&mut o, r);
-    r2(&mut o, r);
-    table_one(&mut o, r);
-    random_run(&mut o, r);
-    letters(&mut o, r);
-    let _ = writeln!(o, "## Files\n");
+    summary(&mut o, r);
+    for run in &r.runs {
+        let _ = writeln!(o, "# Under the {} rule\n", run.name());
+        let _ = writeln!(o, "The rule: {}.\n", run.rule);
+        data(&mut o, run);
+        r2(&mut o, run, r.paper_r2);
+        table_one(&mut o, run, r);
+        random_run(&mut o, run);
+        letters(&mut o, run, r);
+    }
+    let _ = writeln!(o, "# Files\n");
     let _ = writeln!(
         o,
-        "`pairs.bin` (the dataset, checksummed), `pairs.csv` (the same with a header row), \
-         `map.bin` (the learned forest), `results.json` (everything above), and under `plots/` \
-         each figure as PNG and SVG."
+        "Per rule: `pairs-<rule>.bin` (the dataset, checksummed, with its rule and hand), \
+         `pairs-<rule>.csv` (the same with a header row), `map-<rule>.bin` (the learned forest \
+         with its rule and hand); `results.json` (everything above), and under `plots/` each \
+         figure per rule as PNG and SVG."
     );
     o
+}
+
+/// The headline: each rule's figures beside the paper's.
+fn summary(o: &mut String, r: &DemoResults) {
+    let _ = writeln!(o, "## Both rules beside the paper\n");
+    let _ = writeln!(
+        o,
+        "`paper` is Eq. 9 as the paper writes it: force closure checked when a grasp is formed, \
+         per step only that the constrained equilibrium exists, no joint stops. `physical` is the \
+         Model O as built (the URDF's joint stops, tension, pressing and friction at every step). \
+         `docs/fidelity.md` says where the paper says each and gives the evidence for every \
+         constant.\n"
+    );
+    let mut head = String::from("| | paper (physical hand / its simulation) |");
+    let mut line = String::from("|---|---|");
+    for run in &r.runs {
+        let _ = write!(head, " `{}` rule: learned map | model map |", run.name());
+        line.push_str("---|---|");
+    }
+    let _ = writeln!(o, "{head}\n{line}");
+    let p100: usize = r.paper_table_one.iter().map(|p| p.completed_100).sum();
+    let p300: usize = r.paper_table_one.iter().map(|p| p.completed_300).sum();
+    let pn = 500 * r.paper_table_one.len();
+    let mut row = |label: &str, paper: String, cell: &dyn Fn(&RuleRun, bool) -> String| {
+        let mut line = format!("| {label} | {paper} |");
+        for run in &r.runs {
+            let _ = write!(line, " {} | {} |", cell(run, true), cell(run, false));
+        }
+        let _ = writeln!(o, "{line}");
+    };
+    let rows = |run: &RuleRun, learned: bool| {
+        if learned {
+            run.table_one.learned.clone()
+        } else {
+            run.table_one.model.clone()
+        }
+    };
+    row(
+        "Table I, 100 iterations",
+        format!("{p100}/{pn} ({}%)", pct(p100, pn)),
+        &|run, l| {
+            let (a, _, n) = totals(&rows(run, l));
+            format!("{a}/{n} ({}%)", pct(a, n))
+        },
+    );
+    row(
+        "Table I, 300 iterations",
+        format!("{p300}/{pn} ({}%)", pct(p300, pn)),
+        &|run, l| {
+            let (_, b, n) = totals(&rows(run, l));
+            format!("{b}/{n} ({}%)", pct(b, n))
+        },
+    );
+    row(
+        "misses within 5 mm (300 it.)",
+        "73%".into(),
+        &|run, l| {
+            let rs = rows(run, l);
+            let near: usize = rs.iter().map(|x| x.near_misses_300).sum();
+            let missed: usize = rs.iter().map(|x| x.waypoints - x.completed_300).sum();
+            format!("{near}/{missed} ({}%)", pct(near, missed))
+        },
+    );
+    row(
+        "reachable bound (waypoints within d of a reachable POM)",
+        "—".into(),
+        &|run, l| {
+            let rs = rows(run, l);
+            if rs.iter().any(|x| x.reachable.is_none()) {
+                return "—".into();
+            }
+            let reach: usize = rs.iter().filter_map(|x| x.reachable).sum();
+            let n: usize = rs.iter().map(|x| x.waypoints).sum();
+            format!("{reach}/{n} ({}%)", pct(reach, n))
+        },
+    );
+    let written = |ls: &Letters, l: bool| {
+        let v = if l { &ls.learned } else { &ls.model };
+        format!("{} of {}", v.iter().filter(|x| x.reached).count(), v.len())
+    };
+    let error = |ls: &Letters, l: bool| {
+        let v = if l { &ls.learned } else { &ls.model };
+        let n = v.len().max(1) as f64;
+        format!(
+            "{} mm",
+            num(v.iter().map(|x| x.error_mm_mean).sum::<f64>() / n, 2)
+        )
+    };
+    row("letters A–E written to the end", "5 of 5".into(), &|run, l| {
+        written(&run.letters, l)
+    });
+    row(
+        "letters A–E, mean waypoint error",
+        "1.16 mm".into(),
+        &|run, l| error(&run.letters, l),
+    );
+    row("\"TROS\" written to the end", "4 of 4 (Fig. 1)".into(), &|run, l| {
+        written(&run.tros, l)
+    });
+    row("all 26 capitals written to the end", "—".into(), &|run, l| {
+        written(&run.alphabet, l)
+    });
+    row(
+        "all 26 capitals, mean waypoint error",
+        "—".into(),
+        &|run, l| error(&run.alphabet, l),
+    );
+    row(
+        "the C under contact changes written to the end",
+        "yes (Fig. 7A)".into(),
+        &|run, l| written(&run.contact_change, l),
+    );
+    row("random-waypoint run reached", "—".into(), &|run, l| {
+        if l {
+            let rr = &run.random_run.runs;
+            format!("{} of {}", rr.iter().filter(|w| w.reached).count(), rr.len())
+        } else {
+            "—".into()
+        }
+    });
+    let _ = writeln!(o);
 }
 
 fn stages(o: &mut String, r: &DemoResults) {
@@ -86,7 +218,7 @@ fn stages(o: &mut String, r: &DemoResults) {
     let _ = writeln!(o, "| **total** | **{}** |\n", num(r.total_seconds(), 2));
 }
 
-fn data(o: &mut String, r: &DemoResults) {
+fn data(o: &mut String, r: &RuleRun) {
     let c = &r.collection;
     let _ = writeln!(o, "## Data (Sec. IV-B)\n");
     let _ = writeln!(
@@ -101,13 +233,12 @@ fn data(o: &mut String, r: &DemoResults) {
     );
 }
 
-fn r2(o: &mut String, r: &DemoResults) {
+fn r2(o: &mut String, r: &RuleRun, paper_r2: f64) {
     let _ = writeln!(o, "## Learned map: cross-validated R² (Sec. IV-B)\n");
     let Some(cv) = &r.r2 else {
         let _ = writeln!(
             o,
-            "Cross-validation was skipped (0 folds). Paper: {}.\n",
-            r.paper_r2
+            "Cross-validation was skipped (0 folds). Paper: {paper_r2}.\n"
         );
         return;
     };
@@ -139,9 +270,9 @@ fn r2(o: &mut String, r: &DemoResults) {
         o,
         "{row} **{}** | {} |\n",
         num(cv.mean.mean, 4),
-        num(r.paper_r2, 3)
+        num(paper_r2, 3)
     );
-    let verdict = if cv.mean.mean >= r.paper_r2 {
+    let verdict = if cv.mean.mean >= paper_r2 {
         "at or above"
     } else {
         "below"
@@ -152,7 +283,7 @@ fn r2(o: &mut String, r: &DemoResults) {
          model, which is deterministic, so a high R² says the forest interpolates the simulator \
          well; it says nothing about the physical hand the paper's R² was also used for.\n",
         num(cv.mean.mean, 4),
-        num(r.paper_r2, 3)
+        num(paper_r2, 3)
     );
 }
 
@@ -162,30 +293,34 @@ fn totals(rows: &[TableOneRow]) -> (usize, usize, usize) {
     })
 }
 
-fn table_one(o: &mut String, r: &DemoResults) {
-    let t = &r.table_one;
+fn table_one(o: &mut String, run: &RuleRun, r: &DemoResults) {
+    let t = &run.table_one;
+    let paper = &r.paper_table_one;
     let _ = writeln!(o, "## Table I: random waypoints (Sec. V-A)\n");
     let _ = writeln!(
         o,
         "Each cell is waypoints completed (of {} per object here, of 500 in the paper) / mean \
          distance travelled per completed waypoint (cm). Waypoints are uniform in a 2.5 cm sphere \
-         around the POM 5 cm above the grasp frame, d = 1 mm; a reached waypoint is the next \
+         around the POM 5 cm above the grasp frame, d = 1 mm, at {} mm per iteration (the paper \
+         states no speed; `docs/fidelity.md` says why this one); a reached waypoint is the next \
          start, a missed one resets the plant. *Learned* is our forest, *model* the energy \
-         model's exact map of the same plant (an oracle: it measures the hand model's own \
-         workspace).\n",
-        r.params.waypoints
+         model's exact map of the same plant (an oracle). *Reachable* is the bound: the \
+         waypoints within d of a POM the plant reaches from its start grasp by valid steps \
+         (`dexmanip workspace`), with the share of the sphere so covered.\n",
+        r.params.waypoints,
+        num(pom_control::experiments::TABLE_ONE_SPEED * 1000.0, 2)
     );
     let _ = writeln!(
         o,
-        "| object | T (cm) | radius (cm) | 100 iter.: paper | learned | model | 300 iter.: paper | learned | model |\n|---|---|---|---|---|---|---|---|---|"
+        "| object | T (cm) | radius (cm) | 100 iter.: paper | learned | model | 300 iter.: paper | learned | model | reachable | missed inside the reachable set (learned / model) |\n|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    for (i, p) in t.paper.iter().enumerate() {
+    for (i, p) in paper.iter().enumerate() {
         let (Some(l), Some(m)) = (t.learned.get(i), t.model.get(i)) else {
             continue;
         };
         let _ = writeln!(
             o,
-            "| {} | {}, {}, {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {}, {}, {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} |",
             p.object,
             num(p.sides_cm[0], 1),
             num(p.sides_cm[1], 1),
@@ -197,93 +332,91 @@ fn table_one(o: &mut String, r: &DemoResults) {
             table_cell(p.completed_300, p.traveled_300_cm),
             table_cell(l.completed_300, l.traveled_300_cm),
             table_cell(m.completed_300, m.traveled_300_cm),
+            match (l.reachable, l.reachable_fraction) {
+                (Some(n), Some(f)) => format!("{n} ({}% of the sphere)", num(f * 100.0, 0)),
+                _ => "—".into(),
+            },
+            opt(l.missed_reachable_300),
+            opt(m.missed_reachable_300),
         );
     }
     let (l100, l300, ln) = totals(&t.learned);
     let (m100, m300, mn) = totals(&t.model);
-    let p100: usize = t.paper.iter().map(|p| p.completed_100).sum();
-    let p300: usize = t.paper.iter().map(|p| p.completed_300).sum();
-    let pn = 500 * t.paper.len();
+    let p100: usize = paper.iter().map(|p| p.completed_100).sum();
+    let p300: usize = paper.iter().map(|p| p.completed_300).sum();
+    let pn = 500 * paper.len();
+    let reach: usize = t.learned.iter().filter_map(|x| x.reachable).sum();
     let _ = writeln!(
         o,
-        "| **all** | | | {p100}/{pn} ({}%) | {l100}/{ln} ({}%) | {m100}/{mn} ({}%) | {p300}/{pn} ({}%) | {l300}/{ln} ({}%) | {m300}/{mn} ({}%) |\n",
+        "| **all** | | | {p100}/{pn} ({}%) | {l100}/{ln} ({}%) | {m100}/{mn} ({}%) | {p300}/{pn} ({}%) | {l300}/{ln} ({}%) | {m300}/{mn} ({}%) | {reach}/{ln} ({}%) | |\n",
         pct(p100, pn),
         pct(l100, ln),
         pct(m100, mn),
         pct(p300, pn),
         pct(l300, ln),
         pct(m300, mn),
+        pct(reach, ln),
     );
-    figure(o, "table_one");
-    let _ = writeln!(o, "### Where ours falls short, and why\n");
+    figure(o, "table_one", run.name());
+    let _ = writeln!(o, "### Against the paper, and why\n");
     let lp = 100.0 * l300 as f64 / ln.max(1) as f64;
     let mp = 100.0 * m300 as f64 / mn.max(1) as f64;
     let pp = 100.0 * p300 as f64 / pn as f64;
+    let rp = 100.0 * reach as f64 / ln.max(1) as f64;
     let _ = write!(
         o,
         "Within 300 iterations the learned map completes {}% of the waypoints against the \
-         paper's {}%. ",
+         paper's {}%, and the exact model map {}%",
         num(lp, 1),
-        num(pp, 1)
+        num(pp, 1),
+        num(mp, 1),
     );
-    let close = (lp - mp).abs() <= 0.2 * mp.max(1.0);
-    if close {
+    if t.learned.iter().all(|x| x.reachable.is_some()) {
         let _ = write!(
             o,
-            "The exact model map completes {}%, about the same, so the shortfall is not the \
-             forest's: it is the hand model's workspace. ",
-            num(mp, 1)
+            "; {}% of the waypoints lie inside the plant's reachable set. ",
+            num(rp, 1)
+        );
+    } else {
+        let _ = write!(o, " (the reachable bound was not computed in this run). ");
+    }
+    if (lp - mp).abs() <= 0.05 * mp.max(1.0) {
+        let _ = write!(
+            o,
+            "The two maps are within 5% of each other, so what the learned map misses is not \
+             the forest's: the hand model's workspace decides. "
         );
     } else {
         let _ = write!(
             o,
-            "The exact model map completes {}%: the gap between the two maps is the forest's, \
-             the gap between the model map and the paper is the hand model's workspace. ",
-            num(mp, 1)
+            "The gap between the two maps is the forest's; the gap between the model map and \
+             the reachable bound is the greedy controller's. "
         );
     }
-    let same_budget = t.learned.iter().all(|x| x.completed_100 == x.completed_300)
-        && t.model.iter().all(|x| x.completed_100 == x.completed_300);
-    if same_budget {
-        let _ = write!(
-            o,
-            "The counts at 100 and at 300 iterations are equal, so the extra iterations never \
-             help: a waypoint is reached quickly or not at all. "
-        );
-    }
-    let travelled: Vec<f64> = t.learned.iter().map(|x| x.traveled_300_cm).collect();
-    let mean_travel = travelled.iter().sum::<f64>() / travelled.len().max(1) as f64;
-    let mut lost: Vec<f64> = r
-        .random_run
-        .runs
-        .iter()
-        .filter(|w| w.termination.starts_with("grasp lost"))
-        .map(|w| path_length(&w.path) * 1000.0)
-        .collect();
-    lost.sort_by(f64::total_cmp);
+    let near: usize = t.learned.iter().map(|x| x.near_misses_300).sum();
+    let missed = ln - l300;
     let _ = write!(
         o,
-        "Completed waypoints are reached along a mean path of {} cm. ",
-        num(mean_travel, 1)
+        "Of the learned map's {missed} misses, {near} ({}%) ended within 5 mm of the goal (the \
+         paper: 73%): ",
+        pct(near, missed)
     );
-    if let Some(median) = lost.get(lost.len() / 2) {
-        let _ = write!(
+    if run.rule.joint_stops() {
+        let _ = writeln!(
             o,
-            "In the random-waypoint run below, {} of {} waypoints end with the grasp lost, after a \
-             median path of {} mm. ",
-            lost.len(),
-            r.random_run.runs.len(),
-            num(*median, 1)
+            "under this rule a step ends the grasp when a joint reaches its stop or a contact \
+             force leaves its friction cone or stops pressing, which on this hand model happens \
+             within a few millimetres of the start for most directions.\n"
+        );
+    } else {
+        let _ = writeln!(
+            o,
+            "under this rule a miss is a waypoint beyond the reachable set, where the \
+             constrained equilibrium stops existing (the fingers cannot keep the triangle), \
+             usually far from the goal; the paper's physical hand stopped short of such goals \
+             instead. The protocols are the paper's, not tuned to hide this.\n"
         );
     }
-    let _ = writeln!(
-        o,
-        "The grasp is lost when the energy model's validity check finds a contact force that \
-         stops pressing into the object or leaves its friction cone, or a joint at its limit; the \
-         run of that waypoint ends there. The paper's physical hand, whose soft fingertips roll \
-         and comply, keeps the grasp over most of the 2.5 cm sphere. We do not tune the protocol \
-         to hide this: the waypoints, the threshold and the reset rule are the paper's.\n"
-    );
 }
 
 /// The length of a path of palm-frame points, m.
@@ -298,8 +431,8 @@ fn path_length(path: &[[f64; 3]]) -> f64 {
         .sum()
 }
 
-fn random_run(o: &mut String, r: &DemoResults) {
-    let run = &r.random_run;
+fn random_run(o: &mut String, rr: &RuleRun) {
+    let run = &rr.random_run;
     let _ = writeln!(o, "## A random-waypoint run (Fig. 4)\n");
     let _ = writeln!(
         o,
@@ -346,7 +479,7 @@ fn random_run(o: &mut String, r: &DemoResults) {
         "\n{missed} of {} waypoints were missed; {lost} of the misses ended with the grasp lost.\n",
         run.runs.len()
     );
-    figure(o, "random_waypoints");
+    figure(o, "random_waypoints", rr.name());
 }
 
 fn paper_letter(l: char, paper: &[PaperLetter]) -> Option<&PaperLetter> {
@@ -419,38 +552,50 @@ fn letter_table(o: &mut String, letters: &Letters, paper: &[PaperLetter]) {
     );
 }
 
-/// The length of a letter's POM path in the writing plane, cm.
+/// The length of a letter's POM path in the writing plane, cm, without the jumps of re-grasps.
 fn plane_path_cm(l: &LetterResult) -> f64 {
     l.path_xy
         .windows(2)
-        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .enumerate()
+        .filter(|(i, _)| !l.path_breaks.contains(&(i + 1)))
+        .map(|(_, w)| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
         .sum::<f64>()
         * 100.0
 }
 
-fn letters(o: &mut String, r: &DemoResults) {
+fn letters(o: &mut String, run: &RuleRun, r: &DemoResults) {
+    let name = run.name();
     let _ = writeln!(o, "## Handwriting: letters A–E (the table under Fig. 5)\n");
     let _ = writeln!(
         o,
         "The tapered object T = {{7.5, 8.0, 7.8}} cm, the POM 7.5 cm above the grasp frame, \
-         d = 2 mm, 300 iterations per waypoint; time is iterations at 30 Hz. The paper's figures \
-         are the physical hand's.\n"
+         d = 2 mm, 300 iterations per waypoint, 1 mm per iteration (the paper saw 0.5–1.4 mm \
+         steps); time is iterations at 30 Hz. Every letter is 9.3 mm tall; A–E are as wide as \
+         their paper lengths need. The paper's figures are the physical hand's.\n"
     );
-    letter_table(o, &r.letters, &r.paper_letters);
+    letter_table(o, &run.letters, &r.paper_letters);
     let short = |ls: &[LetterResult]| ls.iter().filter(|l| !l.reached).count();
-    if short(&r.letters.learned) + short(&r.letters.model) > 0 {
+    if short(&run.letters.learned) + short(&run.letters.model) > 0 {
+        let why = if run.rule.joint_stops() {
+            "the plant's grasp failed this rule's per-step checks (a joint at its stop, or contact \
+             forces no longer pressing or inside their friction cones)"
+        } else {
+            "the constrained equilibrium stopped existing (the fingers could not keep the \
+             triangle)"
+        };
         let _ = writeln!(
             o,
-            "A letter not written to the end met the limit of Table I: the plant's grasp failed \
-             the energy model's validity check (a joint at its stop, or contact forces no longer \
-             pressing or inside their friction cones) and the run of the letter ended there. The \
-             figures show the intended letters and how far the POM got.\n"
+            "A letter not written to the end met the limit of Table I: {why}, and the run of the \
+             letter ended there. The figures show the intended letters and how far the POM got.\n"
         );
     }
-    figure(o, "letters_abcde");
+    figure(o, "letters_abcde", name);
     let _ = writeln!(o, "## \"TROS\" (Fig. 1)\n");
-    letter_table(o, &r.tros, &r.paper_letters);
-    figure(o, "letters_tros");
+    letter_table(o, &run.tros, &r.paper_letters);
+    figure(o, "letters_tros", name);
+    let _ = writeln!(o, "## All 26 capitals\n");
+    letter_table(o, &run.alphabet, &r.paper_letters);
+    figure(o, "letters_alphabet", name);
     let _ = writeln!(
         o,
         "## The letter C while the contacts change (Sec. V-C, Fig. 7A)\n"
@@ -470,11 +615,12 @@ fn letters(o: &mut String, r: &DemoResults) {
     let _ = writeln!(
         o,
         "The top stroke with {}, the long edge with {}, the bottom stroke with {}: at each change \
-         the plant re-grasps the object and Alg. 1 sees only the new contacts and POM.\n",
+         the plant re-grasps the object and Alg. 1 sees only the new contacts and POM. The POM's \
+         jump at a re-grasp is not counted as path.\n",
         parts[0], parts[1], parts[2]
     );
-    letter_table(o, &r.contact_change, &r.paper_letters);
-    figure(o, "contact_change_c");
+    letter_table(o, &run.contact_change, &r.paper_letters);
+    figure(o, "contact_change_c", name);
 }
 
 #[cfg(test)]

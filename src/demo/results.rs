@@ -3,7 +3,7 @@
 use forest::CvReport;
 use pom_control::experiments::{LetterResult, PAPER_LETTER_TABLE, PaperObject, TableOneRow};
 use serde::{Deserialize, Serialize};
-use underactuated_energy::CollectReport;
+use underactuated_energy::{CollectReport, ValidityRule};
 
 use super::params::DemoParams;
 
@@ -15,37 +15,57 @@ pub const PAPER_R2: f64 = 0.965;
 pub struct DemoResults {
     /// The sizes of the run.
     pub params: DemoParams,
+    /// One run of the whole pipeline per validity rule, in order (paper, then physical).
+    pub runs: Vec<RuleRun>,
+    /// The paper's R².
+    pub paper_r2: f64,
+    /// The paper's Table I.
+    pub paper_table_one: Vec<PaperObject>,
+    /// The paper's letter table under Fig. 5 (physical hand).
+    pub paper_letters: Vec<PaperLetter>,
+    /// Wall time of each stage, in order.
+    pub stages: Vec<StageTime>,
+}
+
+/// The pipeline under one validity rule: pairs collected, a map trained and every experiment run
+/// on a plant under that rule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RuleRun {
+    /// The validity rule of the collection and of the plant.
+    pub rule: ValidityRule,
     /// What the collection did.
     pub collection: CollectReport,
     /// The k-fold cross-validated R² (absent with 0 folds).
     pub r2: Option<CvReport>,
-    /// The paper's R².
-    pub paper_r2: f64,
-    /// Table I with both maps and the paper's figures.
+    /// Table I with both maps.
     pub table_one: TableOne,
     /// Letters A–E (Fig. 5) with both maps.
     pub letters: Letters,
     /// "TROS" (Fig. 1) with both maps.
     pub tros: Letters,
+    /// All 26 capitals with both maps.
+    pub alphabet: Letters,
     /// The letter C while the contacts change (Fig. 7A) with both maps.
     pub contact_change: Letters,
-    /// The paper's letter table under Fig. 5 (physical hand).
-    pub paper_letters: Vec<PaperLetter>,
     /// The random-waypoint run (Fig. 4) with the learned map.
     pub random_run: RandomRun,
-    /// Wall time of each stage, in order.
-    pub stages: Vec<StageTime>,
 }
 
-/// Table I: our rows with the learned map and with the exact model map, and the paper's.
+impl RuleRun {
+    /// The rule's name: `paper`, `physical` or `custom` (file and figure names use it).
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        self.rule.name()
+    }
+}
+
+/// Table I: our rows with the learned map and with the exact model map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TableOne {
     /// With the learned forest map.
     pub learned: Vec<TableOneRow>,
     /// With the energy model's exact map (the plant's own workspace).
     pub model: Vec<TableOneRow>,
-    /// The paper's Table I.
-    pub paper: Vec<PaperObject>,
 }
 
 /// Written letters with both maps, in the same order.

@@ -35,6 +35,9 @@ pub enum ExperimentError {
     /// A character that is not a capital letter.
     #[error("no letter {0:?}: letters are A–Z")]
     NoLetter(char),
+    /// The learned map could not be trained.
+    #[error("learned map: {0}")]
+    Learned(#[from] LearnedMapError),
 }
 
 /// Which map closes the loop.
@@ -298,6 +301,14 @@ pub struct TableOneParams {
     pub seed: u64,
     /// The Cartesian velocity reference (speed, slowing); tolerance and budget are the protocol's.
     pub control: ControllerParams,
+    /// The reachable bound's flood fill (its region is the sphere plus 2 mm), or `None` to skip
+    /// it (the rows' reachable fields are then `None`).
+    #[serde(default = "reachable_default")]
+    pub reachable: Option<crate::workspace::WorkspaceParams>,
+}
+
+fn reachable_default() -> Option<crate::workspace::WorkspaceParams> {
+    Some(crate::workspace::WorkspaceParams::default())
 }
 
 /// Table I's Cartesian speed, m of POM motion per iteration: 0.25 mm. The paper does not state
@@ -317,6 +328,7 @@ impl Default for TableOneParams {
             pom_height: 0.05,
             seed: 1,
             control: ControllerParams::new().speed(TABLE_ONE_SPEED),
+            reachable: reachable_default(),
         }
     }
 }
@@ -344,12 +356,12 @@ pub struct TableOneRow {
     /// its misses).
     pub near_misses_300: usize,
     /// The reachable bound: waypoints within d of a POM the plant reaches from its start grasp
-    /// by valid steps ([`crate::workspace::reachable_set`]).
-    pub reachable: usize,
+    /// by valid steps ([`crate::workspace::reachable_set`]; `None` when not computed).
+    pub reachable: Option<usize>,
     /// Reachable waypoints missed at 300 iterations (the controller's misses, not the hand's).
-    pub missed_reachable_300: usize,
+    pub missed_reachable_300: Option<usize>,
     /// The fraction of the waypoint sphere within d of a reachable POM (4,000 seeded samples).
-    pub reachable_fraction: f64,
+    pub reachable_fraction: Option<f64>,
 }
 
 /// `n` distinct waypoints uniform in the ball of `radius` around `centre`, seeded.
@@ -458,69 +470,96 @@ pub fn table_one_object(
     map: Controller<'_>,
     params: &TableOneParams,
 ) -> Result<TableOneRow, ExperimentError> {
+    let mut rows = object_rows(object, plant, &[map], params)?;
+    Ok(rows.remove(0))
+}
+
+/// Table I for one object with each of `maps` (one row per map, in order): the start grasp,
+/// waypoints and reachable set are computed once.
+fn object_rows(
+    object: &PaperObject,
+    plant: &Plant,
+    maps: &[Controller<'_>],
+    params: &TableOneParams,
+) -> Result<Vec<TableOneRow>, ExperimentError> {
     let triangle = sides_m(object.sides_cm)?;
     let (start, setup, waypoints) = table_setup(object, plant, params)?;
+    let reach = match &params.reachable {
+        None => None,
+        Some(wp) => {
+            let pom = setup.sim.borrow().pom;
+            let set = crate::workspace::reachable_set(
+                &start,
+                &pom,
+                &setup.start,
+                &crate::workspace::WorkspaceParams {
+                    region_radius: params.radius + 2e-3,
+                    ..*wp
+                },
+            )?;
+            let inside: Vec<bool> = waypoints
+                .iter()
+                .map(|w| set.contains(w, params.tolerance))
+                .collect();
+            let fraction = set.fraction_of_ball(
+                &setup.start,
+                params.radius,
+                params.tolerance,
+                4000,
+                params.seed,
+            );
+            Some((inside, fraction))
+        }
+    };
     let base = params.control.tolerance(params.tolerance);
-    let r100 = run_table_budget(
-        &setup,
-        &start,
-        plant,
-        map,
-        &waypoints,
-        base.max_iterations(100),
-    )?;
-    let r300 = run_table_budget(
-        &setup,
-        &start,
-        plant,
-        map,
-        &waypoints,
-        base.max_iterations(300),
-    )?;
-    let pom = setup.sim.borrow().pom;
-    let set = crate::workspace::reachable_set(
-        &start,
-        &pom,
-        &setup.start,
-        &crate::workspace::WorkspaceParams {
-            region_radius: params.radius + 2e-3,
-            ..crate::workspace::WorkspaceParams::default()
-        },
-    )?;
-    let inside: Vec<bool> = waypoints
-        .iter()
-        .map(|w| set.contains(w, params.tolerance))
-        .collect();
-    let missed_reachable_300 = inside
-        .iter()
-        .zip(&r300.outcomes)
-        .filter(|(i, (reached, _))| **i && !*reached)
-        .count();
-    let near_misses_300 = r300
-        .outcomes
-        .iter()
-        .filter(|(reached, e)| !*reached && *e <= 5e-3)
-        .count();
-    Ok(TableOneRow {
-        object: object.object,
-        sides_cm: object.sides_cm,
-        radius_cm: triangle.virtual_radius() * 100.0,
-        completed_100: r100.completed,
-        traveled_100_cm: r100.traveled * 100.0,
-        completed_300: r300.completed,
-        traveled_300_cm: r300.traveled * 100.0,
-        waypoints: params.waypoints,
-        near_misses_300,
-        reachable: inside.iter().filter(|i| **i).count(),
-        missed_reachable_300,
-        reachable_fraction: set.fraction_of_ball(
-            &setup.start,
-            params.radius,
-            params.tolerance,
-            4000,
-            params.seed,
-        ),
-    })
+    let mut rows = Vec::with_capacity(maps.len());
+    for &map in maps {
+        let run = |budget| {
+            run_table_budget(
+                &setup,
+                &start,
+                plant,
+                map,
+                &waypoints,
+                base.max_iterations(budget),
+            )
+        };
+        let (r100, r300) = (run(100)?, run(300)?);
+        let near_misses_300 = r300
+            .outcomes
+            .iter()
+            .filter(|(reached, e)| !*reached && *e <= 5e-3)
+            .count();
+        let (reachable, missed_reachable_300, reachable_fraction) = match &reach {
+            None => (None, None, None),
+            Some((inside, fraction)) => (
+                Some(inside.iter().filter(|i| **i).count()),
+                Some(
+                    inside
+                        .iter()
+                        .zip(&r300.outcomes)
+                        .filter(|(i, (reached, _))| **i && !*reached)
+                        .count(),
+                ),
+                Some(*fraction),
+            ),
+        };
+        rows.push(TableOneRow {
+            object: object.object,
+            sides_cm: object.sides_cm,
+            radius_cm: triangle.virtual_radius() * 100.0,
+            completed_100: r100.completed,
+            traveled_100_cm: r100.traveled * 100.0,
+            completed_300: r300.completed,
+            traveled_300_cm: r300.traveled * 100.0,
+            waypoints: params.waypoints,
+            near_misses_300,
+            reachable,
+            missed_reachable_300,
+            reachable_fraction,
+        });
+    }
+    Ok(rows)
 }
 
 /// Table I for all five objects.
@@ -532,13 +571,35 @@ pub fn table_one(
     map: Controller<'_>,
     params: &TableOneParams,
 ) -> Result<Vec<TableOneRow>, ExperimentError> {
-    // Objects are independent simulations: run them in parallel (each is seeded by its object
-    // number, so the rows are the same on any number of threads).
+    let mut per_map = table_one_maps(plant, &[map], params, &|_| {})?;
+    Ok(per_map.remove(0))
+}
+
+/// Table I for all five objects with each of `maps`: one list of rows per map, in order. Each
+/// object's start grasp, waypoints and reachable set are computed once; the objects run in
+/// parallel (each seeded by its number, so the rows are the same on any number of threads), and
+/// `done(object)` is called as each finishes.
+///
+/// # Errors
+/// As [`table_one_object`].
+pub fn table_one_maps(
+    plant: &Plant,
+    maps: &[Controller<'_>],
+    params: &TableOneParams,
+    done: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Vec<TableOneRow>>, ExperimentError> {
     use rayon::prelude::*;
-    TABLE_ONE
+    let per_object: Vec<Vec<TableOneRow>> = TABLE_ONE
         .par_iter()
-        .map(|o| table_one_object(o, plant, map, params))
-        .collect()
+        .map(|o| {
+            let rows = object_rows(o, plant, maps, params);
+            done(o.object);
+            rows
+        })
+        .collect::<Result<_, _>>()?;
+    Ok((0..maps.len())
+        .map(|m| per_object.iter().map(|rows| rows[m].clone()).collect())
+        .collect())
 }
 
 /// The handwriting object (Sec. V-B): T = {7.5, 8.0, 7.8} cm, POM 7.5 cm above the grasp frame.
@@ -569,6 +630,14 @@ pub struct LetterResult {
     pub target_xy: Vec<[f64; 2]>,
     /// The POM path in the writing plane (palm x, y), m.
     pub path_xy: Vec<[f64; 2]>,
+    /// Indices into `path_xy` where the path jumps because the object was re-grasped (Fig. 7A):
+    /// the path is the pieces between them, and the jump is no stroke.
+    #[serde(default)]
+    pub path_breaks: Vec<usize>,
+    /// Indices into the waypoints at which the contacts changed (the POM had just reached that
+    /// waypoint when the object was pushed down).
+    #[serde(default)]
+    pub changes: Vec<usize>,
 }
 
 /// Parameters of the writing runs.
@@ -677,6 +746,8 @@ fn letter_result(
         reached: outcomes.len() == waypoints.len() && outcomes.iter().all(crate::Outcome::reached),
         target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
         path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
+        path_breaks: Vec::new(),
+        changes: Vec::new(),
     }
 }
 
@@ -723,9 +794,12 @@ pub fn contact_change_c(
     let mut watch = LetterWatch::default();
     let mut outcomes = Vec::new();
     let mut waypoints = waypoints;
+    let (mut breaks, mut changes) = (Vec::new(), Vec::new());
     for i in 0..waypoints.len() {
         // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
         if i >= 2 {
+            breaks.push(watch.path.path.len());
+            changes.push(i - 1);
             let (sides, h) = CONTACT_CHANGES[(i - 1).min(2)];
             let here = Point3::from(setup.sim.borrow().pom_pose().translation.vector);
             let grasp = grasp_near(plant, &sides_m(sides)?, h, &here)?;
@@ -742,7 +816,10 @@ pub fn contact_change_c(
         }
         outcomes.push(c.reach(&waypoints[i], &mut watch)?);
     }
-    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+    let mut result = letter_result(&letter, &waypoints, &outcomes, &watch);
+    result.path_breaks = breaks;
+    result.changes = changes;
+    Ok(result)
 }
 
 /// One plant of the robustness experiment.
@@ -969,5 +1046,179 @@ pub fn step_honouring(
         p10: at(0.1),
         p90: at(0.9),
         samples: ratios.len(),
+    })
+}
+
+/// One configuration of the sensitivity study (`docs/fidelity.md`): a hand model, a validity
+/// rule and a Table I speed.
+#[derive(Debug, Clone)]
+pub struct SensitivityCase {
+    /// What differs from the baseline, for the table.
+    pub label: String,
+    /// The plant (and the hand the learned map's pairs are collected on).
+    pub model: HandModel,
+    /// The rule of the collection and the plant.
+    pub rule: ValidityRule,
+    /// Table I's speed, m per iteration.
+    pub speed: f64,
+}
+
+/// The Model O preset with `edit` applied to its spec.
+fn model_o_with(edit: impl Fn(&mut underactuated_energy::HandSpec)) -> Result<HandModel, ExperimentError> {
+    let mut spec = HandModel::model_o().spec().clone();
+    edit(&mut spec);
+    Ok(spec.build()?)
+}
+
+/// The sensitivity study's configurations: each rule on the URDF's Model O at Table I's speed,
+/// then one choice changed at a time — the speed (1 mm), the distal travel (2.0 rad), the
+/// per-step checks (force closure at formation with joint stops, with and without the tension
+/// check), the proximal springs' rest (upright, π/2), and the bases and proximal link of the
+/// preset before the URDF (thumb (0, 40) mm, fingers (±26, −30.4) mm, 62.5 mm, distal travel
+/// π/2, proximal π).
+///
+/// # Errors
+/// [`ExperimentError::Energy`] if a variant is not a valid model (it always is).
+pub fn sensitivity_cases() -> Result<Vec<SensitivityCase>, ExperimentError> {
+    use underactuated_energy::ForceChecks;
+    let urdf = HandModel::model_o();
+    let (paper, physical) = (ValidityRule::paper(), ValidityRule::physical());
+    let distal_2 = model_o_with(|s| {
+        for f in &mut s.fingers {
+            f.joints[1].upper = 2.0;
+        }
+    })?;
+    let upright = model_o_with(|s| {
+        for f in &mut s.fingers {
+            f.joints[0].rest_angle = std::f64::consts::FRAC_PI_2;
+        }
+    })?;
+    let before = model_o_with(|s| {
+        let bases = [[0.0, 0.040], [0.026, -0.0304], [-0.026, -0.0304]];
+        for (f, b) in s.fingers.iter_mut().zip(bases) {
+            f.base[0] = b[0];
+            f.base[1] = b[1];
+            f.closing_azimuth = (-b[1]).atan2(-b[0]);
+            f.joints[0].link_length = 0.0625;
+            f.joints[0].upper = std::f64::consts::PI;
+            f.joints[1].upper = std::f64::consts::FRAC_PI_2;
+        }
+    })?;
+    let formation_stops = ValidityRule::custom(ForceChecks::AtFormation, true, true)?;
+    let formation_stops_no_tension = ValidityRule::custom(ForceChecks::AtFormation, true, false)?;
+    let case = |label: &str, model: &HandModel, rule, speed| SensitivityCase {
+        label: label.to_owned(),
+        model: model.clone(),
+        rule,
+        speed,
+    };
+    let v = TABLE_ONE_SPEED;
+    Ok(vec![
+        case("paper rule, URDF Model O", &urdf, paper, v),
+        case("physical rule, URDF Model O", &urdf, physical, v),
+        case("paper rule, 1 mm per iteration", &urdf, paper, 1e-3),
+        case("physical rule, 1 mm per iteration", &urdf, physical, 1e-3),
+        case("physical rule, distal travel 2.0 rad", &distal_2, physical, v),
+        case(
+            "force closure at formation, joint stops, tension every step",
+            &urdf,
+            formation_stops,
+            v,
+        ),
+        case(
+            "force closure at formation, joint stops, no tension check",
+            &urdf,
+            formation_stops_no_tension,
+            v,
+        ),
+        case(
+            "force closure at formation, joint stops, no tension check, distal 2.0 rad",
+            &distal_2,
+            formation_stops_no_tension,
+            v,
+        ),
+        case("paper rule, proximal rest upright (π/2)", &upright, paper, v),
+        case("physical rule, proximal rest upright (π/2)", &upright, physical, v),
+        case("paper rule, bases and ranges before the URDF", &before, paper, v),
+        case(
+            "physical rule, bases and ranges before the URDF (the landed tree's Model O)",
+            &before,
+            physical,
+            v,
+        ),
+    ])
+}
+
+/// One row of the sensitivity table: Table I totals (of 5 × `waypoints`) at 100 and 300
+/// iterations with the learned map and the oracle, and the reachable bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensitivityRow {
+    /// The configuration.
+    pub label: String,
+    /// Its rule.
+    pub rule: ValidityRule,
+    /// Table I's speed, m per iteration.
+    pub speed: f64,
+    /// Waypoints run (all objects).
+    pub waypoints: usize,
+    /// Learned map: completed at 100 and 300 iterations.
+    pub learned: [usize; 2],
+    /// Exact model map: completed at 100 and 300 iterations.
+    pub model: [usize; 2],
+    /// Waypoints inside the reachable set.
+    pub reachable: usize,
+}
+
+/// Runs one sensitivity case: collects `pairs` pairs on the case's hand under its rule, trains
+/// the forest with `forest`, and runs Table I (`waypoints` per object, seeded) with the learned
+/// and the exact map, with the reachable bound.
+///
+/// # Errors
+/// The collection's, the forest's and the experiments' errors.
+pub fn sensitivity_row(
+    case: &SensitivityCase,
+    pairs: usize,
+    forest: &forest::ForestParams,
+    waypoints: usize,
+    seed: u64,
+) -> Result<SensitivityRow, ExperimentError> {
+    let collect = underactuated_energy::CollectParams::new()
+        .pairs(pairs)
+        .triangles((pairs / 58).max(1))
+        .seed(seed)
+        .settings(GraspSettings::with_rule(case.rule));
+    let (data, _) =
+        underactuated_energy::collect(&case.model, &collect, &mut underactuated_energy::NoObserver)?;
+    let map = LearnedMap::train_on_pairs(&data, forest)?;
+    let plant = Plant {
+        model: Arc::new(case.model.clone()),
+        settings: GraspSettings::with_rule(case.rule),
+        ..Plant::nominal()
+    };
+    let params = TableOneParams {
+        waypoints,
+        seed: seed + 1,
+        control: ControllerParams::new().speed(case.speed),
+        ..TableOneParams::default()
+    };
+    let rows = table_one_maps(
+        &plant,
+        &[Controller::Learned(&map), Controller::Model],
+        &params,
+        &|_| {},
+    )?;
+    let sum = |rows: &[TableOneRow], budget: usize| -> usize {
+        rows.iter()
+            .map(|r| if budget == 100 { r.completed_100 } else { r.completed_300 })
+            .sum()
+    };
+    Ok(SensitivityRow {
+        label: case.label.clone(),
+        rule: case.rule,
+        speed: case.speed,
+        waypoints: waypoints * TABLE_ONE.len(),
+        learned: [sum(&rows[0], 100), sum(&rows[0], 300)],
+        model: [sum(&rows[1], 100), sum(&rows[1], 300)],
+        reachable: rows[0].iter().filter_map(|r| r.reachable).sum(),
     })
 }
