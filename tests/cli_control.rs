@@ -46,6 +46,7 @@ fn collect_train_and_evaluate_a_small_map() {
         m,
         "--waypoints",
         "3",
+        "--no-reachable",
         "--json",
         j,
     ]);
@@ -98,4 +99,131 @@ fn bad_input_to_the_experiments_exits_2() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read pairs"));
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn a_map_of_one_rule_on_a_plant_of_another_says_so_loudly() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pairs = dir.path().join("pairs.bin");
+    let map = dir.path().join("map.bin");
+    let json = dir.path().join("t.json");
+    let (p, m, j) = (
+        pairs.to_str().expect("utf-8"),
+        map.to_str().expect("utf-8"),
+        json.to_str().expect("utf-8"),
+    );
+    let text = ok(&dexmanip(&[
+        "collect", "--pairs", "300", "--triangles", "10", "--rule", "physical", "--out", p,
+    ]));
+    assert!(text.contains("rule: physical"), "{text}");
+    // Asking train for another rule than the pairs' is refused.
+    let out = dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0", "--rule", "paper"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("collected under the physical"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    ok(&dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0"]));
+    let base = [
+        "eval", "table1", "--map", m, "--waypoints", "2", "--no-reachable", "--json", j,
+    ];
+    // Same rule: no warning.
+    let out = dexmanip(&[&base[..], &["--rule", "physical"]].concat());
+    ok(&out);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("warning"));
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("JSON");
+    assert_eq!(v["run"]["rule_mismatch"], serde_json::Value::Bool(false));
+    assert_eq!(v["run"]["map_rule"]["name"], "physical");
+    // The paper's rule on the plant: a warning and the field.
+    let out = dexmanip(&[&base[..], &["--rule", "paper"]].concat());
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("warning: the map was trained on pairs collected under the physical rule"),
+        "{stderr}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("JSON");
+    assert_eq!(v["run"]["rule_mismatch"], serde_json::Value::Bool(true));
+    assert_eq!(v["run"]["plant_rule"]["name"], "paper");
+}
+
+#[test]
+fn unknown_rules_and_impossible_workspaces_exit_2() {
+    for args in [
+        &["eval", "table1", "--controller", "model", "--rule", "strict"][..],
+        &["collect", "--out", "/tmp/never.bin", "--rule", "Paper"][..],
+        &["workspace", "--object", "1", "--rule", "lenient"][..],
+    ] {
+        let out = dexmanip(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("unknown validity rule") && stderr.contains("paper and physical"),
+            "{args:?}: {stderr}"
+        );
+    }
+    let out = dexmanip(&["workspace", "--object", "9"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("objects are 1–5"));
+    let out = dexmanip(&["workspace", "--sides", "1,1,10"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--sides"));
+    // A triangle the Model O cannot hold.
+    let out = dexmanip(&["workspace", "--sides", "20,20,20"]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("cannot form a grasp"), "{stderr}");
+    let out = dexmanip(&["workspace", "--object", "1", "--spacing-mm", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("spacing"));
+}
+
+#[test]
+fn the_workspace_command_reports_the_reachable_set() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let json = dir.path().join("w.json");
+    let plot = dir.path().join("w.png");
+    let text = ok(&dexmanip(&[
+        "workspace",
+        "--object",
+        "4",
+        "--rule",
+        "physical",
+        "--spacing-mm",
+        "2",
+        "--waypoints",
+        "40",
+        "--controller",
+        "model",
+        "--json",
+        json.to_str().expect("utf-8"),
+        "--plot",
+        plot.to_str().expect("utf-8"),
+    ]));
+    assert!(text.contains("rule: physical"), "{text}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("JSON");
+    let reached = v["reached"].as_u64().expect("count");
+    assert_eq!(v["poms"].as_array().map(Vec::len), Some(reached as usize));
+    let inside = v["waypoints_inside"].as_u64().expect("count");
+    assert!(inside <= 40);
+    let completed = v["completed_300"].as_u64().expect("count");
+    let missed = v["missed_inside"].as_u64().expect("count");
+    assert!(missed <= inside && completed <= 40, "{v}");
+    let fraction = v["sphere_fraction"].as_f64().expect("fraction");
+    assert!((0.0..=1.0).contains(&fraction));
+    let png = std::fs::read(&plot).expect("plot");
+    assert_eq!(&png[1..4], b"PNG");
 }

@@ -159,7 +159,11 @@ fn the_same_seed_gives_the_same_files_and_results() {
     a.stages.clear();
     b.stages.clear();
     assert_eq!(a, b);
-    for f in demo::files(&p) {
+    // The data files (results.json and report.md hold the stage times).
+    let data = demo::files(&p)
+        .into_iter()
+        .filter(|f| !demo::FILES.contains(&f.as_str()));
+    for f in data {
         let read = |d: &str| std::fs::read(dir.path().join(d).join(&f)).expect("read");
         assert!(read("a") == read("b"), "{f} differs between runs");
     }

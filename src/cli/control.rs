@@ -33,6 +33,10 @@ pub struct TrainArgs {
     /// Folds of the cross-validation (paper: 5; 0 skips it).
     #[arg(long, default_value_t = 5)]
     pub cv: usize,
+    /// The validity rule the pairs must have been collected under (refused otherwise); for a
+    /// dataset that does not record one, the rule to record in the map.
+    #[arg(long, value_parser = parse_rule)]
+    pub rule: Option<ValidityRule>,
 }
 
 /// Which map closes the loop.
@@ -79,11 +83,16 @@ pub(crate) fn parse_rule(s: &str) -> Result<ValidityRule, String> {
 
 impl MapArgs {
     fn table_params(&self, table: &TableArgs) -> Result<TableOneParams, CliError> {
+        if table.waypoints == 0 {
+            return Err(CliError::BadInput("--waypoints must be at least 1".into()));
+        }
+        let d = TableOneParams::default();
         Ok(TableOneParams {
             waypoints: table.waypoints,
             seed: table.seed,
             control: self.control(experiments::TABLE_ONE_SPEED)?,
-            ..TableOneParams::default()
+            reachable: if table.no_reachable { None } else { d.reachable },
+            ..d
         })
     }
 
@@ -126,6 +135,9 @@ pub struct TableArgs {
     /// Seed of the waypoints (and of the tracker noise).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Skip the reachable bound (a flood fill of about 2 s per object).
+    #[arg(long)]
+    pub no_reachable: bool,
 }
 
 /// `dexmanip eval` subcommands.
@@ -160,6 +172,9 @@ pub enum EvalCommand {
         #[command(flatten)]
         steps: StepArgs,
     },
+    /// The sensitivity table of docs/fidelity.md: Table I with the learned map, the oracle and
+    /// the reachable bound for each rule and each modelling choice changed alone.
+    Sensitivity(SensitivityArgs),
     /// The letter C while the contacts change (Sec. V-C, Fig. 7A), and with the large, medium and
     /// small objects (Fig. 7B–D).
     ContactChange {
@@ -185,6 +200,26 @@ pub struct StepArgs {
     /// (the map before step honouring, for comparison).
     #[arg(long)]
     pub raw: bool,
+}
+
+/// Arguments of `dexmanip eval sensitivity`.
+#[derive(Debug, clap::Args)]
+pub struct SensitivityArgs {
+    /// Table I waypoints per object.
+    #[arg(long, default_value_t = 500)]
+    pub waypoints: usize,
+    /// Pairs collected per configuration (58 per triangle, as the paper's 29,000 over 500).
+    #[arg(long, default_value_t = 29_000)]
+    pub pairs: usize,
+    /// Trees of each configuration's forest (depth 30).
+    #[arg(long, default_value_t = 200)]
+    pub trees: usize,
+    /// Seed of the collections, the forests and (plus one) the waypoints.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the table as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
 /// Arguments of `dexmanip write`.
@@ -243,6 +278,23 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
         CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
     })?;
+    let recorded = pairs.provenance().map(|p| p.rule);
+    match (recorded, args.rule) {
+        (Some(have), Some(want)) if have != want => {
+            return Err(CliError::BadInput(format!(
+                "{} was collected under the {} rule, not the {} rule asked for by --rule",
+                args.pairs.display(),
+                have,
+                want
+            )));
+        }
+        (None, None) => eprintln!(
+            "warning: {} does not record its validity rule (a dataset from before rules were \
+             recorded); the map will not record one either (name it with --rule)",
+            args.pairs.display()
+        ),
+        _ => {}
+    }
     let params = ForestParams::new()
         .n_trees(args.trees)
         .max_depth(Some(args.depth))
@@ -259,7 +311,13 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
         );
     }
     let start = std::time::Instant::now();
-    let map = LearnedMap::train_on_pairs(&pairs, &params).map_err(bad)?;
+    let mut map = LearnedMap::train_on_pairs(&pairs, &params).map_err(bad)?;
+    if recorded.is_none() {
+        map = map.with_rule(args.rule);
+    }
+    if let Some(rule) = map.info().rule {
+        println!("rule: {rule}");
+    }
     map.save(&args.out)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     println!(
@@ -401,6 +459,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::Robustness { map, table } => {
             let learned = load_map(map)?;
+            let info = run_info(&learned, map.rule);
             let params = map.table_params(table)?;
             let rows = experiments::robustness(&map.plant()?, controller(&learned), &params)
                 .map_err(failed)?;
@@ -412,8 +471,15 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                     r.plant, r.completed_300, r.waypoints, r.percent, r.drop_pp
                 );
             }
-            write_json(&map.json, &RobustnessJson { plants: rows })
+            write_json(
+                &map.json,
+                &RobustnessJson {
+                    run: info,
+                    plants: rows,
+                },
+            )
         }
+        EvalCommand::Sensitivity(args) => sensitivity(args),
         EvalCommand::Steps { map, steps } => {
             let learned = load_map(map)?.map(|m| m.normalise_steps(!steps.raw));
             let info = run_info(&learned, map.rule);
@@ -459,6 +525,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
+            let info = run_info(&learned, map.rule);
             let params = map.writing_params()?;
             let plant = map.plant()?;
             // Fig. 7A: the contacts change while the letter is written; Fig. 7B–D: the large,
@@ -491,9 +558,67 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                 println!("Fig. 7{}", c.case);
                 print_letters(std::slice::from_ref(&c.result));
             }
-            write_json(&map.json, &ContactJson { cases })
+            write_json(&map.json, &ContactJson { run: info, cases })
         }
     }
+}
+
+#[derive(Debug, Serialize)]
+struct SensitivityJson {
+    waypoints_per_object: usize,
+    pairs: usize,
+    trees: usize,
+    seed: u64,
+    rows: Vec<experiments::SensitivityRow>,
+}
+
+fn sensitivity(args: &SensitivityArgs) -> Result<(), CliError> {
+    if args.waypoints == 0 || args.trees == 0 || args.pairs < 58 {
+        return Err(CliError::BadInput(
+            "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)"
+                .into(),
+        ));
+    }
+    let cases = experiments::sensitivity_cases().map_err(|e| CliError::Failed(e.to_string()))?;
+    let forest = ForestParams::paper().n_trees(args.trees).seed(args.seed);
+    let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
+    println!(
+        "| configuration | speed (mm/it.) | learned 100 / 300 it. | oracle 100 / 300 it. | reachable bound |"
+    );
+    println!("|---|---|---|---|---|");
+    println!("| the paper (Table I) | — | 1427 / 2088 of 2500 (57.1 / 83.5 %) | — | — |");
+    let mut rows = Vec::new();
+    for case in &cases {
+        let r = experiments::sensitivity_row(case, args.pairs, &forest, args.waypoints, args.seed)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", case.label)))?;
+        println!(
+            "| {} | {} | {} / {} of {} ({:.1} / {:.1} %) | {} / {} ({:.1} / {:.1} %) | {} ({:.1} %) |",
+            r.label,
+            r.speed * 1000.0,
+            r.learned[0],
+            r.learned[1],
+            r.waypoints,
+            pct(r.learned[0], r.waypoints),
+            pct(r.learned[1], r.waypoints),
+            r.model[0],
+            r.model[1],
+            pct(r.model[0], r.waypoints),
+            pct(r.model[1], r.waypoints),
+            r.reachable,
+            pct(r.reachable, r.waypoints),
+        );
+        rows.push(r);
+    }
+    write_json(
+        &args.json,
+        &SensitivityJson {
+            waypoints_per_object: args.waypoints,
+            pairs: args.pairs,
+            trees: args.trees,
+            seed: args.seed,
+            rows,
+        },
+    )
 }
 
 #[derive(Debug, Serialize)]
@@ -517,16 +642,19 @@ struct ContactCase {
 
 #[derive(Debug, Serialize)]
 struct ContactJson {
+    run: RunInfo,
     cases: Vec<ContactCase>,
 }
 
 #[derive(Debug, Serialize)]
 struct RobustnessJson {
+    run: RunInfo,
     plants: Vec<experiments::RobustnessRow>,
 }
 
 #[derive(Debug, Serialize)]
 struct LettersJson {
+    run: RunInfo,
     letters: Vec<LetterResult>,
 }
 
@@ -573,6 +701,7 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
         )));
     }
     let learned = load_map(&args.map)?;
+    let info = run_info(&learned, args.map.rule);
     let params = args.map.writing_params()?;
     let letters = experiments::write_text(
         &args.text,
@@ -582,5 +711,5 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
     )
     .map_err(|e| CliError::Failed(e.to_string()))?;
     print_letters(&letters);
-    write_json(&args.map.json, &LettersJson { letters })
+    write_json(&args.map.json, &LettersJson { run: info, letters })
 }

@@ -239,6 +239,14 @@ impl LearnedMap {
         &self.info
     }
 
+    /// The same map recording `rule` as the rule of its training pairs (for pairs from a dataset
+    /// that did not record one).
+    #[must_use]
+    pub fn with_rule(mut self, rule: Option<ValidityRule>) -> Self {
+        self.info.rule = rule;
+        self
+    }
+
     /// Whether queries are normalised to the training step size (the default when the
     /// reference step is known; see the module docs). Off, the forest is asked the raw step, as
     /// before the normalisation existed: for measurements only.

@@ -383,6 +383,42 @@ mod tests {
     }
 
     #[test]
+    fn version_1_files_are_read_without_provenance() {
+        #[derive(serde::Serialize)]
+        struct V1<'a> {
+            features: &'a [f64],
+            targets: &'a [f64],
+            triangles: &'a [u32],
+        }
+        let d = sample();
+        let payload = bincode::serde::encode_to_vec(
+            V1 {
+                features: d.feature_matrix(),
+                targets: d.target_matrix(),
+                triangles: d.triangle_indices(),
+            },
+            bincode::config::standard(),
+        )
+        .expect("encodes");
+        let mut bytes = d.to_bytes()[..HEADER_LEN].to_vec();
+        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+        bytes[28..36].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes[36..40].copy_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        let back = Dataset::from_bytes(&bytes).expect("a version-1 file reads");
+        assert_eq!(back.feature_matrix(), d.feature_matrix());
+        assert_eq!(back.provenance(), None);
+        // And a version-2 file keeps its provenance.
+        let p = Provenance {
+            hand: "h".into(),
+            rule: ValidityRule::paper(),
+        };
+        let with = d.with_provenance(Some(p.clone()));
+        let back = Dataset::from_bytes(&with.to_bytes()).expect("reads");
+        assert_eq!(back.provenance(), Some(&p));
+    }
+
+    #[test]
     fn round_trips_and_rejects_bad_files() {
         let d = sample();
         assert_eq!(d.row(4).map(|(_, t)| t[0]), Some(0.04));
@@ -399,7 +435,7 @@ mod tests {
             Dataset::from_bytes(&v).unwrap_err(),
             EnergyError::UnsupportedVersion {
                 found: 9,
-                supported: 1
+                supported: 2
             }
         );
         let short = &bytes[..bytes.len() - 3];

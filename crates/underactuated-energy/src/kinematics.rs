@@ -365,12 +365,13 @@ mod tests {
     fn model_o_geometry_is_as_specified() {
         let m = HandModel::model_o();
         let thumb = &m.fingers()[0];
-        // Straight up at θ_p = π/2, θ_d = 0: the tip arc centre is 21 + 62.5 + 37.5 mm high.
+        // Straight up at θ_p = π/2, θ_d = 0: the tip arc centre is 21 + 62 + 37.5 mm high.
         let p = thumb.fingertip(&[PI / 2.0, 0.0]).unwrap();
         let s = std::f64::consts::FRAC_1_SQRT_2 * 0.0105;
-        assert!((p.z - (0.021 + 0.0625 + 0.0375 + s)).abs() < 1e-12);
-        // The pad side of a vertical thumb faces the palm centre (−y).
-        assert!((p.y - (0.040 - s)).abs() < 1e-12);
+        assert!((p.z - (0.021 + 0.062 + 0.0375 + s)).abs() < 1e-12);
+        // The pad side of a vertical thumb faces the palm centre (−y); the thumb's base is the
+        // URDF's (0, +34) mm.
+        assert!((p.y - (0.034 - s)).abs() < 1e-12);
         assert!(p.x.abs() < 1e-12);
     }
 

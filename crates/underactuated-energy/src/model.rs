@@ -1031,10 +1031,10 @@ mod tests {
     #[test]
     fn three_finger_files_without_holding_still_load() {
         // A model file written before `holding` existed (the Model O, compact).
-        let joints = r#"[{"link_length": 0.0625, "stiffness": 0.178, "pulley_radius": 0.00635,
-            "lower": 0.0, "upper": 3.141592653589793, "nominal": 1.25},
+        let joints = r#"[{"link_length": 0.062, "stiffness": 0.178, "pulley_radius": 0.00635,
+            "lower": 0.0, "upper": 3.0, "nominal": 1.25},
             {"link_length": 0.0375, "stiffness": 0.49, "pulley_radius": 0.008,
-            "lower": 0.0, "upper": 1.5707963267948966, "nominal": 0.82}]"#;
+            "lower": 0.0, "upper": 1.24, "nominal": 0.82}]"#;
         let o = HandModel::model_o();
         let tip = o.spec().fingers[0].tip_offset;
         let finger = |i: usize| {
@@ -1112,7 +1112,7 @@ mod tests {
             })
             .expect("valid factors");
         assert!((s.fingers[0].joints[0].stiffness - 0.356).abs() < 1e-15);
-        assert!((s.fingers[0].joints[0].link_length - 0.06875).abs() < 1e-15);
+        assert!((s.fingers[0].joints[0].link_length - 0.062 * 1.1).abs() < 1e-15);
         assert_eq!(
             m.scaled(Scale {
                 stiffness: 0.0,

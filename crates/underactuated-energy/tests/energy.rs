@@ -92,7 +92,15 @@ fn pom_transition_map_matches_finite_differences() {
 
 #[test]
 fn steps_warm_start_and_report_twists() {
-    let g = common::random_grasp(model(), 12);
+    // The paper's rule: under the physical one this step leaves contact 2's friction cone by
+    // 0.01 rad on the URDF's Model O, and the test is about warm starts, not the cone.
+    let g = Grasp::random_seeded(
+        model(),
+        12,
+        &underactuated_energy::RandomGraspParams::new(),
+        GraspSettings::with_rule(underactuated_energy::ValidityRule::paper()),
+    )
+    .expect("a random grasp is found");
     let (next, twist) = g.step(&[0.01, 0.0, -0.01]).expect("small step");
     assert!(
         next.equilibrium().iterations <= 4,
@@ -237,7 +245,7 @@ fn initialisation_errors_are_typed() {
             joint: 0,
             angle: 4.0,
             lower: 0.0,
-            upper: std::f64::consts::PI
+            upper: 3.0
         }
     );
     assert_eq!(
@@ -279,8 +287,14 @@ fn initialisation_errors_are_typed() {
     // freedom, contacts alone do not fix the hand's state), on the same triangle.
     let demo = Arc::new(HandModel::three_joint_demo());
     let g3 = common::random_grasp(Arc::clone(&demo), 1);
-    let back3 = Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), GraspSettings::default())
-        .expect("reachable");
+    // (With μ = 2: the energy's equilibrium of this hand on the URDF's bases is 0.01 rad outside
+    // contact 2's μ = 1 cone, which a grasp being formed must not be under either rule.)
+    let grippy = GraspSettings {
+        validity: underactuated_energy::ValidityParams::new().friction(2.0),
+        ..GraspSettings::default()
+    };
+    let back3 =
+        Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), grippy).expect("reachable");
     let [s1, s2] = [back3.triangle().sides(), g3.triangle().sides()];
     for k in 0..3 {
         assert!((s1[k] - s2[k]).abs() < 1e-10);
@@ -365,7 +379,7 @@ fn solver_errors_are_typed() {
     let err = solve(&m, &open, &t, g.joint_angles(), &SolveOptions::new()).unwrap_err();
     assert!(
         matches!(err, EnergyError::JointLimit { joint: 1, angle, lower, upper, .. }
-            if angle < -0.5 && lower.abs() < 1e-300 && (upper - std::f64::consts::FRAC_PI_2).abs() < 1e-15),
+            if angle < -0.5 && lower.abs() < 1e-300 && (upper - 1.24).abs() < 1e-15),
         "{err:?}"
     );
     // Identical angles on the one-base hand: coincident contacts, no triangle.
