@@ -122,20 +122,40 @@ fn a_map_of_one_rule_on_a_plant_of_another_says_so_loudly() {
         json.to_str().expect("utf-8"),
     );
     let text = ok(&dexmanip(&[
-        "collect", "--pairs", "300", "--triangles", "10", "--rule", "physical", "--out", p,
+        "collect",
+        "--pairs",
+        "300",
+        "--triangles",
+        "10",
+        "--rule",
+        "physical",
+        "--out",
+        p,
     ]));
     assert!(text.contains("rule: physical"), "{text}");
     // Asking train for another rule than the pairs' is refused.
-    let out = dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0", "--rule", "paper"]);
+    let out = dexmanip(&[
+        "train", p, "--out", m, "--trees", "4", "--cv", "0", "--rule", "paper",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("collected under the physical"),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    ok(&dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0"]));
+    ok(&dexmanip(&[
+        "train", p, "--out", m, "--trees", "4", "--cv", "0",
+    ]));
     let base = [
-        "eval", "table1", "--map", m, "--waypoints", "2", "--no-reachable", "--json", j,
+        "eval",
+        "table1",
+        "--map",
+        m,
+        "--waypoints",
+        "2",
+        "--no-reachable",
+        "--json",
+        j,
     ];
     // Same rule: no warning.
     let out = dexmanip(&[&base[..], &["--rule", "physical"]].concat());
@@ -162,7 +182,14 @@ fn a_map_of_one_rule_on_a_plant_of_another_says_so_loudly() {
 #[test]
 fn unknown_rules_and_impossible_workspaces_exit_2() {
     for args in [
-        &["eval", "table1", "--controller", "model", "--rule", "strict"][..],
+        &[
+            "eval",
+            "table1",
+            "--controller",
+            "model",
+            "--rule",
+            "strict",
+        ][..],
         &["collect", "--out", "/tmp/never.bin", "--rule", "Paper"][..],
         &["workspace", "--object", "1", "--rule", "lenient"][..],
     ] {

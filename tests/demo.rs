@@ -52,8 +52,7 @@ fn the_demo_runs_and_the_report_is_the_json() {
             let stem = figure_stem(stem, rule);
             let png = std::fs::read(out.join(format!("plots/{stem}.png"))).expect("png");
             assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{stem}.png is a PNG");
-            let svg =
-                std::fs::read_to_string(out.join(format!("plots/{stem}.svg"))).expect("svg");
+            let svg = std::fs::read_to_string(out.join(format!("plots/{stem}.svg"))).expect("svg");
             assert!(svg.starts_with("<svg"), "{stem}.svg is an SVG");
         }
     }
@@ -85,8 +84,14 @@ fn the_demo_runs_and_the_report_is_the_json() {
         assert_eq!(run.random_run.runs.len(), 4);
         assert_eq!(run.r2.as_ref().map(|cv| cv.folds.len()), Some(3));
     }
-    assert_eq!(results.runs[0].rule, underactuated_energy::ValidityRule::paper());
-    assert_eq!(results.runs[1].rule, underactuated_energy::ValidityRule::physical());
+    assert_eq!(
+        results.runs[0].rule,
+        underactuated_energy::ValidityRule::paper()
+    );
+    assert_eq!(
+        results.runs[1].rule,
+        underactuated_energy::ValidityRule::physical()
+    );
 
     // The JSON is the value returned, and the report is rendered from it.
     let json = std::fs::read_to_string(out.join("results.json")).expect("json");
@@ -127,7 +132,10 @@ fn the_demo_runs_and_the_report_is_the_json() {
         }
         for (stem, _) in FIGURES {
             let stem = figure_stem(stem, run.name());
-            assert!(report.contains(&format!("](plots/{stem}.png)")), "{stem} embedded");
+            assert!(
+                report.contains(&format!("](plots/{stem}.png)")),
+                "{stem} embedded"
+            );
         }
     }
     for s in &parsed.stages {
@@ -137,8 +145,16 @@ fn the_demo_runs_and_the_report_is_the_json() {
     // The summary puts each rule's Table I totals beside the paper's.
     let summary = cells(line(&report, "Both rules", "| Table I, 300 iterations |"));
     assert_eq!(summary[1], "2088/2500 (83.5%)");
-    let total: usize = parsed.runs[0].table_one.learned.iter().map(|r| r.completed_300).sum();
-    assert!(summary[2].starts_with(&format!("{total}/100 ")), "{summary:?}");
+    let total: usize = parsed.runs[0]
+        .table_one
+        .learned
+        .iter()
+        .map(|r| r.completed_300)
+        .sum();
+    assert!(
+        summary[2].starts_with(&format!("{total}/100 ")),
+        "{summary:?}"
+    );
 }
 
 #[test]

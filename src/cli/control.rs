@@ -78,7 +78,8 @@ pub struct MapArgs {
 
 /// Parses `--rule`.
 pub(crate) fn parse_rule(s: &str) -> Result<ValidityRule, String> {
-    s.parse().map_err(|e: underactuated_energy::EnergyError| e.to_string())
+    s.parse()
+        .map_err(|e: underactuated_energy::EnergyError| e.to_string())
 }
 
 impl MapArgs {
@@ -91,7 +92,11 @@ impl MapArgs {
             waypoints: table.waypoints,
             seed: table.seed,
             control: self.control(experiments::TABLE_ONE_SPEED)?,
-            reachable: if table.no_reachable { None } else { d.reachable },
+            reachable: if table.no_reachable {
+                None
+            } else {
+                d.reachable
+            },
             ..d
         })
     }
@@ -521,7 +526,14 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                     map_alone: free,
                 });
             }
-            write_json(&map.json, &StepsJson { run: info, raw: steps.raw, steps: rows })
+            write_json(
+                &map.json,
+                &StepsJson {
+                    run: info,
+                    raw: steps.raw,
+                    steps: rows,
+                },
+            )
         }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
@@ -575,8 +587,7 @@ struct SensitivityJson {
 fn sensitivity(args: &SensitivityArgs) -> Result<(), CliError> {
     if args.waypoints == 0 || args.trees == 0 || args.pairs < 58 {
         return Err(CliError::BadInput(
-            "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)"
-                .into(),
+            "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)".into(),
         ));
     }
     let cases = experiments::sensitivity_cases().map_err(|e| CliError::Failed(e.to_string()))?;

@@ -138,7 +138,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     })?;
     let total = start.elapsed().as_secs_f64();
     for run in &results.runs {
-        let sum = |rows: &[pom_control::experiments::TableOneRow], f: fn(&pom_control::experiments::TableOneRow) -> usize| {
+        let sum = |rows: &[pom_control::experiments::TableOneRow],
+                   f: fn(&pom_control::experiments::TableOneRow) -> usize| {
             rows.iter().map(f).sum::<usize>()
         };
         let t = &run.table_one;
@@ -165,9 +166,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 "not computed".to_owned()
             },
         );
-        let written = |ls: &[pom_control::experiments::LetterResult]| {
-            ls.iter().filter(|l| l.reached).count()
-        };
+        let written =
+            |ls: &[pom_control::experiments::LetterResult]| ls.iter().filter(|l| l.reached).count();
         println!(
             "{}: written to the end (learned / model): A–E {}/{} of 5, TROS {}/{} of 4, A–Z {}/{} of 26",
             run.name(),

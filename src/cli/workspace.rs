@@ -118,9 +118,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             ));
         }
     };
-    let triangle =
-        ContactTriangle::from_sides(sides_cm[0] / 100.0, sides_cm[1] / 100.0, sides_cm[2] / 100.0)
-            .map_err(|e| CliError::BadInput(format!("--sides: {e}")))?;
+    let triangle = ContactTriangle::from_sides(
+        sides_cm[0] / 100.0,
+        sides_cm[1] / 100.0,
+        sides_cm[2] / 100.0,
+    )
+    .map_err(|e| CliError::BadInput(format!("--sides: {e}")))?;
     if args.waypoints == 0 {
         return Err(CliError::BadInput("--waypoints must be at least 1".into()));
     }
@@ -134,8 +137,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         seed: args.seed,
         ..TableOneParams::default()
     };
-    let (start, setup, waypoints) = experiments::table_one_setup(&triangle, object, &plant, &params)
-        .map_err(|e| {
+    let (start, setup, waypoints) =
+        experiments::table_one_setup(&triangle, object, &plant, &params).map_err(|e| {
             CliError::BadInput(format!(
                 "the Model O cannot form a grasp of T = {sides_cm:?} cm under the {} rule: {e}",
                 args.rule.name()

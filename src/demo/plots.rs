@@ -117,7 +117,13 @@ pub fn draw_all(
             abcde,
         )?;
         draw(
-            &|d, st| render(&LettersFigure::new(&run.tros.learned, &run.tros.model, 4), d, st),
+            &|d, st| {
+                render(
+                    &LettersFigure::new(&run.tros.learned, &run.tros.model, 4),
+                    d,
+                    st,
+                )
+            },
             tros,
         )?;
         draw(
@@ -133,11 +139,7 @@ pub fn draw_all(
         draw(
             &|d, st| {
                 render(
-                    &LettersFigure::new(
-                        &run.contact_change.learned,
-                        &run.contact_change.model,
-                        1,
-                    ),
+                    &LettersFigure::new(&run.contact_change.learned, &run.contact_change.model, 1),
                     d,
                     st,
                 )
@@ -305,7 +307,11 @@ impl<'a> LettersFigure<'a> {
 fn pieces(l: &LetterResult) -> Vec<Vec<(f64, f64)>> {
     let mut out = Vec::new();
     let mut start = 0;
-    for &b in l.path_breaks.iter().chain(std::iter::once(&l.path_xy.len())) {
+    for &b in l
+        .path_breaks
+        .iter()
+        .chain(std::iter::once(&l.path_xy.len()))
+    {
         let b = b.min(l.path_xy.len());
         if b > start {
             out.push(l.path_xy[start..b].iter().map(mm).collect());
@@ -491,7 +497,7 @@ impl Figure for TableFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         root.fill(&WHITE).map_err(s)?;
         let (w, h) = root.dim_in_pixel();
-        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
+        let (body, legend) = root.split_vertically(h - legend_height(w, 4));
         let t = &self.0.table_one;
         let panels = body.split_evenly((1, 2));
         for (budget, panel) in [100usize, 300].into_iter().zip(&panels) {
@@ -538,6 +544,18 @@ impl Figure for TableFigure<'_> {
                     r.waypoints,
                 ));
             }
+            for (i, r) in t.learned.iter().enumerate() {
+                if let Some(n) = r.reachable {
+                    let pct = 100.0 * n as f64 / r.waypoints.max(1) as f64;
+                    let x = i as f64;
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(x - 0.42, pct), (x + 0.42, pct)],
+                            BLACK.stroke_width(2),
+                        )))
+                        .map_err(s)?;
+                }
+            }
             for (i, dx, color, n, of) in bars {
                 let x = i as f64 + dx;
                 let pct = 100.0 * n as f64 / of.max(1) as f64;
@@ -562,6 +580,7 @@ impl Figure for TableFigure<'_> {
                 ("paper (of 500)", PAPER, Marker::Bar),
                 ("ours, learned map", LEARNED, Marker::Bar),
                 ("ours, model map", MODEL, Marker::Bar),
+                ("reachable bound", BLACK, Marker::Line),
             ],
         )
     }
@@ -669,6 +688,149 @@ impl Figure for RandomFigure<'_> {
     }
 }
 
+/// The reachable workspace of a grasp (`dexmanip workspace --plot`): three projections of the
+/// reached POMs with Table I's sphere and its waypoints (inside the reachable set ●, outside ✕).
+struct WorkspaceFigure<'a> {
+    set: &'a pom_control::workspace::ReachableSet,
+    waypoints: &'a [nalgebra::Point3<f64>],
+    inside: &'a [bool],
+    radius: f64,
+}
+
+impl Figure for WorkspaceFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1350, 500)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        root.fill(&WHITE).map_err(s)?;
+        let (w, h) = root.dim_in_pixel();
+        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
+        let panels = body.split_evenly((1, 3));
+        let c = self.set.start;
+        let r = self.radius * 1000.0 * 1.25;
+        let inside = self.inside.iter().filter(|i| **i).count();
+        for ((a, b, name), panel) in [
+            (0usize, 1usize, "x, y (from above)"),
+            (0, 2, "x, z"),
+            (1, 2, "y, z"),
+        ]
+        .into_iter()
+        .zip(&panels)
+        {
+            let title = format!(
+                "{name}: {} POMs, {inside}/{} waypoints inside",
+                self.set.poms.len(),
+                self.waypoints.len()
+            );
+            let area = panel.titled(&title, ("sans-serif", 15)).map_err(s)?;
+            let rel = |p: &nalgebra::Point3<f64>| ((p[a] - c[a]) * 1000.0, (p[b] - c[b]) * 1000.0);
+            let mut chart = ChartBuilder::on(&area)
+                .margin(MARGIN)
+                .x_label_area_size(X_LABELS)
+                .y_label_area_size(Y_LABELS)
+                .build_cartesian_2d(-r..r, -r..r)
+                .map_err(s)?;
+            let axes = ["x", "y", "z"];
+            chart
+                .configure_mesh()
+                .light_line_style(WHITE)
+                .x_desc(format!("{} from the start POM (mm)", axes[a]))
+                .y_desc(format!("{} from the start POM (mm)", axes[b]))
+                .label_style(("sans-serif", 13))
+                .axis_desc_style(("sans-serif", 14))
+                .draw()
+                .map_err(s)?;
+            chart
+                .draw_series(
+                    self.set
+                        .poms
+                        .iter()
+                        .map(|p| Circle::new(rel(p), 1, LEARNED.mix(0.35).filled())),
+                )
+                .map_err(s)?;
+            let sphere = (0..=120).map(|i| {
+                let t = std::f64::consts::TAU * f64::from(i) / 120.0;
+                (
+                    self.radius * 1000.0 * t.cos(),
+                    self.radius * 1000.0 * t.sin(),
+                )
+            });
+            chart
+                .draw_series(LineSeries::new(
+                    sphere,
+                    RGBColor(240, 150, 150).stroke_width(1),
+                ))
+                .map_err(s)?;
+            for (p, ins) in self.waypoints.iter().zip(self.inside) {
+                if *ins {
+                    chart
+                        .draw_series(std::iter::once(Circle::new(rel(p), 3, MODEL.filled())))
+                        .map_err(s)?;
+                } else {
+                    chart
+                        .draw_series(std::iter::once(Cross::new(
+                            rel(p),
+                            3,
+                            MISSED.stroke_width(1),
+                        )))
+                        .map_err(s)?;
+                }
+            }
+        }
+        legend_strip(
+            &legend,
+            &[
+                ("reachable POMs", LEARNED, Marker::Bar),
+                ("waypoints inside", MODEL, Marker::Bar),
+                ("waypoints outside", MISSED, Marker::Bar),
+            ],
+        )
+    }
+}
+
+/// Draws the reachable workspace figure to `path` (`.svg` for SVG, anything else PNG).
+///
+/// # Errors
+/// [`DemoError::Plot`] when drawing fails, [`DemoError::Io`] when the write fails.
+pub fn draw_workspace(
+    set: &pom_control::workspace::ReachableSet,
+    waypoints: &[nalgebra::Point3<f64>],
+    inside: &[bool],
+    radius: f64,
+    path: &Path,
+) -> Result<()> {
+    register_font()?;
+    let figure = WorkspaceFigure {
+        set,
+        waypoints,
+        inside,
+        radius,
+    };
+    let fail = |reason: String| DemoError::Plot {
+        name: path.display().to_string(),
+        reason,
+    };
+    let (w, h) = figure.size();
+    if path.extension().is_some_and(|e| e == "svg") {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+            figure.draw(&root).map_err(fail)?;
+            root.present().map_err(|e| fail(s(e)))?;
+        }
+        return write_atomically(path, svg.as_bytes());
+    }
+    let mut rgb = vec![255u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        figure.draw(&root).map_err(fail)?;
+        root.present().map_err(|e| fail(s(e)))?;
+    }
+    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
+    write_atomically(path, &png)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -709,7 +871,10 @@ mod tests {
 
     #[test]
     fn a_regrasp_splits_the_path_and_is_no_stroke() {
-        let mut l = letter('C', vec![[0.0, 0.0], [0.001, 0.0], [0.005, 0.005], [0.006, 0.005]]);
+        let mut l = letter(
+            'C',
+            vec![[0.0, 0.0], [0.001, 0.0], [0.005, 0.005], [0.006, 0.005]],
+        );
         l.path_breaks = vec![2];
         let p = pieces(&l);
         assert_eq!(p.len(), 2);
@@ -782,8 +947,11 @@ mod tests {
         draw_all(&r, dir.path(), &mut |_, _| ticks += 1).expect("draws");
         assert_eq!(ticks, FIGURES.len());
         for (stem, _) in FIGURES {
-            let png = std::fs::read(dir.path().join(format!("{}.png", figure_stem(stem, "paper"))))
-                .expect("png");
+            let png = std::fs::read(
+                dir.path()
+                    .join(format!("{}.png", figure_stem(stem, "paper"))),
+            )
+            .expect("png");
             assert_eq!(&png[1..4], b"PNG");
         }
         let report = super::super::report::render(&r);
@@ -799,133 +967,4 @@ mod tests {
         assert!(s.iter().all(|&(x, y)| x * x + y * y <= 100));
         assert!(s.iter().step_by(2).all(|&(x, y)| x * x + y * y >= 64));
     }
-}
-
-/// The reachable workspace of a grasp (`dexmanip workspace --plot`): three projections of the
-/// reached POMs with Table I's sphere and its waypoints (inside the reachable set ●, outside ✕).
-struct WorkspaceFigure<'a> {
-    set: &'a pom_control::workspace::ReachableSet,
-    waypoints: &'a [nalgebra::Point3<f64>],
-    inside: &'a [bool],
-    radius: f64,
-}
-
-impl Figure for WorkspaceFigure<'_> {
-    fn size(&self) -> (u32, u32) {
-        (1350, 500)
-    }
-
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
-        root.fill(&WHITE).map_err(s)?;
-        let (w, h) = root.dim_in_pixel();
-        let (body, legend) = root.split_vertically(h - legend_height(w, 3));
-        let panels = body.split_evenly((1, 3));
-        let c = self.set.start;
-        let r = self.radius * 1000.0 * 1.25;
-        let inside = self.inside.iter().filter(|i| **i).count();
-        for ((a, b, name), panel) in [(0usize, 1usize, "x, y (from above)"), (0, 2, "x, z"), (1, 2, "y, z")]
-            .into_iter()
-            .zip(&panels)
-        {
-            let title = format!(
-                "{name}: {} POMs, {inside}/{} waypoints inside",
-                self.set.poms.len(),
-                self.waypoints.len()
-            );
-            let area = panel.titled(&title, ("sans-serif", 15)).map_err(s)?;
-            let rel = |p: &nalgebra::Point3<f64>| ((p[a] - c[a]) * 1000.0, (p[b] - c[b]) * 1000.0);
-            let mut chart = ChartBuilder::on(&area)
-                .margin(MARGIN)
-                .x_label_area_size(X_LABELS)
-                .y_label_area_size(Y_LABELS)
-                .build_cartesian_2d(-r..r, -r..r)
-                .map_err(s)?;
-            let axes = ["x", "y", "z"];
-            chart
-                .configure_mesh()
-                .light_line_style(WHITE)
-                .x_desc(format!("{} from the start POM (mm)", axes[a]))
-                .y_desc(format!("{} from the start POM (mm)", axes[b]))
-                .label_style(("sans-serif", 13))
-                .axis_desc_style(("sans-serif", 14))
-                .draw()
-                .map_err(s)?;
-            chart
-                .draw_series(
-                    self.set
-                        .poms
-                        .iter()
-                        .map(|p| Circle::new(rel(p), 1, LEARNED.mix(0.35).filled())),
-                )
-                .map_err(s)?;
-            let sphere = (0..=120).map(|i| {
-                let t = std::f64::consts::TAU * f64::from(i) / 120.0;
-                (self.radius * 1000.0 * t.cos(), self.radius * 1000.0 * t.sin())
-            });
-            chart
-                .draw_series(LineSeries::new(sphere, RGBColor(240, 150, 150).stroke_width(1)))
-                .map_err(s)?;
-            for (p, ins) in self.waypoints.iter().zip(self.inside) {
-                if *ins {
-                    chart
-                        .draw_series(std::iter::once(Circle::new(rel(p), 3, MODEL.filled())))
-                        .map_err(s)?;
-                } else {
-                    chart
-                        .draw_series(std::iter::once(Cross::new(rel(p), 3, MISSED.stroke_width(1))))
-                        .map_err(s)?;
-                }
-            }
-        }
-        legend_strip(
-            &legend,
-            &[
-                ("reachable POMs", LEARNED, Marker::Bar),
-                ("waypoints inside", MODEL, Marker::Bar),
-                ("waypoints outside", MISSED, Marker::Bar),
-            ],
-        )
-    }
-}
-
-/// Draws the reachable workspace figure to `path` (`.svg` for SVG, anything else PNG).
-///
-/// # Errors
-/// [`DemoError::Plot`] when drawing fails, [`DemoError::Io`] when the write fails.
-pub fn draw_workspace(
-    set: &pom_control::workspace::ReachableSet,
-    waypoints: &[nalgebra::Point3<f64>],
-    inside: &[bool],
-    radius: f64,
-    path: &Path,
-) -> Result<()> {
-    register_font()?;
-    let figure = WorkspaceFigure {
-        set,
-        waypoints,
-        inside,
-        radius,
-    };
-    let fail = |reason: String| DemoError::Plot {
-        name: path.display().to_string(),
-        reason,
-    };
-    let (w, h) = figure.size();
-    if path.extension().is_some_and(|e| e == "svg") {
-        let mut svg = String::new();
-        {
-            let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-            figure.draw(&root).map_err(fail)?;
-            root.present().map_err(|e| fail(s(e)))?;
-        }
-        return write_atomically(path, svg.as_bytes());
-    }
-    let mut rgb = vec![255u8; w as usize * h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        figure.draw(&root).map_err(fail)?;
-        root.present().map_err(|e| fail(s(e)))?;
-    }
-    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
-    write_atomically(path, &png)
 }

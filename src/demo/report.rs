@@ -140,16 +140,12 @@ fn summary(o: &mut String, r: &DemoResults) {
             format!("{b}/{n} ({}%)", pct(b, n))
         },
     );
-    row(
-        "misses within 5 mm (300 it.)",
-        "73%".into(),
-        &|run, l| {
-            let rs = rows(run, l);
-            let near: usize = rs.iter().map(|x| x.near_misses_300).sum();
-            let missed: usize = rs.iter().map(|x| x.waypoints - x.completed_300).sum();
-            format!("{near}/{missed} ({}%)", pct(near, missed))
-        },
-    );
+    row("misses within 5 mm (300 it.)", "73%".into(), &|run, l| {
+        let rs = rows(run, l);
+        let near: usize = rs.iter().map(|x| x.near_misses_300).sum();
+        let missed: usize = rs.iter().map(|x| x.waypoints - x.completed_300).sum();
+        format!("{near}/{missed} ({}%)", pct(near, missed))
+    });
     row(
         "reachable bound (waypoints within d of a reachable POM)",
         "—".into(),
@@ -175,20 +171,26 @@ fn summary(o: &mut String, r: &DemoResults) {
             num(v.iter().map(|x| x.error_mm_mean).sum::<f64>() / n, 2)
         )
     };
-    row("letters A–E written to the end", "5 of 5".into(), &|run, l| {
-        written(&run.letters, l)
-    });
+    row(
+        "letters A–E written to the end",
+        "5 of 5".into(),
+        &|run, l| written(&run.letters, l),
+    );
     row(
         "letters A–E, mean waypoint error",
         "1.16 mm".into(),
         &|run, l| error(&run.letters, l),
     );
-    row("\"TROS\" written to the end", "4 of 4 (Fig. 1)".into(), &|run, l| {
-        written(&run.tros, l)
-    });
-    row("all 26 capitals written to the end", "—".into(), &|run, l| {
-        written(&run.alphabet, l)
-    });
+    row(
+        "\"TROS\" written to the end",
+        "4 of 4 (Fig. 1)".into(),
+        &|run, l| written(&run.tros, l),
+    );
+    row(
+        "all 26 capitals written to the end",
+        "—".into(),
+        &|run, l| written(&run.alphabet, l),
+    );
     row(
         "all 26 capitals, mean waypoint error",
         "—".into(),
@@ -202,7 +204,11 @@ fn summary(o: &mut String, r: &DemoResults) {
     row("random-waypoint run reached", "—".into(), &|run, l| {
         if l {
             let rr = &run.random_run.runs;
-            format!("{} of {}", rr.iter().filter(|w| w.reached).count(), rr.len())
+            format!(
+                "{} of {}",
+                rr.iter().filter(|w| w.reached).count(),
+                rr.len()
+            )
         } else {
             "—".into()
         }

@@ -1064,7 +1064,9 @@ pub struct SensitivityCase {
 }
 
 /// The Model O preset with `edit` applied to its spec.
-fn model_o_with(edit: impl Fn(&mut underactuated_energy::HandSpec)) -> Result<HandModel, ExperimentError> {
+fn model_o_with(
+    edit: impl Fn(&mut underactuated_energy::HandSpec),
+) -> Result<HandModel, ExperimentError> {
     let mut spec = HandModel::model_o().spec().clone();
     edit(&mut spec);
     Ok(spec.build()?)
@@ -1118,7 +1120,12 @@ pub fn sensitivity_cases() -> Result<Vec<SensitivityCase>, ExperimentError> {
         case("physical rule, URDF Model O", &urdf, physical, v),
         case("paper rule, 1 mm per iteration", &urdf, paper, 1e-3),
         case("physical rule, 1 mm per iteration", &urdf, physical, 1e-3),
-        case("physical rule, distal travel 2.0 rad", &distal_2, physical, v),
+        case(
+            "physical rule, distal travel 2.0 rad",
+            &distal_2,
+            physical,
+            v,
+        ),
         case(
             "force closure at formation, joint stops, tension every step",
             &urdf,
@@ -1137,9 +1144,24 @@ pub fn sensitivity_cases() -> Result<Vec<SensitivityCase>, ExperimentError> {
             formation_stops_no_tension,
             v,
         ),
-        case("paper rule, proximal rest upright (π/2)", &upright, paper, v),
-        case("physical rule, proximal rest upright (π/2)", &upright, physical, v),
-        case("paper rule, bases and ranges before the URDF", &before, paper, v),
+        case(
+            "paper rule, proximal rest upright (π/2)",
+            &upright,
+            paper,
+            v,
+        ),
+        case(
+            "physical rule, proximal rest upright (π/2)",
+            &upright,
+            physical,
+            v,
+        ),
+        case(
+            "paper rule, bases and ranges before the URDF",
+            &before,
+            paper,
+            v,
+        ),
         case(
             "physical rule, bases and ranges before the URDF (the landed tree's Model O)",
             &before,
@@ -1187,8 +1209,11 @@ pub fn sensitivity_row(
         .triangles((pairs / 58).max(1))
         .seed(seed)
         .settings(GraspSettings::with_rule(case.rule));
-    let (data, _) =
-        underactuated_energy::collect(&case.model, &collect, &mut underactuated_energy::NoObserver)?;
+    let (data, _) = underactuated_energy::collect(
+        &case.model,
+        &collect,
+        &mut underactuated_energy::NoObserver,
+    )?;
     let map = LearnedMap::train_on_pairs(&data, forest)?;
     let plant = Plant {
         model: Arc::new(case.model.clone()),
@@ -1209,7 +1234,13 @@ pub fn sensitivity_row(
     )?;
     let sum = |rows: &[TableOneRow], budget: usize| -> usize {
         rows.iter()
-            .map(|r| if budget == 100 { r.completed_100 } else { r.completed_300 })
+            .map(|r| {
+                if budget == 100 {
+                    r.completed_100
+                } else {
+                    r.completed_300
+                }
+            })
             .sum()
     };
     Ok(SensitivityRow {

@@ -371,7 +371,9 @@ impl TransitionMap for LearnedMap {
                     *v *= scale;
                 }
             }
-            _ => self.forest.predict_into(&features::encode(grasp, step, triangle), out)?,
+            _ => self
+                .forest
+                .predict_into(&features::encode(grasp, step, triangle), out)?,
         }
         Ok(())
     }

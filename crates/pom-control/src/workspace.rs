@@ -53,11 +53,13 @@ impl Default for WorkspaceParams {
 impl WorkspaceParams {
     fn validate(&self) -> Result<(), ExperimentError> {
         let bad = |name, value: f64, reason| {
-            Err(ExperimentError::Control(crate::ControlError::InvalidParameter {
-                name,
-                value,
-                reason,
-            }))
+            Err(ExperimentError::Control(
+                crate::ControlError::InvalidParameter {
+                    name,
+                    value,
+                    reason,
+                },
+            ))
         };
         if !(self.spacing >= 1e-4 && self.spacing <= 0.01) {
             return bad("spacing", self.spacing, "must lie in [0.1, 10] mm");
@@ -66,7 +68,11 @@ impl WorkspaceParams {
             return bad("max_nodes", 0.0, "must be at least 1");
         }
         if !(self.region_radius > 0.0 && self.region_radius.is_finite()) {
-            return bad("region_radius", self.region_radius, "must be finite and > 0");
+            return bad(
+                "region_radius",
+                self.region_radius,
+                "must be finite and > 0",
+            );
         }
         Ok(())
     }
@@ -232,8 +238,7 @@ impl ReachableSet {
     /// `tolerance`, m.
     #[must_use]
     pub fn distance_within(&self, p: &Point3<f64>, tolerance: f64) -> Option<f64> {
-        if !(tolerance > 0.0 && tolerance <= self.cell) || !p.coords.iter().all(|c| c.is_finite())
-        {
+        if !(tolerance > 0.0 && tolerance <= self.cell && p.coords.iter().all(|c| c.is_finite())) {
             return self.brute_distance(p).filter(|d| *d <= tolerance);
         }
         let k = self.key(p);
@@ -292,7 +297,10 @@ impl ReachableSet {
             return 0.0;
         }
         let points = random_waypoints(centre, radius, samples, seed);
-        let inside = points.iter().filter(|p| self.contains(p, tolerance)).count();
+        let inside = points
+            .iter()
+            .filter(|p| self.contains(p, tolerance))
+            .count();
         inside as f64 / samples as f64
     }
 }

@@ -4,7 +4,9 @@
 use forest::ForestParams;
 use grasp_frame::{ContactTriangle, Twist};
 use nalgebra::Vector3;
-use pom_control::experiments::{Controller, Plant, TableOneParams, step_honouring, table_one_setup};
+use pom_control::experiments::{
+    Controller, Plant, TableOneParams, step_honouring, table_one_setup,
+};
 use pom_control::workspace::{WorkspaceParams, reachable_set};
 use pom_control::{LearnedMap, LearnedMapError, TransitionMap};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, NoObserver, ValidityRule};
@@ -18,8 +20,7 @@ fn small_map(rule: ValidityRule) -> LearnedMap {
         .settings(GraspSettings::with_rule(rule));
     let (pairs, _) = underactuated_energy::collect(&HandModel::model_o(), &params, &mut NoObserver)
         .expect("collects");
-    LearnedMap::train_on_pairs(&pairs, &ForestParams::paper().n_trees(20).seed(1))
-        .expect("trains")
+    LearnedMap::train_on_pairs(&pairs, &ForestParams::paper().n_trees(20).seed(1)).expect("trains")
 }
 
 #[test]
@@ -64,19 +65,27 @@ fn the_learned_map_scales_its_answer_with_the_request() {
     let (start, _, _) =
         table_one_setup(&t, 4, &plant, &TableOneParams::default()).expect("graspable");
     let x = start.frame();
-    let step = Twist::new(Vector3::new(2e-4, -1e-4, 0.0), Vector3::new(0.004, 0.006, 0.0));
+    let step = Twist::new(
+        Vector3::new(2e-4, -1e-4, 0.0),
+        Vector3::new(0.004, 0.006, 0.0),
+    );
     let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
     map.actuation(&x, &step, &t, &mut a).expect("query");
-    map.actuation(&x, &step.scaled(0.25), &t, &mut b).expect("query");
+    map.actuation(&x, &step.scaled(0.25), &t, &mut b)
+        .expect("query");
     for i in 0..3 {
-        assert!((b[i] - 0.25 * a[i]).abs() <= 1e-12 * (1.0 + a[i].abs()), "{a:?} {b:?}");
+        assert!(
+            (b[i] - 0.25 * a[i]).abs() <= 1e-12 * (1.0 + a[i].abs()),
+            "{a:?} {b:?}"
+        );
     }
     // Without the normalisation a forest answers a quarter-size request with a training-sized
     // step, not a quarter of it.
     let raw = map.clone().normalise_steps(false);
     let (mut c, mut d) = ([0.0; 3], [0.0; 3]);
     raw.actuation(&x, &step, &t, &mut c).expect("query");
-    raw.actuation(&x, &step.scaled(0.25), &t, &mut d).expect("query");
+    raw.actuation(&x, &step.scaled(0.25), &t, &mut d)
+        .expect("query");
     let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     assert!(norm(&d) > 0.5 * norm(&c), "{c:?} {d:?}");
 }
@@ -90,10 +99,7 @@ fn the_learned_map_honours_small_requests_and_the_raw_forest_does_not() {
     };
     let honoured = run(&map, 1e-4);
     assert!(honoured.samples > 50, "{honoured:?}");
-    assert!(
-        (0.7..=1.4).contains(&honoured.median_ratio),
-        "{honoured:?}"
-    );
+    assert!((0.7..=1.4).contains(&honoured.median_ratio), "{honoured:?}");
     let raw = run(&map.clone().normalise_steps(false), 1e-4);
     assert!(raw.median_ratio > 2.0, "{raw:?}");
     // The exact map honours it too.
@@ -145,7 +151,10 @@ fn the_reachable_set_holds_the_start_and_shrinks_under_the_physical_rule() {
     assert!(matches!(
         reachable_set(&start, &pom, &setup.start, &bad),
         Err(pom_control::experiments::ExperimentError::Control(
-            pom_control::ControlError::InvalidParameter { name: "spacing", .. }
+            pom_control::ControlError::InvalidParameter {
+                name: "spacing",
+                ..
+            }
         ))
     ));
 }

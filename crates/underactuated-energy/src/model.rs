@@ -634,9 +634,15 @@ impl HandModel {
                         .nominal(NOMINAL_PROXIMAL),
                 )
                 .joint(
-                    JointSpec::new(DISTAL_TO_ARC_CENTRE, K_D, R_D, DISTAL_RANGE.0, DISTAL_RANGE.1)
-                        .rest_angle(REST.1)
-                        .nominal(NOMINAL_DISTAL),
+                    JointSpec::new(
+                        DISTAL_TO_ARC_CENTRE,
+                        K_D,
+                        R_D,
+                        DISTAL_RANGE.0,
+                        DISTAL_RANGE.1,
+                    )
+                    .rest_angle(REST.1)
+                    .nominal(NOMINAL_DISTAL),
                 )
                 .tip(TIP_ARC_RADIUS * c, TIP_ARC_RADIUS * s, CONTACT_ARC_ANGLE);
             spec = spec.finger(finger);

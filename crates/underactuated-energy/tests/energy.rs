@@ -293,8 +293,7 @@ fn initialisation_errors_are_typed() {
         validity: underactuated_energy::ValidityParams::new().friction(2.0),
         ..GraspSettings::default()
     };
-    let back3 =
-        Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), grippy).expect("reachable");
+    let back3 = Grasp::from_contacts(Arc::clone(&demo), g3.contacts(), grippy).expect("reachable");
     let [s1, s2] = [back3.triangle().sides(), g3.triangle().sides()];
     for k in 0..3 {
         assert!((s1[k] - s2[k]).abs() < 1e-10);
