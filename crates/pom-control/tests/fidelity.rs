@@ -158,3 +158,25 @@ fn the_reachable_set_holds_the_start_and_shrinks_under_the_physical_rule() {
         ))
     ));
 }
+
+#[test]
+fn a_map_header_whose_rule_contradicts_itself_is_refused() {
+    let map = small_map(ValidityRule::physical());
+    let bytes = map.to_bytes().expect("encodes");
+    let len = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
+    let header = std::str::from_utf8(&bytes[16..16 + len]).expect("JSON");
+    assert!(header.contains(r#""name":"physical""#), "{header}");
+    // A header that calls the physical rule's parts "paper".
+    let lying = header.replace(r#""name":"physical""#, r#""name":"paper""#);
+    let mut out = bytes[..8].to_vec();
+    out.extend_from_slice(&(lying.len() as u32).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(lying.as_bytes()).to_le_bytes());
+    out.extend_from_slice(lying.as_bytes());
+    out.extend_from_slice(&bytes[16 + len..]);
+    match LearnedMap::from_bytes(&out) {
+        Err(LearnedMapError::Header { message }) => {
+            assert!(message.contains("contradictory"), "{message}");
+        }
+        other => panic!("expected a header error, got {other:?}"),
+    }
+}
