@@ -156,26 +156,43 @@ pub fn draw_all(
 }
 
 fn render(figure: &impl Figure, dir: &Path, stem: &str) -> Result<()> {
-    let fail = |reason: String| DemoError::Plot {
-        name: stem.to_owned(),
+    let svg = svg_of(figure, stem)?;
+    write_atomically(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    let png = png_of(figure, stem)?;
+    write_atomically(&dir.join(format!("{stem}.png")), &png)
+}
+
+fn plot_error(name: &str) -> impl Fn(String) -> DemoError + '_ {
+    move |reason| DemoError::Plot {
+        name: name.to_owned(),
         reason,
-    };
+    }
+}
+
+/// The figure as an SVG document.
+fn svg_of(figure: &impl Figure, name: &str) -> Result<String> {
+    let fail = plot_error(name);
     let (w, h) = figure.size();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-        figure.draw(&root).map_err(fail)?;
+        figure.draw(&root).map_err(&fail)?;
         root.present().map_err(|e| fail(s(e)))?;
     }
-    write_atomically(&dir.join(format!("{stem}.svg")), svg.as_bytes())?;
+    Ok(svg)
+}
+
+/// The figure as PNG bytes.
+fn png_of(figure: &impl Figure, name: &str) -> Result<Vec<u8>> {
+    let fail = plot_error(name);
+    let (w, h) = figure.size();
     let mut rgb = vec![255u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        figure.draw(&root).map_err(fail)?;
+        figure.draw(&root).map_err(&fail)?;
         root.present().map_err(|e| fail(s(e)))?;
     }
-    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
-    write_atomically(&dir.join(format!("{stem}.png")), &png)
+    encode_png(&rgb, w, h).map_err(|e| fail(s(e)))
 }
 
 fn encode_png(rgb: &[u8], w: u32, h: u32) -> std::result::Result<Vec<u8>, png::EncodingError> {
@@ -243,6 +260,43 @@ fn star(r: f64) -> Vec<(i32, i32)> {
 }
 
 type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A square chart `±r` mm about the start POM, axes named `x` and `y` ("x from the start POM
+/// (mm)"), with the waypoint sphere of `radius` mm drawn as a circle.
+fn sphere_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    r: f64,
+    x: &str,
+    y: &str,
+    radius: f64,
+) -> std::result::Result<Chart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABELS)
+        .y_label_area_size(Y_LABELS)
+        .build_cartesian_2d(-r..r, -r..r)
+        .map_err(s)?;
+    chart
+        .configure_mesh()
+        .light_line_style(WHITE)
+        .x_desc(format!("{x} from the start POM (mm)"))
+        .y_desc(format!("{y} from the start POM (mm)"))
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
+        .draw()
+        .map_err(s)?;
+    let sphere = (0..=120).map(|i| {
+        let t = std::f64::consts::TAU * f64::from(i) / 120.0;
+        (radius * t.cos(), radius * t.sin())
+    });
+    chart
+        .draw_series(LineSeries::new(
+            sphere,
+            RGBColor(240, 150, 150).stroke_width(1),
+        ))
+        .map_err(s)?;
+    Ok(chart)
+}
 
 /// Draws a polyline as one-pixel lines side by side at `offsets` pixels along each segment's
 /// normal. plotters 0.3.7 fills a thick polyline as a polygon, which drops some horizontal
@@ -620,32 +674,8 @@ impl Figure for RandomFigure<'_> {
                     (p[axis] - run.start[axis]) * 1000.0,
                 )
             };
-            let mut chart = ChartBuilder::on(&area)
-                .margin(MARGIN)
-                .x_label_area_size(X_LABELS)
-                .y_label_area_size(Y_LABELS)
-                .build_cartesian_2d(-r..r, -r..r)
-                .map_err(s)?;
             let yname = if axis == 1 { "y" } else { "z" };
-            chart
-                .configure_mesh()
-                .light_line_style(WHITE)
-                .x_desc("x from the start POM (mm)")
-                .y_desc(format!("{yname} from the start POM (mm)"))
-                .label_style(("sans-serif", 13))
-                .axis_desc_style(("sans-serif", 14))
-                .draw()
-                .map_err(s)?;
-            let sphere = (0..=120).map(|i| {
-                let a = std::f64::consts::TAU * f64::from(i) / 120.0;
-                (run.radius * 1000.0 * a.cos(), run.radius * 1000.0 * a.sin())
-            });
-            chart
-                .draw_series(LineSeries::new(
-                    sphere,
-                    RGBColor(240, 150, 150).stroke_width(1),
-                ))
-                .map_err(s)?;
+            let mut chart = sphere_chart(&area, r, "x", yname, run.radius * 1000.0)?;
             for w in &run.runs {
                 let goal = rel(&w.goal);
                 let path: Vec<(f64, f64)> = w.path.iter().map(rel).collect();
@@ -725,22 +755,8 @@ impl Figure for WorkspaceFigure<'_> {
             );
             let area = panel.titled(&title, ("sans-serif", 15)).map_err(s)?;
             let rel = |p: &nalgebra::Point3<f64>| ((p[a] - c[a]) * 1000.0, (p[b] - c[b]) * 1000.0);
-            let mut chart = ChartBuilder::on(&area)
-                .margin(MARGIN)
-                .x_label_area_size(X_LABELS)
-                .y_label_area_size(Y_LABELS)
-                .build_cartesian_2d(-r..r, -r..r)
-                .map_err(s)?;
             let axes = ["x", "y", "z"];
-            chart
-                .configure_mesh()
-                .light_line_style(WHITE)
-                .x_desc(format!("{} from the start POM (mm)", axes[a]))
-                .y_desc(format!("{} from the start POM (mm)", axes[b]))
-                .label_style(("sans-serif", 13))
-                .axis_desc_style(("sans-serif", 14))
-                .draw()
-                .map_err(s)?;
+            let mut chart = sphere_chart(&area, r, axes[a], axes[b], self.radius * 1000.0)?;
             chart
                 .draw_series(
                     self.set
@@ -748,19 +764,6 @@ impl Figure for WorkspaceFigure<'_> {
                         .iter()
                         .map(|p| Circle::new(rel(p), 1, LEARNED.mix(0.35).filled())),
                 )
-                .map_err(s)?;
-            let sphere = (0..=120).map(|i| {
-                let t = std::f64::consts::TAU * f64::from(i) / 120.0;
-                (
-                    self.radius * 1000.0 * t.cos(),
-                    self.radius * 1000.0 * t.sin(),
-                )
-            });
-            chart
-                .draw_series(LineSeries::new(
-                    sphere,
-                    RGBColor(240, 150, 150).stroke_width(1),
-                ))
                 .map_err(s)?;
             for (p, ins) in self.waypoints.iter().zip(self.inside) {
                 if *ins {
@@ -807,28 +810,12 @@ pub fn draw_workspace(
         inside,
         radius,
     };
-    let fail = |reason: String| DemoError::Plot {
-        name: path.display().to_string(),
-        reason,
-    };
-    let (w, h) = figure.size();
+    let name = path.display().to_string();
     if path.extension().is_some_and(|e| e == "svg") {
-        let mut svg = String::new();
-        {
-            let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
-            figure.draw(&root).map_err(fail)?;
-            root.present().map_err(|e| fail(s(e)))?;
-        }
-        return write_atomically(path, svg.as_bytes());
+        write_atomically(path, svg_of(&figure, &name)?.as_bytes())
+    } else {
+        write_atomically(path, &png_of(&figure, &name)?)
     }
-    let mut rgb = vec![255u8; w as usize * h as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        figure.draw(&root).map_err(fail)?;
-        root.present().map_err(|e| fail(s(e)))?;
-    }
-    let png = encode_png(&rgb, w, h).map_err(|e| fail(s(e)))?;
-    write_atomically(path, &png)
 }
 
 #[cfg(test)]
