@@ -400,27 +400,30 @@ fn table_one(o: &mut String, run: &RuleRun, r: &DemoResults) {
         );
     }
     let near: usize = t.learned.iter().map(|x| x.near_misses_300).sum();
-    let missed = ln - l300;
+    let near_m: usize = t.model.iter().map(|x| x.near_misses_300).sum();
+    let (missed, missed_m) = (ln - l300, mn - m300);
     let _ = write!(
         o,
-        "Of the learned map's {missed} misses, {near} ({}%) ended within 5 mm of the goal (the \
-         paper: 73%): ",
-        pct(near, missed)
+        "Of the learned map's {missed} misses, {near} ({}%) ended within 5 mm of the goal, of the \
+         model map's {missed_m}, {near_m} ({}%); the paper: 73%. ",
+        pct(near, missed),
+        pct(near_m, missed_m)
     );
     if run.rule.joint_stops() {
         let _ = writeln!(
             o,
-            "under this rule a step ends the grasp when a joint reaches its stop or a contact \
+            "Under this rule a step ends the grasp when a joint reaches its stop or a contact \
              force leaves its friction cone or stops pressing, which on this hand model happens \
              within a few millimetres of the start for most directions.\n"
         );
     } else {
         let _ = writeln!(
             o,
-            "under this rule a miss is a waypoint beyond the reachable set, where the \
-             constrained equilibrium stops existing (the fingers cannot keep the triangle), \
-             usually far from the goal; the paper's physical hand stopped short of such goals \
-             instead. The protocols are the paper's, not tuned to hide this.\n"
+            "Under this rule the grasp is lost only where the constrained equilibrium stops \
+             existing, so a miss is mostly a goal outside the reachable set run out of \
+             iterations: the exact map stops at the set's edge, near the goal; the learned map, \
+             asked for motion the hand cannot make there, drifts (the random-waypoint run below \
+             shows such a path). The protocols are the paper's, not tuned to hide this.\n"
         );
     }
 }

@@ -7,7 +7,8 @@
 //! Variants of the plant and controller, from the environment (for diagnosis only):
 //! `FIXED=1` the fingertip normals instead of the object's, `KT=<N/m>` elastic tendons,
 //! `MU=<μ>` the friction coefficient, `REST_P=<rad> REST_D=<rad>` the springs' rest angles,
-//! `NOLAND=1` no landing step, `ONLY=<letters>` the letters to write.
+//! `NOLAND=1` no landing step, `ONLY=<letters>` the letters to write, `RULE=paper|physical` the
+//! validity rule (default physical).
 
 use std::collections::BTreeMap;
 
@@ -60,7 +61,13 @@ fn kind(t: &Termination) -> String {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut plant = Plant::nominal();
+    // RULE=paper|physical: the plant's validity rule (default physical, the library's default).
+    let rule = match std::env::var("RULE") {
+        Ok(name) => name.parse()?,
+        Err(_) => underactuated_energy::ValidityRule::physical(),
+    };
+    let mut plant = Plant::with_rule(rule);
+    println!("rule: {rule}");
     if let Some(k) = std::env::var("KT").ok().and_then(|v| v.parse::<f64>().ok()) {
         plant.model = std::sync::Arc::new(plant.model.with_tendon_stiffness(Some(k))?);
     }
