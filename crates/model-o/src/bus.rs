@@ -1,6 +1,6 @@
 //! The client side of a Dynamixel bus: one transaction at a time over a [`Transport`].
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::control_table::{self, Area, Item};
 use crate::fast::{self, Expected};
@@ -33,8 +33,60 @@ pub struct BusStats {
     pub timeouts: u64,
     /// Corrupt packets seen (bad CRC, bad stuffing, invalid fields).
     pub corrupt: u64,
-    /// Packets ignored: echoes of our instructions, replies from other IDs.
+    /// Packets ignored: echoes of our instructions, replies from other IDs, late replies.
     pub ignored: u64,
+    /// Resynchronising requests sent (see [`Bus`], *Reply attribution*).
+    pub fences: u64,
+}
+
+/// What a broadcast ping found, and how many replies could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Scan {
+    /// The servos that answered with a readable reply, by ID.
+    pub found: Vec<PingInfo>,
+    /// Replies that came but could not be read (bad CRC, cut short, malformed): each may be a
+    /// servo missing from `found`.
+    pub unreadable: usize,
+}
+
+/// Lengths of replies that may still arrive late from one servo, as a bit set: bit `n` for a
+/// status packet with `n` data bytes (`n` < 63), bit 63 for any longer one. 0: none.
+type LateSet = u64;
+
+fn bit(len: usize) -> LateSet {
+    if len < 63 { 1 << len } else { 1 << 63 }
+}
+
+/// What may still come from a servo this bus has not talked to yet: any reply from an earlier
+/// process, except one of 3 data bytes (no control-table item is 3 bytes long; a ping reply is)
+/// — the one assumption the attribution makes about other processes.
+const FRESH: LateSet = !(1 << 3);
+
+/// The data lengths tried, in order, for a resynchronising request: a ping (3 bytes) first, then
+/// reads of `k` bytes from address 0.
+const FENCE_LENGTHS: [usize; 62] = {
+    let mut out = [0usize; 62];
+    out[0] = 3;
+    let mut i = 1;
+    let mut k = 1;
+    while i < 62 {
+        if k != 3 {
+            out[i] = k;
+            i += 1;
+        }
+        k += 1;
+    }
+    out
+};
+
+/// Resynchronising requests tried before a transaction is refused as unattributable.
+const MAX_FENCES: usize = 2;
+
+/// How a transaction's wait ended, and whether anything but the awaited reply came.
+struct Wait {
+    result: Result<StatusError>,
+    /// A status packet that was not the reply, a corrupt packet, or a reply cut short came.
+    noisy: bool,
 }
 
 /// A Dynamixel Protocol 2.0 bus master.
@@ -45,6 +97,22 @@ pub struct BusStats {
 /// remembered in [`alerts`](Self::alerts) so the caller can read its Hardware Error Status and
 /// recover. Multi-servo reads return one result per servo, so one silent servo does not lose the
 /// others' data.
+///
+/// **Reply attribution.** A Protocol 2.0 status packet does not say which request it answers, so
+/// a late reply to one request would look like the reply to the next. The bus makes that
+/// impossible by construction: for every servo it keeps the set of reply shapes (data lengths)
+/// that may still be on their way — after a timeout, a corrupt or cut reply, and for every servo
+/// a fresh bus has not talked to yet. A request is sent only when its reply's length is not in
+/// that set; otherwise the bus first sends a resynchronising request (a ping, or a read of a
+/// length not in the set) and waits, several reply timeouts, for its reply, dropping everything
+/// before it: a servo answers in order, so once that reply is in nothing older can follow.
+/// Replies of a length in the set are dropped as late; a reply of a length nobody asked for is
+/// [`Error::ReplyLength`]; when the line cannot be resynchronised the request is refused with
+/// [`Error::Unattributed`] and nothing is taken as data. After a failed unicast transaction the
+/// bus resynchronises at once, so a late reply is drained before the call returns. Fast Sync
+/// Read and Fast Bulk Read replies (ID 254) are handled alike: after a failed one, the next is
+/// preceded by a resynchronising request to the last servo of the failed one. The transport
+/// discards pending input before each send.
 ///
 /// Writes that touch the EEPROM area (addresses below 64) are refused with [`Error::TorqueOn`]
 /// unless the servo's torque is known to be off: the bus remembers the torque state from its own
@@ -70,6 +138,12 @@ pub struct Bus<T: Transport> {
     packet: Packet,
     torque: [Option<bool>; 253],
     alerts: [bool; 253],
+    late: [LateSet; 253],
+    /// Servos this bus has not yet heard from in step (see [`FRESH`]).
+    fresh: [bool; 253],
+    /// The last servo of a fast read whose combined reply may still come (`Some(BROADCAST_ID)`:
+    /// unknown, on a fresh bus).
+    fast_late: Option<u8>,
     stats: BusStats,
 }
 
@@ -84,6 +158,9 @@ impl<T: Transport> Bus<T> {
             packet: Packet::default(),
             torque: [None; 253],
             alerts: [false; 253],
+            late: [0; 253],
+            fresh: [true; 253],
+            fast_late: Some(BROADCAST_ID),
             stats: BusStats::default(),
         }
     }
@@ -136,35 +213,91 @@ impl<T: Transport> Bus<T> {
         Ok(())
     }
 
-    /// Waits for the status packet of `id`; returns its error byte (data in `self.packet`).
-    fn receive_status(&mut self, id: u8, data_len: usize) -> Result<StatusError> {
+    /// Waits for the status packet of `id` answering a request whose successful reply carries
+    /// `data_len` bytes; returns its error byte (data in `self.packet`). Replies of a length
+    /// that may still come late are dropped; a fence accepts only its exact reply.
+    fn await_status(&mut self, id: u8, data_len: usize, fence: bool) -> Wait {
+        let late = self.late_set(id);
         let timeout = self.transport.reply_timeout(wire_len(1 + data_len));
-        let deadline = Instant::now() + timeout;
+        let window = if fence {
+            (timeout * 4).max(Duration::from_millis(50))
+        } else {
+            timeout
+        };
+        let deadline = Instant::now() + window;
         let mut first_error = None;
+        let mut noisy = false;
         loop {
             while let Some(result) = self.decoder.next_into(&mut self.packet) {
                 match result {
                     Err(e) => {
                         self.stats.corrupt += 1;
+                        noisy = true;
                         first_error.get_or_insert(e);
                     }
                     Ok(()) if self.packet.is_status() && self.packet.id == id => {
-                        self.stats.replies += 1;
+                        let len = self.packet.status_data().len();
                         let error = self.packet.status_error().unwrap_or_default();
-                        self.note_alert(id, error);
-                        return Ok(error);
+                        let refused = error.number().is_some();
+                        let ours = if fence {
+                            len == data_len && !refused
+                        } else {
+                            (len == data_len && (!refused || data_len == 0))
+                                || (len == 0 && refused && late & bit(0) == 0)
+                        };
+                        if ours {
+                            self.stats.replies += 1;
+                            self.note_alert(id, error);
+                            return Wait {
+                                result: Ok(error),
+                                noisy,
+                            };
+                        }
+                        noisy = true;
+                        if fence || late & bit(len) != 0 {
+                            // A late reply to an earlier request: dropped.
+                            self.stats.ignored += 1;
+                            continue;
+                        }
+                        self.stats.replies += 1;
+                        return Wait {
+                            result: Err(Error::ReplyLength {
+                                id,
+                                expected: data_len,
+                                found: len,
+                            }),
+                            noisy,
+                        };
                     }
-                    Ok(()) => self.stats.ignored += 1,
+                    Ok(()) => {
+                        if self.packet.is_status() {
+                            noisy = true;
+                        }
+                        self.stats.ignored += 1;
+                    }
                 }
             }
-            let n = self.transport.receive(&mut self.rx, deadline)?;
+            let n = match self.transport.receive(&mut self.rx, deadline) {
+                Ok(n) => n,
+                Err(e) => {
+                    return Wait {
+                        result: Err(e),
+                        noisy: true,
+                    };
+                }
+            };
             if n == 0 {
                 self.stats.timeouts += 1;
-                return Err(first_error.unwrap_or(Error::Timeout {
-                    id,
-                    timeout_us: timeout.as_micros() as u64,
-                    received: self.decoder.pending().len(),
-                }));
+                let received = self.decoder.pending().len();
+                noisy |= received > 0;
+                return Wait {
+                    result: Err(first_error.unwrap_or(Error::Timeout {
+                        id,
+                        timeout_us: window.as_micros() as u64,
+                        received,
+                    })),
+                    noisy,
+                };
             }
             let (decoder, rx) = (&mut self.decoder, &self.rx);
             decoder.push(&rx[..n]);
@@ -181,28 +314,151 @@ impl<T: Transport> Bus<T> {
         }
     }
 
-    /// One unicast transaction expecting `data_len` bytes of data back.
-    fn unicast(&mut self, id: u8, instruction: &Instruction, data_len: usize) -> Result<Vec<u8>> {
+    /// The replies that may still come late from `id`: its own requests' and, on a fresh bus,
+    /// an earlier process's.
+    fn late_set(&self, id: u8) -> LateSet {
+        let i = usize::from(id);
+        match (self.late.get(i), self.fresh.get(i)) {
+            (Some(&l), Some(&fresh)) => l | if fresh { FRESH } else { 0 },
+            _ => 0,
+        }
+    }
+
+    /// The servo's reply is in: nothing older can follow it.
+    fn synced(&mut self, id: u8) {
+        if let Some(l) = self.late.get_mut(usize::from(id)) {
+            *l = 0;
+            self.fresh[usize::from(id)] = false;
+        }
+        if self.fast_late == Some(id) {
+            self.fast_late = None;
+        }
+    }
+
+    /// A request's reply (of `data_len` bytes, or an error reply) did not come as expected: it
+    /// may still come.
+    fn unsynced(&mut self, id: u8, data_len: usize) {
+        if let Some(l) = self.late.get_mut(usize::from(id)) {
+            *l |= bit(data_len) | bit(0);
+        }
+    }
+
+    /// Sends one resynchronising request to `id` and waits for its reply, dropping everything
+    /// before it. `Ok(true)` when the reply came (the servo is in step again) or nothing at all
+    /// came for the whole window (the line is quiet: nothing older is on its way).
+    fn fence(&mut self, id: u8) -> Result<bool> {
+        // Our own outstanding replies only: a ping (3 bytes) is tried first, which a fresh bus
+        // can tell from an earlier process's replies (see `FRESH`).
+        let late = self.late[usize::from(id)];
+        let Some(&k) = FENCE_LENGTHS.iter().find(|&&k| late & bit(k) == 0) else {
+            return Ok(false);
+        };
+        let instruction = if k == 3 {
+            Instruction::Ping
+        } else {
+            Instruction::Read {
+                address: 0,
+                length: k as u16,
+            }
+        };
+        self.send(id, &instruction)?;
+        self.stats.fences += 1;
+        let wait = self.await_status(id, k, true);
+        match wait.result {
+            Ok(_) => {
+                self.synced(id);
+                Ok(true)
+            }
+            Err(e @ Error::Io { .. }) => Err(e),
+            Err(_) => {
+                let l = &mut self.late[usize::from(id)];
+                if wait.noisy {
+                    *l |= bit(k);
+                } else {
+                    // Nothing at all came for several reply timeouts: whatever was on its way has
+                    // been dropped; only this request's own reply may still come.
+                    *l = bit(k);
+                    self.fresh[usize::from(id)] = false;
+                }
+                Ok(!wait.noisy)
+            }
+        }
+    }
+
+    /// Makes sure a reply of `data_len` bytes from `id` can be told from any late one,
+    /// resynchronising first when it cannot.
+    fn prepare(&mut self, id: u8, data_len: usize) -> Result<()> {
         if id > crate::MAX_ID {
             return Err(Error::InvalidId {
                 id,
                 reason: "a servo ID is 0..=252",
             });
         }
-        self.send(id, instruction)?;
-        let error = self.receive_status(id, data_len)?;
-        if error.number().is_some() {
-            return Err(Error::Status { id, error });
+        let blocks = |late: LateSet| late & bit(data_len) != 0;
+        for _ in 0..MAX_FENCES {
+            if !blocks(self.late_set(id)) {
+                return Ok(());
+            }
+            self.fence(id)?;
         }
-        let data = self.packet.status_data();
-        if data.len() != data_len {
-            return Err(Error::ReplyLength {
+        if blocks(self.late_set(id)) {
+            return Err(Error::Unattributed {
                 id,
-                expected: data_len,
-                found: data.len(),
+                reason: "a late reply of the same length may still come and the line did not resynchronise",
             });
         }
-        Ok(data.to_vec())
+        Ok(())
+    }
+
+    /// One unicast transaction expecting `data_len` bytes of data back.
+    fn unicast(&mut self, id: u8, instruction: &Instruction, data_len: usize) -> Result<Vec<u8>> {
+        self.unicast_from(id, id, instruction, data_len)
+    }
+
+    /// One unicast transaction to `id` whose reply comes from `reply_id` (another ID only when
+    /// the request changes the servo's ID).
+    fn unicast_from(
+        &mut self,
+        id: u8,
+        reply_id: u8,
+        instruction: &Instruction,
+        data_len: usize,
+    ) -> Result<Vec<u8>> {
+        for i in [id, reply_id] {
+            if i > crate::MAX_ID {
+                return Err(Error::InvalidId {
+                    id: i,
+                    reason: "a servo ID is 0..=252",
+                });
+            }
+        }
+        self.prepare(id, data_len)?;
+        if reply_id != id {
+            self.prepare(reply_id, data_len)?;
+        }
+        self.send(id, instruction)?;
+        let wait = self.await_status(reply_id, data_len, false);
+        let error = match wait.result {
+            Ok(error) => {
+                self.synced(reply_id);
+                error
+            }
+            Err(e) => {
+                self.unsynced(reply_id, data_len);
+                if !matches!(e, Error::Io { .. }) {
+                    // Drain now, so a late reply is not left for the next request (or process).
+                    self.fence(reply_id)?;
+                }
+                return Err(e);
+            }
+        };
+        if error.number().is_some() {
+            return Err(Error::Status {
+                id: reply_id,
+                error,
+            });
+        }
+        Ok(self.packet.status_data().to_vec())
     }
 
     /// Sends a broadcast instruction that has no reply.
@@ -229,10 +485,19 @@ impl<T: Transport> Bus<T> {
     /// # Errors
     /// [`Error::Io`] from the transport.
     pub fn broadcast_ping(&mut self) -> Result<Vec<PingInfo>> {
+        self.scan().map(|s| s.found)
+    }
+
+    /// Like [`broadcast_ping`](Self::broadcast_ping), and counts the replies that came but could
+    /// not be read (bad CRC, cut short), so a caller can say that servos may be missing.
+    ///
+    /// # Errors
+    /// [`Error::Io`] from the transport.
+    pub fn scan(&mut self) -> Result<Scan> {
         self.send(BROADCAST_ID, &Instruction::Ping)?;
         let timeout = self.transport.reply_timeout(253 * wire_len(4));
         let deadline = Instant::now() + timeout;
-        let mut found = Vec::new();
+        let mut scan = Scan::default();
         loop {
             while let Some(result) = self.decoder.next_into(&mut self.packet) {
                 match result {
@@ -243,23 +508,36 @@ impl<T: Transport> Bus<T> {
                             model: u16::from_le_bytes([d[0], d[1]]),
                             firmware: d[2],
                         };
-                        if !found.iter().any(|f: &PingInfo| f.id == info.id) {
-                            found.push(info);
+                        let error = self.packet.status_error().unwrap_or_default();
+                        self.note_alert(info.id, error);
+                        if !scan.found.iter().any(|f: &PingInfo| f.id == info.id) {
+                            scan.found.push(info);
                         }
                     }
+                    Ok(()) if self.packet.is_status() => {
+                        self.stats.ignored += 1;
+                        scan.unreadable += 1;
+                    }
                     Ok(()) => self.stats.ignored += 1,
-                    Err(_) => self.stats.corrupt += 1,
+                    Err(_) => {
+                        self.stats.corrupt += 1;
+                        scan.unreadable += 1;
+                    }
                 }
             }
             let n = self.transport.receive(&mut self.rx, deadline)?;
             if n == 0 {
+                if !self.decoder.pending().is_empty() {
+                    // A reply cut short at the end.
+                    scan.unreadable += 1;
+                }
                 break;
             }
             let (decoder, rx) = (&mut self.decoder, &self.rx);
             decoder.push(&rx[..n]);
         }
-        found.sort_by_key(|f| f.id);
-        Ok(found)
+        scan.found.sort_by_key(|f| f.id);
+        Ok(scan)
     }
 
     /// Reads `length` bytes from `address` of one servo.
@@ -343,11 +621,73 @@ impl<T: Transport> Bus<T> {
         };
         if id == BROADCAST_ID {
             self.broadcast(&instruction)?;
-        } else {
-            self.unicast(id, &instruction, 0)?;
+            self.note_torque_write(id, address, data);
+            return Ok(());
         }
+        // A write of the ID is answered by the servo under its new ID.
+        let id_address = control_table::ID.address;
+        let reply_id = if address <= id_address
+            && usize::from(address) + data.len() > usize::from(id_address)
+        {
+            data[usize::from(id_address - address)]
+        } else {
+            id
+        };
+        self.unicast_from(id, reply_id, &instruction, 0)?;
         self.note_torque_write(id, address, data);
+        if reply_id != id {
+            let (old, new) = (usize::from(id), usize::from(reply_id));
+            self.torque[new] = self.torque[old];
+            self.alerts[new] = self.alerts[old];
+            self.torque[old] = None;
+            self.alerts[old] = false;
+            self.late[old] = 0;
+            self.fresh[old] = true;
+        }
         Ok(())
+    }
+
+    /// Moves servo `id` to `new_id`, after checking with a ping that no servo answers at
+    /// `new_id` (two servos with one ID cannot be told apart, nor separated but by unplugging
+    /// one). Torque must be off (ID is an EEPROM item).
+    ///
+    /// # Errors
+    /// [`Error::IdInUse`] when a servo answers at `new_id`; [`Error::InvalidId`]; the errors of
+    /// [`write`](Self::write).
+    pub fn change_id(&mut self, id: u8, new_id: u8) -> Result<()> {
+        if new_id > crate::MAX_ID {
+            return Err(Error::InvalidId {
+                id: new_id,
+                reason: "a servo ID is 0..=252",
+            });
+        }
+        if new_id == id {
+            return Ok(());
+        }
+        match self.ping(new_id) {
+            Ok(info) => {
+                return Err(Error::IdInUse {
+                    id: new_id,
+                    model: info.model,
+                });
+            }
+            Err(Error::Timeout { .. }) => {}
+            Err(e) => return Err(e),
+        }
+        self.write(id, control_table::ID.address, &[new_id])
+    }
+
+    /// The decoded Hardware Error Status of a servo whose replies carried the alert bit, as
+    /// [`Error::HardwareAlert`]; `Ok(())` when no alert was seen.
+    ///
+    /// # Errors
+    /// [`Error::HardwareAlert`], and the errors of the read of Hardware Error Status.
+    pub fn check_alert(&mut self, id: u8) -> Result<()> {
+        if !self.alerts.get(usize::from(id)).copied().unwrap_or(false) {
+            return Ok(());
+        }
+        let hardware_error = self.read_item(id, &control_table::HARDWARE_ERROR_STATUS)? as u8;
+        Err(Error::HardwareAlert { id, hardware_error })
     }
 
     /// Writes one control-table item, checked against its access and range before sending.
@@ -480,18 +820,36 @@ impl<T: Transport> Bus<T> {
         Ok(())
     }
 
+    /// Resynchronises each expected servo whose reply could be taken for a late one; the
+    /// servos that cannot be are given [`Error::Unattributed`] at once.
+    fn prepare_each(&mut self, expected: &[Expected]) -> Result<Vec<Option<Result<Vec<u8>>>>> {
+        let mut slots = Vec::with_capacity(expected.len());
+        for e in expected {
+            slots.push(match self.prepare(e.id, usize::from(e.length)) {
+                Ok(()) => None,
+                Err(err @ Error::Unattributed { .. }) => Some(Err(err)),
+                Err(err) if e.id > crate::MAX_ID => Some(Err(err)),
+                Err(err) => return Err(err),
+            });
+        }
+        Ok(slots)
+    }
+
     /// Collects one status packet per expected servo, in whatever order they come, until all
     /// have come or the deadline for all of them has passed.
-    fn collect_each(&mut self, expected: &[Expected]) -> Result<Vec<Result<Vec<u8>>>> {
+    fn collect_each(
+        &mut self,
+        expected: &[Expected],
+        mut slots: Vec<Option<Result<Vec<u8>>>>,
+    ) -> Result<Vec<Result<Vec<u8>>>> {
         let total: usize = expected
             .iter()
             .map(|e| wire_len(1 + usize::from(e.length)))
             .sum();
         let timeout = self.transport.reply_timeout(total);
         let deadline = Instant::now() + timeout;
-        let mut slots: Vec<Option<Result<Vec<u8>>>> = vec![None; expected.len()];
         let mut first_error = None;
-        let mut missing = expected.len();
+        let mut missing = slots.iter().filter(|s| s.is_none()).count();
         while missing > 0 {
             while let Some(result) = self.decoder.next_into(&mut self.packet) {
                 match result {
@@ -509,22 +867,36 @@ impl<T: Transport> Bus<T> {
                             self.stats.ignored += 1;
                             continue;
                         }
-                        self.stats.replies += 1;
+                        let late = self.late_set(id);
                         let error = self.packet.status_error().unwrap_or_default();
-                        self.note_alert(id, error);
-                        let data = self.packet.status_data();
+                        let refused = error.number().is_some();
+                        let found = self.packet.status_data().len();
                         let want = usize::from(expected[k].length);
-                        slots[k] = Some(if error.number().is_some() {
-                            Err(Error::Status { id, error })
-                        } else if data.len() != want {
+                        let ours = (found == want && !refused)
+                            || (found == 0 && refused && late & bit(0) == 0);
+                        if !ours && late & bit(found) != 0 {
+                            // A late reply to an earlier request: dropped.
+                            self.stats.ignored += 1;
+                            continue;
+                        }
+                        self.stats.replies += 1;
+                        self.note_alert(id, error);
+                        slots[k] = Some(if !ours {
                             Err(Error::ReplyLength {
                                 id,
                                 expected: want,
-                                found: data.len(),
+                                found,
                             })
+                        } else if refused {
+                            Err(Error::Status { id, error })
                         } else {
-                            Ok(data.to_vec())
+                            Ok(self.packet.status_data().to_vec())
                         });
+                        if ours {
+                            self.synced(id);
+                        } else {
+                            self.unsynced(id, want);
+                        }
                         missing -= 1;
                     }
                     Ok(()) => self.stats.ignored += 1,
@@ -543,19 +915,21 @@ impl<T: Transport> Bus<T> {
         }
         let timeout_us = timeout.as_micros() as u64;
         let received = self.decoder.pending().len();
-        Ok(slots
-            .into_iter()
-            .zip(expected)
-            .map(|(slot, e)| {
-                slot.unwrap_or_else(|| {
+        let mut out = Vec::with_capacity(expected.len());
+        for (slot, e) in slots.into_iter().zip(expected) {
+            out.push(match slot {
+                Some(r) => r,
+                None => {
+                    self.unsynced(e.id, usize::from(e.length));
                     Err(first_error.clone().unwrap_or(Error::Timeout {
                         id: e.id,
                         timeout_us,
                         received,
                     }))
-                })
-            })
-            .collect())
+                }
+            });
+        }
+        Ok(out)
     }
 
     /// Reads the same range from several servos, each replying in turn. One result per servo.
@@ -568,6 +942,8 @@ impl<T: Transport> Bus<T> {
         length: u16,
         ids: &[u8],
     ) -> Result<Vec<Result<Vec<u8>>>> {
+        let expected = expected_same(ids, length);
+        let slots = self.prepare_each(&expected)?;
         self.send(
             BROADCAST_ID,
             &Instruction::SyncRead {
@@ -576,8 +952,7 @@ impl<T: Transport> Bus<T> {
                 ids: ids.to_vec(),
             },
         )?;
-        let expected = expected_same(ids, length);
-        self.collect_each(&expected)
+        self.collect_each(&expected, slots)
     }
 
     /// Reads a different range from each servo, each replying in turn. One result per servo.
@@ -585,9 +960,10 @@ impl<T: Transport> Bus<T> {
     /// # Errors
     /// As [`sync_read`](Self::sync_read).
     pub fn bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
-        self.send(BROADCAST_ID, &Instruction::BulkRead(entries.to_vec()))?;
         let expected = expected_of(entries);
-        self.collect_each(&expected)
+        let slots = self.prepare_each(&expected)?;
+        self.send(BROADCAST_ID, &Instruction::BulkRead(entries.to_vec()))?;
+        self.collect_each(&expected, slots)
     }
 
     /// Reads the same range from several servos in one combined reply. One result per servo;
@@ -601,6 +977,10 @@ impl<T: Transport> Bus<T> {
         length: u16,
         ids: &[u8],
     ) -> Result<Vec<Result<Vec<u8>>>> {
+        let expected = expected_same(ids, length);
+        if let Some(refused) = self.prepare_fast(&expected)? {
+            return Ok(refused);
+        }
         self.send(
             BROADCAST_ID,
             &Instruction::FastSyncRead {
@@ -609,7 +989,6 @@ impl<T: Transport> Bus<T> {
                 ids: ids.to_vec(),
             },
         )?;
-        let expected = expected_same(ids, length);
         self.collect_fast(&expected)
     }
 
@@ -618,9 +997,49 @@ impl<T: Transport> Bus<T> {
     /// # Errors
     /// As [`sync_read`](Self::sync_read).
     pub fn fast_bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
-        self.send(BROADCAST_ID, &Instruction::FastBulkRead(entries.to_vec()))?;
         let expected = expected_of(entries);
+        if let Some(refused) = self.prepare_fast(&expected)? {
+            return Ok(refused);
+        }
+        self.send(BROADCAST_ID, &Instruction::FastBulkRead(entries.to_vec()))?;
         self.collect_fast(&expected)
+    }
+
+    /// Before a fast read: when an earlier combined reply may still come, resynchronise with
+    /// the servo that sent its last block (everything before its reply is then in). Returns the
+    /// per-servo refusals when that fails.
+    fn prepare_fast(&mut self, expected: &[Expected]) -> Result<Option<Vec<Result<Vec<u8>>>>> {
+        let refuse = |reason| {
+            Some(
+                expected
+                    .iter()
+                    .map(|e| Err(Error::Unattributed { id: e.id, reason }))
+                    .collect(),
+            )
+        };
+        let Some(last) = self.fast_late else {
+            return Ok(None);
+        };
+        let target = if last == BROADCAST_ID {
+            match expected.last() {
+                Some(e) => e.id,
+                None => return Ok(None),
+            }
+        } else {
+            last
+        };
+        if target > crate::MAX_ID {
+            return Ok(refuse("the last servo of the read is not a servo ID"));
+        }
+        for _ in 0..MAX_FENCES {
+            if self.fence(target)? {
+                self.fast_late = None;
+                return Ok(None);
+            }
+        }
+        Ok(refuse(
+            "an earlier combined reply may still come and the line did not resynchronise",
+        ))
     }
 
     fn collect_fast(&mut self, expected: &[Expected]) -> Result<Vec<Result<Vec<u8>>>> {
@@ -635,8 +1054,12 @@ impl<T: Transport> Bus<T> {
                     Ok(()) if self.packet.is_fast_status() => {
                         let mut raw = Vec::with_capacity(total);
                         self.packet.encode(&mut raw)?;
-                        done = Some(raw);
-                        break;
+                        if raw.len() == total {
+                            done = Some(raw);
+                            break;
+                        }
+                        // A combined reply of another shape: not ours.
+                        self.stats.ignored += 1;
                     }
                     Ok(()) => self.stats.ignored += 1,
                     Err(e) => {
@@ -659,35 +1082,44 @@ impl<T: Transport> Bus<T> {
             decoder.push(&rx[..n]);
         };
         let timeout_us = timeout.as_micros() as u64;
-        let parsed = match fast::parse(&raw, expected) {
-            Ok(p) => p,
-            Err(_) => {
-                let e = first_error.unwrap_or(Error::Timeout {
-                    id: BROADCAST_ID,
-                    timeout_us,
-                    received: raw.len(),
-                });
-                return Ok(expected.iter().map(|_| Err(e.clone())).collect());
-            }
-        };
         let mut out = Vec::with_capacity(expected.len());
-        for (e, r) in expected.iter().zip(parsed) {
-            out.push(match r {
-                Ok((error, data)) => {
-                    self.note_alert(e.id, error);
-                    if error.number().is_some() {
-                        Err(Error::Status { id: e.id, error })
-                    } else {
-                        Ok(data.to_vec())
-                    }
+        match fast::parse(&raw, expected) {
+            Ok(parsed) => {
+                for (e, r) in expected.iter().zip(parsed) {
+                    out.push(match r {
+                        Ok((error, data)) => {
+                            self.note_alert(e.id, error);
+                            if error.number().is_some() {
+                                Err(Error::Status { id: e.id, error })
+                            } else {
+                                Ok(data.to_vec())
+                            }
+                        }
+                        Err(Error::Timeout { id, received, .. }) => Err(Error::Timeout {
+                            id,
+                            timeout_us,
+                            received,
+                        }),
+                        Err(other) => Err(other),
+                    });
                 }
-                Err(Error::Timeout { id, received, .. }) => Err(Error::Timeout {
-                    id,
-                    timeout_us,
-                    received,
-                }),
-                Err(other) => Err(other),
-            });
+            }
+            Err(_) => {
+                for e in expected {
+                    out.push(Err(first_error.clone().unwrap_or(Error::Timeout {
+                        id: e.id,
+                        timeout_us,
+                        received: raw.len(),
+                    })));
+                }
+            }
+        }
+        if out
+            .iter()
+            .any(|r| !matches!(r, Ok(_) | Err(Error::Status { .. })))
+        {
+            // The rest of the combined reply may still come.
+            self.fast_late = expected.last().map(|e| e.id);
         }
         Ok(out)
     }

@@ -185,6 +185,26 @@ pub enum Error {
         /// Its Hardware Error Status (address 70) bits.
         hardware_error: u8,
     },
+    /// The bus cannot tell this request's reply from a late reply to an earlier request (a
+    /// status packet does not say which request it answers) and could not resynchronise the
+    /// line: nothing was taken as data.
+    #[error("id {id}: reply cannot be attributed to this request: {reason}")]
+    Unattributed {
+        /// The servo.
+        id: u8,
+        /// Why.
+        reason: &'static str,
+    },
+    /// A servo already answers at the ID another servo was to be moved to; nothing was written.
+    #[error(
+        "id {id} is already taken by a servo (model {model}) on this bus: two servos with one ID cannot be told apart"
+    )]
+    IdInUse {
+        /// The ID asked for.
+        id: u8,
+        /// The model number of the servo answering there.
+        model: u16,
+    },
 }
 
 impl Error {
@@ -211,6 +231,7 @@ impl Error {
                 | Error::TooLong { .. }
                 | Error::TooShort { .. }
                 | Error::Malformed { .. }
+                | Error::Unattributed { .. }
         )
     }
 }

@@ -17,7 +17,7 @@ mod status;
 pub mod stuffing;
 mod transport;
 
-pub use bus::{Bus, BusStats, PingInfo};
+pub use bus::{Bus, BusStats, PingInfo, Scan};
 pub use calibration::{Calibration, ServoCalibration};
 pub use decoder::Decoder;
 pub use error::{Error, Result};

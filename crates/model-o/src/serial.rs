@@ -99,6 +99,7 @@ impl SerialConfig {
 #[derive(Debug)]
 pub struct SerialTransport {
     port: TTYPort,
+    path: String,
     config: SerialConfig,
     echo_buf: Vec<u8>,
     low_latency_set: bool,
@@ -132,6 +133,7 @@ impl SerialTransport {
             .open_native()?;
         Ok(Self {
             port,
+            path: path.to_owned(),
             config,
             echo_buf: Vec::new(),
             low_latency_set,
@@ -149,12 +151,47 @@ impl SerialTransport {
         self.low_latency_set
     }
 
+    /// A device error, saying so plainly when the port has gone away (a USB adapter unplugged,
+    /// a pseudo-terminal whose master closed): poll reports a hang-up or the read fails with
+    /// EIO/ENXIO/ENODEV.
+    fn device_error(&self, e: &std::io::Error) -> Error {
+        if matches!(e.raw_os_error(), Some(5 | 6 | 19)) {
+            return self.gone(e.kind(), &e.to_string());
+        }
+        self.gone_or(Error::io(e))
+    }
+
+    /// `err`, or — when it is the kind a vanished port gives — a message saying so.
+    fn gone_or(&self, err: Error) -> Error {
+        match &err {
+            Error::Io { kind, message }
+                if *kind == std::io::ErrorKind::BrokenPipe
+                    || (*kind == std::io::ErrorKind::Other && message.contains("I/O error")) =>
+            {
+                self.gone(*kind, message)
+            }
+            _ => err,
+        }
+    }
+
+    fn gone(&self, kind: std::io::ErrorKind, message: &str) -> Error {
+        Error::Io {
+            kind,
+            message: format!(
+                "serial port {} is gone (unplugged, or the emulator serving it stopped): {message}",
+                self.path
+            ),
+        }
+    }
+
     fn read_until(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize> {
         let now = Instant::now();
         if now >= deadline {
             return Ok(0);
         }
-        self.port.set_timeout(deadline - now)?;
+        self.port
+            .set_timeout(deadline - now)
+            .map_err(|e| self.gone_or(e.into()))?;
         match self.port.read(buf) {
             Ok(n) => Ok(n),
             Err(e)
@@ -166,20 +203,25 @@ impl SerialTransport {
                 Ok(0)
             }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
-            Err(e) => Err(Error::io(&e)),
+            Err(e) => Err(self.device_error(&e)),
         }
     }
 }
 
 impl Transport for SerialTransport {
     fn send(&mut self, packet: &[u8]) -> Result<()> {
-        self.port.clear(ClearBuffer::Input)?;
-        let mut written = self.port.write(packet)?;
+        self.port
+            .clear(ClearBuffer::Input)
+            .map_err(|e| self.gone_or(e.into()))?;
+        let mut written = self.port.write(packet).map_err(|e| self.device_error(&e))?;
         // A tty accepts a whole small packet at once; finish a partial write all the same.
         while written < packet.len() {
-            written += self.port.write(&packet[written..])?;
+            written += self
+                .port
+                .write(&packet[written..])
+                .map_err(|e| self.device_error(&e))?;
         }
-        self.port.flush()?;
+        self.port.flush().map_err(|e| self.device_error(&e))?;
         if self.config.echo {
             let deadline = Instant::now() + self.reply_timeout(packet.len());
             let mut echo = std::mem::take(&mut self.echo_buf);

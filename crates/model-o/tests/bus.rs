@@ -239,9 +239,11 @@ fn garbage_echo_and_late_replies_are_survived() {
             let r = b.fast_sync_read(132, 4, &[1, 2]).unwrap();
             assert!(r.iter().all(Result::is_ok), "{kind}");
         }
-        assert_eq!(b.transport().emulator().fault_counts().total(), 40);
+        // 40 transactions and the one resynchronising ping before the first fast read.
+        assert_eq!(b.stats().fences, 1);
+        assert_eq!(b.transport().emulator().fault_counts().total(), 41);
     }
-    // A late reply is flushed by the next send instead of being taken for its reply.
+    // A late reply comes after the next send; it is dropped, not taken for that send's reply.
     let mut b = faulted("delay");
     assert!(matches!(b.ping(1), Err(Error::Timeout { id: 1, .. })));
     b.transport_mut()
@@ -249,11 +251,15 @@ fn garbage_echo_and_late_replies_are_survived() {
         .servo_mut(1)
         .unwrap()
         .set_item(&ct::FIRMWARE_VERSION, 99);
-    assert!(matches!(
+    // Every reply is late here, so the bus cannot resynchronise: it refuses rather than guess.
+    assert_eq!(
         b.read_item(1, &ct::MODEL_NUMBER),
-        Err(Error::Timeout { .. })
-    ));
-    assert!(b.transport().flushed() > 0);
+        Err(Error::Unattributed {
+            id: 1,
+            reason: "a late reply of the same length may still come and the line did not resynchronise"
+        })
+    );
+    assert!(b.stats().ignored > 0);
 }
 
 #[test]
@@ -271,22 +277,28 @@ fn corrupt_and_partial_replies_are_typed() {
             ..
         })
     ));
+    // The ping and the resynchronising request after it were both dropped.
     let counts = b.transport().emulator().fault_counts();
-    assert_eq!(counts.of(FaultKind::Drop), 1);
+    assert_eq!(counts.of(FaultKind::Drop), 2);
 }
 
-/// A transport double that answers every send with the same canned bytes.
-struct Canned(Vec<u8>, usize);
+/// A transport double that answers each send with the next canned reply (the last one again
+/// once they run out).
+struct Canned(Vec<Vec<u8>>, usize, usize);
 
 impl model_o::Transport for Canned {
     fn send(&mut self, _packet: &[u8]) -> model_o::Result<()> {
-        self.1 = 0;
+        if self.1 + 1 < self.0.len() {
+            self.1 += 1;
+        }
+        self.2 = 0;
         Ok(())
     }
     fn receive(&mut self, buf: &mut [u8], _deadline: std::time::Instant) -> model_o::Result<usize> {
-        let n = (self.0.len() - self.1).min(buf.len());
-        buf[..n].copy_from_slice(&self.0[self.1..self.1 + n]);
-        self.1 += n;
+        let reply = &self.0[self.1];
+        let n = (reply.len() - self.2).min(buf.len());
+        buf[..n].copy_from_slice(&reply[self.2..self.2 + n]);
+        self.2 += n;
         Ok(n)
     }
     fn reply_timeout(&self, _reply_bytes: usize) -> std::time::Duration {
@@ -296,9 +308,12 @@ impl model_o::Transport for Canned {
 
 #[test]
 fn reply_length_mismatch_is_typed() {
-    let mut raw = Vec::new();
+    // The first send is the bus's resynchronising ping (a fresh bus cannot know what an earlier
+    // process left on the line); then every reply carries 2 data bytes.
+    let (mut ping, mut raw) = (Vec::new(), Vec::new());
+    model_o::packet::encode_status(1, StatusError::OK, &[0xFC, 0x03, 45], &mut ping).unwrap();
     model_o::packet::encode_status(1, StatusError::OK, &[1, 2], &mut raw).unwrap();
-    let mut b = Bus::new(Canned(raw, 0));
+    let mut b = Bus::new(Canned(vec![Vec::new(), ping, raw], 0, 0));
     assert_eq!(
         b.read(1, 132, 4),
         Err(Error::ReplyLength {
@@ -343,4 +358,71 @@ fn opening_a_missing_port_is_an_io_error() {
             reason: "must be positive"
         }
     );
+}
+
+#[test]
+fn id_changes_are_answered_from_the_new_id_and_duplicates_refused() {
+    let mut b = bus(&[1, 2]);
+    // A raw write of the ID: the reply comes from the new ID.
+    b.write_item(1, &ct::ID, 5).unwrap();
+    assert_eq!(b.ping(5).unwrap().id, 5);
+    assert_eq!(
+        b.change_id(5, 2),
+        Err(Error::IdInUse { id: 2, model: 1020 })
+    );
+    assert!(
+        b.transport().emulator().servo(5).is_some(),
+        "nothing was written"
+    );
+    b.change_id(5, 9).unwrap();
+    assert_eq!(b.read_item(9, &ct::ID), Ok(9));
+    assert_eq!(
+        b.change_id(9, 253),
+        Err(Error::InvalidId {
+            id: 253,
+            reason: "a servo ID is 0..=252"
+        })
+    );
+}
+
+#[test]
+fn alerts_are_typed_and_scan_counts_unreadable_replies() {
+    let mut b = bus(&[1, 2, 3]);
+    b.transport_mut()
+        .emulator_mut()
+        .servo_mut(3)
+        .unwrap()
+        .trip(ct::hardware_error::OVERLOAD);
+    assert_eq!(b.check_alert(3), Ok(()), "no reply seen yet");
+    let scan = b.scan().unwrap();
+    assert_eq!((scan.found.len(), scan.unreadable), (3, 0));
+    assert_eq!(
+        b.check_alert(3),
+        Err(Error::HardwareAlert {
+            id: 3,
+            hardware_error: ct::hardware_error::OVERLOAD
+        })
+    );
+    assert_eq!(b.check_alert(2), Ok(()));
+    // The last reply of the broadcast ping has a bad CRC: counted, not dropped silently.
+    let mut b = Bus::new(MemoryTransport::new(
+        Emulator::new(&[1, 2, 3]).with_faults(Faults::parse("crc=1").unwrap(), 0),
+    ));
+    let scan = b.scan().unwrap();
+    assert_eq!((scan.found.len(), scan.unreadable), (2, 1));
+    // Cut short (here inside the second reply; the third never comes): the unreadable tail is
+    // counted too.
+    let mut b = Bus::new(MemoryTransport::new(
+        Emulator::new(&[1, 2, 3]).with_faults(Faults::parse("partial=1").unwrap(), 4),
+    ));
+    let scan = b.scan().unwrap();
+    assert_eq!((scan.found.len(), scan.unreadable), (1, 1), "{scan:?}");
+}
+
+#[test]
+fn a_missing_fast_reply_names_each_servo() {
+    let mut b = bus(&[2, 3]);
+    let r = b.fast_sync_read(132, 4, &[1, 2]).unwrap();
+    assert!(matches!(r[0], Err(Error::Timeout { id: 1, .. })), "{r:?}");
+    assert!(matches!(r[1], Err(Error::Timeout { id: 2, .. })), "{r:?}");
 }

@@ -60,9 +60,12 @@ fn echo_suppression_and_late_replies_over_a_pty() {
                 .unwrap();
             assert!(r.iter().all(Result::is_ok));
         }
+        // Without suppression: 10 echoes, and the echo of the one resynchronising ping sent
+        // before the first fast read of a fresh bus.
+        assert_eq!(bus.stats().fences, 1);
         assert_eq!(
             bus.stats().ignored,
-            if echo { 0 } else { 10 },
+            if echo { 0 } else { 11 },
             "echo suppression {echo}"
         );
     }
@@ -87,5 +90,24 @@ fn echo_suppression_and_late_replies_over_a_pty() {
         bus.stats().ignored,
         0,
         "the late ping reply was flushed, not decoded"
+    );
+}
+
+#[test]
+fn a_port_that_goes_away_says_so() {
+    let pty = PtyEmulator::spawn(Emulator::new(&[1])).unwrap();
+    let path = pty.path().to_owned();
+    let mut bus = open(&pty);
+    assert_eq!(bus.ping(1).unwrap().id, 1);
+    drop(pty);
+    let err = bus.ping(1).unwrap_err();
+    let Error::Io { message, .. } = &err else {
+        panic!("{err:?}");
+    };
+    assert!(
+        message.starts_with(&format!(
+            "serial port {path} is gone (unplugged, or the emulator serving it stopped)"
+        )),
+        "{err}"
     );
 }

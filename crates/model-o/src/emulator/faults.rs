@@ -138,7 +138,7 @@ impl Faults {
             match key.trim() {
                 "delay_ms" => f.delay_s = v / 1e3,
                 "all" => {
-                    let u = Faults::uniform(v.min(1.0))?;
+                    let u = Faults::uniform(v)?;
                     f.probability = u.probability;
                 }
                 k => {

@@ -12,8 +12,10 @@ use crate::transport::{Transport, byte_time};
 /// time at the configured baud rate (request and reply bytes, 10 bits each, plus return delays)
 /// and by [`with_cycle_time`](Self::with_cycle_time)'s extra time, so runs are deterministic
 /// and never sleep. `receive` hands out the reply and returns 0 ("deadline passed") when it has
-/// nothing more; a delayed reply becomes pending just after that, so the next `send` must flush
-/// it — as on a real bus.
+/// nothing more. A delayed reply (the `delay` fault) arrives at the worst moment: just after the
+/// next `send` has flushed the input, ahead of that request's own reply — as a reply later than
+/// the client's deadline does on a pseudo-terminal or a USB adapter. The client must tell it
+/// from the reply it waits for.
 #[derive(Debug, Clone)]
 pub struct MemoryTransport {
     emulator: Emulator,
@@ -81,6 +83,8 @@ impl Transport for MemoryTransport {
         self.flushed += (self.rx.len() - self.read) as u64;
         self.rx.clear();
         self.read = 0;
+        // Replies delayed past the last deadline come now, after the flush.
+        self.rx.append(&mut self.late);
         let responses = self.emulator.process(packet);
         let mut wire = packet.len();
         let mut delay = 0.0;
@@ -100,15 +104,6 @@ impl Transport for MemoryTransport {
 
     fn receive(&mut self, buf: &mut [u8], _deadline: Instant) -> Result<usize> {
         let n = (self.rx.len() - self.read).min(buf.len());
-        if n == 0 {
-            // The deadline has passed: a late reply arrives now, to be flushed by the next send.
-            if !self.late.is_empty() {
-                self.rx.clear();
-                self.read = 0;
-                self.rx.append(&mut self.late);
-            }
-            return Ok(0);
-        }
         buf[..n].copy_from_slice(&self.rx[self.read..self.read + n]);
         self.read += n;
         Ok(n)
