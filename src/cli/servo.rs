@@ -7,6 +7,9 @@ use model_o::control_table::{self as ct, units};
 use model_o::emulator::{Emulator, Faults, PtyEmulator};
 use model_o::{Bus, SerialConfig, SerialTransport};
 
+/// The largest adapter latency accepted, ms: an FTDI latency timer goes up to 255 ms.
+const MAX_LATENCY_MS: u64 = 1000;
+
 use super::CliError;
 
 /// Arguments of `dexmanip servo`.
@@ -41,11 +44,11 @@ pub struct PortArgs {
     #[arg(long)]
     pub port: String,
     /// Baud rate, bit/s.
-    #[arg(long, default_value_t = 1_000_000)]
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u32).range(1..))]
     pub baud: u32,
-    /// Adapter latency to allow for, ms (16 for an FTDI at its default latency timer; set to 1
-    /// automatically when the timer can be lowered).
-    #[arg(long, default_value_t = 16)]
+    /// Adapter latency to allow for, ms, 0..=1000 (16 for an FTDI at its default latency timer;
+    /// set to 1 automatically when the timer can be lowered).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u64).range(0..=MAX_LATENCY_MS))]
     pub latency_ms: u64,
     /// The adapter echoes what it sends (half-duplex without direction control).
     #[arg(long)]
@@ -58,8 +61,8 @@ pub struct IdArgs {
     /// The port.
     #[command(flatten)]
     pub port: PortArgs,
-    /// Servo ID.
-    #[arg(long, default_value_t = 1)]
+    /// Servo ID, 0..=252.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..=252))]
     pub id: u8,
 }
 
@@ -75,8 +78,8 @@ pub struct ReadArgs {
     /// Raw start address.
     #[arg(long, requires = "length", conflicts_with = "item")]
     pub address: Option<u16>,
-    /// Raw byte count.
-    #[arg(long)]
+    /// Raw byte count (with --address).
+    #[arg(long, requires = "address", value_parser = clap::value_parser!(u16).range(1..=147))]
     pub length: Option<u16>,
 }
 
@@ -98,6 +101,10 @@ pub struct WriteArgs {
     /// Raw bytes in hex, e.g. "00 08 00 00".
     #[arg(long)]
     pub data: Option<String>,
+    /// Write the ID even when a servo already answers at the new ID (leaves two servos with one
+    /// ID: only for separating them by hand afterwards).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// `servo monitor`.
@@ -109,11 +116,11 @@ pub struct MonitorArgs {
     /// Servo IDs, comma-separated.
     #[arg(long, default_value = "1,2,3,4")]
     pub ids: String,
-    /// Time between reads, ms.
-    #[arg(long, default_value_t = 100)]
+    /// Time between reads, ms (at most 3,600,000).
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(0..=3_600_000))]
     pub period_ms: u64,
-    /// Stop after this many reads (default: run until interrupted).
-    #[arg(long)]
+    /// Stop after this many reads, at least 1 (default: run until interrupted).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub count: Option<u64>,
 }
 
@@ -133,7 +140,7 @@ pub struct EmulateArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Stop after this many seconds (default: serve until killed).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
 }
 
@@ -141,17 +148,141 @@ fn failed(e: model_o::Error) -> CliError {
     CliError::Failed(e.to_string())
 }
 
+/// Why `path` cannot be a serial port, when it plainly cannot (checked before opening, so the
+/// message names the path and what was expected rather than an errno).
+fn not_a_port(path: &str) -> Option<String> {
+    use std::os::unix::fs::FileTypeExt;
+    let expected = "expected a serial device such as /dev/ttyUSB0, or the path `dexmanip servo emulate` printed";
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Some(format!("--port {path}: no such device; {expected}"))
+        }
+        Err(_) => None,
+        Ok(m) if !m.file_type().is_char_device() => {
+            let what = if m.is_dir() {
+                "a directory"
+            } else if m.is_file() {
+                "a regular file"
+            } else {
+                "not a character device"
+            };
+            Some(format!(
+                "--port {path} is {what}, not a serial device; {expected}"
+            ))
+        }
+        Ok(_) => None,
+    }
+}
+
 fn open(port: &PortArgs) -> Result<Bus<SerialTransport>, CliError> {
+    if let Some(why) = not_a_port(&port.port) {
+        return Err(CliError::BadInput(why));
+    }
     let config = SerialConfig::new(port.baud)
         .latency(Duration::from_millis(port.latency_ms))
         .echo(port.echo);
     SerialTransport::open(&port.port, config)
         .map(Bus::new)
-        .map_err(|e| CliError::Failed(format!("opening {}: {e}", port.port)))
+        .map_err(|e| match e {
+            model_o::Error::Io { ref message, .. }
+                if message.contains("Not a typewriter")
+                    || message.contains("Inappropriate ioctl") =>
+            {
+                CliError::BadInput(format!(
+                    "--port {} is a character device but not a terminal (serial port); expected a serial device such as /dev/ttyUSB0, or the path `dexmanip servo emulate` printed",
+                    port.port
+                ))
+            }
+            model_o::Error::InvalidConfig { .. } => CliError::BadInput(e.to_string()),
+            e => CliError::Failed(format!("opening {}: {e}", port.port)),
+        })
+}
+
+/// A warning line (stderr) for every servo whose replies carried the alert bit, with its
+/// decoded Hardware Error Status; returns the alerts.
+fn warn_alerts(bus: &mut Bus<SerialTransport>) -> Vec<model_o::Error> {
+    let alerted: Vec<u8> = bus.alerts().collect();
+    let mut out = Vec::new();
+    for id in alerted {
+        match bus.check_alert(id) {
+            Err(e @ model_o::Error::HardwareAlert { .. }) => {
+                eprintln!("warning: {e}; torque is off until the servo is rebooted");
+                out.push(e);
+            }
+            Err(other) => {
+                eprintln!(
+                    "warning: id {id} reports a hardware alert; its Hardware Error Status could not be read: {other}"
+                );
+                out.push(model_o::Error::HardwareAlert {
+                    id,
+                    hardware_error: 0xFF,
+                });
+            }
+            Ok(()) => {}
+        }
+    }
+    out
+}
+
+/// Whether a write of `len` bytes at `address` drives the motor (Goal PWM … Goal Position,
+/// with the profiles), and so cannot take effect while a shutdown alert holds torque off.
+fn drives_motion(address: u16, len: usize) -> bool {
+    let (lo, hi) = (ct::GOAL_PWM.address, ct::GOAL_POSITION.range().end);
+    address < hi && usize::from(address) + len > usize::from(lo)
+}
+
+/// After a write: warn about alerts; a motion write to an alerted servo fails (exit 1).
+fn after_write(
+    bus: &mut Bus<SerialTransport>,
+    id: u8,
+    address: u16,
+    len: usize,
+) -> Result<(), CliError> {
+    let alerts = warn_alerts(bus);
+    if drives_motion(address, len) {
+        if let Some(e) = alerts
+            .iter()
+            .find(|e| matches!(e, model_o::Error::HardwareAlert { id: a, .. } if *a == id))
+        {
+            return Err(CliError::Failed(format!(
+                "the write was stored but cannot take effect: {e}; torque is off until the servo is rebooted"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a write that would put a second servo on an ID already answering (unless forced).
+fn check_new_id(
+    bus: &mut Bus<SerialTransport>,
+    id: u8,
+    new_id: u8,
+    force: bool,
+) -> Result<(), CliError> {
+    if force || new_id == id {
+        return Ok(());
+    }
+    if new_id > model_o::MAX_ID {
+        return Err(CliError::BadInput(format!(
+            "new id {new_id} is outside 0..=252"
+        )));
+    }
+    match bus.ping(new_id) {
+        Ok(info) => Err(CliError::BadInput(format!(
+            "{}; pass --force to write it anyway",
+            model_o::Error::IdInUse {
+                id: new_id,
+                model: info.model
+            }
+        ))),
+        Err(model_o::Error::Timeout { .. }) => Ok(()),
+        Err(e) => Err(failed(e)),
+    }
 }
 
 fn parse_ids(text: &str) -> Result<Vec<u8>, CliError> {
-    text.split(',')
+    let ids: Vec<u8> = text
+        .split(',')
         .map(|s| {
             s.trim()
                 .parse::<u8>()
@@ -159,7 +290,15 @@ fn parse_ids(text: &str) -> Result<Vec<u8>, CliError> {
                 .filter(|&id| id <= model_o::MAX_ID)
                 .ok_or_else(|| CliError::BadInput(format!("bad servo id {s:?} (0..=252)")))
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    for (i, id) in ids.iter().enumerate() {
+        if ids[..i].contains(id) {
+            return Err(CliError::BadInput(format!(
+                "--ids {text:?} names id {id} twice"
+            )));
+        }
+    }
+    Ok(ids)
 }
 
 fn parse_hex(text: &str) -> Result<Vec<u8>, CliError> {
@@ -201,25 +340,34 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     match &args.command {
         ServoCommand::Scan(port) => {
             let mut bus = open(port)?;
-            let found = bus.broadcast_ping().map_err(failed)?;
+            let scan = bus.scan().map_err(failed)?;
             println!(
                 "{} servo(s) at {} bit/s on {}",
-                found.len(),
+                scan.found.len(),
                 port.baud,
                 port.port
             );
-            for f in found {
+            for f in &scan.found {
                 println!(
                     "id {:3}  model {:5}  firmware {}",
                     f.id, f.model, f.firmware
                 );
             }
+            if scan.unreadable > 0 {
+                eprintln!(
+                    "warning: {} repl{} could not be read (bad CRC or cut short): servos may be missing from this list; scan again",
+                    scan.unreadable,
+                    if scan.unreadable == 1 { "y" } else { "ies" }
+                );
+            }
+            warn_alerts(&mut bus);
             Ok(())
         }
         ServoCommand::Ping(t) => {
             let mut bus = open(&t.port)?;
             let f = bus.ping(t.id).map_err(failed)?;
             println!("id {}  model {}  firmware {}", f.id, f.model, f.firmware);
+            warn_alerts(&mut bus);
             Ok(())
         }
         ServoCommand::Read(r) => {
@@ -245,6 +393,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 };
                 println!("id {id} {} = {v}{extra}", it.name);
             }
+            warn_alerts(&mut bus);
             Ok(())
         }
         ServoCommand::Write(w) => {
@@ -252,10 +401,31 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             let id = w.target.id;
             if let (Some(address), Some(data)) = (w.address, &w.data) {
                 let bytes = parse_hex(data)?;
+                let id_address = ct::ID.address;
+                if address <= id_address
+                    && usize::from(address) + bytes.len() > usize::from(id_address)
+                {
+                    check_new_id(
+                        &mut bus,
+                        id,
+                        bytes[usize::from(id_address - address)],
+                        w.force,
+                    )?;
+                }
                 bus.write(id, address, &bytes).map_err(failed)?;
                 println!("id {id}: wrote {} byte(s) at {address}", bytes.len());
+                after_write(&mut bus, id, address, bytes.len())
             } else if let (Some(name), Some(value)) = (&w.item, w.value) {
                 let it = item(name)?;
+                if it.address == ct::ID.address {
+                    let new_id = u8::try_from(value)
+                        .ok()
+                        .filter(|&v| v <= model_o::MAX_ID)
+                        .ok_or_else(|| {
+                            CliError::BadInput(format!("ID = {value} is outside 0..=252"))
+                        })?;
+                    check_new_id(&mut bus, id, new_id, w.force)?;
+                }
                 match bus.write_item(id, it, value) {
                     Ok(()) => println!("id {id} {} = {value}", it.name),
                     Err(
@@ -265,23 +435,31 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                     }
                     Err(e) => return Err(failed(e)),
                 }
+                let reply_id = if it.address == ct::ID.address {
+                    value as u8
+                } else {
+                    id
+                };
+                after_write(&mut bus, reply_id, it.address, usize::from(it.size))
             } else {
-                return Err(CliError::BadInput(
+                Err(CliError::BadInput(
                     "give --item and --value, or --address and --data".into(),
-                ));
+                ))
             }
-            Ok(())
         }
         ServoCommand::Monitor(m) => {
             let ids = parse_ids(&m.ids)?;
             let mut bus = open(&m.port)?;
             let period = Duration::from_millis(m.period_ms);
             let mut n = 0u64;
+            let mut warned = false;
             println!("present positions (rad) of ids {:?}; Ctrl-C stops", ids);
             loop {
                 let start = Instant::now();
+                // One status packet per servo (Sync Read), so a silent servo does not hide the
+                // others as it would in a combined Fast Sync Read reply.
                 let results = bus
-                    .fast_sync_read(ct::PRESENT_POSITION.address, 4, &ids)
+                    .sync_read(ct::PRESENT_POSITION.address, 4, &ids)
                     .map_err(failed)?;
                 let cells: Vec<String> = ids
                     .iter()
@@ -294,6 +472,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                     )
                     .collect();
                 println!("{}", cells.join("  "));
+                if !warned && bus.alerts().next().is_some() {
+                    warned = true;
+                    warn_alerts(&mut bus);
+                }
                 n += 1;
                 if m.count.is_some_and(|c| n >= c) {
                     return Ok(());
@@ -307,6 +489,13 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                     "--servos {} must be 1..=252",
                     e.servos
                 )));
+            }
+            if let Some(d) = e.duration_s {
+                if !(d.is_finite() && d > 0.0) {
+                    return Err(CliError::BadInput(format!(
+                        "--duration-s {d} must be a positive number of seconds"
+                    )));
+                }
             }
             let faults =
                 Faults::parse(&e.faults).map_err(|err| CliError::BadInput(err.to_string()))?;
@@ -376,6 +565,7 @@ mod tests {
                 value: Some(1),
                 address: None,
                 data: None,
+                force: false,
             }),
         })
         .unwrap();
@@ -386,6 +576,7 @@ mod tests {
                 value: Some(3),
                 address: None,
                 data: None,
+                force: false,
             }),
         })
         .unwrap_err();
