@@ -7,6 +7,29 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// `println!` for the command line (it shadows the standard one in every subcommand module):
+/// a closed pipe on stdout (EPIPE, as after `| head -1`) ends the process quietly with status
+/// 141, as a Unix tool killed by SIGPIPE does; any other failure to write stdout (ENOSPC on
+/// `/dev/full`, EIO) is reported on stderr and exits 1. The standard macro panics on both.
+macro_rules! println {
+    () => {
+        $crate::cli::out::line(::std::format_args!(""))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::out::line(::std::format_args!($($arg)*))
+    };
+}
+
+/// `eprintln!` that ignores a closed stderr instead of panicking (there is nowhere left to
+/// report to).
+macro_rules! eprintln {
+    ($($arg:tt)*) => {
+        $crate::cli::out::err_line(::std::format_args!($($arg)*))
+    };
+}
+
+pub mod out;
+
 pub mod collect;
 pub mod control;
 pub mod demo;
@@ -94,11 +117,13 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 #[must_use]
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli) {
+    let code = match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err}");
             ExitCode::from(err.exit_code())
         }
-    }
+    };
+    out::finish();
+    code
 }
