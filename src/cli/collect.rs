@@ -1,6 +1,6 @@
 //! `dexmanip collect`: action–reaction pairs from the energy model (Sec. IV-B).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,6 +9,7 @@ use underactuated_energy::{
 };
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically};
 
 /// Arguments of `dexmanip collect`.
 #[derive(Debug, clap::Args)]
@@ -65,6 +66,14 @@ impl Observer for Bar {
 /// [`CliError::BadInput`] for a bad model file or parameters, [`CliError::Failed`] when the
 /// collection or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
+    let inputs: Vec<(&str, &Path)> = args
+        .model
+        .iter()
+        .map(|m| ("--model", m.as_path()))
+        .collect();
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.csv.iter().map(|c| ("--csv", c.as_path())));
+    check_outputs(&inputs, &outputs)?;
     let model = match &args.model {
         None => HandModel::model_o(),
         Some(path) => {
@@ -103,11 +112,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     })?;
     let wall = start.elapsed();
     observer.0.finish_and_clear();
-    data.save(&args.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&args.out, |p| data.save(p))?;
     if let Some(csv) = &args.csv {
-        data.to_csv(csv)
-            .map_err(|e| CliError::Failed(e.to_string()))?;
+        save_atomically(csv, |p| data.to_csv(p))?;
     }
     println!("rule: {}", args.rule);
     println!("pairs: {}", report.pairs);

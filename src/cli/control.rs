@@ -12,6 +12,7 @@ use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip train`.
 #[derive(Debug, clap::Args)]
@@ -264,15 +265,14 @@ fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
 fn write_json(path: &Option<PathBuf>, value: &impl Serialize) -> Result<(), CliError> {
     let Some(path) = path else { return Ok(()) };
     let text = serde_json::to_string_pretty(value).map_err(|e| CliError::Failed(e.to_string()))?;
-    write_atomically(path, text.as_bytes())
+    Ok(write_atomically(path, text.as_bytes())?)
 }
 
-/// Writes a file through a temporary sibling and a rename, so that a failure leaves no half file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let tmp = path.with_extension("tmp-dexmanip");
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| CliError::Failed(format!("writing {}: {e}", path.display())))
+/// Checks `--json` against `--map` and its directory, before any work.
+fn check_json(args: &MapArgs) -> Result<(), CliError> {
+    let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    let outputs: Vec<(&str, &Path)> = args.json.iter().map(|j| ("--json", j.as_path())).collect();
+    Ok(check_outputs(&inputs, &outputs)?)
 }
 
 /// Runs `dexmanip train`.
@@ -280,6 +280,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 /// # Errors
 /// [`CliError::BadInput`] for an unreadable pairs file or bad parameters.
 pub fn train(args: &TrainArgs) -> Result<(), CliError> {
+    check_outputs(&[("PAIRS", &args.pairs)], &[("--out", &args.out)])?;
     let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
         CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
     })?;
@@ -323,8 +324,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     if let Some(rule) = map.info().rule {
         println!("rule: {rule}");
     }
-    map.save(&args.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&args.out, |p| map.save(p))?;
     println!(
         "trained on {} pairs in {:.2} s, written to {}",
         pairs.len(),
@@ -446,6 +446,10 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
 /// [`CliError::BadInput`] for a missing map, [`CliError::Failed`] if the simulation cannot start.
 pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
+    let (EvalCommand::Table1 { map, .. }
+    | EvalCommand::Robustness { map, .. }
+    | EvalCommand::ContactChange { map, .. }) = cmd;
+    check_json(map)?;
     match cmd {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
@@ -711,6 +715,7 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
             "cannot write {c:?}: letters are A–Z"
         )));
     }
+    check_json(&args.map)?;
     let learned = load_map(&args.map)?;
     let info = run_info(&learned, args.map.rule);
     let params = args.map.writing_params()?;

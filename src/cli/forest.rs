@@ -20,6 +20,7 @@ use std::time::Instant;
 use forest::{Dataset, Forest, ForestParams, Matrix, cross_validate};
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip forest`.
 #[derive(Debug, clap::Args)]
@@ -228,6 +229,7 @@ fn bad(e: forest::ForestError) -> CliError {
 }
 
 fn fit(a: &FitArgs) -> Result<(), CliError> {
+    check_outputs(&[("--csv", &a.csv)], &[("--out", &a.out)])?;
     let table = Table::read(&a.csv)?;
     let targets = split_names(&a.targets);
     if targets.is_empty() {
@@ -308,9 +310,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
         model.n_leaves(),
         model.memory_bytes() as f64 / 1_048_576.0
     );
-    model
-        .save(&a.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&a.out, |p| model.save(p))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -329,6 +329,10 @@ fn load(path: &Path) -> Result<Forest, CliError> {
 }
 
 fn predict(a: &PredictArgs) -> Result<(), CliError> {
+    check_outputs(
+        &[("MODEL", &a.model), ("--csv", &a.csv)],
+        &[("--out", &a.out)],
+    )?;
     let model = load(&a.model)?;
     let table = Table::read(&a.csv)?;
     let cols = match model.feature_names() {
@@ -355,8 +359,7 @@ fn predict(a: &PredictArgs) -> Result<(), CliError> {
         let cells: Vec<String> = row.iter().map(f64::to_string).collect();
         let _ = writeln!(text, "{}", cells.join(","));
     }
-    std::fs::write(&a.out, text)
-        .map_err(|e| CliError::Failed(format!("{}: {e}", a.out.display())))?;
+    write_atomically(&a.out, text.as_bytes())?;
     println!(
         "predicted {} rows of {} -> {}",
         pred.rows(),

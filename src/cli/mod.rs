@@ -84,6 +84,16 @@ pub enum CliError {
     Failed(String),
 }
 
+impl From<crate::output::OutputError> for CliError {
+    fn from(e: crate::output::OutputError) -> Self {
+        if e.is_bad_input() {
+            CliError::BadInput(e.to_string())
+        } else {
+            CliError::Failed(e.to_string())
+        }
+    }
+}
+
 impl CliError {
     /// The process exit code for this error.
     #[must_use]

@@ -1,6 +1,6 @@
 //! The output directory and atomic writes: a failed run leaves no half-written file.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::error::{DemoError, Result};
 
@@ -24,14 +24,6 @@ pub fn prepare_out_dir(dir: &Path) -> Result<()> {
         .map_err(|e| bad(format!("cannot write: {e}")))
 }
 
-/// The temporary sibling a file is written to before its rename.
-fn temporary(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp"))
-}
-
 fn io(path: &Path, e: impl std::fmt::Display) -> DemoError {
     DemoError::Io {
         path: path.to_path_buf(),
@@ -49,18 +41,14 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
-/// Runs `save` on a temporary sibling of `path`, then renames it over `path`.
+/// Runs `save` on a temporary sibling of `path`, then renames it over `path` (the one atomic
+/// writer of the project, [`crate::output::save_atomically_with`]).
 ///
 /// # Errors
 /// The error of `save`, or [`DemoError::Io`] when the rename fails (the temporary file is
 /// removed either way).
 pub fn save_atomically(path: &Path, save: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let tmp = temporary(path);
-    let result = save(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(|e| io(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::output::save_atomically_with(path, save, io)
 }
 
 #[cfg(test)]
