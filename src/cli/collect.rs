@@ -60,6 +60,9 @@ impl Observer for Bar {
     }
 }
 
+/// The largest hand model file read, bytes (the Model O's is about 2 KB).
+const MAX_MODEL_BYTES: u64 = 1 << 20;
+
 /// Runs `dexmanip collect`.
 ///
 /// # Errors
@@ -73,12 +76,18 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .collect();
     let mut outputs = vec![("--out", args.out.as_path())];
     outputs.extend(args.csv.iter().map(|c| ("--csv", c.as_path())));
+    super::limits::check_memory(
+        "--pairs",
+        args.pairs,
+        super::limits::BYTES_PER_PAIR,
+        "a pair",
+    )?;
     check_outputs(&inputs, &outputs)?;
     let model = match &args.model {
         None => HandModel::model_o(),
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
+            let text = super::limits::read_small_text(path, MAX_MODEL_BYTES)
+                .map_err(|e| CliError::BadInput(format!("--model {}: {e}", path.display())))?;
             HandModel::from_json(&text)
                 .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
         }
@@ -108,6 +117,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         underactuated_energy::EnergyError::InvalidParameter { .. } => {
             CliError::BadInput(e.to_string())
         }
+        underactuated_energy::EnergyError::NoValidStep { .. } => {
+            CliError::BadInput(format!("{e} (try a smaller --step)"))
+        }
         other => CliError::Failed(other.to_string()),
     })?;
     let wall = start.elapsed();
@@ -118,7 +130,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     println!("rule: {}", args.rule);
     println!("pairs: {}", report.pairs);
-    println!("triangles: {}", report.triangles);
+    if report.redrawn_triangles > 0 {
+        println!(
+            "triangles: {} ({} asked for + {} re-drawn: a triangle whose grasp loses too many steps in a row is replaced by a new one)",
+            report.triangles, args.triangles, report.redrawn_triangles
+        );
+    } else {
+        println!("triangles: {}", report.triangles);
+    }
     println!("rejected grasps: {}", report.rejected_grasps);
     println!("lost steps: {}", report.lost_steps);
     println!(

@@ -25,7 +25,7 @@ pub struct TrainArgs {
     /// Trees (paper: 200).
     #[arg(long, default_value_t = 200)]
     pub trees: usize,
-    /// Maximum depth (paper: 30).
+    /// Maximum depth (paper: 30; 0: unlimited, as for `forest fit`).
     #[arg(long, default_value_t = 30)]
     pub depth: usize,
     /// Seed.
@@ -88,6 +88,12 @@ impl MapArgs {
         if table.waypoints == 0 {
             return Err(CliError::BadInput("--waypoints must be at least 1".into()));
         }
+        super::limits::check_memory(
+            "--waypoints",
+            table.waypoints,
+            super::limits::BYTES_PER_WAYPOINT,
+            "a waypoint",
+        )?;
         let d = TableOneParams::default();
         Ok(TableOneParams {
             waypoints: table.waypoints,
@@ -303,7 +309,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     }
     let params = ForestParams::new()
         .n_trees(args.trees)
-        .max_depth(Some(args.depth))
+        .max_depth((args.depth > 0).then_some(args.depth))
         .seed(args.seed);
     let bad = |e: pom_control::LearnedMapError| CliError::BadInput(e.to_string());
     if args.cv > 0 {
@@ -706,6 +712,11 @@ fn print_letters(letters: &[LetterResult]) {
 /// # Errors
 /// [`CliError::BadInput`] for a character outside A–Z or a missing map.
 pub fn write(args: &WriteArgs) -> Result<(), CliError> {
+    if args.text.trim().is_empty() {
+        return Err(CliError::BadInput(
+            "nothing to write: give at least one letter A–Z".into(),
+        ));
+    }
     if let Some(c) = args
         .text
         .chars()

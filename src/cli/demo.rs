@@ -125,16 +125,36 @@ impl DemoObserver for Bars {
 /// a stage fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
     let params = args.params();
+    // Checked before the output folder is made.
+    super::limits::check_memory(
+        "--pairs",
+        params.pairs,
+        super::limits::BYTES_PER_PAIR,
+        "a pair",
+    )?;
+    super::limits::check_memory(
+        "--waypoints",
+        params.waypoints,
+        super::limits::BYTES_PER_WAYPOINT,
+        "a waypoint",
+    )?;
     let start = Instant::now();
     let mut bars = Bars {
         quiet: args.quiet,
         bar: None,
     };
-    let results = demo::run(&params, &args.out, &mut bars).map_err(|e| match e {
-        DemoError::OutDir { .. } | DemoError::InvalidParameter { .. } => {
-            CliError::BadInput(e.to_string())
+    let existed = args.out.exists();
+    let results = demo::run(&params, &args.out, &mut bars).map_err(|e| {
+        if !existed {
+            // A run that fails leaves no half-made output folder behind.
+            let _ = std::fs::remove_dir_all(&args.out);
         }
-        other => CliError::Failed(other.to_string()),
+        match e {
+            DemoError::OutDir { .. } | DemoError::InvalidParameter { .. } => {
+                CliError::BadInput(e.to_string())
+            }
+            other => CliError::Failed(other.to_string()),
+        }
     })?;
     let total = start.elapsed().as_secs_f64();
     for run in &results.runs {

@@ -62,8 +62,8 @@ pub struct FitArgs {
     /// The master seed (of the trees and of the folds).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training threads (default: all cores).
-    #[arg(long)]
+    /// Training threads, at least 1 (default: all cores).
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// Print the K-fold cross-validated R² before fitting on all rows.
     #[arg(long)]
@@ -126,12 +126,12 @@ impl Table {
     pub fn read(path: &Path) -> Result<Self, CliError> {
         let name = path.display().to_string();
         let bad = |m: String| CliError::BadInput(format!("{name}: {m}"));
+        let text = read_text(path).map_err(bad)?;
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(true)
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| bad(e.to_string()))?;
+            .from_reader(text.as_bytes());
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| bad(e.to_string()))?
@@ -217,6 +217,64 @@ impl Table {
     }
 }
 
+/// Reads a CSV file as text, in chunks, refusing binary data (a NUL byte, invalid UTF-8) at
+/// once and anything larger than a quarter of the memory available — so `/dev/zero` or random
+/// bytes are named for what they are instead of growing without bound or parsing as no rows.
+fn read_text(path: &Path) -> Result<String, String> {
+    use std::io::Read;
+    let limit = super::limits::read_limit();
+    let mut file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    let mut chunk = vec![0u8; 1 << 16];
+    loop {
+        let n = file.read(&mut chunk).map_err(|e| e.to_string())?;
+        if n == 0 {
+            break;
+        }
+        if let Some(i) = chunk[..n].iter().position(|&b| b == 0) {
+            return Err(format!(
+                "not a CSV text file: binary data (a NUL byte at offset {})",
+                bytes.len() + i
+            ));
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        if bytes.len() as u64 > limit {
+            return Err(format!(
+                "larger than {limit} bytes, a quarter of the memory available: refusing to read it whole"
+            ));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "not a CSV text file: invalid UTF-8 at offset {}",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+/// `--threads`: a count of at least 1.
+fn parse_threads(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err(
+            "0 threads cannot train: give at least 1 (or leave --threads out for all cores)".into(),
+        ),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// Refuses a column named twice in `--targets` or `--features`.
+fn no_duplicates(names: &[String], flag: &str) -> Result<(), CliError> {
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(CliError::BadInput(format!(
+                "{flag} names column {n:?} twice"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn split_names(list: &str) -> Vec<String> {
     list.split(',')
         .map(|s| s.trim().to_owned())
@@ -235,6 +293,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     if targets.is_empty() {
         return Err(CliError::BadInput("--targets names no column".into()));
     }
+    no_duplicates(&targets, "--targets")?;
     let target_cols = table.columns(&targets, "target")?;
     let features: Vec<String> = match &a.features {
         Some(list) => split_names(list),
@@ -251,6 +310,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
             table.path
         )));
     }
+    no_duplicates(&features, "--features")?;
     if let Some(t) = features.iter().find(|f| targets.contains(f)) {
         return Err(CliError::BadInput(format!(
             "column {t:?} is both a feature and a target"

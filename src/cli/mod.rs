@@ -30,6 +30,8 @@ macro_rules! eprintln {
 
 pub mod out;
 
+mod limits;
+
 pub mod collect;
 pub mod control;
 pub mod demo;

@@ -32,6 +32,22 @@ pub enum GraspError {
         /// The tolerance they failed, m.
         tolerance: f64,
     },
+    /// A coordinate of a contact is so large that the triangle's sides and area overflow.
+    #[error(
+        "contact p{index} = ({x:e}, {y:e}, {z:e}) m is out of range: coordinates must be within ±{max:e} m"
+    )]
+    ContactOutOfRange {
+        /// Which contact (1, 2 or 3).
+        index: usize,
+        /// Its x coordinate, m.
+        x: f64,
+        /// Its y coordinate, m.
+        y: f64,
+        /// Its z coordinate, m.
+        z: f64,
+        /// The largest magnitude accepted, m.
+        max: f64,
+    },
     /// The three contacts lie on one line: the flatness ratio 2·area / (longest side)² is below
     /// [`COLLINEAR_TOLERANCE`](crate::COLLINEAR_TOLERANCE).
     #[error("contacts are collinear: 2·area/longest² = {ratio:e} (tolerance {tolerance:e})")]

@@ -48,7 +48,13 @@ pub struct GraspFrame {
     pose: Isometry3<f64>,
 }
 
-/// Checks that each contact is finite, that no two coincide and that they are not collinear.
+/// The largest contact coordinate accepted, m: the norm of the cross product of two sides sums
+/// squares of terms up to 8·X², which overflows f64 (≈ 1.8e308) once X passes ≈ 1.7e76; beyond
+/// that the frame's axes would be NaN (and the collinearity ratio was reported as NaN).
+pub const MAX_COORDINATE: f64 = 1e75;
+
+/// Checks that each contact is finite and within [`MAX_COORDINATE`], that no two coincide and
+/// that they are not collinear.
 pub(crate) fn validate_contacts(p: [&Point3<f64>; 3]) -> Result<()> {
     for (i, q) in p.iter().enumerate() {
         if !q.coords.iter().all(|c| c.is_finite()) {
@@ -57,6 +63,15 @@ pub(crate) fn validate_contacts(p: [&Point3<f64>; 3]) -> Result<()> {
                 x: q.x,
                 y: q.y,
                 z: q.z,
+            });
+        }
+        if q.coords.iter().any(|c| c.abs() > MAX_COORDINATE) {
+            return Err(GraspError::ContactOutOfRange {
+                index: i + 1,
+                x: q.x,
+                y: q.y,
+                z: q.z,
+                max: MAX_COORDINATE,
             });
         }
     }
@@ -237,6 +252,26 @@ mod tests {
             GraspFrame::from_contacts(p(0.0, 0.0, 0.0), p(1.0, 0.0, 0.0), p(2.0, 1e-8, 0.0))
                 .is_ok()
         );
+    }
+
+    #[test]
+    fn huge_contacts_are_out_of_range_not_collinear() {
+        let big = 1e200;
+        assert_eq!(
+            GraspFrame::from_contacts(p(big, 0.0, 0.0), p(0.0, big, 0.0), p(0.0, 0.0, big))
+                .unwrap_err(),
+            GraspError::ContactOutOfRange {
+                index: 1,
+                x: big,
+                y: 0.0,
+                z: 0.0,
+                max: MAX_COORDINATE
+            }
+        );
+        // At the bound the frame is still finite.
+        let m = MAX_COORDINATE;
+        let f = GraspFrame::from_contacts(p(m, 0.0, 0.0), p(0.0, m, 0.0), p(-m, -m, 0.0)).unwrap();
+        assert!(f.pose().rotation.coords.iter().all(|c| c.is_finite()));
     }
 
     #[test]

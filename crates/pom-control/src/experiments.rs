@@ -217,7 +217,10 @@ fn best_candidate(
     }
     // With no valid candidate, report why the nominal-pose grasp failed.
     best.map(|(_, g)| g).ok_or_else(|| {
-        ExperimentError::Energy(first_error.unwrap_or(EnergyError::NoGraspFound { attempts: 344 }))
+        ExperimentError::Energy(first_error.unwrap_or(EnergyError::NoGraspFound {
+            attempts: 344,
+            rejected: underactuated_energy::GraspRejections::default(),
+        }))
     })
 }
 

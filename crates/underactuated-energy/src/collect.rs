@@ -217,8 +217,9 @@ struct TriangleRun {
 /// `model`, in parallel over triangles, reporting progress to `observer`.
 ///
 /// # Errors
-/// [`EnergyError::InvalidParameter`] for bad parameters, [`EnergyError::NoGraspFound`] when a
-/// triangle's initial grasp cannot be drawn.
+/// [`EnergyError::InvalidParameter`] for bad parameters (a step longer than the actuators' range
+/// among them), [`EnergyError::NoGraspFound`] when a triangle's initial grasp cannot be drawn,
+/// [`EnergyError::NoValidStep`] when no step can be taken from a triangle's grasps.
 pub fn collect(
     model: &HandModel,
     params: &CollectParams,
@@ -226,6 +227,20 @@ pub fn collect(
 ) -> Result<(Dataset, CollectReport)> {
     params.validate()?;
     params.settings.validity.validate()?;
+    // A step longer than the diagonal of the actuators' ranges leaves them from any start.
+    let reach = model
+        .actuator_limits()
+        .iter()
+        .map(|(lo, hi)| (hi - lo).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if params.step.0 > reach {
+        return Err(EnergyError::InvalidParameter {
+            name: "step_size",
+            value: params.step.0,
+            reason: "exceeds the actuators' whole range (the diagonal of their limits): no step of this size can be valid",
+        });
+    }
     let model = Arc::new(model.clone());
     let n = params.triangles;
     observer.started(n, params.pairs);
@@ -275,6 +290,10 @@ pub fn collect(
     Ok((data, report))
 }
 
+/// Grasps of one triangle tried in a row without a single valid step before collection gives
+/// up with [`EnergyError::NoValidStep`] (the default settings need a handful at most).
+const MAX_REDRAWS: usize = 100;
+
 fn run_triangle(
     model: &Arc<HandModel>,
     params: &CollectParams,
@@ -288,6 +307,7 @@ fn run_triangle(
     let mut data = Dataset::new();
     let mut cur = init.clone();
     let (mut lost, mut redrawn, mut fails) = (0, 0, 0);
+    let mut attempts_since_valid = 0usize;
     let (mut tsum, mut rsum) = (0.0, 0.0);
     let mut origins: Vec<nalgebra::Point3<f64>> = Vec::with_capacity(pairs + 1);
     origins.push(init.frame().origin());
@@ -303,10 +323,23 @@ fn run_triangle(
                 origins.push(next.frame().origin());
                 cur = next;
                 fails = 0;
+                attempts_since_valid = 0;
             }
-            Err(_) => {
+            Err(e) => {
                 lost += 1;
                 fails += 1;
+                attempts_since_valid += 1;
+                let grasps = attempts_since_valid / params.max_consecutive_failures;
+                if grasps >= MAX_REDRAWS {
+                    return Err(EnergyError::NoValidStep {
+                        triangle: k,
+                        min: params.step.0,
+                        max: params.step.1,
+                        attempts: attempts_since_valid,
+                        grasps,
+                        last: Box::new(e),
+                    });
+                }
                 if fails >= params.max_consecutive_failures {
                     let (g, r) =
                         Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;

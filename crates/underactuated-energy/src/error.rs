@@ -148,10 +148,31 @@ pub enum EnergyError {
         message: String,
     },
     /// A random grasp could not be found.
-    #[error("no valid random grasp in {attempts} attempts")]
+    #[error("no valid random grasp in {attempts} attempts ({rejected})")]
     NoGraspFound {
         /// Attempts made.
         attempts: usize,
+        /// Which check rejected the draws.
+        rejected: GraspRejections,
+    },
+    /// Collection could not take a valid step from any grasp of a triangle (the loop is bounded
+    /// so that impossible settings end here instead of running for ever).
+    #[error(
+        "triangle {triangle}: no valid step of {min}–{max} rad in {attempts} attempts from {grasps} grasps; last rejection: {last}"
+    )]
+    NoValidStep {
+        /// The triangle's index.
+        triangle: usize,
+        /// Smallest step size, rad.
+        min: f64,
+        /// Largest step size, rad.
+        max: f64,
+        /// Steps tried.
+        attempts: usize,
+        /// Grasps they were tried from.
+        grasps: usize,
+        /// Why the last step was rejected.
+        last: Box<EnergyError>,
     },
     /// A triangle or frame error from `grasp-frame` (impossible triangle, degenerate contacts).
     #[error(transparent)]
@@ -197,6 +218,29 @@ pub enum EnergyError {
         /// The operating system's message.
         message: String,
     },
+}
+
+/// How many random grasp draws each check rejected ([`EnergyError::NoGraspFound`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GraspRejections {
+    /// Draws whose fingertips could not be placed (kinematics failed).
+    pub kinematics: usize,
+    /// Draws whose three contacts make no triangle (collinear or coincident).
+    pub triangle: usize,
+    /// Draws whose virtual radius is outside the range asked for.
+    pub radius: usize,
+    /// Draws whose grasp is not valid (no equilibrium, or force closure fails).
+    pub validity: usize,
+}
+
+impl std::fmt::Display for GraspRejections {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "rejected by: virtual radius out of range {}, grasp validity {}, kinematics {}, degenerate triangle {}",
+            self.radius, self.validity, self.kinematics, self.triangle
+        )
+    }
 }
 
 /// The crate's result type.

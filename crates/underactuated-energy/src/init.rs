@@ -228,25 +228,33 @@ impl Grasp {
         let nominal = model.nominal_pose();
         let (lo, hi) = model.joint_limits();
         let mut q = nominal.clone();
+        let mut rejected = crate::GraspRejections::default();
         for attempt in 0..params.max_attempts {
             for j in 0..q.len() {
                 let u: f64 = rng.random_range(-1.0..1.0);
                 q[j] = (nominal[j] + params.spread * u).clamp(lo[j], hi[j]);
             }
-            let Ok(p) = model.contacts(&q) else { continue };
+            let Ok(p) = model.contacts(&q) else {
+                rejected.kinematics += 1;
+                continue;
+            };
             let Ok(t) = ContactTriangle::from_contacts(p[0], p[1], p[2]) else {
+                rejected.triangle += 1;
                 continue;
             };
             let r = t.virtual_radius();
             if !(r >= params.radius.0 && r <= params.radius.1) {
+                rejected.radius += 1;
                 continue;
             }
             if let Ok(g) = Self::from_joint_angles(Arc::clone(&model), &q, settings) {
                 return Ok((g, attempt));
             }
+            rejected.validity += 1;
         }
         Err(EnergyError::NoGraspFound {
             attempts: params.max_attempts,
+            rejected,
         })
     }
 

@@ -21,7 +21,7 @@ pub mod validity;
 
 pub use collect::{CollectParams, CollectReport, Coverage, NoObserver, Observer, collect};
 pub use dataset::{Dataset, Provenance, TARGET_NAMES};
-pub use error::{EnergyError, Result};
+pub use error::{EnergyError, GraspRejections, Result};
 pub use grasp::{Grasp, GraspSettings};
 pub use init::RandomGraspParams;
 pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale, model_o};

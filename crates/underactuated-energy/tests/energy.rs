@@ -316,7 +316,13 @@ fn initialisation_errors_are_typed() {
             GraspSettings::default()
         )
         .unwrap_err(),
-        EnergyError::NoGraspFound { attempts: 20 }
+        EnergyError::NoGraspFound {
+            attempts: 20,
+            rejected: underactuated_energy::GraspRejections {
+                radius: 20,
+                ..Default::default()
+            }
+        }
     );
 }
 
