@@ -282,3 +282,49 @@ fn messages_say_what_is_wrong() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(!text(&out.stderr).contains("Some("));
 }
+
+#[test]
+fn the_triangle_index_of_pairs_csv_is_not_a_feature() {
+    let dir = tempfile::tempdir().unwrap();
+    let (pairs, csv, model) = (
+        dir.path().join("p.bin"),
+        dir.path().join("p.csv"),
+        dir.path().join("f.bin"),
+    );
+    let out = dexmanip(&[
+        "collect",
+        "--pairs",
+        "40",
+        "--triangles",
+        "2",
+        "--quiet",
+        "--out",
+        s(&pairs),
+        "--csv",
+        s(&csv),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = dexmanip(&[
+        "forest",
+        "fit",
+        "--csv",
+        s(&csv),
+        "--targets",
+        "da_1,da_2,da_3",
+        "--trees",
+        "2",
+        "--out",
+        s(&model),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("40 rows, 18 features -> 3 targets"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert!(
+        text(&out.stderr).starts_with("note: column \"triangle\" numbers rows"),
+        "{}",
+        text(&out.stderr)
+    );
+}

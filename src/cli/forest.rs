@@ -50,7 +50,8 @@ pub struct FitArgs {
     /// The target columns, comma-separated.
     #[arg(long)]
     pub targets: String,
-    /// The feature columns, comma-separated (default: every column that is not a target).
+    /// The feature columns, comma-separated (default: every column that is not a target nor an
+    /// index: `triangle`, `index`, `id`, `idx`, `row`).
     #[arg(long)]
     pub features: Option<String>,
     /// The number of trees.
@@ -252,6 +253,11 @@ fn read_text(path: &Path) -> Result<String, String> {
     })
 }
 
+/// Column names taken for row or group indices, left out of the default features: `triangle`
+/// numbers the pairs of one contact triangle in `dexmanip collect --csv`; the others are the
+/// usual names of an exported row index.
+const INDEX_COLUMNS: [&str; 6] = ["triangle", "index", "id", "idx", "row", "unnamed: 0"];
+
 /// `--threads`: a count of at least 1.
 fn parse_threads(text: &str) -> Result<usize, String> {
     match text.parse::<usize>() {
@@ -297,12 +303,20 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     let target_cols = table.columns(&targets, "target")?;
     let features: Vec<String> = match &a.features {
         Some(list) => split_names(list),
-        None => table
-            .header
-            .iter()
-            .filter(|h| !targets.contains(h))
-            .cloned()
-            .collect(),
+        None => {
+            let (index, features): (Vec<String>, Vec<String>) = table
+                .header
+                .iter()
+                .filter(|h| !targets.contains(h))
+                .cloned()
+                .partition(|h| INDEX_COLUMNS.contains(&h.to_ascii_lowercase().as_str()));
+            for i in &index {
+                eprintln!(
+                    "note: column {i:?} numbers rows (an index, such as the triangle of a `dexmanip collect --csv` pair), not a feature: left out; pass --features to choose the columns"
+                );
+            }
+            features
+        }
     };
     if features.is_empty() {
         return Err(CliError::BadInput(format!(
