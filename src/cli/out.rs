@@ -31,7 +31,7 @@ pub fn err_line(args: fmt::Arguments<'_>) {
     let _ = err.write_fmt(args).and_then(|()| err.write_all(b"\n"));
 }
 
-/// Flushes stdout at exit, handling an error as [`line`] does.
+/// Flushes stdout at exit, handling an error as [`line()`] does.
 pub fn finish() {
     if let Err(e) = io::stdout().flush() {
         fail(&e);
