@@ -328,3 +328,31 @@ fn the_triangle_index_of_pairs_csv_is_not_a_feature() {
         text(&out.stderr)
     );
 }
+
+#[test]
+fn forest_fit_depth_0_is_reported_as_unlimited() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("t.csv");
+    std::fs::write(&csv, "a,b,y\n1,2,3\n2,3,4\n3,5,6\n4,1,2\n").unwrap();
+    let out = dexmanip(&[
+        "forest",
+        "fit",
+        "--csv",
+        s(&csv),
+        "--targets",
+        "y",
+        "--depth",
+        "0",
+        "--trees",
+        "2",
+        "--out",
+        s(&dir.path().join("f.bin")),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("fitted 2 trees (depth unlimited)"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("≤ 0"), "{stdout}");
+}

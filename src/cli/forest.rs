@@ -377,9 +377,13 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     let t = Instant::now();
     let model = params.fit(&data).map_err(bad)?;
     println!(
-        "fitted {} trees (depth ≤ {}) in {:.2} s: {} leaves, {:.1} MiB in memory",
+        "fitted {} trees ({}) in {:.2} s: {} leaves, {:.1} MiB in memory",
         model.n_trees(),
-        a.depth,
+        if a.depth == 0 {
+            "depth unlimited".to_owned()
+        } else {
+            format!("depth ≤ {}", a.depth)
+        },
         t.elapsed().as_secs_f64(),
         model.n_leaves(),
         model.memory_bytes() as f64 / 1_048_576.0
