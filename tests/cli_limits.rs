@@ -86,8 +86,8 @@ fn impossible_step_ranges_end_with_the_reason() {
         ],
         "invalid parameter step_size = 6: exceeds the actuators' whole range",
     );
-    // Within the range but never valid: the bounded loop ends with the last check that failed
-    // (it used to run for ever at 0/N).
+    // Within the range (its diagonal is about 4.8 rad for the Model O) but never valid: the
+    // bounded loop ends with the last check that failed (it used to run for ever at 0/N).
     let stderr = refused(
         &[
             "collect",
@@ -96,12 +96,12 @@ fn impossible_step_ranges_end_with_the_reason() {
             "--triangles",
             "2",
             "--step",
-            "5",
-            "5.2",
+            "4",
+            "4.2",
             "--out",
             s(&out),
         ],
-        "triangle 0: no valid step of 5–5.2 rad in 5000 attempts from 100 grasps; last rejection: actuator ",
+        "triangle 0: no valid step of 4–4.2 rad in 5000 attempts from 100 grasps; last rejection: actuator ",
     );
     assert!(
         stderr.trim_end().ends_with("(try a smaller --step)"),

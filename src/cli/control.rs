@@ -454,6 +454,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
     let (EvalCommand::Table1 { map, .. }
     | EvalCommand::Robustness { map, .. }
+    | EvalCommand::Steps { map, .. }
     | EvalCommand::ContactChange { map, .. }) = cmd;
     check_json(map)?;
     match cmd {

@@ -1,6 +1,6 @@
 //! `dexmanip workspace`: the reachable POM set of a grasp under a validity rule.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use grasp_frame::ContactTriangle;
@@ -104,6 +104,11 @@ fn parse_sides(text: &str) -> Result<[f64; 3], CliError> {
 /// [`CliError::BadInput`] for a bad object, triangle, step or map, or a grasp that cannot be
 /// formed; [`CliError::Failed`] when a run or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
+    let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    let mut outputs: Vec<(&str, &Path)> =
+        args.json.iter().map(|j| ("--json", j.as_path())).collect();
+    outputs.extend(args.plot.iter().map(|p| ("--plot", p.as_path())));
+    crate::output::check_outputs(&inputs, &outputs)?;
     let (object, sides_cm) = match (&args.object, &args.sides) {
         (Some(n), None) => {
             let o = TABLE_ONE.iter().find(|o| o.object == *n).ok_or_else(|| {
@@ -127,6 +132,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if args.waypoints == 0 {
         return Err(CliError::BadInput("--waypoints must be at least 1".into()));
     }
+    super::limits::check_memory(
+        "--waypoints",
+        args.waypoints,
+        super::limits::BYTES_PER_WAYPOINT,
+        "a waypoint",
+    )?;
     let learned = match args.controller {
         Some(c) => load_learned(c, &args.map)?,
         None => None,
