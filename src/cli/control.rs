@@ -452,11 +452,17 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
 /// [`CliError::BadInput`] for a missing map, [`CliError::Failed`] if the simulation cannot start.
 pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
-    let (EvalCommand::Table1 { map, .. }
-    | EvalCommand::Robustness { map, .. }
-    | EvalCommand::Steps { map, .. }
-    | EvalCommand::ContactChange { map, .. }) = cmd;
-    check_json(map)?;
+    match cmd {
+        EvalCommand::Table1 { map, .. }
+        | EvalCommand::Robustness { map, .. }
+        | EvalCommand::Steps { map, .. }
+        | EvalCommand::ContactChange { map, .. } => check_json(map)?,
+        EvalCommand::Sensitivity(args) => {
+            let json: Vec<(&str, &Path)> =
+                args.json.iter().map(|j| ("--json", j.as_path())).collect();
+            check_outputs(&[], &json)?;
+        }
+    }
     match cmd {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
@@ -601,6 +607,13 @@ fn sensitivity(args: &SensitivityArgs) -> Result<(), CliError> {
             "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)".into(),
         ));
     }
+    super::limits::check_memory("--pairs", args.pairs, super::limits::BYTES_PER_PAIR, "a pair")?;
+    super::limits::check_memory(
+        "--waypoints",
+        args.waypoints,
+        super::limits::BYTES_PER_WAYPOINT,
+        "a waypoint",
+    )?;
     let cases = experiments::sensitivity_cases().map_err(|e| CliError::Failed(e.to_string()))?;
     let forest = ForestParams::paper().n_trees(args.trees).seed(args.seed);
     let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
