@@ -152,6 +152,17 @@ fn every_subcommand_survives_a_closed_or_full_stdout() {
             "--spacing-mm",
             "5",
         ],
+        // It prints its header before the work, so both runs end at once.
+        vec![
+            "eval",
+            "sensitivity",
+            "--waypoints",
+            "1",
+            "--pairs",
+            "58",
+            "--trees",
+            "1",
+        ],
         vec!["write", "I", "--controller", "model"],
         vec![
             "forest",
