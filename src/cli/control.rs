@@ -607,7 +607,12 @@ fn sensitivity(args: &SensitivityArgs) -> Result<(), CliError> {
             "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)".into(),
         ));
     }
-    super::limits::check_memory("--pairs", args.pairs, super::limits::BYTES_PER_PAIR, "a pair")?;
+    super::limits::check_memory(
+        "--pairs",
+        args.pairs,
+        super::limits::BYTES_PER_PAIR,
+        "a pair",
+    )?;
     super::limits::check_memory(
         "--waypoints",
         args.waypoints,
