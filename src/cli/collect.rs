@@ -1,6 +1,6 @@
 //! `dexmanip collect`: action–reaction pairs from the energy model (Sec. IV-B).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -9,6 +9,7 @@ use underactuated_energy::{
 };
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically};
 
 /// Arguments of `dexmanip collect`.
 #[derive(Debug, clap::Args)]
@@ -59,17 +60,34 @@ impl Observer for Bar {
     }
 }
 
+/// The largest hand model file read, bytes (the Model O's is about 2 KB).
+const MAX_MODEL_BYTES: u64 = 1 << 20;
+
 /// Runs `dexmanip collect`.
 ///
 /// # Errors
 /// [`CliError::BadInput`] for a bad model file or parameters, [`CliError::Failed`] when the
 /// collection or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
+    let inputs: Vec<(&str, &Path)> = args
+        .model
+        .iter()
+        .map(|m| ("--model", m.as_path()))
+        .collect();
+    let mut outputs = vec![("--out", args.out.as_path())];
+    outputs.extend(args.csv.iter().map(|c| ("--csv", c.as_path())));
+    super::limits::check_memory(
+        "--pairs",
+        args.pairs,
+        super::limits::BYTES_PER_PAIR,
+        "a pair",
+    )?;
+    check_outputs(&inputs, &outputs)?;
     let model = match &args.model {
         None => HandModel::model_o(),
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?;
+            let text = super::limits::read_small_text(path, MAX_MODEL_BYTES)
+                .map_err(|e| CliError::BadInput(format!("--model {}: {e}", path.display())))?;
             HandModel::from_json(&text)
                 .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
         }
@@ -99,19 +117,27 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         underactuated_energy::EnergyError::InvalidParameter { .. } => {
             CliError::BadInput(e.to_string())
         }
+        underactuated_energy::EnergyError::NoValidStep { .. } => {
+            CliError::BadInput(format!("{e} (try a smaller --step)"))
+        }
         other => CliError::Failed(other.to_string()),
     })?;
     let wall = start.elapsed();
     observer.0.finish_and_clear();
-    data.save(&args.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&args.out, |p| data.save(p))?;
     if let Some(csv) = &args.csv {
-        data.to_csv(csv)
-            .map_err(|e| CliError::Failed(e.to_string()))?;
+        save_atomically(csv, |p| data.to_csv(p))?;
     }
     println!("rule: {}", args.rule);
     println!("pairs: {}", report.pairs);
-    println!("triangles: {}", report.triangles);
+    if report.redrawn_triangles > 0 {
+        println!(
+            "triangles: {} ({} asked for + {} re-drawn: a triangle whose grasp loses too many steps in a row is replaced by a new one)",
+            report.triangles, args.triangles, report.redrawn_triangles
+        );
+    } else {
+        println!("triangles: {}", report.triangles);
+    }
     println!("rejected grasps: {}", report.rejected_grasps);
     println!("lost steps: {}", report.lost_steps);
     println!(

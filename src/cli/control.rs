@@ -12,6 +12,7 @@ use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip train`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +25,7 @@ pub struct TrainArgs {
     /// Trees (paper: 200).
     #[arg(long, default_value_t = 200)]
     pub trees: usize,
-    /// Maximum depth (paper: 30).
+    /// Maximum depth (paper: 30; 0: unlimited, as for `forest fit`).
     #[arg(long, default_value_t = 30)]
     pub depth: usize,
     /// Seed.
@@ -87,6 +88,12 @@ impl MapArgs {
         if table.waypoints == 0 {
             return Err(CliError::BadInput("--waypoints must be at least 1".into()));
         }
+        super::limits::check_memory(
+            "--waypoints",
+            table.waypoints,
+            super::limits::BYTES_PER_WAYPOINT,
+            "a waypoint",
+        )?;
         let d = TableOneParams::default();
         Ok(TableOneParams {
             waypoints: table.waypoints,
@@ -264,15 +271,14 @@ fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
 fn write_json(path: &Option<PathBuf>, value: &impl Serialize) -> Result<(), CliError> {
     let Some(path) = path else { return Ok(()) };
     let text = serde_json::to_string_pretty(value).map_err(|e| CliError::Failed(e.to_string()))?;
-    write_atomically(path, text.as_bytes())
+    Ok(write_atomically(path, text.as_bytes())?)
 }
 
-/// Writes a file through a temporary sibling and a rename, so that a failure leaves no half file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    let tmp = path.with_extension("tmp-dexmanip");
-    std::fs::write(&tmp, bytes)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| CliError::Failed(format!("writing {}: {e}", path.display())))
+/// Checks `--json` against `--map` and its directory, before any work.
+fn check_json(args: &MapArgs) -> Result<(), CliError> {
+    let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    let outputs: Vec<(&str, &Path)> = args.json.iter().map(|j| ("--json", j.as_path())).collect();
+    Ok(check_outputs(&inputs, &outputs)?)
 }
 
 /// Runs `dexmanip train`.
@@ -280,6 +286,7 @@ fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
 /// # Errors
 /// [`CliError::BadInput`] for an unreadable pairs file or bad parameters.
 pub fn train(args: &TrainArgs) -> Result<(), CliError> {
+    check_outputs(&[("PAIRS", &args.pairs)], &[("--out", &args.out)])?;
     let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
         CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
     })?;
@@ -302,7 +309,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     }
     let params = ForestParams::new()
         .n_trees(args.trees)
-        .max_depth(Some(args.depth))
+        .max_depth((args.depth > 0).then_some(args.depth))
         .seed(args.seed);
     let bad = |e: pom_control::LearnedMapError| CliError::BadInput(e.to_string());
     if args.cv > 0 {
@@ -323,8 +330,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     if let Some(rule) = map.info().rule {
         println!("rule: {rule}");
     }
-    map.save(&args.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&args.out, |p| map.save(p))?;
     println!(
         "trained on {} pairs in {:.2} s, written to {}",
         pairs.len(),
@@ -446,6 +452,17 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
 /// [`CliError::BadInput`] for a missing map, [`CliError::Failed`] if the simulation cannot start.
 pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     let failed = |e: experiments::ExperimentError| CliError::Failed(e.to_string());
+    match cmd {
+        EvalCommand::Table1 { map, .. }
+        | EvalCommand::Robustness { map, .. }
+        | EvalCommand::Steps { map, .. }
+        | EvalCommand::ContactChange { map, .. } => check_json(map)?,
+        EvalCommand::Sensitivity(args) => {
+            let json: Vec<(&str, &Path)> =
+                args.json.iter().map(|j| ("--json", j.as_path())).collect();
+            check_outputs(&[], &json)?;
+        }
+    }
     match cmd {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
@@ -590,6 +607,18 @@ fn sensitivity(args: &SensitivityArgs) -> Result<(), CliError> {
             "--waypoints and --trees must be at least 1, --pairs at least 58 (one triangle)".into(),
         ));
     }
+    super::limits::check_memory(
+        "--pairs",
+        args.pairs,
+        super::limits::BYTES_PER_PAIR,
+        "a pair",
+    )?;
+    super::limits::check_memory(
+        "--waypoints",
+        args.waypoints,
+        super::limits::BYTES_PER_WAYPOINT,
+        "a waypoint",
+    )?;
     let cases = experiments::sensitivity_cases().map_err(|e| CliError::Failed(e.to_string()))?;
     let forest = ForestParams::paper().n_trees(args.trees).seed(args.seed);
     let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
@@ -702,6 +731,11 @@ fn print_letters(letters: &[LetterResult]) {
 /// # Errors
 /// [`CliError::BadInput`] for a character outside A–Z or a missing map.
 pub fn write(args: &WriteArgs) -> Result<(), CliError> {
+    if args.text.trim().is_empty() {
+        return Err(CliError::BadInput(
+            "nothing to write: give at least one letter A–Z".into(),
+        ));
+    }
     if let Some(c) = args
         .text
         .chars()
@@ -711,6 +745,7 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
             "cannot write {c:?}: letters are A–Z"
         )));
     }
+    check_json(&args.map)?;
     let learned = load_map(&args.map)?;
     let info = run_info(&learned, args.map.rule);
     let params = args.map.writing_params()?;

@@ -20,6 +20,7 @@ use std::time::Instant;
 use forest::{Dataset, Forest, ForestParams, Matrix, cross_validate};
 
 use super::CliError;
+use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip forest`.
 #[derive(Debug, clap::Args)]
@@ -49,7 +50,8 @@ pub struct FitArgs {
     /// The target columns, comma-separated.
     #[arg(long)]
     pub targets: String,
-    /// The feature columns, comma-separated (default: every column that is not a target).
+    /// The feature columns, comma-separated (default: every column that is not a target nor an
+    /// index: `triangle`, `index`, `id`, `idx`, `row`).
     #[arg(long)]
     pub features: Option<String>,
     /// The number of trees.
@@ -61,8 +63,8 @@ pub struct FitArgs {
     /// The master seed (of the trees and of the folds).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training threads (default: all cores).
-    #[arg(long)]
+    /// Training threads, at least 1 (default: all cores).
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// Print the K-fold cross-validated R² before fitting on all rows.
     #[arg(long)]
@@ -125,12 +127,12 @@ impl Table {
     pub fn read(path: &Path) -> Result<Self, CliError> {
         let name = path.display().to_string();
         let bad = |m: String| CliError::BadInput(format!("{name}: {m}"));
+        let text = read_text(path).map_err(bad)?;
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .flexible(true)
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| bad(e.to_string()))?;
+            .from_reader(text.as_bytes());
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| bad(e.to_string()))?
@@ -216,6 +218,69 @@ impl Table {
     }
 }
 
+/// Reads a CSV file as text, in chunks, refusing binary data (a NUL byte, invalid UTF-8) at
+/// once and anything larger than a quarter of the memory available — so `/dev/zero` or random
+/// bytes are named for what they are instead of growing without bound or parsing as no rows.
+fn read_text(path: &Path) -> Result<String, String> {
+    use std::io::Read;
+    let limit = super::limits::read_limit();
+    let mut file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::new();
+    let mut chunk = vec![0u8; 1 << 16];
+    loop {
+        let n = file.read(&mut chunk).map_err(|e| e.to_string())?;
+        if n == 0 {
+            break;
+        }
+        if let Some(i) = chunk[..n].iter().position(|&b| b == 0) {
+            return Err(format!(
+                "not a CSV text file: binary data (a NUL byte at offset {})",
+                bytes.len() + i
+            ));
+        }
+        bytes.extend_from_slice(&chunk[..n]);
+        if bytes.len() as u64 > limit {
+            return Err(format!(
+                "larger than {limit} bytes, a quarter of the memory available: refusing to read it whole"
+            ));
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "not a CSV text file: invalid UTF-8 at offset {}",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+/// Column names taken for row or group indices, left out of the default features: `triangle`
+/// numbers the pairs of one contact triangle in `dexmanip collect --csv`; the others are the
+/// usual names of an exported row index.
+const INDEX_COLUMNS: [&str; 6] = ["triangle", "index", "id", "idx", "row", "unnamed: 0"];
+
+/// `--threads`: a count of at least 1.
+fn parse_threads(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err(
+            "0 threads cannot train: give at least 1 (or leave --threads out for all cores)".into(),
+        ),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// Refuses a column named twice in `--targets` or `--features`.
+fn no_duplicates(names: &[String], flag: &str) -> Result<(), CliError> {
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(CliError::BadInput(format!(
+                "{flag} names column {n:?} twice"
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn split_names(list: &str) -> Vec<String> {
     list.split(',')
         .map(|s| s.trim().to_owned())
@@ -228,20 +293,30 @@ fn bad(e: forest::ForestError) -> CliError {
 }
 
 fn fit(a: &FitArgs) -> Result<(), CliError> {
+    check_outputs(&[("--csv", &a.csv)], &[("--out", &a.out)])?;
     let table = Table::read(&a.csv)?;
     let targets = split_names(&a.targets);
     if targets.is_empty() {
         return Err(CliError::BadInput("--targets names no column".into()));
     }
+    no_duplicates(&targets, "--targets")?;
     let target_cols = table.columns(&targets, "target")?;
     let features: Vec<String> = match &a.features {
         Some(list) => split_names(list),
-        None => table
-            .header
-            .iter()
-            .filter(|h| !targets.contains(h))
-            .cloned()
-            .collect(),
+        None => {
+            let (index, features): (Vec<String>, Vec<String>) = table
+                .header
+                .iter()
+                .filter(|h| !targets.contains(h))
+                .cloned()
+                .partition(|h| INDEX_COLUMNS.contains(&h.to_ascii_lowercase().as_str()));
+            for i in &index {
+                eprintln!(
+                    "note: column {i:?} numbers rows (an index, such as the triangle of a `dexmanip collect --csv` pair), not a feature: left out; pass --features to choose the columns"
+                );
+            }
+            features
+        }
     };
     if features.is_empty() {
         return Err(CliError::BadInput(format!(
@@ -249,6 +324,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
             table.path
         )));
     }
+    no_duplicates(&features, "--features")?;
     if let Some(t) = features.iter().find(|f| targets.contains(f)) {
         return Err(CliError::BadInput(format!(
             "column {t:?} is both a feature and a target"
@@ -301,16 +377,18 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     let t = Instant::now();
     let model = params.fit(&data).map_err(bad)?;
     println!(
-        "fitted {} trees (depth ≤ {}) in {:.2} s: {} leaves, {:.1} MiB in memory",
+        "fitted {} trees ({}) in {:.2} s: {} leaves, {:.1} MiB in memory",
         model.n_trees(),
-        a.depth,
+        if a.depth == 0 {
+            "depth unlimited".to_owned()
+        } else {
+            format!("depth ≤ {}", a.depth)
+        },
         t.elapsed().as_secs_f64(),
         model.n_leaves(),
         model.memory_bytes() as f64 / 1_048_576.0
     );
-    model
-        .save(&a.out)
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+    save_atomically(&a.out, |p| model.save(p))?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -329,6 +407,10 @@ fn load(path: &Path) -> Result<Forest, CliError> {
 }
 
 fn predict(a: &PredictArgs) -> Result<(), CliError> {
+    check_outputs(
+        &[("MODEL", &a.model), ("--csv", &a.csv)],
+        &[("--out", &a.out)],
+    )?;
     let model = load(&a.model)?;
     let table = Table::read(&a.csv)?;
     let cols = match model.feature_names() {
@@ -355,8 +437,7 @@ fn predict(a: &PredictArgs) -> Result<(), CliError> {
         let cells: Vec<String> = row.iter().map(f64::to_string).collect();
         let _ = writeln!(text, "{}", cells.join(","));
     }
-    std::fs::write(&a.out, text)
-        .map_err(|e| CliError::Failed(format!("{}: {e}", a.out.display())))?;
+    write_atomically(&a.out, text.as_bytes())?;
     println!(
         "predicted {} rows of {} -> {}",
         pred.rows(),
