@@ -254,3 +254,31 @@ fn the_workspace_command_reports_the_reachable_set() {
     let png = std::fs::read(&plot).expect("plot");
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn a_map_of_another_hand_says_so_loudly() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pairs = dir.path().join("pairs.bin");
+    let map = dir.path().join("map.bin");
+    let json = dir.path().join("t.json");
+    let (p, m, j) = (
+        pairs.to_str().expect("utf-8"),
+        map.to_str().expect("utf-8"),
+        json.to_str().expect("utf-8"),
+    );
+    let hand = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/hands/long_fingers.json");
+    ok(&dexmanip(&[
+        "collect", "--pairs", "300", "--triangles", "10", "--model", hand, "--out", p,
+    ]));
+    ok(&dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0"]));
+    let out = dexmanip(&[
+        "eval", "table1", "--map", m, "--waypoints", "2", "--no-reachable", "--json", j,
+    ]);
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("trained on pairs of the hand"), "{stderr}");
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("JSON");
+    assert_eq!(v["run"]["hand_mismatch"], serde_json::Value::Bool(true));
+    assert_eq!(v["run"]["plant_hand"], "Yale OpenHand Model O");
+}

@@ -360,12 +360,26 @@ pub(crate) struct RunInfo {
     pub(crate) map_hand: Option<String>,
     /// True when the map was trained under another rule than the plant's.
     pub(crate) rule_mismatch: bool,
+    /// The simulated plant's hand.
+    pub(crate) plant_hand: String,
+    /// True when the map was trained on another hand than the plant's.
+    pub(crate) hand_mismatch: bool,
 }
 
 /// The run's [`RunInfo`]; warns loudly on stderr when the map's rule is not the plant's.
 pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> RunInfo {
     let info = map.as_ref().map(|m| m.info().clone()).unwrap_or_default();
     let rule_mismatch = info.rule.is_some_and(|r| r != plant_rule);
+    // `eval` and `write` simulate the built-in Model O.
+    let plant_hand = Plant::nominal().model.spec().name.clone();
+    let hand_mismatch = info.hand.as_ref().is_some_and(|h| *h != plant_hand);
+    if hand_mismatch {
+        eprintln!(
+            "warning: the map was trained on pairs of the hand {:?}, but the plant is the \
+             built-in {plant_hand}: its figures say nothing of either hand",
+            info.hand.as_deref().unwrap_or_default()
+        );
+    }
     if rule_mismatch {
         eprintln!(
             "warning: the map was trained on pairs collected under the {} rule, but the plant \
@@ -386,6 +400,8 @@ pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> Ru
         map_rule: info.rule,
         map_hand: info.hand,
         rule_mismatch,
+        plant_hand,
+        hand_mismatch,
     }
 }
 
