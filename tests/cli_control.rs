@@ -266,13 +266,34 @@ fn a_map_of_another_hand_says_so_loudly() {
         map.to_str().expect("utf-8"),
         json.to_str().expect("utf-8"),
     );
-    let hand = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/hands/long_fingers.json");
+    let hand = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/hands/long_fingers.json"
+    );
     ok(&dexmanip(&[
-        "collect", "--pairs", "300", "--triangles", "10", "--model", hand, "--out", p,
+        "collect",
+        "--pairs",
+        "300",
+        "--triangles",
+        "10",
+        "--model",
+        hand,
+        "--out",
+        p,
     ]));
-    ok(&dexmanip(&["train", p, "--out", m, "--trees", "4", "--cv", "0"]));
+    ok(&dexmanip(&[
+        "train", p, "--out", m, "--trees", "4", "--cv", "0",
+    ]));
     let out = dexmanip(&[
-        "eval", "table1", "--map", m, "--waypoints", "2", "--no-reachable", "--json", j,
+        "eval",
+        "table1",
+        "--map",
+        m,
+        "--waypoints",
+        "2",
+        "--no-reachable",
+        "--json",
+        j,
     ]);
     ok(&out);
     let stderr = String::from_utf8_lossy(&out.stderr);
