@@ -303,3 +303,56 @@ fn a_map_of_another_hand_says_so_loudly() {
     assert_eq!(v["run"]["hand_mismatch"], serde_json::Value::Bool(true));
     assert_eq!(v["run"]["plant_hand"], "Yale OpenHand Model O");
 }
+
+#[test]
+fn a_model_file_names_its_rule_and_contradictory_parts_exit_2() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/hands/long_fingers.json"
+    ))
+    .expect("example hand");
+    let mut v: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let write = |v: &serde_json::Value, name: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, serde_json::to_string(v).expect("JSON")).expect("write");
+        p
+    };
+    v["rule"] = serde_json::json!({
+        "name": "physical", "force_checks": "every_step", "joint_stops": true, "tension_at_steps": true
+    });
+    let good = write(&v, "good.json");
+    let out_file = dir.path().join("pairs.bin");
+    let args = |model: &std::path::Path| {
+        vec![
+            "collect".to_owned(),
+            "--pairs".into(),
+            "60".into(),
+            "--triangles".into(),
+            "2".into(),
+            "--model".into(),
+            model.to_str().expect("utf-8").into(),
+            "--out".into(),
+            out_file.to_str().expect("utf-8").into(),
+        ]
+    };
+    let a = args(&good);
+    let text = ok(&dexmanip(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(text.contains("rule: physical"), "{text}");
+    // --rule overrides the file's.
+    let mut b = a.clone();
+    b.extend(["--rule".to_owned(), "paper".to_owned()]);
+    let text = ok(&dexmanip(&b.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert!(text.contains("rule: paper"), "{text}");
+    // Parts that contradict the name.
+    v["rule"]["joint_stops"] = serde_json::Value::Bool(false);
+    let bad = write(&v, "bad.json");
+    let c = args(&bad);
+    let out = dexmanip(&c.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("rule") && stderr.contains("contradictory"),
+        "{stderr}"
+    );
+}

@@ -39,10 +39,11 @@ pub struct Args {
     /// fingertip normal).
     #[arg(long, default_value_t = 1.0)]
     pub friction: f64,
-    /// The validity rule of every step: `paper` (Eq. 9 as written: force closure when the
+    /// The validity rule of every step (default: the model file's `rule`, else `paper`):
+    /// `paper` (Eq. 9 as written: force closure when the
     /// grasp is formed, no joint stops) or `physical` (joint stops, force checks every step).
-    #[arg(long, default_value = "paper", value_parser = super::control::parse_rule)]
-    pub rule: underactuated_energy::ValidityRule,
+    #[arg(long, value_parser = super::control::parse_rule)]
+    pub rule: Option<underactuated_energy::ValidityRule>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -92,6 +93,10 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 .map_err(|e| CliError::BadInput(format!("{}: {e}", path.display())))?
         }
     };
+    let rule = args
+        .rule
+        .or(model.rule())
+        .unwrap_or_else(underactuated_energy::ValidityRule::paper);
     let (lo, hi) = (args.step[0], args.step[1]);
     let params = CollectParams::new()
         .pairs(args.pairs)
@@ -100,7 +105,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .step_size(lo, hi)
         .settings(GraspSettings {
             validity: ValidityParams::new().friction(args.friction),
-            ..GraspSettings::with_rule(args.rule)
+            ..GraspSettings::with_rule(rule)
         });
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -128,7 +133,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let Some(csv) = &args.csv {
         save_atomically(csv, |p| data.to_csv(p))?;
     }
-    println!("rule: {}", args.rule);
+    println!("rule: {rule}");
     println!("pairs: {}", report.pairs);
     if report.redrawn_triangles > 0 {
         println!(
@@ -169,7 +174,7 @@ mod tests {
             model: None,
             step: vec![0.01, 0.03],
             friction: 1.0,
-            rule: underactuated_energy::ValidityRule::paper(),
+            rule: None,
             quiet: true,
         }
     }

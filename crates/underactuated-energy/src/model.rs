@@ -172,6 +172,13 @@ pub struct HandSpec {
     /// turns with the grasp frame (Eq. 7). The kinematics are the same either way.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub object_normals: bool,
+    /// The validity rule this hand is simulated under when a command names none (`None`, the
+    /// default, omitted from files: the command's default). Written as
+    /// `{"name": "custom", "force_checks": "at_formation", "joint_stops": true,
+    /// "tension_at_steps": true}`; a name that disagrees with its parts, or contradictory parts,
+    /// is refused (`docs/fidelity.md`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rule: Option<crate::rule::ValidityRule>,
 }
 
 impl HandSpec {
@@ -183,6 +190,7 @@ impl HandSpec {
             fingers: Vec::new(),
             holding: None,
             object_normals: false,
+            rule: None,
         }
     }
 
@@ -717,6 +725,12 @@ impl HandModel {
         spec.build()
     }
 
+    /// The validity rule the model file asks for ([`HandSpec::rule`]), if any.
+    #[must_use]
+    pub fn rule(&self) -> Option<crate::rule::ValidityRule> {
+        self.spec.rule
+    }
+
     /// Whether the contact normals are the object's, fixed in the object, rather than the
     /// fingertips' ([`HandSpec::object_normals`]).
     #[must_use]
@@ -873,6 +887,35 @@ mod tests {
         assert!(lo.abs() < 1e-15);
         // The URDF's ranges: proximal 0–3.0 rad, distal 0–1.24 rad.
         assert!((hi - (0.00635 * 3.0 + 0.008 * 1.24) / 0.0105).abs() < 1e-12);
+    }
+
+    #[test]
+    fn model_files_may_name_their_rule_and_refuse_contradictory_parts() {
+        let mut spec = HandModel::model_o().spec().clone();
+        spec.rule = Some(crate::rule::ValidityRule::paper());
+        let m = spec.build().expect("valid");
+        let back = HandModel::from_json(&m.to_json()).expect("round trip");
+        assert_eq!(back.rule(), Some(crate::rule::ValidityRule::paper()));
+        let contradictory = m.to_json().replace(
+            r#""tension_at_steps": false"#,
+            r#""tension_at_steps": true"#,
+        );
+        assert_ne!(contradictory, m.to_json());
+        match HandModel::from_json(&contradictory) {
+            Err(EnergyError::ModelFile { field, message }) => {
+                assert_eq!(field.as_deref(), Some("rule"));
+                assert!(message.contains("contradictory"), "{message}");
+            }
+            other => panic!("expected a model file error, got {other:?}"),
+        }
+        let unknown = m
+            .to_json()
+            .replace(r#""name": "paper""#, r#""name": "strict""#);
+        assert!(matches!(
+            HandModel::from_json(&unknown),
+            Err(EnergyError::ModelFile { field: Some(f), .. }) if f == "rule"
+        ));
+        assert_eq!(HandModel::model_o().rule(), None);
     }
 
     #[test]

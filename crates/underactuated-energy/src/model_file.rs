@@ -22,11 +22,12 @@ enum Kind {
     Bool,
 }
 
-const HAND_FIELDS: [(&str, bool); 4] = [
+const HAND_FIELDS: [(&str, bool); 5] = [
     ("name", false),
     ("fingers", true),
     ("holding", false),
     ("object_normals", false),
+    ("rule", false),
 ];
 const FINGER_FIELDS: [(&str, Kind, bool); 6] = [
     ("base", Kind::Numbers(3), true),
@@ -90,6 +91,13 @@ fn first_problem(v: &Value) -> Option<(String, String)> {
     if let Some(object_normals) = root.get("object_normals") {
         if let Some(p) = check(object_normals, Kind::Bool) {
             return Some(("object_normals".into(), p));
+        }
+    }
+    if let Some(rule) = root.get("rule") {
+        if !rule.is_null() {
+            if let Err(e) = serde_json::from_value::<crate::rule::ValidityRule>(rule.clone()) {
+                return Some(("rule".into(), e.to_string()));
+            }
         }
     }
     let Some(fingers) = root.get("fingers") else {
