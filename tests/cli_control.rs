@@ -249,6 +249,9 @@ fn the_workspace_command_reports_the_reachable_set() {
     let completed = v["completed_300"].as_u64().expect("count");
     let missed = v["missed_inside"].as_u64().expect("count");
     assert!(missed <= inside && completed <= 40, "{v}");
+    // The controller's run is judged against the very set reported, and says its rules.
+    assert_eq!(v["run"]["rule_mismatch"], serde_json::Value::Bool(false));
+    assert_eq!(v["run"]["plant_rule"]["name"], "physical");
     let fraction = v["sphere_fraction"].as_f64().expect("fraction");
     assert!((0.0..=1.0).contains(&fraction));
     let png = std::fs::read(&plot).expect("plot");

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use grasp_frame::ContactTriangle;
-use pom_control::experiments::{self, PaperObject, TABLE_ONE, TableOneParams};
+use pom_control::experiments::{self, TABLE_ONE, TableOneParams};
 use pom_control::workspace::{WorkspaceParams, reachable_set};
 use serde::Serialize;
 use underactuated_energy::ValidityRule;
@@ -53,6 +53,8 @@ pub struct Args {
 pub struct WorkspaceReport {
     /// The rule's name and parts.
     pub rule: ValidityRule,
+    /// With `--controller`: the plant's and the map's rule and hand, and whether they differ.
+    pub(crate) run: Option<super::control::RunInfo>,
     /// T, m.
     pub sides: [f64; 3],
     /// The Table I object, 0 for a triangle given by its sides.
@@ -142,6 +144,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(c) => load_learned(c, &args.map)?,
         None => None,
     };
+    let run = args
+        .controller
+        .map(|_| super::control::run_info(&learned, args.rule));
     let plant = experiments::Plant::with_rule(args.rule);
     let params = TableOneParams {
         waypoints: args.waypoints,
@@ -173,25 +178,34 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .iter()
         .map(|w| set.contains(w, params.tolerance))
         .collect();
+    // With a controller: Table I's 300-iteration protocol on the same waypoints, judged against
+    // the same reachable set.
     let (completed_300, missed_inside) = match args.controller {
         None => (None, None),
         Some(_) => {
-            let o = PaperObject {
-                object,
-                sides_cm,
-                ..TABLE_ONE[0]
-            };
             let map = learned.as_ref().map_or(
                 experiments::Controller::Model,
                 experiments::Controller::Learned,
             );
-            let row = experiments::table_one_object(&o, &plant, map, &params)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            (Some(row.completed_300), row.missed_reachable_300)
+            let control = params
+                .control
+                .tolerance(params.tolerance)
+                .max_iterations(300);
+            let outcomes =
+                experiments::table_one_outcomes(&setup, &start, &plant, map, &waypoints, control)
+                    .map_err(|e| CliError::Failed(e.to_string()))?;
+            let completed = outcomes.iter().filter(|(reached, _)| *reached).count();
+            let missed = outcomes
+                .iter()
+                .zip(&inside)
+                .filter(|((reached, _), inside)| **inside && !*reached)
+                .count();
+            (Some(completed), Some(missed))
         }
     };
     let report = WorkspaceReport {
         rule: args.rule,
+        run,
         sides: triangle.sides(),
         object,
         spacing: args.spacing_mm / 1000.0,

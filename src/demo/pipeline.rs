@@ -254,11 +254,34 @@ fn rule_run<O: DemoObserver>(
         &plant,
         Controller::Model,
     )?;
-    let random_run = stages.run(
+    let mut random_run = stages.run(
         &format!("{name}: random-waypoint run"),
         Some(params.random_run),
         |tick| random_waypoint_run(&plant, &map, &table, params.random_run, tick),
     )?;
+    let (mut learned, mut model) = (learned, model);
+    if let Some(wp) = &table.reachable {
+        stages.run(
+            &format!("{name}: reachable bounds of the letters and the random run"),
+            None,
+            |_| {
+                let set = experiments::writing_reachable_set(&plant, wp)?;
+                let d = WritingParams::default().tolerance;
+                for w in [&mut learned, &mut model] {
+                    for l in w
+                        .letters
+                        .iter_mut()
+                        .chain(&mut w.tros)
+                        .chain(&mut w.alphabet)
+                    {
+                        l.count_reachable(&set, d);
+                    }
+                }
+                random_run.reachable = Some(random_run_reachable(&plant, &table, &random_run, wp)?);
+                Ok(())
+            },
+        )?;
+    }
     let pair = |l: Vec<LetterResult>, m: Vec<LetterResult>| Letters {
         learned: l,
         model: m,
@@ -430,7 +453,38 @@ fn random_waypoint_run(
         start: [setup.start.x, setup.start.y, setup.start.z],
         radius: table.radius,
         runs,
+        reachable: None,
     })
+}
+
+/// The random run's goals within d of the reachable set of object 1's start grasp.
+fn random_run_reachable(
+    plant: &Plant,
+    table: &TableOneParams,
+    run: &RandomRun,
+    wp: &pom_control::workspace::WorkspaceParams,
+) -> Result<usize> {
+    let object = &TABLE_ONE[0];
+    let [a, b, c] = object.sides_cm;
+    let triangle = ContactTriangle::from_sides(a / 100.0, b / 100.0, c / 100.0)
+        .map_err(ExperimentError::Grasp)?;
+    let (start, setup, _) = experiments::table_one_setup(&triangle, object.object, plant, table)?;
+    let pom = setup.sim.borrow().pom;
+    let set = pom_control::workspace::reachable_set(
+        &start,
+        &pom,
+        &setup.start,
+        &pom_control::workspace::WorkspaceParams {
+            region_radius: table.radius + 2e-3,
+            ..*wp
+        },
+    )
+    .map_err(DemoError::from)?;
+    Ok(run
+        .runs
+        .iter()
+        .filter(|w| set.contains(&nalgebra::Point3::from(w.goal), table.tolerance))
+        .count())
 }
 
 /// `x` if finite, else `fallback` (JSON has no infinity).

@@ -853,6 +853,7 @@ mod tests {
             path_xy: path,
             path_breaks: vec![],
             changes: vec![],
+            reachable: None,
         }
     }
 
@@ -914,6 +915,7 @@ mod tests {
                     error_mm: -1.0,
                     termination: "tracker failure: no frame".into(),
                 }],
+                reachable: None,
             },
         };
         DemoResults {

@@ -196,6 +196,28 @@ fn summary(o: &mut String, r: &DemoResults) {
         "—".into(),
         &|run, l| error(&run.alphabet, l),
     );
+    let bound = |ls: &Letters, l: bool| {
+        let v = if l { &ls.learned } else { &ls.model };
+        if v.is_empty() || v.iter().any(|x| x.reachable.is_none()) {
+            return "—".to_owned();
+        }
+        let inside: usize = v.iter().filter_map(|x| x.reachable).sum();
+        let n: usize = v.iter().map(|x| x.waypoints).sum();
+        format!("{inside} of {n} waypoints")
+    };
+    row(
+        "reachable bound of A–E (waypoints within d of the start grasp's reachable set)",
+        "—".into(),
+        &|run, l| bound(&run.letters, l),
+    );
+    row("reachable bound of \"TROS\"", "—".into(), &|run, l| {
+        bound(&run.tros, l)
+    });
+    row(
+        "reachable bound of the 26 capitals",
+        "—".into(),
+        &|run, l| bound(&run.alphabet, l),
+    );
     row(
         "the C under contact changes written to the end",
         "yes (Fig. 7A)".into(),
@@ -204,8 +226,12 @@ fn summary(o: &mut String, r: &DemoResults) {
     row("random-waypoint run reached", "—".into(), &|run, l| {
         if l {
             let rr = &run.random_run.runs;
+            let inside = run
+                .random_run
+                .reachable
+                .map_or_else(String::new, |n| format!(" ({n} inside the reachable set)"));
             format!(
-                "{} of {}",
+                "{} of {}{inside}",
                 rr.iter().filter(|w| w.reached).count(),
                 rr.len()
             )
@@ -213,7 +239,11 @@ fn summary(o: &mut String, r: &DemoResults) {
             "—".into()
         }
     });
-    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "\nThe C under contact changes has no single reachable bound: the object is re-grasped \
+         twice, and each grasp reaches its own set.\n"
+    );
 }
 
 fn stages(o: &mut String, r: &DemoResults) {
@@ -592,11 +622,23 @@ fn letters(o: &mut String, run: &RuleRun, r: &DemoResults) {
             "the constrained equilibrium stopped existing (the fingers could not keep the \
              triangle)"
         };
-        let _ = writeln!(
+        let _ = write!(
             o,
             "A letter not written to the end met the limit of Table I: {why}, and the run of the \
-             letter ended there. The figures show the intended letters and how far the POM got.\n"
+             letter ended there. The figures show the intended letters and how far the POM got. "
         );
+        let ls = &run.letters.learned;
+        if ls.iter().all(|l| l.reachable.is_some()) {
+            let inside: usize = ls.iter().filter_map(|l| l.reachable).sum();
+            let n: usize = ls.iter().map(|l| l.waypoints).sum();
+            let _ = write!(
+                o,
+                "{inside} of the {n} waypoints lie inside the start grasp's reachable set: a \
+                 waypoint the hand reaches along some path of valid steps can still be lost along \
+                 the controller's straight one."
+            );
+        }
+        let _ = writeln!(o, "\n");
     }
     figure(o, "letters_abcde", name);
     let _ = writeln!(o, "## \"TROS\" (Fig. 1)\n");

@@ -128,6 +128,10 @@ pub struct RandomRun {
     pub radius: f64,
     /// Each waypoint's run, in order.
     pub runs: Vec<WaypointRun>,
+    /// The reachable bound: goals within d of a POM the start grasp reaches by valid steps
+    /// (`None` when not computed).
+    #[serde(default)]
+    pub reachable: Option<usize>,
 }
 
 /// One waypoint of the random-waypoint run.

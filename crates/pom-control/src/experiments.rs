@@ -367,7 +367,9 @@ pub struct TableOneRow {
     pub reachable_fraction: Option<f64>,
 }
 
-/// `n` distinct waypoints uniform in the ball of `radius` around `centre`, seeded.
+/// `n` distinct waypoints uniform in the ball of `radius` around `centre`, seeded. Points closer
+/// than a millionth of the radius to an earlier one are drawn again. A radius that is not finite
+/// and positive, or a centre that is not finite, gives no waypoints (never a loop without end).
 #[must_use]
 pub fn random_waypoints(
     centre: &Point3<f64>,
@@ -375,8 +377,12 @@ pub fn random_waypoints(
     n: usize,
     seed: u64,
 ) -> Vec<Point3<f64>> {
+    if !(radius.is_finite() && radius > 0.0 && centre.coords.iter().all(|c| c.is_finite())) {
+        return Vec::new();
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out: Vec<Point3<f64>> = Vec::with_capacity(n);
+    let apart = 1e-6 * radius;
     while out.len() < n {
         let v = Vector3::new(
             rng.random_range(-1.0..1.0),
@@ -385,12 +391,29 @@ pub fn random_waypoints(
         );
         if v.norm_squared() <= 1.0 {
             let p = centre + v * radius;
-            if out.iter().all(|q| (q - p).norm() > 1e-6) {
+            if out.iter().all(|q| (q - p).norm() > apart) {
                 out.push(p);
             }
         }
     }
     out
+}
+
+/// Runs `waypoints` with Table I's rules from `start` (continue after a reached waypoint, reset
+/// after a missed one) with `control` (its tolerance and budget as given) and returns each
+/// waypoint's outcome: reached, and its final distance to the goal, m.
+///
+/// # Errors
+/// [`ExperimentError`] for bad controller parameters or a non-finite waypoint.
+pub fn table_one_outcomes(
+    setup: &SimSetup,
+    start: &Grasp,
+    plant: &Plant,
+    map: Controller<'_>,
+    waypoints: &[Point3<f64>],
+    control: ControllerParams,
+) -> Result<Vec<(bool, f64)>, ExperimentError> {
+    Ok(run_table_budget(setup, start, plant, map, waypoints, control)?.outcomes)
 }
 
 /// One budget's run of a waypoint list: completed, mean path length of the completed (m), and
@@ -641,6 +664,49 @@ pub struct LetterResult {
     /// waypoint when the object was pushed down).
     #[serde(default)]
     pub changes: Vec<usize>,
+    /// The reachable bound: waypoints within d of a POM the start grasp reaches by valid steps
+    /// ([`LetterResult::count_reachable`]; `None` when not computed, and for a letter written
+    /// across contact changes, whose grasps differ).
+    #[serde(default)]
+    pub reachable: Option<usize>,
+}
+
+impl LetterResult {
+    /// Sets [`LetterResult::reachable`] from `set`, the reachable set of the letter's start grasp
+    /// (its waypoints lie in the palm-parallel plane through the set's start POM).
+    pub fn count_reachable(&mut self, set: &crate::workspace::ReachableSet, tolerance: f64) {
+        let z = set.start.z;
+        self.reachable = Some(
+            self.target_xy
+                .iter()
+                .filter(|p| set.contains(&Point3::new(p[0], p[1], z), tolerance))
+                .count(),
+        );
+    }
+}
+
+/// The reachable set of the handwriting object's start grasp (the grasp every letter of
+/// [`write_letter`] starts from), the POM 7.5 cm above the grasp frame, over the 2 cm around the
+/// start POM that the letters use.
+///
+/// # Errors
+/// [`ExperimentError`] if the plant cannot grasp the object.
+pub fn writing_reachable_set(
+    plant: &Plant,
+    params: &crate::workspace::WorkspaceParams,
+) -> Result<crate::workspace::ReachableSet, ExperimentError> {
+    let start = start_grasp(plant, &sides_m(WRITING_OBJECT_CM)?)?;
+    let setup = SimSetup::new(start.clone(), WRITING_POM_HEIGHT)?;
+    let pom = setup.sim.borrow().pom;
+    crate::workspace::reachable_set(
+        &start,
+        &pom,
+        &setup.start,
+        &crate::workspace::WorkspaceParams {
+            region_radius: 0.02,
+            ..*params
+        },
+    )
 }
 
 /// Parameters of the writing runs.
@@ -751,6 +817,7 @@ fn letter_result(
         path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
         path_breaks: Vec::new(),
         changes: Vec::new(),
+        reachable: None,
     }
 }
 

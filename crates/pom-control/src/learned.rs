@@ -206,9 +206,11 @@ impl LearnedMap {
             });
         }
         if let Some(r) = info.reference_step {
-            if !(r.is_finite() && r > 0.0) {
+            // At least a nanometre: a smaller (or subnormal) reference would scale queries to
+            // infinity.
+            if !(r.is_finite() && r >= 1e-9) {
                 return Err(LearnedMapError::Header {
-                    message: format!("reference step {r} m must be finite and positive"),
+                    message: format!("reference step {r} m must be finite and at least 1e-9 m"),
                 });
             }
         }
@@ -363,7 +365,7 @@ impl TransitionMap for LearnedMap {
     ) -> Result<(), Self::Error> {
         let size = step_size(step);
         match self.info.reference_step {
-            Some(r) if self.normalise && size > 0.0 && size.is_finite() => {
+            Some(r) if self.normalise && size > 1e-15 && size.is_finite() => {
                 let scale = size / r;
                 let f = features::encode(grasp, &step.scaled(1.0 / scale), triangle);
                 self.forest.predict_into(&f, out)?;

@@ -16,8 +16,11 @@
 //! another configuration with the same POM.
 //!
 //! The reachable set is the POM positions of the reached nodes and of points along each valid
-//! lattice step (interpolated at most `spacing / 2` apart: the POM moves continuously along a
-//! valid step). A hand designer can compare two hands by it, and a controller's misses split into
+//! lattice step (interpolated at most `spacing / 2` apart, at most 64 per step: the POM moves
+//! continuously along a valid step; a step that jumps to another equilibrium branch is drawn as a
+//! straight line it may not have followed). The estimate depends on the spacing: with d = 1 mm it
+//! is sound up to a spacing of about 2 mm (on Table I's object 1 under `paper`, 84.6 % of the
+//! sphere at 1 mm, 50.7 % at 3 mm, where the gaps between the lattice's lines exceed d). A hand designer can compare two hands by it, and a controller's misses split into
 //! those inside it (the controller's fault) and those outside (the hand's).
 
 use std::collections::{HashMap, HashSet, VecDeque};
@@ -149,8 +152,8 @@ pub fn reachable_set(
                         if !occupied.insert(cell_of(&p)) {
                             continue;
                         }
-                        let pieces = ((p - here).norm() / half).ceil() as usize;
-                        for k in 1..pieces.min(64) {
+                        let pieces = (((p - here).norm() / half).ceil() as usize).min(64);
+                        for k in 1..pieces {
                             between.push(here + (p - here) * (k as f64 / pieces as f64));
                         }
                         poms.push(p);
@@ -283,7 +286,8 @@ impl ReachableSet {
     }
 
     /// The fraction of the ball of `radius` around `centre` within `tolerance` of a reached POM,
-    /// estimated on `samples` seeded uniform points of the ball.
+    /// estimated on `samples` seeded uniform points of the ball (0 for a radius that is not
+    /// finite and positive).
     #[must_use]
     pub fn fraction_of_ball(
         &self,

@@ -180,3 +180,27 @@ fn a_map_header_whose_rule_contradicts_itself_is_refused() {
         other => panic!("expected a header error, got {other:?}"),
     }
 }
+
+#[test]
+fn degenerate_balls_give_no_waypoints_and_no_hang() {
+    use pom_control::experiments::random_waypoints;
+    let c = nalgebra::Point3::new(0.0, 0.0, 0.1);
+    assert!(random_waypoints(&c, 0.0, 10, 1).is_empty());
+    assert!(random_waypoints(&c, f64::NAN, 10, 1).is_empty());
+    assert!(random_waypoints(&nalgebra::Point3::new(f64::NAN, 0.0, 0.0), 0.01, 10, 1).is_empty());
+    // A tiny ball still gives its points (distinct relative to its radius).
+    let tiny = random_waypoints(&c, 1e-7, 50, 1);
+    assert_eq!(tiny.len(), 50);
+    assert!(tiny.iter().all(|p| (p - c).norm() <= 1e-7 + 1e-18));
+}
+
+#[test]
+fn a_map_header_with_a_vanishing_reference_step_is_refused() {
+    let map = small_map(ValidityRule::paper());
+    let mut info = map.info().clone();
+    info.reference_step = Some(5e-324);
+    assert!(matches!(
+        LearnedMap::from_forest_with_info(map.forest().clone(), info),
+        Err(LearnedMapError::Header { .. })
+    ));
+}

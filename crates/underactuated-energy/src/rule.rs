@@ -144,7 +144,8 @@ impl ValidityRule {
     }
 
     /// Whether the tendon tensions are checked at every step even when the other force checks
-    /// are not.
+    /// are not. (With `force_checks = Never` the tensions are then checked after each step but
+    /// not when the grasp is formed.)
     #[must_use]
     pub fn tension_at_steps(&self) -> bool {
         self.tension_at_steps
