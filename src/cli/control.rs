@@ -85,15 +85,7 @@ pub(crate) fn parse_rule(s: &str) -> Result<ValidityRule, String> {
 
 impl MapArgs {
     fn table_params(&self, table: &TableArgs) -> Result<TableOneParams, CliError> {
-        if table.waypoints == 0 {
-            return Err(CliError::BadInput("--waypoints must be at least 1".into()));
-        }
-        super::limits::check_memory(
-            "--waypoints",
-            table.waypoints,
-            super::limits::BYTES_PER_WAYPOINT,
-            "a waypoint",
-        )?;
+        super::limits::check_waypoints(table.waypoints)?;
         let d = TableOneParams::default();
         Ok(TableOneParams {
             waypoints: table.waypoints,

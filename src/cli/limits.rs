@@ -89,6 +89,17 @@ pub(crate) const BYTES_PER_PAIR: u64 = 3 * 8 * (grasp_frame::FEATURE_COUNT as u6
 /// five objects, with room for the controller's per-run state.
 pub(crate) const BYTES_PER_WAYPOINT: u64 = 5 * 256;
 
+/// `--waypoints N`: at least one, and no more than the machine can hold.
+///
+/// # Errors
+/// [`CliError::BadInput`] naming the flag.
+pub(crate) fn check_waypoints(n: usize) -> Result<(), CliError> {
+    if n == 0 {
+        return Err(CliError::BadInput("--waypoints must be at least 1".into()));
+    }
+    check_memory("--waypoints", n, BYTES_PER_WAYPOINT, "a waypoint")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

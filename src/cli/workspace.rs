@@ -131,15 +131,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         sides_cm[2] / 100.0,
     )
     .map_err(|e| CliError::BadInput(format!("--sides: {e}")))?;
-    if args.waypoints == 0 {
-        return Err(CliError::BadInput("--waypoints must be at least 1".into()));
-    }
-    super::limits::check_memory(
-        "--waypoints",
-        args.waypoints,
-        super::limits::BYTES_PER_WAYPOINT,
-        "a waypoint",
-    )?;
+    super::limits::check_waypoints(args.waypoints)?;
     let learned = match args.controller {
         Some(c) => load_learned(c, &args.map)?,
         None => None,
