@@ -41,7 +41,8 @@ pub struct HandStats {
 #[must_use]
 pub struct ModelOParams {
     calibration: Calibration,
-    limits: [ActuatorLimits; 3],
+    /// Each tendon's (min, max, max_step), rad: checked into [`ActuatorLimits`] by `validate`.
+    limits: [(f64, f64, f64); 3],
     abduction: f64,
     fast_read: bool,
     retries: u32,
@@ -60,11 +61,7 @@ impl ModelOParams {
     /// 0.1 rad steps, ab/adduction at 0 rad, fast sync read, 2 retries, 3 consecutive recoveries
     /// per servo at most, Profile Velocity 0 (the Velocity Limit caps speed).
     pub fn new() -> Self {
-        let l = ActuatorLimits {
-            min: 0.0,
-            max: 3.0,
-            max_step: 0.1,
-        };
+        let l = (0.0, 3.0, 0.1);
         Self {
             calibration: Calibration::default(),
             limits: [l; 3],
@@ -84,13 +81,13 @@ impl ModelOParams {
 
     /// The same limits for the three tendons, rad.
     pub fn finger_limits(mut self, min: f64, max: f64, max_step: f64) -> Self {
-        self.limits = [ActuatorLimits { min, max, max_step }; 3];
+        self.limits = [(min, max, max_step); 3];
         self
     }
 
     /// Each tendon's limits, rad.
     pub fn limits(mut self, limits: [ActuatorLimits; 3]) -> Self {
-        self.limits = limits;
+        self.limits = limits.map(|l| (l.min(), l.max(), l.max_step()));
         self
     }
 
@@ -124,21 +121,22 @@ impl ModelOParams {
         self
     }
 
+    /// The checked limits of the three tendons.
+    fn checked_limits(&self) -> Result<[ActuatorLimits; 3]> {
+        let mut out = [ActuatorLimits::new(0.0, 1.0, 1.0).expect("constant limits are valid"); 3];
+        for (i, &(min, max, max_step)) in self.limits.iter().enumerate() {
+            out[i] = ActuatorLimits::new(min, max, max_step).map_err(|_| Error::InvalidConfig {
+                name: "actuator limits",
+                value: format!("actuator {i}: min {min}, max {max}, max_step {max_step}"),
+                reason: "need finite min < max and max_step > 0",
+            })?;
+        }
+        Ok(out)
+    }
+
     fn validate(&self) -> Result<()> {
-        for (i, l) in self.limits.iter().enumerate() {
-            let ok = l.min.is_finite()
-                && l.max.is_finite()
-                && l.max_step.is_finite()
-                && l.min < l.max
-                && l.max_step > 0.0;
-            if !ok {
-                return Err(Error::InvalidConfig {
-                    name: "actuator limits",
-                    value: format!("actuator {i}: {l:?}"),
-                    reason: "need finite min < max and max_step > 0",
-                });
-            }
-            for v in [l.min, l.max] {
+        for (i, l) in self.checked_limits()?.iter().enumerate() {
+            for v in [l.min(), l.max()] {
                 let t = self.calibration.servos[i].to_ticks(v);
                 if !(0..=4095).contains(&t) {
                     return Err(Error::InvalidConfig {
@@ -175,6 +173,7 @@ impl ModelOParams {
         self.validate()?;
         let mut hand = ModelOHand {
             bus,
+            limits: self.checked_limits()?,
             params: self,
             present: [f64::NAN; 3],
             fresh: false,
@@ -216,6 +215,8 @@ impl ModelOParams {
 pub struct ModelOHand<T: Transport> {
     bus: Bus<T>,
     params: ModelOParams,
+    /// The checked limits of the three tendons.
+    limits: [ActuatorLimits; 3],
     present: [f64; 3],
     fresh: bool,
     consecutive: [u32; 4],
@@ -266,8 +267,8 @@ impl<T: Transport> ModelOHand<T> {
             let t = c.to_ticks(self.params.abduction);
             return (t, t);
         }
-        let l = &self.params.limits[i];
-        let (a, b) = (c.to_ticks(l.min), c.to_ticks(l.max));
+        let l = &self.limits[i];
+        let (a, b) = (c.to_ticks(l.min()), c.to_ticks(l.max()));
         (a.min(b), a.max(b))
     }
 
@@ -416,33 +417,33 @@ impl<T: Transport> ModelOHand<T> {
         }
         let mut goals = [0i64; 4];
         for i in 0..3 {
-            let l = &self.params.limits[i];
+            let l = &self.limits[i];
             let s = step[i];
-            if !s.is_finite() || s.abs() > l.max_step + LIMIT_TOLERANCE {
+            if !s.is_finite() || s.abs() > l.max_step() + LIMIT_TOLERANCE {
                 return Err(Error::ActuatorLimit {
                     actuator: i,
                     what: "step",
                     value: if s.is_finite() { s } else { f64::NAN },
-                    min: -l.max_step,
-                    max: l.max_step,
+                    min: -l.max_step(),
+                    max: l.max_step(),
                 });
             }
             let target = self.present[i] + s;
             if !target.is_finite()
-                || target < l.min - LIMIT_TOLERANCE
-                || target > l.max + LIMIT_TOLERANCE
+                || target < l.min() - LIMIT_TOLERANCE
+                || target > l.max() + LIMIT_TOLERANCE
             {
                 return Err(Error::ActuatorLimit {
                     actuator: i,
                     what: "position",
                     value: if target.is_finite() { target } else { f64::NAN },
-                    min: l.min,
-                    max: l.max,
+                    min: l.min(),
+                    max: l.max(),
                 });
             }
             let (lo, hi) = self.tick_limits(i);
             goals[i] = self.params.calibration.servos[i]
-                .to_ticks(target.clamp(l.min, l.max))
+                .to_ticks(target.clamp(l.min(), l.max()))
                 .clamp(lo, hi);
         }
         goals[3] = self.tick_limits(3).0;
@@ -471,7 +472,7 @@ impl<T: Transport> Hand for ModelOHand<T> {
     type Error = Error;
 
     fn limits(&self) -> &[ActuatorLimits] {
-        &self.params.limits
+        &self.limits
     }
 
     fn read_actuators(&mut self, positions: &mut [f64]) -> Result<()> {

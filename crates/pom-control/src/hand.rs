@@ -5,14 +5,40 @@ use crate::error::{ControlError, Result};
 /// Limits of one actuator, in radians of actuator rotation.
 ///
 /// `min ≤ position ≤ max` always, and no single command moves the actuator by more than `max_step`.
+/// The fields are private: [`ActuatorLimits::new`] (and deserialising, which calls it) is the
+/// only way in, so a `Hand` cannot hand Alg. 1 limits with `min > max` or a NaN.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "RawLimits", into = "RawLimits")]
 pub struct ActuatorLimits {
-    /// Lowest position, rad.
-    pub min: f64,
-    /// Highest position, rad.
-    pub max: f64,
-    /// Largest step of one command, rad (the servo speed cap times one control period).
-    pub max_step: f64,
+    min: f64,
+    max: f64,
+    max_step: f64,
+}
+
+/// The file form of [`ActuatorLimits`].
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLimits {
+    min: f64,
+    max: f64,
+    max_step: f64,
+}
+
+impl From<ActuatorLimits> for RawLimits {
+    fn from(l: ActuatorLimits) -> Self {
+        Self {
+            min: l.min,
+            max: l.max,
+            max_step: l.max_step,
+        }
+    }
+}
+
+impl TryFrom<RawLimits> for ActuatorLimits {
+    type Error = ControlError;
+    fn try_from(r: RawLimits) -> Result<Self> {
+        Self::new(r.min, r.max, r.max_step)
+    }
 }
 
 impl ActuatorLimits {
@@ -30,6 +56,24 @@ impl ActuatorLimits {
             return Err(ControlError::InvalidLimits { min, max, max_step });
         }
         Ok(Self { min, max, max_step })
+    }
+
+    /// Lowest position, rad.
+    #[must_use]
+    pub fn min(&self) -> f64 {
+        self.min
+    }
+
+    /// Highest position, rad.
+    #[must_use]
+    pub fn max(&self) -> f64 {
+        self.max
+    }
+
+    /// Largest step of one command, rad (the servo speed cap times one control period).
+    #[must_use]
+    pub fn max_step(&self) -> f64 {
+        self.max_step
     }
 
     /// The step actually allowed from `position` for a requested `step`: cut to ±`max_step`, then
@@ -109,6 +153,19 @@ mod tests {
             ActuatorLimits::new(f64::NAN, 1.0, 0.1).unwrap_err(),
             ControlError::InvalidLimits { min, .. } if min.is_nan()
         ));
+    }
+
+    #[test]
+    fn deserialising_validates() {
+        let ok: ActuatorLimits =
+            serde_json::from_str(r#"{"min": 0.0, "max": 1.0, "max_step": 0.1}"#).expect("valid");
+        assert!((ok.max() - 1.0).abs() < 1e-15);
+        let bad =
+            serde_json::from_str::<ActuatorLimits>(r#"{"min": 1.0, "max": 0.0, "max_step": 0.1}"#);
+        assert!(bad.is_err());
+        let back: ActuatorLimits =
+            serde_json::from_str(&serde_json::to_string(&ok).expect("encodes")).expect("decodes");
+        assert_eq!(back, ok);
     }
 
     #[test]

@@ -138,14 +138,14 @@ impl Hand for SimHand {
         let a = sim.grasp.actuation();
         for (index, ((&s, &p), l)) in step.iter().zip(&a).zip(&self.limits).enumerate() {
             // A hair of tolerance for the controller's own clamping arithmetic.
-            if !(s.abs() <= l.max_step * (1.0 + 1e-12) && l.contains(p + s)) {
+            if !(s.abs() <= l.max_step() * (1.0 + 1e-12) && l.contains(p + s)) {
                 return Err(SimError::OutOfLimits {
                     index,
                     position: p,
                     step: s,
-                    min: l.min,
-                    max: l.max,
-                    max_step: l.max_step,
+                    min: l.min(),
+                    max: l.max(),
+                    max_step: l.max_step(),
                 });
             }
         }

@@ -81,9 +81,9 @@ impl Hand for DoubleHand {
         for i in 0..3 {
             let l = self.1[i];
             let next = p.a[i] + step[i];
-            let violation = (step[i].abs() - l.max_step)
-                .max(l.min - next)
-                .max(next - l.max);
+            let violation = (step[i].abs() - l.max_step())
+                .max(l.min() - next)
+                .max(next - l.max());
             p.worst_violation = p.worst_violation.max(violation);
             if violation > 1e-12 {
                 return Err(DoubleError::OutOfLimits(violation));
