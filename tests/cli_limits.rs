@@ -4,17 +4,7 @@
 
 mod common;
 
-use std::path::Path;
-
-use common::dexmanip;
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
+use common::{dexmanip, s, text};
 
 /// Runs `args`, expects exit 2 and an error starting with `says`; returns stderr.
 fn refused(args: &[&str], says: &str) -> String {

@@ -6,20 +6,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use common::dexmanip;
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok(args: &[&str]) {
-    let out = dexmanip(args);
-    assert!(out.status.success(), "{args:?}: {}", text(&out.stderr));
-}
+use common::{dexmanip, fixtures, s, text};
 
 fn listing(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
@@ -28,52 +15,6 @@ fn listing(dir: &Path) -> Vec<String> {
         .collect();
     names.sort();
     names
-}
-
-/// Fixtures: pairs (+ CSV), a map, a forest CSV and a forest model in a fresh directory.
-fn fixtures(d: &Path) {
-    ok(&[
-        "collect",
-        "--pairs",
-        "80",
-        "--triangles",
-        "4",
-        "--seed",
-        "1",
-        "--quiet",
-        "--out",
-        s(&d.join("pairs.bin")),
-        "--csv",
-        s(&d.join("pairs.csv")),
-    ]);
-    ok(&[
-        "train",
-        s(&d.join("pairs.bin")),
-        "--out",
-        s(&d.join("map.bin")),
-        "--trees",
-        "3",
-        "--depth",
-        "6",
-        "--cv",
-        "0",
-    ]);
-    let rows: String = (0..60)
-        .map(|i| format!("{},{},{}\n", i, i * 2 % 7, i % 5))
-        .collect();
-    std::fs::write(d.join("t.csv"), format!("a,b,y\n{rows}")).unwrap();
-    ok(&[
-        "forest",
-        "fit",
-        "--csv",
-        s(&d.join("t.csv")),
-        "--targets",
-        "y",
-        "--trees",
-        "3",
-        "--out",
-        s(&d.join("f.bin")),
-    ]);
 }
 
 /// Runs the binary with a file-size limit of 1 KiB and SIGXFSZ ignored, so an oversized write

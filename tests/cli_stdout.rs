@@ -1,10 +1,13 @@
 //! Every subcommand with a closed stdout (as after `| head -0`) exits quietly with status 141,
 //! never a panic; with a full stdout (`> /dev/full`) it reports the error and exits 1.
 
-use std::path::Path;
 use std::process::{Command, Stdio};
 
 use model_o::emulator::{Emulator, PtyEmulator};
+
+mod common;
+
+use common::{fixtures, s};
 
 const BIN: &str = env!("CARGO_BIN_EXE_dexmanip");
 
@@ -32,19 +35,6 @@ fn run(args: &[&str], stdout: Stdio) -> (Option<i32>, String) {
     )
 }
 
-fn ok(args: &[&str]) {
-    let out = Command::new(BIN).args(args).output().expect("runs");
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
 #[test]
 fn every_subcommand_survives_a_closed_or_full_stdout() {
     let dir = tempfile::tempdir().unwrap();
@@ -55,46 +45,7 @@ fn every_subcommand_survives_a_closed_or_full_stdout() {
         d.join("t.csv"),
         d.join("f.bin"),
     );
-    ok(&[
-        "collect",
-        "--pairs",
-        "80",
-        "--triangles",
-        "4",
-        "--seed",
-        "1",
-        "--quiet",
-        "--out",
-        s(&pairs),
-    ]);
-    ok(&[
-        "train",
-        s(&pairs),
-        "--out",
-        s(&map),
-        "--trees",
-        "3",
-        "--depth",
-        "6",
-        "--cv",
-        "2",
-    ]);
-    let rows: String = (0..40)
-        .map(|i| format!("{},{},{}\n", i, i * 2 % 7, i % 5))
-        .collect();
-    std::fs::write(&csv, format!("a,b,y\n{rows}")).unwrap();
-    ok(&[
-        "forest",
-        "fit",
-        "--csv",
-        s(&csv),
-        "--targets",
-        "y",
-        "--trees",
-        "3",
-        "--out",
-        s(&model),
-    ]);
+    fixtures(d);
     let pty = PtyEmulator::spawn(Emulator::new(&[1, 2])).unwrap();
     let port = pty.path().to_owned();
     let fresh = |name: &str| s(&d.join(name)).to_owned();

@@ -118,12 +118,12 @@ pub fn reachable_set(
 ) -> Result<ReachableSet, ExperimentError> {
     params.validate()?;
     let steps = lattice_steps(start, pom, params.spacing)?;
-    let mut seen: HashMap<[i32; 3], ()> = HashMap::new();
+    let mut seen: HashSet<[i32; 3]> = HashSet::new();
     let mut queue: VecDeque<([i32; 3], Grasp, Point3<f64>)> = VecDeque::new();
     let start_pom = pom.pom_position(&start.frame());
     let mut poms = vec![start_pom];
     let mut between = Vec::new();
-    seen.insert([0, 0, 0], ());
+    seen.insert([0, 0, 0]);
     queue.push_back(([0, 0, 0], start.clone(), start_pom));
     let (mut expanded, mut invalid) = (0usize, 0usize);
     let mut truncated = false;
@@ -141,13 +141,13 @@ pub fn reachable_set(
             for dir in [-1, 1] {
                 let mut next = node;
                 next[axis] += dir;
-                if seen.contains_key(&next) {
+                if seen.contains(&next) {
                     continue;
                 }
                 let delta = step.map(|v| f64::from(dir) * v);
                 match grasp.step(&delta) {
                     Ok((g, _)) => {
-                        seen.insert(next, ());
+                        seen.insert(next);
                         let p = pom.pom_position(&g.frame());
                         if !occupied.insert(cell_of(&p)) {
                             continue;
