@@ -7,7 +7,7 @@
 //! ```
 
 use grasp_frame::ContactTriangle;
-use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, NoObserver, collect};
+use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, collect};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args().nth(1).unwrap_or_else(|| {
@@ -58,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // A small dataset on this hand (the demo collects 29,000 pairs on the Model O).
     let params = CollectParams::new().pairs(200).triangles(10).seed(7);
-    let (data, report) = collect(&model, &params, &mut NoObserver)?;
+    let (data, report) = collect(&model, &params, &mut ())?;
     println!(
         "collected {} pairs over {} triangles ({} initial grasps rejected, {} steps lost the grasp)",
         data.len(),

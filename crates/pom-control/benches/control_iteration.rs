@@ -10,14 +10,14 @@ use forest::ForestParams;
 use grasp_frame::{ContactTriangle, GraspFrame};
 use pom_control::sim::{SimHand, SimSetup, SimTracker};
 use pom_control::{ControllerParams, Hand, LearnedMap, Tracker, TransitionMap};
-use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, NoObserver, collect};
+use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, collect};
 
 fn iteration(c: &mut Criterion) {
     let model = HandModel::model_o();
     let (pairs, _) = collect(
         &model,
         &CollectParams::new().pairs(29_000).triangles(500).seed(1),
-        &mut NoObserver,
+        &mut (),
     )
     .expect("collection runs");
     let map = LearnedMap::train_on_pairs(&pairs, &ForestParams::paper()).expect("training runs");

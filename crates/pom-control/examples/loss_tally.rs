@@ -18,7 +18,7 @@ use pom_control::experiments::{
 };
 use pom_control::letters::Letter;
 use pom_control::sim::{ModelMap, SimSetup, SimTracker};
-use pom_control::{NoObserver, PomController, Termination};
+use pom_control::{PomController, Termination};
 
 fn kind(t: &Termination) -> String {
     match t {
@@ -117,7 +117,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut c = PomController::new(hand, tracker, map, cp)?;
         let mut tally: BTreeMap<String, (usize, f64)> = BTreeMap::new();
         for w in &wps {
-            let o = c.reach(w, &mut NoObserver)?;
+            let o = c.reach(w, &mut ())?;
             let pom = setup.sim.borrow().pom_pose().translation.vector;
             let dist = (pom - setup.start.coords).norm();
             let k = kind(&o.termination);
@@ -168,7 +168,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .max_iterations(300)
             .land(std::env::var("NOLAND").is_err());
         let mut c = PomController::new(hand, tracker, map, cp)?;
-        let outs = c.run_waypoints(&wps, &mut NoObserver)?;
+        let outs = c.run_waypoints(&wps, &mut ())?;
         print!("letter {ch}: ");
         for (i, o) in outs.iter().enumerate() {
             let pom = setup.sim.borrow().pom_pose().translation.vector;

@@ -5,6 +5,7 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
+use crate::outcome::{Failure, Outcome, Termination};
 use crate::map::TransitionMap;
 use crate::tracker::{Observation, Tracker};
 
@@ -210,45 +211,6 @@ fn land_default() -> bool {
     true
 }
 
-/// Why Alg. 1 stopped.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[non_exhaustive]
-pub enum Termination {
-    /// ε < d: the POM reached the goal.
-    Reached,
-    /// The iteration budget ran out.
-    IterationLimit,
-    /// The hand reported that the grasp was lost (with its message).
-    GraspLost(String),
-    /// The tracker failed more than `tracker_retries` times in a row, or saw a degenerate grasp.
-    TrackerFailure(String),
-    /// The hand faulted.
-    HandFault(String),
-    /// The transition map could not answer.
-    MapFailure(String),
-}
-
-/// The result of driving the POM to one goal.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Outcome {
-    /// ε: the final distance from the POM to the goal, m (the last one observed).
-    pub error: f64,
-    /// Iterations used.
-    pub iterations: usize,
-    /// Why it stopped.
-    pub termination: Termination,
-    /// Length of the POM's path, m.
-    pub traveled: f64,
-}
-
-impl Outcome {
-    /// Whether the goal was reached.
-    #[must_use]
-    pub fn reached(&self) -> bool {
-        self.termination == Termination::Reached
-    }
-}
-
 /// Watches Alg. 1 run; every method has a no-op default.
 pub trait ControlObserver {
     /// Called with every observed POM position (the first before any step), palm frame.
@@ -259,11 +221,8 @@ pub trait ControlObserver {
     fn on_outcome(&mut self, _goal: &Point3<f64>, _outcome: &Outcome) {}
 }
 
-/// An observer that ignores everything.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct NoObserver;
-
-impl ControlObserver for NoObserver {}
+/// `()` ignores everything: `controller.reach(&goal, &mut ())`.
+impl ControlObserver for () {}
 
 /// An observer that records the POM path.
 #[derive(Debug, Default, Clone)]
@@ -297,7 +256,7 @@ pub struct PomController<H, T, M> {
 
 enum Seen {
     Ok(Observation),
-    Failed(String),
+    Failed(Failure),
 }
 
 impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
@@ -369,7 +328,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
                 Err(e) => {
                     failures += 1;
                     if failures > self.params.tracker_retries {
-                        return Seen::Failed(e.to_string());
+                        return Seen::Failed(Failure::new(e));
                     }
                 }
             }
@@ -395,7 +354,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
         }
         let d = self.params.tolerance;
         let mut traveled = 0.0;
-        let untracked = |e: String, observer: &mut dyn ControlObserver| {
+        let untracked = |e: Failure, observer: &mut dyn ControlObserver| {
             // Nothing was seen, so ε is unknown: report it as infinite rather than NaN.
             let o = Outcome {
                 error: f64::INFINITY,
@@ -413,7 +372,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
         };
         let (mut triangle, mut m, mut t) = match calc(&first) {
             Ok(v) => v,
-            Err(e) => return untracked(e, observer),
+            Err(e) => return untracked(Failure::new(e), observer),
         };
         let mut epsilon = (pos(&m) - m_goal).norm();
         observer.on_pom(0, &pos(&m), epsilon);
@@ -436,7 +395,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             let x = match t.inv_trans(&m) {
                 Ok(x) => x,
                 Err(e) => {
-                    termination = Termination::TrackerFailure(e.to_string());
+                    termination = Termination::TrackerFailure(Failure::new(e));
                     break;
                 }
             };
@@ -444,7 +403,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             let x_goal = match self.params.goal_frame(&t, m_goal, &x) {
                 Ok(x) => x,
                 Err(e) => {
-                    termination = Termination::TrackerFailure(e.to_string());
+                    termination = Termination::TrackerFailure(Failure::new(e));
                     break;
                 }
             };
@@ -452,16 +411,12 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             let x_dot = self.params.car_vel(&x, &x_goal, epsilon);
             // 8: ȧ ← h(X, Ẋ, T)
             if let Err(e) = self.map.actuation(&x, &x_dot, &triangle, &mut self.step) {
-                termination = Termination::MapFailure(e.to_string());
+                termination = Termination::MapFailure(Failure::new(e));
                 break;
             }
             // 9: Hand.execute(ȧ), clamped to the hand's limits
             if let Err(e) = self.hand.read_actuators(&mut self.positions) {
-                termination = if H::grasp_lost(&e) {
-                    Termination::GraspLost(e.to_string())
-                } else {
-                    Termination::HandFault(e.to_string())
-                };
+                termination = hand_failure::<H>(e);
                 break;
             }
             for ((s, p), l) in self
@@ -474,11 +429,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             }
             observer.on_command(i, &self.step);
             if let Err(e) = self.hand.execute(&self.step) {
-                termination = if H::grasp_lost(&e) {
-                    Termination::GraspLost(e.to_string())
-                } else {
-                    Termination::HandFault(e.to_string())
-                };
+                termination = hand_failure::<H>(e);
                 break;
             }
             // 10–12: T ← calcT(); M ← readPOM(); t ← calcTrans(T, M)
@@ -497,7 +448,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
                     t = trans;
                 }
                 Err(e) => {
-                    termination = Termination::TrackerFailure(e);
+                    termination = Termination::TrackerFailure(Failure::new(e));
                     break;
                 }
             }
@@ -544,10 +495,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
         let mut outcomes = Vec::with_capacity(waypoints.len());
         for w in waypoints {
             let o = self.reach(w, observer)?;
-            let stop = !matches!(
-                o.termination,
-                Termination::Reached | Termination::IterationLimit
-            );
+            let stop = !o.termination.may_continue();
             outcomes.push(o);
             if stop {
                 break;
@@ -561,13 +509,20 @@ fn pos(m: &Isometry3<f64>) -> Point3<f64> {
     Point3::from(m.translation.vector)
 }
 
+/// A hand error as the termination it causes.
+fn hand_failure<H: Hand>(e: H::Error) -> Termination {
+    if H::grasp_lost(&e) {
+        Termination::GraspLost(Failure::new(e))
+    } else {
+        Termination::HandFault(Failure::new(e))
+    }
+}
+
 /// Alg. 1 `calcT`, `readPOM` and `calcTrans` for one observation.
-fn calc(
-    o: &Observation,
-) -> std::result::Result<(ContactTriangle, Isometry3<f64>, PomTransform), String> {
+fn calc(o: &Observation) -> grasp_frame::Result<(ContactTriangle, Isometry3<f64>, PomTransform)> {
     let [p1, p2, p3] = o.contacts;
-    let triangle = ContactTriangle::from_contacts(p1, p2, p3).map_err(|e| e.to_string())?;
-    let grasp = GraspFrame::from_contacts(p1, p2, p3).map_err(|e| e.to_string())?;
-    let t = PomTransform::calc_trans(&grasp, &o.pom).map_err(|e| e.to_string())?;
+    let triangle = ContactTriangle::from_contacts(p1, p2, p3)?;
+    let grasp = GraspFrame::from_contacts(p1, p2, p3)?;
+    let t = PomTransform::calc_trans(&grasp, &o.pom)?;
     Ok((triangle, o.pom, t))
 }

@@ -127,6 +127,40 @@ pub trait Hand {
     }
 }
 
+/// A hand borrowed mutably is a hand (the caller keeps it after the run).
+impl<H: Hand + ?Sized> Hand for &mut H {
+    type Error = H::Error;
+    fn limits(&self) -> &[ActuatorLimits] {
+        (**self).limits()
+    }
+    fn read_actuators(&mut self, positions: &mut [f64]) -> std::result::Result<(), Self::Error> {
+        (**self).read_actuators(positions)
+    }
+    fn execute(&mut self, step: &[f64]) -> std::result::Result<(), Self::Error> {
+        (**self).execute(step)
+    }
+    fn grasp_lost(error: &Self::Error) -> bool {
+        H::grasp_lost(error)
+    }
+}
+
+/// A boxed hand is a hand.
+impl<H: Hand + ?Sized> Hand for Box<H> {
+    type Error = H::Error;
+    fn limits(&self) -> &[ActuatorLimits] {
+        (**self).limits()
+    }
+    fn read_actuators(&mut self, positions: &mut [f64]) -> std::result::Result<(), Self::Error> {
+        (**self).read_actuators(positions)
+    }
+    fn execute(&mut self, step: &[f64]) -> std::result::Result<(), Self::Error> {
+        (**self).execute(step)
+    }
+    fn grasp_lost(error: &Self::Error) -> bool {
+        H::grasp_lost(error)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

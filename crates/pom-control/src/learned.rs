@@ -131,8 +131,6 @@ fn median_step(features: &[f64]) -> Option<f64> {
     Some(*m)
 }
 
-/// The names of the learned map's outputs: one actuator step per finger, rad.
-pub const TARGET_NAMES: [&str; 3] = ["da_1", "da_2", "da_3"];
 
 impl LearnedMap {
     /// Trains the map on feature rows (each [`FEATURE_COUNT`] long, in [`FEATURE_NAMES`] order)
@@ -346,7 +344,7 @@ fn dataset(features: Vec<f64>, targets: Vec<f64>) -> Result<Dataset, LearnedMapE
     let y = Matrix::new(rows, 3, targets)?;
     Ok(Dataset::new(x, y)?
         .with_feature_names(FEATURE_NAMES)?
-        .with_target_names(TARGET_NAMES)?)
+        .with_target_names(underactuated_energy::TARGET_NAMES)?)
 }
 
 impl TransitionMap for LearnedMap {

@@ -24,3 +24,37 @@ pub trait TransitionMap {
         out: &mut [f64],
     ) -> Result<(), Self::Error>;
 }
+
+/// A borrowed map is a map: several controllers can share one.
+impl<M: TransitionMap + ?Sized> TransitionMap for &M {
+    type Error = M::Error;
+    fn actuators(&self) -> usize {
+        (**self).actuators()
+    }
+    fn actuation(
+        &self,
+        grasp: &GraspFrame,
+        step: &Twist,
+        triangle: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), Self::Error> {
+        (**self).actuation(grasp, step, triangle, out)
+    }
+}
+
+/// A boxed map is a map.
+impl<M: TransitionMap + ?Sized> TransitionMap for Box<M> {
+    type Error = M::Error;
+    fn actuators(&self) -> usize {
+        (**self).actuators()
+    }
+    fn actuation(
+        &self,
+        grasp: &GraspFrame,
+        step: &Twist,
+        triangle: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), Self::Error> {
+        (**self).actuation(grasp, step, triangle, out)
+    }
+}

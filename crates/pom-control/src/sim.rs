@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use underactuated_energy::{EnergyError, Grasp};
+use underactuated_energy::{EnergyError, Grasp, Solver};
 
 use crate::hand::{ActuatorLimits, Hand};
 use crate::map::TransitionMap;
@@ -45,9 +45,10 @@ pub type SharedSim = Rc<RefCell<SimState>>;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum SimError {
-    /// The energy model lost the grasp (no equilibrium, or an invalid one).
-    #[error("grasp lost: {0}")]
-    GraspLost(#[source] EnergyError),
+    /// The energy model lost the grasp (no equilibrium, or an invalid one): the energy model's
+    /// error, as it is (Alg. 1 reports it as [`Termination::GraspLost`](crate::Termination)).
+    #[error(transparent)]
+    GraspLost(EnergyError),
     /// A step outside the actuator limits (never sent to the plant).
     #[error(
         "actuator {index}: step {step} rad from {position} rad leaves the limits [{min}, {max}] or exceeds {max_step} rad"
@@ -82,6 +83,7 @@ pub enum SimError {
 pub struct SimHand {
     sim: SharedSim,
     limits: [ActuatorLimits; 3],
+    solver: Solver,
 }
 
 /// The servo step cap for a grasp: the actuator step at which the most effective actuator alone
@@ -90,7 +92,7 @@ pub struct SimHand {
 /// # Errors
 /// The energy model's error if its transition map cannot be evaluated.
 pub fn servo_step_cap(grasp: &Grasp, pom: &PomTransform) -> Result<f64, EnergyError> {
-    let j = grasp.pom_transition_map(pom)?;
+    let j = grasp.pom_transition_map(pom, &mut Solver::new())?;
     let strongest = (0..3).map(|i| j.column(i).norm()).fold(0.0, f64::max);
     Ok(if strongest > 0.0 {
         POM_STEP_CAP / strongest
@@ -111,7 +113,11 @@ impl SimHand {
         for (l, (min, max)) in limits.iter_mut().zip(ranges) {
             *l = ActuatorLimits::new(min, max, max_step)?;
         }
-        Ok(Self { sim, limits })
+        Ok(Self {
+            sim,
+            limits,
+            solver: Solver::new(),
+        })
     }
 }
 
@@ -149,7 +155,11 @@ impl Hand for SimHand {
                 });
             }
         }
-        let (next, _) = sim.grasp.step(step).map_err(SimError::GraspLost)?;
+        let step = [step[0], step[1], step[2]];
+        let (next, _) = sim
+            .grasp
+            .step(&step, &mut self.solver)
+            .map_err(SimError::GraspLost)?;
         sim.grasp = next;
         Ok(())
     }
@@ -233,13 +243,17 @@ impl Tracker for SimTracker {
 #[derive(Debug)]
 pub struct ModelMap {
     sim: SharedSim,
+    solver: RefCell<Solver>,
 }
 
 impl ModelMap {
     /// The exact map of the plant in `sim`.
     #[must_use]
     pub fn new(sim: SharedSim) -> Self {
-        Self { sim }
+        Self {
+            sim,
+            solver: RefCell::new(Solver::new()),
+        }
     }
 }
 
@@ -263,7 +277,7 @@ impl TransitionMap for ModelMap {
         let sim = self.sim.borrow();
         let j = sim
             .grasp
-            .pom_transition_map(&sim.pom)
+            .pom_transition_map(&sim.pom, &mut self.solver.borrow_mut())
             .map_err(SimError::Map)?;
         // The POM displacement of the requested rigid step: Δp + Δφ × (R·t).
         let lever = grasp.rotation() * sim.pom.isometry().translation.vector;

@@ -23,3 +23,19 @@ pub trait Tracker {
     /// The tracker's error when nothing could be observed this time.
     fn observe(&mut self) -> Result<Observation, Self::Error>;
 }
+
+/// A tracker borrowed mutably is a tracker.
+impl<T: Tracker + ?Sized> Tracker for &mut T {
+    type Error = T::Error;
+    fn observe(&mut self) -> Result<Observation, Self::Error> {
+        (**self).observe()
+    }
+}
+
+/// A boxed tracker is a tracker.
+impl<T: Tracker + ?Sized> Tracker for Box<T> {
+    type Error = T::Error;
+    fn observe(&mut self) -> Result<Observation, Self::Error> {
+        (**self).observe()
+    }
+}

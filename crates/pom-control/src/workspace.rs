@@ -20,17 +20,31 @@
 //! continuously along a valid step; a step that jumps to another equilibrium branch is drawn as a
 //! straight line it may not have followed). The estimate depends on the spacing: with d = 1 mm it
 //! is sound up to a spacing of about 2 mm (on Table I's object 1 under `paper`, 84.6 % of the
-//! sphere at 1 mm, 50.7 % at 3 mm, where the gaps between the lattice's lines exceed d). A hand designer can compare two hands by it, and a controller's misses split into
-//! those inside it (the controller's fault) and those outside (the hand's).
+//! sphere at 1 mm, 50.7 % at 3 mm, where the gaps between the lattice's lines exceed d). A hand
+//! designer can compare two hands by it, and a controller's misses split into those inside it
+//! (the controller's fault) and those outside (the hand's).
 
 use std::collections::{HashMap, HashSet, VecDeque};
 
 use grasp_frame::PomTransform;
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
-use underactuated_energy::Grasp;
+use underactuated_energy::{Grasp, Solver};
 
-use crate::experiments::{ExperimentError, random_waypoints};
+use crate::error::ControlError;
+use crate::waypoints::random_waypoints;
+
+/// Why a reachable set could not be computed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorkspaceError {
+    /// A parameter of [`WorkspaceParams`] is out of range.
+    #[error(transparent)]
+    Parameter(#[from] ControlError),
+    /// The start grasp's transition map could not be evaluated.
+    #[error("energy model: {0}")]
+    Energy(#[from] underactuated_energy::EnergyError),
+}
 
 /// The parameters of a flood fill, validated by [`reachable_set`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -54,15 +68,13 @@ impl Default for WorkspaceParams {
 }
 
 impl WorkspaceParams {
-    fn validate(&self) -> Result<(), ExperimentError> {
+    fn validate(&self) -> Result<(), WorkspaceError> {
         let bad = |name, value: f64, reason| {
-            Err(ExperimentError::Control(
-                crate::ControlError::InvalidParameter {
-                    name,
-                    value,
-                    reason,
-                },
-            ))
+            Err(WorkspaceError::Parameter(ControlError::InvalidParameter {
+                name,
+                value,
+                reason,
+            }))
         };
         if !(self.spacing >= 1e-4 && self.spacing <= 0.01) {
             return bad("spacing", self.spacing, "must lie in [0.1, 10] mm");
@@ -109,13 +121,14 @@ pub struct ReachableSet {
 /// region of interest (for Table I, the start POM).
 ///
 /// # Errors
-/// [`ExperimentError::Control`] for bad parameters.
+/// [`WorkspaceError::Parameter`] for bad parameters, [`WorkspaceError::Energy`] when the start
+/// grasp's transition map cannot be evaluated.
 pub fn reachable_set(
     start: &Grasp,
     pom: &PomTransform,
     region_centre: &Point3<f64>,
     params: &WorkspaceParams,
-) -> Result<ReachableSet, ExperimentError> {
+) -> Result<ReachableSet, WorkspaceError> {
     params.validate()?;
     let steps = lattice_steps(start, pom, params.spacing)?;
     let mut seen: HashSet<[i32; 3]> = HashSet::new();
@@ -123,6 +136,7 @@ pub fn reachable_set(
     let start_pom = pom.pom_position(&start.frame());
     let mut poms = vec![start_pom];
     let mut between = Vec::new();
+    let mut solver = Solver::new();
     seen.insert([0, 0, 0]);
     queue.push_back(([0, 0, 0], start.clone(), start_pom));
     let (mut expanded, mut invalid) = (0usize, 0usize);
@@ -145,7 +159,7 @@ pub fn reachable_set(
                     continue;
                 }
                 let delta = step.map(|v| f64::from(dir) * v);
-                match grasp.step(&delta) {
+                match grasp.step(&delta, &mut solver) {
                     Ok((g, _)) => {
                         seen.insert(next);
                         let p = pom.pom_position(&g.frame());
@@ -177,8 +191,8 @@ fn lattice_steps(
     start: &Grasp,
     pom: &PomTransform,
     spacing: f64,
-) -> Result<[[f64; 3]; 3], ExperimentError> {
-    let j = start.pom_transition_map(pom)?;
+) -> Result<[[f64; 3]; 3], WorkspaceError> {
+    let j = start.pom_transition_map(pom, &mut Solver::new())?;
     let svd = j.svd(false, true);
     let v_t = svd
         .v_t

@@ -9,7 +9,7 @@ use std::rc::Rc;
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use pom_control::{
-    ActuatorLimits, ControlError, ControlObserver, ControllerParams, Hand, NoObserver, Observation,
+    ActuatorLimits, ControlError, ControlObserver, ControllerParams, Hand, Observation,
     Outcome, PathRecorder, PomController, Termination, Tracker, TransitionMap,
 };
 use proptest::prelude::*;
@@ -223,7 +223,7 @@ fn a_goal_out_of_reach_ends_at_the_iteration_limit_within_limits() {
     let limits = ActuatorLimits::new(-0.5, 0.5, 0.05).expect("valid");
     let (shared, mut c) = setup(limits, 1.0, ControllerParams::new().max_iterations(100));
     let goal = start_pom(&shared) + Vector3::new(0.2, 0.0, 0.0);
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(o.termination, Termination::IterationLimit);
     assert_eq!(o.iterations, 100);
     assert!(o.error > 0.1);
@@ -237,7 +237,7 @@ fn hand_faults_and_grasp_losses_are_terminations() {
     let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
     shared.borrow_mut().fail_hand_at = Some((3, false));
     let goal = start_pom(&shared) + Vector3::new(0.01, 0.0, 0.0);
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(
         o.termination,
         Termination::HandFault("hand fault: overload".into())
@@ -246,7 +246,7 @@ fn hand_faults_and_grasp_losses_are_terminations() {
 
     let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
     shared.borrow_mut().fail_hand_at = Some((2, true));
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(o.termination, Termination::GraspLost("grasp lost".into()));
 }
 
@@ -256,12 +256,12 @@ fn tracker_dropouts_are_retried_then_reported() {
     let (shared, mut c) = setup(wide(), 1.0, params);
     let goal = start_pom(&shared) + Vector3::new(0.005, 0.0, 0.0);
     shared.borrow_mut().drop_frames = 2; // within the retries
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(o.termination, Termination::Reached);
 
     let (shared, mut c) = setup(wide(), 1.0, params);
     shared.borrow_mut().drop_frames = 3; // one more than allowed, before anything is seen
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(
         o.termination,
         Termination::TrackerFailure("tracker dropped a frame".into())
@@ -277,11 +277,11 @@ fn map_failures_and_bad_goals() {
     let goal = start_pom(&shared) + Vector3::new(0.005, 0.0, 0.0);
     let bad = Point3::new(f64::NAN, 0.0, 0.0);
     assert!(matches!(
-        c.reach(&bad, &mut NoObserver),
+        c.reach(&bad, &mut ()),
         Err(ControlError::NonFiniteGoal { .. })
     ));
     assert!(matches!(
-        c.run_waypoints(&[goal, bad], &mut NoObserver),
+        c.run_waypoints(&[goal, bad], &mut ()),
         Err(ControlError::NonFiniteGoal { .. })
     ));
     assert_eq!(
@@ -299,7 +299,7 @@ fn map_failures_and_bad_goals() {
         ControllerParams::new(),
     )
     .expect("valid");
-    let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let o = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(
         o.termination,
         Termination::MapFailure("map cannot answer".into())
@@ -403,7 +403,7 @@ proptest! {
         let limits = ActuatorLimits::new(-0.8, 0.6, 0.03).expect("valid");
         let (shared, mut c) = setup(limits, gain, ControllerParams::new().max_iterations(60));
         let goal = start_pom(&shared) + Vector3::new(dx, dy, dz);
-        let o = c.reach(&goal, &mut NoObserver).expect("finite goal");
+        let o = c.reach(&goal, &mut ()).expect("finite goal");
         prop_assert!(matches!(o.termination, Termination::Reached | Termination::IterationLimit), "{o:?}");
         prop_assert!(o.error.is_finite());
         let p = shared.borrow();
@@ -421,12 +421,12 @@ fn the_last_step_lands_on_the_goal() {
     let offset = Vector3::new(0.0123, -0.0041, 0.0022);
     let (shared, mut c) = setup(wide(), 1.0, base);
     let goal = start_pom(&shared) + offset;
-    let landed = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let landed = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(landed.termination, Termination::Reached);
     assert!(landed.error < 0.4 * d, "{landed:?}");
     let (shared, mut c) = setup(wide(), 1.0, base.land(false));
     let goal = start_pom(&shared) + offset;
-    let short = c.reach(&goal, &mut NoObserver).expect("finite goal");
+    let short = c.reach(&goal, &mut ()).expect("finite goal");
     assert_eq!(short.termination, Termination::Reached);
     assert!(short.error > 0.75 * d && short.error < d, "{short:?}");
     // The reference itself: the whole remaining twist inside d + speed, the slowed step outside.

@@ -9,7 +9,7 @@ use pom_control::experiments::{
 };
 use pom_control::workspace::{WorkspaceParams, reachable_set};
 use pom_control::{LearnedMap, LearnedMapError, TransitionMap};
-use underactuated_energy::{CollectParams, GraspSettings, HandModel, NoObserver, ValidityRule};
+use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
 
 /// A small learned map on pairs collected under `rule` (seeded).
 fn small_map(rule: ValidityRule) -> LearnedMap {
@@ -18,7 +18,7 @@ fn small_map(rule: ValidityRule) -> LearnedMap {
         .triangles(40)
         .seed(3)
         .settings(GraspSettings::with_rule(rule));
-    let (pairs, _) = underactuated_energy::collect(&HandModel::model_o(), &params, &mut NoObserver)
+    let (pairs, _) = underactuated_energy::collect(&HandModel::model_o(), &params, &mut ())
         .expect("collects");
     LearnedMap::train_on_pairs(&pairs, &ForestParams::paper().n_trees(20).seed(1)).expect("trains")
 }

@@ -9,7 +9,7 @@ use pom_control::experiments::{
 };
 use pom_control::sim::{ModelMap, SimHand, SimTracker};
 use pom_control::sim::{POM_STEP_CAP, SimSetup};
-use pom_control::{ControllerParams, Hand, NoObserver, PathRecorder, PomController, Termination};
+use pom_control::{ControllerParams, Hand, PathRecorder, PomController, Termination};
 use underactuated_energy::{Grasp, GraspSettings, HandModel};
 
 const FRICTION: f64 = 2.0;

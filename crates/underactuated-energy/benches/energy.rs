@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use underactuated_energy::{
-    CollectParams, Grasp, GraspSettings, HandModel, NoObserver, RandomGraspParams, SolveOptions,
+    CollectParams, Grasp, GraspSettings, HandModel, RandomGraspParams, SolveOptions,
     Solver, collect,
 };
 
@@ -65,7 +65,7 @@ fn throughput(c: &mut Criterion) {
     group.throughput(Throughput::Elements(580));
     group.sample_size(20);
     group.bench_function("collect_580_pairs", |b| {
-        b.iter(|| collect(&model, &params, &mut NoObserver).expect("collects"))
+        b.iter(|| collect(&model, &params, &mut ()).expect("collects"))
     });
     group.finish();
 }

@@ -23,6 +23,7 @@ use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::init::RandomGraspParams;
 use crate::model::HandModel;
+use crate::solver::Solver;
 
 /// The parameters of a collection, validated by [`collect`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -155,11 +156,8 @@ pub trait Observer {
     }
 }
 
-/// An observer that ignores everything.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoObserver;
-
-impl Observer for NoObserver {}
+/// `()` ignores everything: `collect(&model, &params, &mut ())`.
+impl Observer for () {}
 
 /// How well the steps spread over each triangle's workspace (in the spirit of the paper's
 /// nearest-neighbour check).
@@ -305,6 +303,7 @@ fn run_triangle(
     let (mut init, mut rejected) =
         Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;
     let mut data = Dataset::new();
+    let mut solver = Solver::new();
     let mut cur = init.clone();
     let (mut lost, mut redrawn, mut fails) = (0, 0, 0);
     let mut attempts_since_valid = 0usize;
@@ -314,7 +313,7 @@ fn run_triangle(
     let tri = k as u32;
     while data.len() < pairs {
         let da = sample_step(&mut rng, params.step);
-        match cur.step(&da) {
+        match cur.step(&da, &mut solver) {
             Ok((next, twist)) => {
                 let f = features::encode(&cur.frame(), &twist, &cur.triangle());
                 data.push(&f, &da, tri)?;

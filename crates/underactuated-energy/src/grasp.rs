@@ -1,7 +1,6 @@
 //! The grasp state: an equilibrium of the hand holding an object at three contacts, and the step
 //! Δa → new equilibrium → new grasp frame → Ẋ.
 
-use std::cell::RefCell;
 use std::sync::Arc;
 
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
@@ -11,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{EnergyError, Result};
 use crate::model::HandModel;
 use crate::rule::ValidityRule;
-use crate::solver::{Equilibrium, SolveOptions, Workspace, solve_with};
+use crate::solver::{Equilibrium, SolveOptions, Solver, Workspace, solve_with};
 use crate::validity::{ValidityParams, ValidityReport, multipliers, report};
 
 /// The solver options, validity thresholds and validity rule a grasp uses for its steps.
@@ -45,22 +44,11 @@ impl GraspSettings {
     }
 }
 
-thread_local! {
-    static WORKSPACE: RefCell<Workspace> = RefCell::new(Workspace::default());
-}
-
-/// Runs `f` with this thread's solver workspace (so that steps allocate no KKT buffers).
-pub(crate) fn with_workspace<T>(f: impl FnOnce(&mut Workspace) -> T) -> T {
-    WORKSPACE.with(|w| match w.try_borrow_mut() {
-        Ok(mut ws) => f(&mut ws),
-        Err(_) => f(&mut Workspace::default()),
-    })
-}
-
 /// A valid grasp: the hand `model` at equilibrium q* (Eq. 9) holding an object with contact
 /// triangle T at actuation a, with its multipliers, contacts, grasp frame X (Eq. 7) and validity.
 ///
 /// A `Grasp` is only ever constructed valid; [`Grasp::step`] returns a new one or a typed error.
+/// What solves an equilibrium takes the caller's [`Solver`] (its buffers; one per thread).
 #[derive(Debug, Clone)]
 pub struct Grasp {
     pub(crate) model: Arc<HandModel>,
@@ -77,24 +65,26 @@ pub struct Grasp {
 }
 
 impl Grasp {
-    /// Solves for the equilibrium at actuation `a` and triangle `triangle` from `start`, checks
-    /// it, and builds the grasp.
+    /// Forms a grasp: solves for the equilibrium at actuation `a` and triangle `triangle` from
+    /// the joint angles `start`, checks it under the rule's checks for a grasp being formed, and
+    /// builds the grasp.
     ///
     /// # Errors
-    /// The solver's errors ([`crate::solve`]) and [`EnergyError::InvalidGrasp`].
-    pub fn solve(
+    /// The solver's errors ([`Solver::solve`]) and [`EnergyError::InvalidGrasp`].
+    pub fn form(
         model: impl Into<Arc<HandModel>>,
         triangle: ContactTriangle,
         a: [f64; 3],
         start: &[f64],
         settings: GraspSettings,
+        solver: &mut Solver,
     ) -> Result<Self> {
         let model = model.into();
         settings.validity.validate()?;
         let t = triangle.sides();
         let opts = settings.solve_options();
-        let eq = with_workspace(|ws| solve_with(&model, &a, &t, start, &opts, ws, None))?;
-        Self::finish(model, triangle, a, eq, settings, None)
+        let eq = solve_with(&model, &a, &t, start, &opts, &mut solver.ws, None)?;
+        Self::finish(model, triangle, a, eq, settings, None, &mut solver.ws)
     }
 
     /// Checks an equilibrium and builds the grasp. `object_normals` are the contact normals in
@@ -108,6 +98,7 @@ impl Grasp {
         eq: Equilibrium,
         settings: GraspSettings,
         object_normals: Option<[Vector3<f64>; 3]>,
+        ws: &mut Workspace,
     ) -> Result<Self> {
         let t = triangle.sides();
         let checks = settings.rule.checks(object_normals.is_none());
@@ -122,8 +113,8 @@ impl Grasp {
         let contacts = model.contacts(&eq.joint_angles)?;
         let frame = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2])?;
         let rotation = frame.rotation();
-        let mut normals = [Vector3::zeros(); 3];
-        let validity = with_workspace(|ws| {
+        let normals;
+        let validity = {
             ws.ev.eval(
                 &model,
                 &eq.joint_angles,
@@ -157,7 +148,7 @@ impl Grasp {
             } else {
                 report(&eq, &ws.ev, &mu, &settings.validity, None, checks)
             }
-        });
+        };
         let validity = validity.into_result()?;
         Ok(Self {
             model,
@@ -173,21 +164,15 @@ impl Grasp {
     }
 
     /// Applies the actuation step `delta_a` (rad per actuator): solves for the new equilibrium
-    /// warm-started from this one, checks it, and returns the new grasp with the grasp frame's
-    /// motion Ẋ = [`Twist::between`] the old and new frames.
+    /// warm-started from this one, checks it under the rule's per-step checks, and returns the
+    /// new grasp with the grasp frame's motion Ẋ = [`Twist::between`] the old and new frames.
+    /// This grasp is unchanged whatever happens.
     ///
     /// # Errors
-    /// [`EnergyError::DimensionMismatch`]/[`EnergyError::NonFinite`] for a bad step,
+    /// [`EnergyError::NonFinite`] for a step that is not finite,
     /// [`EnergyError::ActuationOutOfRange`] beyond the actuator limits, and — when the grasp is
     /// lost — the solver's errors or [`EnergyError::InvalidGrasp`].
-    pub fn step(&self, delta_a: &[f64]) -> Result<(Self, Twist)> {
-        if delta_a.len() != 3 {
-            return Err(EnergyError::DimensionMismatch {
-                what: "actuation step",
-                expected: 3,
-                found: delta_a.len(),
-            });
-        }
+    pub fn step(&self, delta_a: &[f64; 3], solver: &mut Solver) -> Result<(Self, Twist)> {
         if !delta_a.iter().all(|v| v.is_finite()) {
             return Err(EnergyError::NonFinite {
                 what: "actuation step",
@@ -207,17 +192,15 @@ impl Grasp {
             }
         }
         let t = self.triangle.sides();
-        let eq = with_workspace(|ws| {
-            solve_with(
-                &self.model,
-                &a,
-                &t,
-                &self.equilibrium.joint_angles,
-                &self.settings.solve_options(),
-                ws,
-                Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
-            )
-        })?;
+        let eq = solve_with(
+            &self.model,
+            &a,
+            &t,
+            &self.equilibrium.joint_angles,
+            &self.settings.solve_options(),
+            &mut solver.ws,
+            Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
+        )?;
         let next = Self::finish(
             Arc::clone(&self.model),
             self.triangle,
@@ -225,29 +208,10 @@ impl Grasp {
             eq,
             self.settings,
             Some(self.object_normals),
+            &mut solver.ws,
         )?;
         let twist = Twist::between(self.frame.pose(), next.frame.pose());
         Ok((next, twist))
-    }
-
-    /// Solves the equilibrium at actuation `a` warm-started from this grasp without the validity
-    /// check (what the solver benchmark times).
-    ///
-    /// # Errors
-    /// The solver's errors.
-    pub fn solve_warm(&self, a: &[f64; 3]) -> Result<Equilibrium> {
-        let t = self.triangle.sides();
-        with_workspace(|ws| {
-            solve_with(
-                &self.model,
-                a,
-                &t,
-                &self.equilibrium.joint_angles,
-                &self.settings.solve_options(),
-                ws,
-                Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
-            )
-        })
     }
 
     /// The hand model.

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::model::HandModel;
-use crate::solver::Evaluation;
+use crate::solver::{Evaluation, Solver};
 
 /// How random initial grasps are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -114,8 +114,9 @@ impl Grasp {
         check_limits(&model, q)?;
         let p = model.contacts(q)?;
         let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
-        let a = holding_actuation(&model, q, &triangle.sides(), &settings)?;
-        Self::solve(model, triangle, a, q, settings)
+        let mut solver = Solver::new();
+        let a = holding_actuation(&model, q, &triangle, &settings, &mut solver)?;
+        Self::form(model, triangle, a, q, settings, &mut solver)
     }
 
     /// The grasp with its contacts at `contacts` (palm frame, m): per-finger inverse kinematics
@@ -174,7 +175,7 @@ impl Grasp {
     /// # Errors
     /// The first attempt's error: [`EnergyError::NotConverged`] when no pose has those distances
     /// (the triangle is too large or too small for the hand), [`EnergyError::JointLimit`],
-    /// [`EnergyError::InvalidGrasp`], and the errors of [`Grasp::solve`].
+    /// [`EnergyError::InvalidGrasp`], and the errors of [`Grasp::form`].
     pub fn for_triangle(
         model: impl Into<Arc<HandModel>>,
         triangle: &ContactTriangle,
@@ -183,6 +184,7 @@ impl Grasp {
         let model = model.into();
         let nominal = model.nominal_pose();
         let mut first_error = None;
+        let mut solver = Solver::new();
         // The pose nearest the nominal one first; if that grasp is not valid, the poses nearest
         // shifted nominal poses (proximal joints ±0.1, ±0.2 rad, the others likewise).
         const SHIFTS: [f64; 5] = [0.0, -0.1, 0.1, -0.2, 0.2];
@@ -197,8 +199,8 @@ impl Grasp {
                 let attempt = pose_for_triangle(&model, &triangle.sides(), &start).and_then(|q| {
                     check_limits(&model, &q)?;
                     // Keep T exactly as asked: q meets it to 1e-12 m (below the solver tolerance).
-                    let a = holding_actuation(&model, &q, &triangle.sides(), &settings)?;
-                    Self::solve(Arc::clone(&model), *triangle, a, &q, settings)
+                    let a = holding_actuation(&model, &q, triangle, &settings, &mut solver)?;
+                    Self::form(Arc::clone(&model), *triangle, a, &q, settings, &mut solver)
                 });
                 match attempt {
                     Ok(g) => return Ok(g),
@@ -280,15 +282,16 @@ impl Grasp {
 pub(crate) fn holding_actuation(
     model: &HandModel,
     q: &[f64],
-    t: &[f64; 3],
+    triangle: &ContactTriangle,
     settings: &GraspSettings,
+    solver: &mut Solver,
 ) -> Result<[f64; 3]> {
-    let mut a = model.actuation_for(q);
+    let mut a = model.actuation_for(q)?;
     if !model.has_elastic_tendons() {
         return Ok(a);
     }
     let rigid = model.with_tendon_stiffness(None)?;
-    let eq = crate::solver::solve(&rigid, &a, t, q, &settings.solve)?;
+    let eq = solver.solve(&rigid, triangle, &a, q, &settings.solve)?;
     for (f, af) in a.iter_mut().enumerate() {
         let fm = &model.fingers()[f];
         if let Some(k) = fm.tendon_stiffness() {

@@ -95,7 +95,8 @@ impl FingerModel {
         Ok(Matrix3xX::from_columns(&k.jac[..k.n]))
     }
 
-    fn check_angles(&self, angles: &[f64]) -> Result<()> {
+    /// `Ok` if `angles` has one finite angle per joint.
+    pub(crate) fn check_angles(&self, angles: &[f64]) -> Result<()> {
         if angles.len() != self.joints.len() {
             return Err(EnergyError::DimensionMismatch {
                 what: "finger joint angles",

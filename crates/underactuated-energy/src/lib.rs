@@ -19,12 +19,13 @@ mod solver;
 mod transition;
 pub mod validity;
 
-pub use collect::{CollectParams, CollectReport, Coverage, NoObserver, Observer, collect};
+pub use collect::{CollectParams, CollectReport, Coverage, Observer, collect};
 pub use dataset::{Dataset, Provenance, TARGET_NAMES};
 pub use error::{EnergyError, GraspRejections, Result};
 pub use grasp::{Grasp, GraspSettings};
 pub use init::RandomGraspParams;
-pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale, model_o};
+pub use model::presets;
+pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale};
 pub use rule::{ForceChecks, ValidityRule};
 pub use solver::{BoundState, Equilibrium, SolveOptions, Solver, solve};
 pub use validity::{Invalidity, ValidityParams, ValidityReport};

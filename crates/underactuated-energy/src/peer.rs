@@ -12,7 +12,7 @@ use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::init::RandomGraspParams;
 use crate::model::{HandModel, HandSpec};
-use crate::solver::{Equilibrium, solve};
+use crate::solver::{Equilibrium, Solver};
 
 /// One equilibrium problem: minimise the model's energy from `start` subject to the tendons at
 /// `actuation`, the triangle `triangle` and the joint limits; plus our answer.
@@ -61,6 +61,7 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
     let demo = Arc::new(HandModel::three_joint_demo());
     let settings = GraspSettings::default();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut solver = Solver::new();
     let mut out = Vec::with_capacity(count);
     while out.len() < count {
         let (kind, model) = if out.len() % 4 == 3 {
@@ -88,9 +89,9 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
             let f = rng.random_range(0..3usize);
             a[f] -= rng.random_range(0.1..0.4);
         }
-        let t = grasp.triangle().sides();
         let options = settings.solve.slack_tendons(slack);
-        let Ok(eq) = solve(&model, &a, &t, grasp.joint_angles(), &options) else {
+        let Ok(eq) = solver.solve(&model, &grasp.triangle(), &a, grasp.joint_angles(), &options)
+        else {
             continue;
         };
         // The verdict as a step of the start grasp would give it (with object normals, the
@@ -102,6 +103,7 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
             eq.clone(),
             settings,
             Some(grasp.contact_normals_in_frame()),
+            &mut solver.ws,
         ) {
             Ok(_) => (true, None),
             Err(EnergyError::InvalidGrasp { reason }) => {
@@ -116,7 +118,7 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
             model: model.spec().clone(),
             start: grasp.joint_angles().to_vec(),
             actuation: a,
-            triangle: t,
+            triangle: grasp.triangle().sides(),
             friction: 1.0,
             max_condition: 100.0,
             min_height: 0.005,

@@ -12,6 +12,8 @@
 //! internal contact forces λ (N, compression positive: the force each pair of fingertips
 //! exerts on the object along the line between them).
 
+use grasp_frame::ContactTriangle;
+
 use crate::error::{EnergyError, Result};
 use crate::kinematics::{FingerKin, finger_kin};
 use crate::linalg::Lu;
@@ -374,11 +376,14 @@ impl Workspace {
     }
 }
 
-/// A reusable solver: [`solve`] with its buffers kept between calls, so that repeated solves
-/// (a control loop, a benchmark) allocate only their result.
+/// The equilibrium solver's buffers, kept between calls so that repeated solves (a control loop,
+/// a collection, a benchmark) allocate only their result. Everything that solves or
+/// differentiates an equilibrium takes one: [`Solver::solve`], [`Grasp::form`](crate::Grasp::form),
+/// [`Grasp::step`](crate::Grasp::step) and the transition maps. A solver holds no state between
+/// calls that changes an answer; one per thread.
 #[derive(Debug, Default)]
 pub struct Solver {
-    ws: Workspace,
+    pub(crate) ws: Workspace,
 }
 
 impl Solver {
@@ -388,40 +393,39 @@ impl Solver {
         Self::default()
     }
 
-    /// As [`solve`].
+    /// Solves Eq. 9 for the hand `model` holding an object of contact triangle `triangle` at
+    /// actuation `a` (rad), from the joint angles `start` (rad).
     ///
     /// # Errors
-    /// As [`solve`].
+    /// [`EnergyError::DimensionMismatch`]/[`EnergyError::NonFinite`] for a start or actuation of
+    /// the wrong length or not finite, [`EnergyError::InvalidParameter`] for bad options,
+    /// [`EnergyError::Singular`] for a singular KKT system, [`EnergyError::JointLimit`] when the
+    /// equilibrium needs a joint beyond its stop while every constraint stays active,
+    /// [`EnergyError::NotConverged`] with the iterations and the last residual.
     pub fn solve(
         &mut self,
         model: &HandModel,
+        triangle: &ContactTriangle,
         a: &[f64; 3],
-        t: &[f64; 3],
         start: &[f64],
         options: &SolveOptions,
     ) -> Result<Equilibrium> {
-        solve_with(model, a, t, start, options, &mut self.ws, None)
+        solve_with(model, a, &triangle.sides(), start, options, &mut self.ws, None)
     }
 }
 
-/// Solves Eq. 9 at actuation `a` (rad) and triangle sides `t` (m) from the start `start` (rad).
+/// [`Solver::solve`] with buffers of its own (for a single solve; reuse a [`Solver`] in a loop).
 ///
 /// # Errors
-/// [`EnergyError::DimensionMismatch`]/[`EnergyError::NonFinite`] for bad input,
-/// [`EnergyError::Grasp`] for sides that do not form a triangle,
-/// [`EnergyError::InvalidParameter`] for bad options, [`EnergyError::Singular`] for a singular
-/// KKT system, [`EnergyError::JointLimit`] when the equilibrium needs a joint beyond its stop
-/// while every constraint stays active, [`EnergyError::NotConverged`] with the iterations and
-/// the last residual.
+/// As [`Solver::solve`].
 pub fn solve(
     model: &HandModel,
+    triangle: &ContactTriangle,
     a: &[f64; 3],
-    t: &[f64; 3],
     start: &[f64],
     options: &SolveOptions,
 ) -> Result<Equilibrium> {
-    let mut ws = Workspace::default();
-    solve_with(model, a, t, start, options, &mut ws, None)
+    Solver::new().solve(model, triangle, a, start, options)
 }
 
 pub(crate) fn solve_with(
@@ -440,8 +444,7 @@ pub(crate) fn solve_with(
     if !a.iter().all(|v| v.is_finite()) {
         return Err(EnergyError::NonFinite { what: "actuation" });
     }
-    // An impossible triangle (a side NaN, non-positive or breaking the triangle inequality).
-    grasp_frame::ContactTriangle::from_sides(t[0], t[1], t[2])?;
+    // `t` comes from a `ContactTriangle`: its sides form a triangle.
     let n = model.joint_count();
     let mut q = Vec::with_capacity(n);
     let mut lo = Vec::with_capacity(n);
@@ -568,7 +571,7 @@ pub(crate) fn solve_with(
             }
             let mut tensions = [0.0; 3];
             for (f, tension) in tensions.iter_mut().enumerate() {
-                if let Some(e) = model.fingers[f].elastic_tension(&q[model.finger_joints(f)], a[f])
+                if let Some(e) = model.fingers[f].tension_unchecked(&q[model.finger_joints(f)], a[f])
                 {
                     *tension = e;
                 }
@@ -587,7 +590,7 @@ pub(crate) fn solve_with(
                 }
             }
             return Ok(Equilibrium {
-                energy: model.energy_at(&q, a),
+                energy: model.energy_at_unchecked(&q, a),
                 joint_angles: q,
                 tensions,
                 contact_forces,

@@ -12,8 +12,8 @@ use grasp_frame::PomTransform;
 use nalgebra::{Matrix3, Matrix6x3, Vector3};
 
 use crate::error::{EnergyError, Result};
-use crate::grasp::{Grasp, with_workspace};
-use crate::solver::{BoundState, Row};
+use crate::grasp::Grasp;
+use crate::solver::{BoundState, Row, Solver};
 use crate::validity::multipliers;
 
 impl Grasp {
@@ -22,12 +22,13 @@ impl Grasp {
     ///
     /// # Errors
     /// [`EnergyError::Singular`] if the KKT matrix is singular (not for a valid grasp).
-    pub fn joint_transition_map(&self) -> Result<Vec<[f64; 3]>> {
+    pub fn joint_transition_map(&self, solver: &mut Solver) -> Result<Vec<[f64; 3]>> {
         let model = &self.model;
         let eq = &self.equilibrium;
         let t = self.triangle.sides();
         let mu = multipliers(model, eq);
-        with_workspace(|ws| {
+        let ws = &mut solver.ws;
+        {
             ws.ev.eval(
                 model,
                 &eq.joint_angles,
@@ -75,12 +76,12 @@ impl Grasp {
                     .all(|(j, b)| *b != BoundState::Free || ws.free.contains(&j))
             );
             Ok(out)
-        })
+        }
     }
 
     /// The contact velocities per unit actuation, `[actuator][contact]`, m/rad.
-    fn contact_rates(&self) -> Result<[[Vector3<f64>; 3]; 3]> {
-        let dq = self.joint_transition_map()?;
+    fn contact_rates(&self, solver: &mut Solver) -> Result<[[Vector3<f64>; 3]; 3]> {
+        let dq = self.joint_transition_map(solver)?;
         let mut out = [[Vector3::zeros(); 3]; 3];
         for i in 0..3 {
             let range = self.model.finger_joints(i);
@@ -103,8 +104,8 @@ impl Grasp {
     ///
     /// # Errors
     /// [`EnergyError::Singular`] if the KKT matrix is singular (not for a valid grasp).
-    pub fn transition_map(&self) -> Result<Matrix6x3<f64>> {
-        let rates = self.contact_rates()?;
+    pub fn transition_map(&self, solver: &mut Solver) -> Result<Matrix6x3<f64>> {
+        let rates = self.contact_rates(solver)?;
         let p = self.contacts;
         let mut out = Matrix6x3::zeros();
         for (act, v) in rates.iter().enumerate() {
@@ -120,8 +121,12 @@ impl Grasp {
     ///
     /// # Errors
     /// As [`Grasp::transition_map`].
-    pub fn pom_transition_map(&self, pom: &PomTransform) -> Result<Matrix3<f64>> {
-        let map = self.transition_map()?;
+    pub fn pom_transition_map(
+        &self,
+        pom: &PomTransform,
+        solver: &mut Solver,
+    ) -> Result<Matrix3<f64>> {
+        let map = self.transition_map(solver)?;
         let lever = pom.pom_position(&self.frame) - self.frame.origin();
         let mut out = Matrix3::zeros();
         for act in 0..3 {

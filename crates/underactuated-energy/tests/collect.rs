@@ -6,7 +6,7 @@ use std::sync::Arc;
 use grasp_frame::{ContactTriangle, FEATURE_NAMES, features};
 use proptest::prelude::*;
 use underactuated_energy::{
-    CollectParams, Dataset, EnergyError, Grasp, GraspSettings, HandModel, NoObserver, Observer,
+    CollectParams, Dataset, EnergyError, Grasp, GraspSettings, HandModel, Observer,
     RandomGraspParams, TARGET_NAMES, collect,
 };
 
@@ -16,7 +16,7 @@ fn run_in_pool(threads: usize, params: &CollectParams) -> Vec<u8> {
         .build()
         .expect("pool");
     pool.install(|| {
-        let (d, _) = collect(&HandModel::model_o(), params, &mut NoObserver).expect("collects");
+        let (d, _) = collect(&HandModel::model_o(), params, &mut ()).expect("collects");
         d.to_bytes()
     })
 }
@@ -97,7 +97,7 @@ fn dataset_rows_are_steps_of_their_triangles() {
 fn bad_collection_parameters_are_named() {
     let m = HandModel::model_o();
     assert_eq!(
-        collect(&m, &CollectParams::new().triangles(0), &mut NoObserver).unwrap_err(),
+        collect(&m, &CollectParams::new().triangles(0), &mut ()).unwrap_err(),
         EnergyError::InvalidParameter {
             name: "triangles",
             value: 0.0,
@@ -108,7 +108,7 @@ fn bad_collection_parameters_are_named() {
         collect(
             &m,
             &CollectParams::new().pairs(3).triangles(4),
-            &mut NoObserver
+            &mut ()
         )
         .unwrap_err(),
         EnergyError::InvalidParameter {
@@ -124,7 +124,7 @@ fn bad_collection_parameters_are_named() {
                 .pairs(4)
                 .triangles(4)
                 .step_size(0.0, 0.1),
-            &mut NoObserver
+            &mut ()
         )
         .unwrap_err(),
         EnergyError::InvalidParameter {
@@ -140,7 +140,7 @@ fn bad_collection_parameters_are_named() {
                 .pairs(4)
                 .triangles(4)
                 .grasp(RandomGraspParams::new().spread(-1.0)),
-            &mut NoObserver
+            &mut ()
         )
         .unwrap_err(),
         EnergyError::InvalidParameter {

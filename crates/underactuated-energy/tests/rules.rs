@@ -111,13 +111,13 @@ fn formation_is_checked_for_force_closure_under_both_rules() {
 
 #[test]
 fn the_rule_is_recorded_in_collected_datasets() {
-    use underactuated_energy::{CollectParams, NoObserver, collect};
+    use underactuated_energy::{CollectParams, collect};
     for rule in [ValidityRule::paper(), ValidityRule::physical()] {
         let params = CollectParams::new()
             .pairs(20)
             .triangles(2)
             .settings(GraspSettings::with_rule(rule));
-        let (data, _) = collect(&HandModel::model_o(), &params, &mut NoObserver).expect("collects");
+        let (data, _) = collect(&HandModel::model_o(), &params, &mut ()).expect("collects");
         let back = underactuated_energy::Dataset::from_bytes(&data.to_bytes()).expect("reads");
         let p = back.provenance().expect("collect records its provenance");
         assert_eq!(p.rule, rule);

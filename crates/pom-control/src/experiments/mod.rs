@@ -1,0 +1,262 @@
+//! The paper's experiments in simulation, one module per protocol: Table I (Sec. V-A,
+//! [`table_one`](mod@table_one)), the handwriting task and the contact changes (Sec. V-B and V-C,
+//! [`writing`]), robustness to model error ([`robustness`]), how a map honours the requested
+//! step ([`steps`]) and the model-sensitivity study ([`sensitivity`]). The paper's own figures are
+//! in [`paper`].
+//!
+//! Each protocol is one public function that the demo, the command line and a user call alike;
+//! the ones that drive Alg. 1 take a [`ControlObserver`](crate::ControlObserver) (`&mut ()` for
+//! none). Every length is in metres.
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::Point3;
+use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel, ValidityRule};
+
+use crate::controller::{ControllerParams, PomController};
+use crate::learned::{LearnedMap, LearnedMapError};
+use crate::map::TransitionMap;
+use crate::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+use crate::workspace::WorkspaceError;
+
+pub mod paper;
+pub mod robustness;
+pub mod sensitivity;
+pub mod steps;
+pub mod table_one;
+pub mod writing;
+
+pub use paper::{
+    CONTACT_CHANGES, ContactChange, PAPER_LETTERS, PaperLetter, PaperObject, TABLE_ONE,
+    WRITING_OBJECT, WRITING_POM_HEIGHT, triangle,
+};
+pub use robustness::{RobustnessRow, robustness, robustness_plants};
+pub use sensitivity::{SensitivityCase, SensitivityRow, sensitivity_cases, sensitivity_row};
+pub use steps::{StepHonouring, step_honouring};
+pub use table_one::{
+    TABLE_ONE_SPEED, TableOneParams, TableOneRow, TableRun, table_one, table_one_maps,
+    table_one_object, table_one_reachable, table_one_run, table_one_setup,
+};
+pub use writing::{
+    LetterResult, WritingParams, contact_change_c, write_letter, write_text, writing_reachable_set,
+};
+
+/// Why an experiment could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExperimentError {
+    /// The plant could not hold the object.
+    #[error("energy model: {0}")]
+    Energy(#[from] EnergyError),
+    /// The simulation could not be set up.
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    /// Bad controller or tracker parameters.
+    #[error("control: {0}")]
+    Control(#[from] crate::ControlError),
+    /// A triangle or transform was invalid.
+    #[error("grasp frame: {0}")]
+    Grasp(#[from] grasp_frame::GraspError),
+    /// A character that is not a capital letter.
+    #[error("no letter {0:?}: letters are A–Z")]
+    NoLetter(char),
+    /// The learned map could not be trained.
+    #[error("learned map: {0}")]
+    Learned(#[from] LearnedMapError),
+}
+
+impl From<WorkspaceError> for ExperimentError {
+    fn from(e: WorkspaceError) -> Self {
+        match e {
+            WorkspaceError::Parameter(e) => Self::Control(e),
+            WorkspaceError::Energy(e) => Self::Energy(e),
+        }
+    }
+}
+
+/// Which map closes the loop.
+#[derive(Debug, Clone, Copy)]
+pub enum Controller<'a> {
+    /// The learned forest map (the paper's).
+    Learned(&'a LearnedMap),
+    /// The energy model's exact map of the plant (an oracle upper bound).
+    Model,
+}
+
+/// The map used in a run: learned or exact.
+#[derive(Debug)]
+pub(crate) enum RunMap<'a> {
+    Learned(&'a LearnedMap),
+    Model(ModelMap),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub(crate) enum RunMapError {
+    #[error(transparent)]
+    Learned(#[from] LearnedMapError),
+    #[error(transparent)]
+    Model(#[from] SimError),
+}
+
+impl TransitionMap for RunMap<'_> {
+    type Error = RunMapError;
+    fn actuators(&self) -> usize {
+        3
+    }
+    fn actuation(
+        &self,
+        x: &GraspFrame,
+        s: &Twist,
+        t: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), RunMapError> {
+        match self {
+            RunMap::Learned(m) => Ok(m.actuation(x, s, t, out)?),
+            RunMap::Model(m) => Ok(m.actuation(x, s, t, out)?),
+        }
+    }
+}
+
+/// The plant and tracker a run uses.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// The plant's hand model (may differ from the model the map learned).
+    pub model: Arc<HandModel>,
+    /// Tracker noise, standard deviation per coordinate, m.
+    pub noise: f64,
+    /// Tracker seed.
+    pub seed: u64,
+    /// The plant's solver options and validity thresholds (friction coefficient μ among them).
+    pub settings: GraspSettings,
+}
+
+impl Plant {
+    /// The nominal Model O with the energy model's default settings (the `physical` rule), a
+    /// perfect tracker.
+    #[must_use]
+    pub fn nominal() -> Self {
+        Self {
+            model: Arc::new(HandModel::model_o()),
+            noise: 0.0,
+            seed: 0,
+            settings: GraspSettings::default(),
+        }
+    }
+
+    /// The nominal Model O under validity rule `rule`, a perfect tracker.
+    #[must_use]
+    pub fn with_rule(rule: ValidityRule) -> Self {
+        Self {
+            settings: GraspSettings::with_rule(rule),
+            ..Self::nominal()
+        }
+    }
+
+    /// The plant's validity rule.
+    #[must_use]
+    pub fn rule(&self) -> ValidityRule {
+        self.settings.rule
+    }
+}
+
+pub(crate) type SimController<'a> = PomController<SimHand, SimTracker, RunMap<'a>>;
+
+pub(crate) fn controller<'a>(
+    setup: &SimSetup,
+    plant: &Plant,
+    map: Controller<'a>,
+    params: ControllerParams,
+) -> Result<SimController<'a>, ExperimentError> {
+    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+    let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
+    let map = match map {
+        Controller::Learned(m) => RunMap::Learned(m),
+        Controller::Model => RunMap::Model(ModelMap::new(setup.sim.clone())),
+    };
+    Ok(PomController::new(hand, tracker, map, params)?)
+}
+
+/// The plant's start grasp of an object with triangle `triangle`: of the grasp near the model's
+/// nominal pose ([`Grasp::for_triangle`]) and the valid equilibria at this triangle over a grid of
+/// actuations within ±0.3 rad of the nominal pose's (7³ solves, a few milliseconds), the one whose
+/// contact forces lie furthest inside their friction cones (the smallest worst cone angle). A grasp
+/// at the edge of validity is lost at the first step; the widest margin gives Alg. 1 the most room.
+///
+/// # Errors
+/// [`EnergyError`] from [`Grasp::for_triangle`] when neither it nor any grid point is valid.
+pub fn start_grasp(plant: &Plant, triangle: &ContactTriangle) -> Result<Grasp, ExperimentError> {
+    let worst_angle = |g: &Grasp| g.validity().cone_angles.iter().copied().fold(0.0, f64::max);
+    best_candidate(plant, triangle, worst_angle)
+}
+
+/// The plant's grasp of an object with triangle `triangle` that puts a POM `pom_height` above its
+/// grasp frame nearest `target` seen from above: of the same candidates as [`start_grasp`], the
+/// one whose POM is closest to `target` in the palm's x–y plane. This is how the object settles
+/// after it is pushed down in the grasp (Sec. V-C): near where it was, not at an unrelated pose
+/// (its height changes with the POM distance).
+///
+/// # Errors
+/// As [`start_grasp`].
+pub fn grasp_near(
+    plant: &Plant,
+    triangle: &ContactTriangle,
+    pom_height: f64,
+    target: &Point3<f64>,
+) -> Result<Grasp, ExperimentError> {
+    let distance = |g: &Grasp| match SimSetup::pom_above(g, pom_height) {
+        Ok(t) => (t.pom_position(&g.frame()) - target).xy().norm(),
+        Err(_) => f64::INFINITY,
+    };
+    best_candidate(plant, triangle, distance)
+}
+
+/// Of the nominal-pose grasp and the valid grid grasps of `triangle`, the one with the least
+/// `cost` (the first of equal ones, in a fixed order).
+fn best_candidate(
+    plant: &Plant,
+    triangle: &ContactTriangle,
+    cost: impl Fn(&Grasp) -> f64,
+) -> Result<Grasp, ExperimentError> {
+    let (mut best, first_error) =
+        match Grasp::for_triangle(plant.model.clone(), triangle, plant.settings) {
+            Ok(g) => (Some((cost(&g), g)), None),
+            Err(e) => (None, Some(e)),
+        };
+    let nominal = plant.model.nominal_pose();
+    let mut a0 = plant.model.actuation_for(&nominal)?;
+    // Elastic tendons: the grid is centred on the nominal pose's actuation plus the tendon
+    // stretch of the nominal-pose grasp (none for rigid tendons).
+    if let Some((_, g)) = &best {
+        let taut = plant.model.actuation_for(g.joint_angles())?;
+        for i in 0..3 {
+            a0[i] += g.actuation()[i] - taut[i];
+        }
+    }
+    let offsets = [-0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3];
+    let mut solver = underactuated_energy::Solver::new();
+    for d0 in offsets {
+        for d1 in offsets {
+            for d2 in offsets {
+                let a = [a0[0] + d0, a0[1] + d1, a0[2] + d2];
+                let Ok(g) =
+                    Grasp::form(plant.model.clone(), *triangle, a, &nominal, plant.settings, &mut solver)
+                else {
+                    continue;
+                };
+                let c = cost(&g);
+                if best.as_ref().is_none_or(|(w, _)| c < *w) {
+                    best = Some((c, g));
+                }
+            }
+        }
+    }
+    // With no valid candidate, report why the nominal-pose grasp failed.
+    best.map(|(_, g)| g).ok_or_else(|| {
+        ExperimentError::Energy(first_error.unwrap_or(EnergyError::NoGraspFound {
+            attempts: 344,
+            rejected: underactuated_energy::GraspRejections::default(),
+        }))
+    })
+}
+

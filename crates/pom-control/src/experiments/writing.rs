@@ -1,0 +1,289 @@
+//! The handwriting task (Sec. V-B, Fig. 5): letters written by the POM in a plane parallel to the
+//! palm, and the letter C while the object is pushed down in the grasp (Sec. V-C, Fig. 7).
+
+use grasp_frame::ContactTriangle;
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+
+use super::paper::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT, triangle};
+use super::{Controller, ExperimentError, Plant, SimController, controller, grasp_near, start_grasp};
+use crate::controller::{ControlObserver, ControllerParams, PathRecorder};
+use crate::letters::Letter;
+use crate::outcome::Outcome;
+use crate::sim::SimSetup;
+use crate::workspace::{ReachableSet, WorkspaceParams, reachable_set};
+
+/// One written letter, as the table under Fig. 5. Lengths in metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LetterResult {
+    /// The letter.
+    pub letter: char,
+    /// Its waypoints.
+    pub waypoints: usize,
+    /// Time: iterations at 30 Hz, s.
+    pub time: f64,
+    /// Point-to-point length of the waypoints, m.
+    pub ptp: f64,
+    /// Distance the POM travelled from the first waypoint on, m.
+    pub traveled: f64,
+    /// Final distance to each waypoint, mean, m.
+    pub error_mean: f64,
+    /// Its standard deviation, m.
+    pub error_sd: f64,
+    /// Whether every waypoint was reached.
+    pub reached: bool,
+    /// The waypoints in the writing plane (palm x, y), m.
+    pub target_xy: Vec<[f64; 2]>,
+    /// The POM path in the writing plane (palm x, y), m.
+    pub path_xy: Vec<[f64; 2]>,
+    /// Indices into `path_xy` where the path jumps because the object was re-grasped (Fig. 7A):
+    /// the path is the pieces between them, and the jump is no stroke.
+    #[serde(default)]
+    pub path_breaks: Vec<usize>,
+    /// Indices into the waypoints at which the contacts changed (the POM had just reached that
+    /// waypoint when the object was pushed down).
+    #[serde(default)]
+    pub changes: Vec<usize>,
+    /// The reachable bound: waypoints within d of a POM the start grasp reaches by valid steps
+    /// ([`LetterResult::count_reachable`]; `None` when not computed, and for a letter written
+    /// across contact changes, whose grasps differ).
+    #[serde(default)]
+    pub reachable: Option<usize>,
+}
+
+impl LetterResult {
+    /// Sets [`LetterResult::reachable`] from `set`, the reachable set of the letter's start grasp
+    /// (its waypoints lie in the palm-parallel plane through the set's start POM).
+    pub fn count_reachable(&mut self, set: &ReachableSet, tolerance: f64) {
+        let z = set.start.z;
+        self.reachable = Some(
+            self.target_xy
+                .iter()
+                .filter(|p| set.contains(&Point3::new(p[0], p[1], z), tolerance))
+                .count(),
+        );
+    }
+}
+
+/// The reachable set of the handwriting object's start grasp (the grasp every letter of
+/// [`write_letter`] starts from), the POM 7.5 cm above the grasp frame, over the 2 cm around the
+/// start POM that the letters use.
+///
+/// # Errors
+/// [`ExperimentError`] if the plant cannot grasp the object.
+pub fn writing_reachable_set(
+    plant: &Plant,
+    params: &WorkspaceParams,
+) -> Result<ReachableSet, ExperimentError> {
+    let start = start_grasp(plant, &triangle(WRITING_OBJECT)?)?;
+    let setup = SimSetup::new(start.clone(), WRITING_POM_HEIGHT)?;
+    let pom = setup.sim.borrow().pom;
+    reachable_set(
+        &start,
+        &pom,
+        &setup.start,
+        &WorkspaceParams {
+            region_radius: 0.02,
+            ..*params
+        },
+    )
+    .map_err(ExperimentError::from)
+}
+
+/// Parameters of the writing runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WritingParams {
+    /// The threshold d, m (2 mm).
+    pub tolerance: f64,
+    /// Iterations allowed per waypoint (300).
+    pub max_iterations: usize,
+    /// The Cartesian velocity reference (speed, slowing); tolerance and budget are the above.
+    pub control: ControllerParams,
+}
+
+impl Default for WritingParams {
+    fn default() -> Self {
+        Self {
+            tolerance: 2e-3,
+            max_iterations: 300,
+            control: ControllerParams::new(),
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct LetterWatch {
+    path: PathRecorder,
+    iterations: usize,
+}
+
+/// The letter's own record and the caller's observer, both told everything.
+struct Tee<'a, O>(&'a mut LetterWatch, &'a mut O);
+
+impl<O: ControlObserver> ControlObserver for Tee<'_, O> {
+    fn on_pom(&mut self, i: usize, pom: &Point3<f64>, e: f64) {
+        self.0.path.on_pom(i, pom, e);
+        self.1.on_pom(i, pom, e);
+    }
+    fn on_command(&mut self, i: usize, s: &[f64]) {
+        self.0.iterations += 1;
+        self.1.on_command(i, s);
+    }
+    fn on_outcome(&mut self, goal: &Point3<f64>, o: &Outcome) {
+        self.1.on_outcome(goal, o);
+    }
+}
+
+/// Writes one letter with an object of triangle `object` and the POM `pom_height` above its
+/// grasp frame, starting from a fresh grasp, the letter centred on the start POM in a plane
+/// parallel to the palm. `observer` sees every iteration.
+///
+/// # Errors
+/// [`ExperimentError::NoLetter`] for a character outside A–Z, and setup errors.
+pub fn write_letter(
+    c: char,
+    object: &ContactTriangle,
+    pom_height: f64,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+    observer: &mut impl ControlObserver,
+) -> Result<LetterResult, ExperimentError> {
+    let (letter, _setup, waypoints, mut c) =
+        prepare_letter(c, object, pom_height, plant, map, params)?;
+    let mut watch = LetterWatch::default();
+    let outcomes = c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
+    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+}
+
+/// The letter, the simulation, its waypoints and the controller of one writing run.
+type LetterRun<'a> = (Letter, SimSetup, Vec<Point3<f64>>, SimController<'a>);
+
+/// The simulation, waypoints and controller for writing letter `c` with an object of triangle
+/// `object` and POM height `pom_height`, from a fresh start grasp.
+fn prepare_letter<'a>(
+    c: char,
+    object: &ContactTriangle,
+    pom_height: f64,
+    plant: &Plant,
+    map: Controller<'a>,
+    params: &WritingParams,
+) -> Result<LetterRun<'a>, ExperimentError> {
+    let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
+    let start = start_grasp(plant, object)?;
+    let setup = SimSetup::new(start, pom_height)?;
+    let waypoints = letter.waypoints_at(&setup.start);
+    let cp = params
+        .control
+        .tolerance(params.tolerance)
+        .max_iterations(params.max_iterations);
+    let controller = controller(&setup, plant, map, cp)?;
+    Ok((letter, setup, waypoints, controller))
+}
+
+/// The row of the letter table for a run: errors are the final ε at each waypoint; the distance
+/// travelled counts from the first waypoint on.
+fn letter_result(
+    letter: &Letter,
+    waypoints: &[Point3<f64>],
+    outcomes: &[Outcome],
+    watch: &LetterWatch,
+) -> LetterResult {
+    let errors: Vec<f64> = outcomes.iter().map(|o| o.error).collect();
+    let n = errors.len().max(1) as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
+    // `+ 0.0` turns the empty sum's −0.0 into 0.0.
+    let traveled = outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() + 0.0;
+    LetterResult {
+        letter: letter.letter,
+        waypoints: waypoints.len(),
+        time: watch.iterations as f64 / 30.0,
+        ptp: letter.ptp_length(),
+        traveled,
+        error_mean: mean,
+        error_sd: sd,
+        reached: outcomes.len() == waypoints.len() && outcomes.iter().all(Outcome::reached),
+        target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
+        path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
+        path_breaks: Vec::new(),
+        changes: Vec::new(),
+        reachable: None,
+    }
+}
+
+/// Writes each letter of `text` (whitespace skipped) with the handwriting object (Sec. V-B).
+///
+/// # Errors
+/// As [`write_letter`].
+pub fn write_text(
+    text: &str,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+    observer: &mut impl ControlObserver,
+) -> Result<Vec<LetterResult>, ExperimentError> {
+    let object = triangle(WRITING_OBJECT)?;
+    text.chars()
+        .filter(|c| !c.is_whitespace())
+        .map(|c| write_letter(c, &object, WRITING_POM_HEIGHT, plant, map, params, observer))
+        .collect()
+}
+
+/// The letter C while the object slides down in the grasp (Fig. 7A): the first stroke with the
+/// large triangle, the long edge with the medium one, the last stroke with the small one; at each
+/// change the plant re-grasps the object with the new triangle ([`grasp_near`]: the candidate
+/// grasp whose POM is nearest, seen from above, the POM before the change, as an object pushed
+/// down in the grasp settles near where it was) and the POM's distance changes; the rest of the
+/// letter is written in the plane parallel to the palm through the POM's new height (the paper
+/// judges Fig. 7A "in a top-down view"). Alg. 1 sees only the new contacts and POM.
+///
+/// # Errors
+/// Setup errors.
+pub fn contact_change_c(
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+    observer: &mut impl ControlObserver,
+) -> Result<LetterResult, ExperimentError> {
+    let first = CONTACT_CHANGES[0];
+    let (letter, setup, waypoints, mut c) = prepare_letter(
+        'C',
+        &triangle(first.sides)?,
+        first.pom_height,
+        plant,
+        map,
+        params,
+    )?;
+    let mut watch = LetterWatch::default();
+    let mut outcomes = Vec::new();
+    let mut waypoints = waypoints;
+    let (mut breaks, mut changes) = (Vec::new(), Vec::new());
+    for i in 0..waypoints.len() {
+        // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
+        if i >= 2 {
+            breaks.push(watch.path.path.len());
+            changes.push(i - 1);
+            let change = CONTACT_CHANGES[(i - 1).min(2)];
+            let here = Point3::from(setup.sim.borrow().pom_pose().translation.vector);
+            let h = change.pom_height;
+            let grasp = grasp_near(plant, &triangle(change.sides)?, h, &here)?;
+            let pom = SimSetup::pom_above(&grasp, h)?;
+            let mut s = setup.sim.borrow_mut();
+            s.grasp = grasp;
+            s.pom = pom;
+            // The letter goes on in the plane parallel to the palm through the POM's new height
+            // (the paper's "top-down view").
+            let z = s.pom_pose().translation.vector.z;
+            for w in &mut waypoints[i..] {
+                w.z = z;
+            }
+        }
+        outcomes.push(c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?);
+    }
+    let mut result = letter_result(&letter, &waypoints, &outcomes, &watch);
+    result.path_breaks = breaks;
+    result.changes = changes;
+    Ok(result)
+}
+

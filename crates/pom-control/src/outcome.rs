@@ -1,0 +1,221 @@
+//! What Alg. 1 returns: [`Outcome`], its [`Termination`] and the [`Failure`] behind a failed one.
+
+use std::error::Error;
+use std::fmt;
+use std::sync::Arc;
+
+/// The error that ended a run: the user's own `Hand`, `Tracker` or `TransitionMap` error (or
+/// `grasp_frame`'s, for a degenerate observation), kept as it was raised.
+///
+/// Match on your own error with [`Failure::downcast_ref`]:
+///
+/// ```
+/// # use pom_control::Failure;
+/// #[derive(Debug, thiserror::Error)]
+/// #[error("servo {id} overheated")]
+/// struct Overheat { id: u8 }
+///
+/// let failure = Failure::new(Overheat { id: 2 });
+/// assert_eq!(failure.downcast_ref::<Overheat>().map(|e| e.id), Some(2));
+/// assert_eq!(failure.to_string(), "servo 2 overheated");
+/// ```
+///
+/// A `Failure` is shared (cloning it clones a pointer). Two failures are equal when their
+/// messages are. It serialises as its message; one read back from JSON holds that message only
+/// (its type is gone, so `downcast_ref` finds nothing).
+#[derive(Clone)]
+pub struct Failure(Arc<dyn Error + Send + Sync + 'static>);
+
+impl Failure {
+    /// Wraps an error.
+    pub fn new<E: Error + Send + Sync + 'static>(error: E) -> Self {
+        Self(Arc::new(error))
+    }
+
+    /// The error, if it is an `E`.
+    #[must_use]
+    pub fn downcast_ref<E: Error + 'static>(&self) -> Option<&E> {
+        self.0.downcast_ref::<E>()
+    }
+
+    /// The error itself.
+    #[must_use]
+    pub fn error(&self) -> &(dyn Error + Send + Sync + 'static) {
+        &*self.0
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(&self.0, f)
+    }
+}
+
+impl fmt::Debug for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Debug::fmt(&self.0, f)
+    }
+}
+
+impl Error for Failure {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl PartialEq for Failure {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0) || self.to_string() == other.to_string()
+    }
+}
+
+impl Eq for Failure {}
+
+/// A failure read back from its message.
+#[derive(Debug)]
+struct Message(String);
+
+impl fmt::Display for Message {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl Error for Message {}
+
+impl serde::Serialize for Failure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Failure {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let message = String::deserialize(d)?;
+        Ok(Self::new(Message(message)))
+    }
+}
+
+/// Why Alg. 1 stopped.
+///
+/// A failed run keeps the error that ended it as a [`Failure`]. `Display` gives a short label and
+/// the error's message (`"hand fault: servo 2 overheated"`); [`Termination::label`] the label
+/// alone.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum Termination {
+    /// ε < d: the POM reached the goal.
+    Reached,
+    /// The iteration budget ran out.
+    IterationLimit,
+    /// The hand reported that the grasp was lost (its [`Hand::grasp_lost`](crate::Hand::grasp_lost)
+    /// said so of its error).
+    GraspLost(Failure),
+    /// The tracker failed more than `tracker_retries` times in a row (its last error), or saw a
+    /// degenerate grasp (`grasp_frame::GraspError`).
+    TrackerFailure(Failure),
+    /// The hand faulted.
+    HandFault(Failure),
+    /// The transition map could not answer.
+    MapFailure(Failure),
+}
+
+impl Termination {
+    /// A short, stable label: `reached`, `iteration limit`, `grasp lost`, `tracker failure`,
+    /// `hand fault` or `map failure`.
+    #[must_use]
+    pub fn label(&self) -> &'static str {
+        match self {
+            Self::Reached => "reached",
+            Self::IterationLimit => "iteration limit",
+            Self::GraspLost(_) => "grasp lost",
+            Self::TrackerFailure(_) => "tracker failure",
+            Self::HandFault(_) => "hand fault",
+            Self::MapFailure(_) => "map failure",
+        }
+    }
+
+    /// The error behind a failed run (`None` for [`Termination::Reached`] and
+    /// [`Termination::IterationLimit`]).
+    #[must_use]
+    pub fn failure(&self) -> Option<&Failure> {
+        match self {
+            Self::Reached | Self::IterationLimit => None,
+            Self::GraspLost(f) | Self::TrackerFailure(f) | Self::HandFault(f) | Self::MapFailure(f) => {
+                Some(f)
+            }
+        }
+    }
+
+    /// Whether a waypoint sequence may go on after this (reached, or out of iterations): the
+    /// paper's rule in [`PomController::run_waypoints`](crate::PomController::run_waypoints).
+    #[must_use]
+    pub fn may_continue(&self) -> bool {
+        matches!(self, Self::Reached | Self::IterationLimit)
+    }
+}
+
+impl fmt::Display for Termination {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.failure() {
+            None => f.write_str(self.label()),
+            Some(e) => write!(f, "{}: {e}", self.label()),
+        }
+    }
+}
+
+/// The result of driving the POM to one goal.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outcome {
+    /// ε: the final distance from the POM to the goal, m (the last one observed; infinite when
+    /// nothing was observed).
+    pub error: f64,
+    /// Iterations used.
+    pub iterations: usize,
+    /// Why it stopped.
+    pub termination: Termination,
+    /// Length of the POM's path, m.
+    pub traveled: f64,
+}
+
+impl Outcome {
+    /// Whether the goal was reached.
+    #[must_use]
+    pub fn reached(&self) -> bool {
+        self.termination == Termination::Reached
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("bus: {0}")]
+    struct Bus(#[source] std::io::Error);
+
+    #[test]
+    fn a_failure_keeps_the_users_error_and_its_chain() {
+        let f = Failure::new(Bus(std::io::Error::other("port vanished")));
+        let t = Termination::HandFault(f.clone());
+        assert_eq!(t.to_string(), "hand fault: bus: port vanished");
+        let bus = t.failure().and_then(Failure::downcast_ref::<Bus>);
+        assert_eq!(bus.map(|b| b.0.to_string()).as_deref(), Some("port vanished"));
+        assert!(f.downcast_ref::<std::io::Error>().is_none());
+        // The chain goes on below the user's error, not through it twice.
+        assert_eq!(f.source().map(ToString::to_string).as_deref(), Some("port vanished"));
+    }
+
+    #[test]
+    fn terminations_round_trip_through_json_by_message() {
+        let t = Termination::TrackerFailure(Failure::new(Bus(std::io::Error::other("x"))));
+        let json = serde_json::to_string(&t).unwrap();
+        assert_eq!(json, r#"{"TrackerFailure":"bus: x"}"#);
+        let back: Termination = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, t);
+        assert!(back.failure().unwrap().downcast_ref::<Bus>().is_none());
+        let reached: Termination = serde_json::from_str(r#""Reached""#).unwrap();
+        assert_eq!(reached, Termination::Reached);
+        assert!(reached.may_continue() && !t.may_continue());
+    }
+}
