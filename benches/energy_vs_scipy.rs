@@ -30,10 +30,13 @@ fn ours(problems: &[PeerProblem]) -> Vec<f64> {
         .map(|p| {
             let model = HandModel::try_from(p.model.clone()).expect("exported models are valid");
             let options = SolveOptions::new().slack_tendons(p.slack_tendons);
+            let [t12, t23, t31] = p.triangle;
+            let triangle = grasp_frame::ContactTriangle::from_sides(t12, t23, t31)
+                .expect("exported triangles are valid");
             let mut times = Vec::with_capacity(200);
             for _ in 0..200 {
                 let start = Instant::now();
-                let eq = solver.solve(&model, &p.actuation, &p.triangle, &p.start, &options);
+                let eq = solver.solve(&model, &triangle, &p.actuation, &p.start, &options);
                 times.push(start.elapsed().as_secs_f64());
                 black_box(eq.expect("exported problems converge"));
             }

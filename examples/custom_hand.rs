@@ -7,7 +7,7 @@
 //! ```
 
 use grasp_frame::ContactTriangle;
-use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, collect};
+use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, Solver, collect};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args().nth(1).unwrap_or_else(|| {
@@ -38,14 +38,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "grasp frame origin {:.4?} m",
         grasp.frame().origin().coords.as_slice()
     );
+    // The solver's buffers, reused by every solve below (one per thread).
+    let mut solver = Solver::new();
     // ∂X/∂a: how the grasp frame moves per radian of each actuator (implicit function theorem).
     println!(
         "transition map ∂X/∂a (6 × 3):{:.4}",
-        grasp.transition_map()?
+        grasp.transition_map(&mut solver)?
     );
 
     // One step of the first actuator, and the grasp-frame twist it causes.
-    let (next, twist) = grasp.step(&[0.02, 0.0, 0.0])?;
+    let (next, twist) = grasp.step(&[0.02, 0.0, 0.0], &mut solver)?;
     println!(
         "Δa = (0.02, 0, 0) rad moves the grasp frame by {:.3} mm and turns it {:.3}°",
         twist.translation.norm() * 1000.0,

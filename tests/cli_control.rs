@@ -64,8 +64,8 @@ fn collect_train_and_evaluate_a_small_map() {
         let c100 = o["completed_100"].as_u64().expect("count");
         let c300 = o["completed_300"].as_u64().expect("count");
         assert!(c100 <= c300 && c300 <= 3, "{o}");
-        assert!(o["traveled_100_cm"].as_f64().is_some_and(f64::is_finite));
-        assert!(o["traveled_300_cm"].as_f64().is_some_and(f64::is_finite));
+        assert!(o["traveled_100"].as_f64().is_some_and(f64::is_finite));
+        assert!(o["traveled_300"].as_f64().is_some_and(f64::is_finite));
     }
 }
 

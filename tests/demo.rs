@@ -106,13 +106,13 @@ fn the_demo_runs_and_the_report_is_the_json() {
         let t = &run.table_one;
         for ((l, m), p) in t.learned.iter().zip(&t.model).zip(&parsed.paper_table_one) {
             let row = cells(line(part, "Table I", &format!("| {} |", l.object)));
-            let cell = |c: usize, d: f64| format!("{c}/{d:.1}");
-            assert_eq!(row[3], cell(p.completed_100, p.traveled_100_cm));
-            assert_eq!(row[4], cell(l.completed_100, l.traveled_100_cm));
-            assert_eq!(row[5], cell(m.completed_100, m.traveled_100_cm));
-            assert_eq!(row[6], cell(p.completed_300, p.traveled_300_cm));
-            assert_eq!(row[7], cell(l.completed_300, l.traveled_300_cm));
-            assert_eq!(row[8], cell(m.completed_300, m.traveled_300_cm));
+            let cell = |c: usize, d: f64| format!("{c}/{:.1}", d * 100.0);
+            assert_eq!(row[3], cell(p.completed_100, p.traveled_100));
+            assert_eq!(row[4], cell(l.completed_100, l.traveled_100));
+            assert_eq!(row[5], cell(m.completed_100, m.traveled_100));
+            assert_eq!(row[6], cell(p.completed_300, p.traveled_300));
+            assert_eq!(row[7], cell(l.completed_300, l.traveled_300));
+            assert_eq!(row[8], cell(m.completed_300, m.traveled_300));
         }
         let cv = run.r2.as_ref().expect("cross-validated");
         let r2 = cells(line(part, "Learned map", "| **mean** |"));
@@ -125,9 +125,9 @@ fn the_demo_runs_and_the_report_is_the_json() {
         for (l, m) in run.letters.learned.iter().zip(&run.letters.model) {
             let row = cells(line(part, "Handwriting", &format!("| {} |", l.letter)));
             assert_eq!(row[1], l.waypoints.to_string());
-            assert_eq!(row[2], format!("{:.2}", l.ptp_cm));
-            assert_eq!(row[4], format!("{:.1}", l.time_s));
-            assert_eq!(row[5], format!("{:.1}", m.time_s));
+            assert_eq!(row[2], format!("{:.2}", l.ptp * 100.0));
+            assert_eq!(row[4], format!("{:.1}", l.time));
+            assert_eq!(row[5], format!("{:.1}", m.time));
             assert_eq!(row[13], if m.reached { "yes" } else { "no" });
         }
         for (stem, _) in FIGURES {

@@ -410,18 +410,18 @@ fn print_table_one(rows: &[experiments::TableOneRow]) {
         println!(
             "| {} | {:.1}, {:.1}, {:.1} | {:.2} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {}/{:.1} | {} of {} | {} | {} |",
             r.object,
-            r.sides_cm[0],
-            r.sides_cm[1],
-            r.sides_cm[2],
-            r.radius_cm,
+            r.sides[0] * 100.0,
+            r.sides[1] * 100.0,
+            r.sides[2] * 100.0,
+            r.radius * 100.0,
             r.completed_100,
-            r.traveled_100_cm,
+            r.traveled_100 * 100.0,
             p.completed_100,
-            p.traveled_100_cm,
+            p.traveled_100 * 100.0,
             r.completed_300,
-            r.traveled_300_cm,
+            r.traveled_300 * 100.0,
             p.completed_300,
-            p.traveled_300_cm,
+            p.traveled_300 * 100.0,
             r.near_misses_300,
             misses,
             match (r.reachable, r.reachable_fraction) {
@@ -569,25 +569,34 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             // medium and small objects, each with the POM 7.5 cm above the grasp frame.
             let mut cases = vec![ContactCase {
                 case: "A: contacts change on one object".into(),
-                result: experiments::contact_change_c(&plant, controller(&learned), &params)
-                    .map_err(failed)?,
+                result: experiments::contact_change_c(
+                    &plant,
+                    controller(&learned),
+                    &params,
+                    &mut (),
+                )
+                .map_err(failed)?,
             }];
-            for ((sides, _), name) in
+            for (change, name) in
                 experiments::CONTACT_CHANGES
                     .iter()
                     .zip(["B: large", "C: medium", "D: small"])
             {
+                let object = experiments::triangle(change.sides)
+                    .map_err(|e| failed(experiments::ExperimentError::from(e)))?;
                 let result = experiments::write_letter(
                     'C',
-                    *sides,
+                    &object,
                     experiments::WRITING_POM_HEIGHT,
                     &plant,
                     controller(&learned),
                     &params,
+                    &mut (),
                 )
                 .map_err(failed)?;
+                let [a, b, c] = change.sides.map(|s| s * 100.0);
                 cases.push(ContactCase {
-                    case: format!("{name} object {sides:?} cm"),
+                    case: format!("{name} object [{a:.1}, {b:.1}, {c:.1}] cm"),
                     result,
                 });
             }
@@ -712,22 +721,30 @@ fn print_letters(letters: &[LetterResult]) {
     );
     println!("|---|---|---|---|---|---|---|---|");
     for l in letters {
-        let paper = experiments::PAPER_LETTER_TABLE
+        let paper = experiments::PAPER_LETTERS
             .iter()
-            .find(|p| p.0 == l.letter)
+            .find(|p| p.letter == l.letter)
             .map_or_else(
                 || "—".to_owned(),
-                |p| format!("{:.1} s / {:.2} cm / {:.2} ± {:.2} mm", p.2, p.4, p.5, p.6),
+                |p| {
+                    format!(
+                        "{:.1} s / {:.2} cm / {:.2} ± {:.2} mm",
+                        p.time,
+                        p.traveled * 100.0,
+                        p.error_mean * 1000.0,
+                        p.error_sd * 1000.0
+                    )
+                },
             );
         println!(
             "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} ± {:.2} | {} | {} |",
             l.letter,
             l.waypoints,
-            l.time_s,
-            l.ptp_cm,
-            l.traveled_cm,
-            l.error_mm_mean,
-            l.error_mm_sd,
+            l.time,
+            l.ptp * 100.0,
+            l.traveled * 100.0,
+            l.error_mean * 1000.0,
+            l.error_sd * 1000.0,
             l.reached,
             paper
         );
@@ -762,6 +779,7 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
         &args.map.plant()?,
         controller(&learned),
         &params,
+        &mut (),
     )
     .map_err(|e| CliError::Failed(e.to_string()))?;
     print_letters(&letters);

@@ -116,7 +116,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             let o = TABLE_ONE.iter().find(|o| o.object == *n).ok_or_else(|| {
                 CliError::BadInput(format!("--object {n}: Table I's objects are 1–5"))
             })?;
-            (o.object, o.sides_cm)
+            (o.object, o.sides.map(|s| s * 100.0))
         }
         (None, Some(s)) => (0, parse_sides(s)?),
         _ => {
@@ -183,15 +183,23 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 .control
                 .tolerance(params.tolerance)
                 .max_iterations(300);
-            let outcomes =
-                experiments::table_one_outcomes(&setup, &start, &plant, map, &waypoints, control)
-                    .map_err(|e| CliError::Failed(e.to_string()))?;
-            let completed = outcomes.iter().filter(|(reached, _)| *reached).count();
-            let missed = outcomes
+            let run = experiments::table_one_run(
+                &setup,
+                &start,
+                &plant,
+                map,
+                &waypoints,
+                control,
+                &mut (),
+            )
+            .map_err(|e| CliError::Failed(e.to_string()))?;
+            let missed = run
+                .outcomes
                 .iter()
                 .zip(&inside)
-                .filter(|((reached, _), inside)| **inside && !*reached)
+                .filter(|(o, inside)| **inside && !o.reached())
                 .count();
+            let completed = run.completed;
             (Some(completed), Some(missed))
         }
     };

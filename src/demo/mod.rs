@@ -28,12 +28,10 @@ pub use error::{DemoError, Result};
 pub use files::{prepare_out_dir, save_atomically, write_atomically};
 pub use params::DemoParams;
 pub use pipeline::{
-    ALPHABET, DemoObserver, FILES, LETTERS, Quiet, RULE_FILES, WORD, files, run, termination_label,
-    write_results,
+    ALPHABET, DemoObserver, FILES, LETTERS, Quiet, RULE_FILES, WORD, files, run, write_results,
 };
 pub use plots::{FIGURES, draw_all, draw_workspace, figure_stem, register_font};
 pub use report::{num, render, table_cell};
 pub use results::{
-    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, RuleRun, StageTime, TableOne,
-    WaypointRun,
+    DemoResults, Letters, PAPER_R2, RandomRun, RuleRun, StageTime, TableOne, WaypointRun,
 };

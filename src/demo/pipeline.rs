@@ -4,21 +4,19 @@ use std::path::Path;
 use std::time::Instant;
 
 use forest::ForestParams;
-use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::Point3;
 use pom_control::experiments::{
-    self, Controller, ExperimentError, LetterResult, Plant, TABLE_ONE, TableOneParams,
-    WRITING_OBJECT_CM, WRITING_POM_HEIGHT, WritingParams,
+    self, Controller, LetterResult, PAPER_LETTERS, Plant, TABLE_ONE, TableOneParams,
+    WRITING_OBJECT, WRITING_POM_HEIGHT, WritingParams,
 };
-use pom_control::sim::{SimHand, SimSetup, SimTracker};
-use pom_control::{LearnedMap, PathRecorder, PomController, Termination, TransitionMap};
+use pom_control::{ControlObserver, LearnedMap, Outcome};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
 
 use super::error::{DemoError, Result};
 use super::files::{prepare_out_dir, save_atomically, write_atomically};
 use super::params::DemoParams;
 use super::results::{
-    DemoResults, Letters, PAPER_R2, PaperLetter, RandomRun, RuleRun, StageTime, TableOne,
-    WaypointRun,
+    DemoResults, Letters, PAPER_R2, RandomRun, RuleRun, StageTime, TableOne, WaypointRun,
 };
 use super::{plots, report};
 
@@ -127,7 +125,7 @@ pub fn run(
         runs,
         paper_r2: PAPER_R2,
         paper_table_one: TABLE_ONE.to_vec(),
-        paper_letters: PaperLetter::table(),
+        paper_letters: PAPER_LETTERS.to_vec(),
         stages: Vec::new(),
     };
     let plots_dir = out.join("plots");
@@ -254,7 +252,7 @@ fn rule_run<O: DemoObserver>(
         &plant,
         Controller::Model,
     )?;
-    let mut random_run = stages.run(
+    let random_run = stages.run(
         &format!("{name}: random-waypoint run"),
         Some(params.random_run),
         |tick| random_waypoint_run(&plant, &map, &table, params.random_run, tick),
@@ -262,7 +260,7 @@ fn rule_run<O: DemoObserver>(
     let (mut learned, mut model) = (learned, model);
     if let Some(wp) = &table.reachable {
         stages.run(
-            &format!("{name}: reachable bounds of the letters and the random run"),
+            &format!("{name}: reachable bounds of the letters"),
             None,
             |_| {
                 let set = experiments::writing_reachable_set(&plant, wp)?;
@@ -277,7 +275,6 @@ fn rule_run<O: DemoObserver>(
                         l.count_reachable(&set, d);
                     }
                 }
-                random_run.reachable = Some(random_run_reachable(&plant, &table, &random_run, wp)?);
                 Ok(())
             },
         )?;
@@ -318,6 +315,8 @@ fn letters_stage<O: DemoObserver>(
     c: Controller<'_>,
 ) -> Result<Written> {
     let writing = WritingParams::default();
+    let object =
+        experiments::triangle(WRITING_OBJECT).map_err(experiments::ExperimentError::from)?;
     let count = LETTERS.len() + WORD.len() + ALPHABET.len() + 1;
     stages.run(name, Some(count), |tick| {
         let mut done = 0;
@@ -326,11 +325,12 @@ fn letters_stage<O: DemoObserver>(
             for ch in text.chars() {
                 out.push(experiments::write_letter(
                     ch,
-                    WRITING_OBJECT_CM,
+                    &object,
                     WRITING_POM_HEIGHT,
                     plant,
                     c,
                     &writing,
+                    &mut (),
                 )?);
                 done += 1;
                 tick(done, &ch.to_string());
@@ -340,7 +340,7 @@ fn letters_stage<O: DemoObserver>(
         let letters = word(LETTERS)?;
         let tros = word(WORD)?;
         let alphabet = word(ALPHABET)?;
-        let changed = experiments::contact_change_c(plant, c, &writing)?;
+        let changed = experiments::contact_change_c(plant, c, &writing, &mut ())?;
         tick(count, "C, contacts changing");
         Ok(Written {
             letters,
@@ -369,44 +369,25 @@ fn io(path: &Path, e: impl std::fmt::Display) -> DemoError {
     }
 }
 
-/// The learned map by reference, so a controller can borrow it.
-#[derive(Debug, Clone, Copy)]
-struct Borrowed<'a>(&'a LearnedMap);
-
-impl TransitionMap for Borrowed<'_> {
-    type Error = pom_control::LearnedMapError;
-    fn actuators(&self) -> usize {
-        self.0.actuators()
-    }
-    fn actuation(
-        &self,
-        grasp: &GraspFrame,
-        step: &Twist,
-        triangle: &ContactTriangle,
-        out: &mut [f64],
-    ) -> std::result::Result<(), Self::Error> {
-        self.0.actuation(grasp, step, triangle, out)
-    }
+/// Each waypoint's POM path.
+#[derive(Debug, Default)]
+struct Paths {
+    current: Vec<[f64; 3]>,
+    done: Vec<Vec<[f64; 3]>>,
 }
 
-/// A short, stable label of why Alg. 1 stopped.
-#[must_use]
-pub fn termination_label(t: &Termination) -> String {
-    match t {
-        Termination::Reached => "reached".into(),
-        Termination::IterationLimit => "iteration limit".into(),
-        // The simulated hand's message already says "grasp lost: …".
-        Termination::GraspLost(m) if m.starts_with("grasp lost") => m.clone(),
-        Termination::GraspLost(m) => format!("grasp lost: {m}"),
-        Termination::TrackerFailure(m) => format!("tracker failure: {m}"),
-        Termination::HandFault(m) => format!("hand fault: {m}"),
-        Termination::MapFailure(m) => format!("map failure: {m}"),
-        other => format!("{other:?}"),
+impl ControlObserver for Paths {
+    fn on_pom(&mut self, _iteration: usize, pom: &Point3<f64>, _error: f64) {
+        self.current.push([pom.x, pom.y, pom.z]);
+    }
+    fn on_outcome(&mut self, _goal: &Point3<f64>, _outcome: &Outcome) {
+        self.done.push(std::mem::take(&mut self.current));
     }
 }
 
 /// The first `n` Table I waypoints of object 1 with the learned map, under the Table I rules
-/// (budget 300, continue after a reached waypoint, reset after a missed one), with every path.
+/// ([`experiments::table_one_run`] with a budget of 300), with every path, and with `reachable`
+/// the goals inside the reachable set of the start grasp.
 fn random_waypoint_run(
     plant: &Plant,
     map: &LearnedMap,
@@ -415,76 +396,51 @@ fn random_waypoint_run(
     tick: &mut dyn FnMut(usize, &str),
 ) -> Result<RandomRun> {
     let object = &TABLE_ONE[0];
-    let [a, b, c] = object.sides_cm;
-    let triangle = ContactTriangle::from_sides(a / 100.0, b / 100.0, c / 100.0)
-        .map_err(ExperimentError::Grasp)?;
-    let start = experiments::start_grasp(plant, &triangle)?;
-    let setup = SimSetup::new(start.clone(), table.pom_height).map_err(ExperimentError::Sim)?;
-    // The same waypoints as Table I's object 1 (`table_one_object` seeds them so).
-    let waypoints = experiments::random_waypoints(
-        &setup.start,
-        table.radius,
-        table.waypoints,
-        table.seed + object.object as u64,
-    );
+    let triangle = object
+        .triangle()
+        .map_err(experiments::ExperimentError::from)?;
+    let (start, setup, waypoints) =
+        experiments::table_one_setup(&triangle, object.object, plant, table)?;
+    let goals = &waypoints[..n.min(waypoints.len())];
     let control = table.control.tolerance(table.tolerance).max_iterations(300);
-    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
-    let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
-    let mut controller = PomController::new(hand, tracker, Borrowed(map), control)?;
-    let mut runs = Vec::with_capacity(n);
-    for (i, goal) in waypoints.iter().take(n).enumerate() {
-        let mut path = PathRecorder::default();
-        let o = controller.reach(goal, &mut path)?;
-        if !o.reached() {
-            setup.reset(start.clone());
-        }
-        runs.push(WaypointRun {
+    let mut paths = Paths::default();
+    let run = experiments::table_one_run(
+        &setup,
+        &start,
+        plant,
+        Controller::Learned(map),
+        goals,
+        control,
+        &mut paths,
+    )?;
+    tick(goals.len(), &format!("{} reached", run.completed));
+    let runs = goals
+        .iter()
+        .zip(&run.outcomes)
+        .zip(paths.done)
+        .map(|((goal, o), path)| WaypointRun {
             goal: [goal.x, goal.y, goal.z],
-            path: path.path.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            path,
             reached: o.reached(),
             iterations: o.iterations,
-            error_mm: finite_or(o.error * 1000.0, -1.0),
-            termination: termination_label(&o.termination),
-        });
-        tick(i + 1, if o.reached() { "reached" } else { "missed" });
-    }
+            error: finite_or(o.error, -1.0),
+            termination: o.termination.to_string(),
+        })
+        .collect();
+    let reachable = match &table.reachable {
+        None => None,
+        Some(wp) => {
+            let (inside, _) = experiments::table_one_reachable(&setup, &start, goals, table, wp)?;
+            Some(inside.iter().filter(|i| **i).count())
+        }
+    };
     Ok(RandomRun {
         object: object.object,
         start: [setup.start.x, setup.start.y, setup.start.z],
         radius: table.radius,
         runs,
-        reachable: None,
+        reachable,
     })
-}
-
-/// The random run's goals within d of the reachable set of object 1's start grasp.
-fn random_run_reachable(
-    plant: &Plant,
-    table: &TableOneParams,
-    run: &RandomRun,
-    wp: &pom_control::workspace::WorkspaceParams,
-) -> Result<usize> {
-    let object = &TABLE_ONE[0];
-    let [a, b, c] = object.sides_cm;
-    let triangle = ContactTriangle::from_sides(a / 100.0, b / 100.0, c / 100.0)
-        .map_err(ExperimentError::Grasp)?;
-    let (start, setup, _) = experiments::table_one_setup(&triangle, object.object, plant, table)?;
-    let pom = setup.sim.borrow().pom;
-    let set = pom_control::workspace::reachable_set(
-        &start,
-        &pom,
-        &setup.start,
-        &pom_control::workspace::WorkspaceParams {
-            region_radius: table.radius + 2e-3,
-            ..*wp
-        },
-    )
-    .map_err(DemoError::from)?;
-    Ok(run
-        .runs
-        .iter()
-        .filter(|w| set.contains(&nalgebra::Point3::from(w.goal), table.tolerance))
-        .count())
 }
 
 /// `x` if finite, else `fallback` (JSON has no infinity).

@@ -420,7 +420,7 @@ impl LettersFigure<'_> {
         let title = format!(
             "{}   learned: {:.1} s, {}",
             learned.letter,
-            learned.time_s,
+            learned.time,
             reached(learned)
         );
         let area = panel.titled(&title, ("sans-serif", 16)).map_err(s)?;
@@ -843,11 +843,11 @@ mod tests {
         LetterResult {
             letter: c,
             waypoints: 2,
-            time_s: 0.0,
-            ptp_cm: 1.0,
-            traveled_cm: 0.0,
-            error_mm_mean: 1.0,
-            error_mm_sd: 0.0,
+            time: 0.0,
+            ptp: 0.01,
+            traveled: 0.0,
+            error_mean: 1e-3,
+            error_sd: 0.0,
             reached: false,
             target_xy: vec![[0.0, 0.0], [0.01, 0.0]],
             path_xy: path,
@@ -912,7 +912,7 @@ mod tests {
                     path: vec![],
                     reached: false,
                     iterations: 0,
-                    error_mm: -1.0,
+                    error: -1.0,
                     termination: "tracker failure: no frame".into(),
                 }],
                 reachable: None,

@@ -2,11 +2,11 @@
 
 use std::fmt::Write as _;
 
-use pom_control::TARGET_NAMES;
-use pom_control::experiments::{CONTACT_CHANGES, LetterResult, TableOneRow};
+use pom_control::experiments::{CONTACT_CHANGES, LetterResult, PaperLetter, TableOneRow};
+use underactuated_energy::TARGET_NAMES;
 
 use super::plots::{FIGURES, figure_stem};
-use super::results::{DemoResults, Letters, PaperLetter, RuleRun};
+use super::results::{DemoResults, Letters, RuleRun};
 
 /// `x` with `digits` decimals; `-0.00` prints as `0.00` and a non-finite value as `—`.
 #[must_use]
@@ -22,10 +22,11 @@ pub fn num(x: f64, digits: usize) -> String {
     }
 }
 
-/// A Table I cell: "completed/travelled (cm)", as the paper prints it.
+/// A Table I cell: "completed/travelled (cm)", as the paper prints it, from the travelled
+/// distance in m.
 #[must_use]
-pub fn table_cell(completed: usize, traveled_cm: f64) -> String {
-    format!("{completed}/{}", num(traveled_cm, 1))
+pub fn table_cell(completed: usize, traveled: f64) -> String {
+    format!("{completed}/{}", num(traveled * 100.0, 1))
 }
 
 fn opt(n: Option<usize>) -> String {
@@ -168,7 +169,7 @@ fn summary(o: &mut String, r: &DemoResults) {
         let n = v.len().max(1) as f64;
         format!(
             "{} mm",
-            num(v.iter().map(|x| x.error_mm_mean).sum::<f64>() / n, 2)
+            num(1000.0 * v.iter().map(|x| x.error_mean).sum::<f64>() / n, 2)
         )
     };
     row(
@@ -358,16 +359,16 @@ fn table_one(o: &mut String, run: &RuleRun, r: &DemoResults) {
             o,
             "| {} | {}, {}, {} | {} | {} | {} | {} | {} | {} | {} | {} | {} / {} |",
             p.object,
-            num(p.sides_cm[0], 1),
-            num(p.sides_cm[1], 1),
-            num(p.sides_cm[2], 1),
-            num(l.radius_cm, 2),
-            table_cell(p.completed_100, p.traveled_100_cm),
-            table_cell(l.completed_100, l.traveled_100_cm),
-            table_cell(m.completed_100, m.traveled_100_cm),
-            table_cell(p.completed_300, p.traveled_300_cm),
-            table_cell(l.completed_300, l.traveled_300_cm),
-            table_cell(m.completed_300, m.traveled_300_cm),
+            num(p.sides[0] * 100.0, 1),
+            num(p.sides[1] * 100.0, 1),
+            num(p.sides[2] * 100.0, 1),
+            num(l.radius * 100.0, 2),
+            table_cell(p.completed_100, p.traveled_100),
+            table_cell(l.completed_100, l.traveled_100),
+            table_cell(m.completed_100, m.traveled_100),
+            table_cell(p.completed_300, p.traveled_300),
+            table_cell(l.completed_300, l.traveled_300),
+            table_cell(m.completed_300, m.traveled_300),
             match (l.reachable, l.reachable_fraction) {
                 (Some(n), Some(f)) => format!("{n} ({}% of the sphere)", num(f * 100.0, 0)),
                 _ => "—".into(),
@@ -498,10 +499,10 @@ fn random_run(o: &mut String, rr: &RuleRun) {
             num(d * 1000.0, 1),
             if w.reached { "yes" } else { "no" },
             w.iterations,
-            if w.error_mm < 0.0 {
+            if w.error < 0.0 {
                 "—".to_owned()
             } else {
-                num(w.error_mm, 2)
+                num(w.error * 1000.0, 2)
             },
             num(len * 1000.0, 1),
             why
@@ -521,6 +522,16 @@ fn random_run(o: &mut String, rr: &RuleRun) {
     figure(o, "random_waypoints", rr.name());
 }
 
+/// A length in m as cm with two decimals.
+fn cm(m: f64) -> String {
+    num(m * 100.0, 2)
+}
+
+/// A length in m as mm with two decimals.
+fn mm(m: f64) -> String {
+    num(m * 1000.0, 2)
+}
+
 fn paper_letter(l: char, paper: &[PaperLetter]) -> Option<&PaperLetter> {
     paper.iter().find(|p| p.letter == l)
 }
@@ -535,34 +546,33 @@ fn letter_table(o: &mut String, letters: &Letters, paper: &[PaperLetter]) {
         let p = paper_letter(l.letter, paper);
         let pf = |f: fn(&PaperLetter) -> String| p.map_or_else(|| "—".to_owned(), f);
         let mf = |f: fn(&LetterResult) -> String| m.map_or_else(|| "—".to_owned(), f);
-        let err =
-            |x: &LetterResult| format!("{} ± {}", num(x.error_mm_mean, 2), num(x.error_mm_sd, 2));
+        let err = |x: &LetterResult| format!("{} ± {}", mm(x.error_mean), mm(x.error_sd));
         let yes = |b: bool| if b { "yes" } else { "no" }.to_owned();
         let _ = writeln!(
             o,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             l.letter,
             l.waypoints,
-            num(l.ptp_cm, 2),
-            pf(|p| num(p.time_s, 1)),
-            num(l.time_s, 1),
-            mf(|m| num(m.time_s, 1)),
-            pf(|p| num(p.traveled_cm, 2)),
-            num(l.traveled_cm, 2),
-            mf(|m| num(m.traveled_cm, 2)),
-            pf(|p| format!("{} ± {}", num(p.error_mm_mean, 2), num(p.error_mm_sd, 2))),
+            cm(l.ptp),
+            pf(|p| num(p.time, 1)),
+            num(l.time, 1),
+            mf(|m| num(m.time, 1)),
+            pf(|p| cm(p.traveled)),
+            cm(l.traveled),
+            mf(|m| cm(m.traveled)),
+            pf(|p| format!("{} ± {}", mm(p.error_mean), mm(p.error_sd))),
             err(l),
-            mf(|m| format!("{} ± {}", num(m.error_mm_mean, 2), num(m.error_mm_sd, 2))),
+            mf(err),
             yes(l.reached),
             mf(|m| if m.reached { "yes" } else { "no" }.to_owned()),
         );
     }
     let written = letters.learned.iter().filter(|l| l.reached).count();
     let written_m = letters.model.iter().filter(|l| l.reached).count();
-    let ptp: f64 = letters.learned.iter().map(|l| l.ptp_cm).sum();
+    let ptp: f64 = 100.0 * letters.learned.iter().map(|l| l.ptp).sum::<f64>();
     let first = |ls: &[LetterResult]| {
         ls.iter()
-            .filter(|l| !l.reached && l.traveled_cm.abs() < 1e-9)
+            .filter(|l| !l.reached && l.traveled.abs() < 1e-11)
             .count()
     };
     let plane = |ls: &[LetterResult]| ls.iter().map(plane_path_cm).sum::<f64>();
@@ -653,13 +663,13 @@ fn letters(o: &mut String, run: &RuleRun, r: &DemoResults) {
     );
     let parts: Vec<String> = CONTACT_CHANGES
         .iter()
-        .map(|(t, h)| {
+        .map(|c| {
             format!(
                 "T = {{{}, {}, {}}} cm with the POM {} cm away",
-                num(t[0], 1),
-                num(t[1], 1),
-                num(t[2], 1),
-                num(h * 100.0, 1)
+                num(c.sides[0] * 100.0, 1),
+                num(c.sides[1] * 100.0, 1),
+                num(c.sides[2] * 100.0, 1),
+                num(c.pom_height * 100.0, 1)
             )
         })
         .collect();
@@ -685,6 +695,6 @@ mod tests {
         assert_eq!(num(-0.5, 1), "-0.5");
         assert_eq!(num(f64::NAN, 2), "—");
         assert_eq!(num(f64::INFINITY, 2), "—");
-        assert_eq!(table_cell(44, 1.6449), "44/1.6");
+        assert_eq!(table_cell(44, 0.016449), "44/1.6");
     }
 }

@@ -1,7 +1,7 @@
 //! What a demo run found: one serde type, written as `results.json` and rendered as `report.md`.
 
 use forest::CvReport;
-use pom_control::experiments::{LetterResult, PAPER_LETTER_TABLE, PaperObject, TableOneRow};
+use pom_control::experiments::{LetterResult, PaperLetter, PaperObject, TableOneRow};
 use serde::{Deserialize, Serialize};
 use underactuated_energy::{CollectReport, ValidityRule};
 
@@ -77,46 +77,6 @@ pub struct Letters {
     pub model: Vec<LetterResult>,
 }
 
-/// One row of the paper's letter table under Fig. 5.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PaperLetter {
-    /// The letter.
-    pub letter: char,
-    /// Waypoints.
-    pub waypoints: usize,
-    /// Time, s.
-    pub time_s: f64,
-    /// Point-to-point length, cm.
-    pub ptp_cm: f64,
-    /// Distance travelled, cm.
-    pub traveled_cm: f64,
-    /// Waypoint error, mean, mm.
-    pub error_mm_mean: f64,
-    /// Its standard deviation, mm.
-    pub error_mm_sd: f64,
-}
-
-impl PaperLetter {
-    /// The paper's table, from [`PAPER_LETTER_TABLE`].
-    #[must_use]
-    pub fn table() -> Vec<Self> {
-        PAPER_LETTER_TABLE
-            .iter()
-            .map(
-                |&(letter, waypoints, time_s, ptp_cm, traveled_cm, mean, sd)| Self {
-                    letter,
-                    waypoints,
-                    time_s,
-                    ptp_cm,
-                    traveled_cm,
-                    error_mm_mean: mean,
-                    error_mm_sd: sd,
-                },
-            )
-            .collect()
-    }
-}
-
 /// The first waypoints of one Table I object run with the learned map (as Fig. 4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RandomRun {
@@ -145,8 +105,8 @@ pub struct WaypointRun {
     pub reached: bool,
     /// Iterations used.
     pub iterations: usize,
-    /// Final distance to the goal, mm.
-    pub error_mm: f64,
+    /// Final distance to the goal, m (−1 when nothing was observed).
+    pub error: f64,
     /// Why the run stopped (Alg. 1's termination).
     pub termination: String,
 }

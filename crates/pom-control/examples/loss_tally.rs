@@ -13,50 +13,45 @@
 use std::collections::BTreeMap;
 
 use pom_control::experiments::{
-    Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT_CM, WRITING_POM_HEIGHT, random_waypoints,
-    start_grasp,
+    Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp, triangle,
 };
 use pom_control::letters::Letter;
-use pom_control::sim::{ModelMap, SimSetup, SimTracker};
-use pom_control::{PomController, Termination};
+use pom_control::sim::{ModelMap, SimError, SimSetup, SimTracker};
+use pom_control::{PomController, Termination, random_waypoints};
+use underactuated_energy::EnergyError;
+use underactuated_energy::peer::failure_name;
 
+/// What ended a run: the termination's label, and for a lost grasp the energy model's error
+/// kind (read from the typed failure, not from its message), joint stops marked upper or lower.
 fn kind(t: &Termination) -> String {
-    match t {
-        Termination::Reached => "reached".into(),
-        Termination::IterationLimit => "iteration limit".into(),
-        Termination::GraspLost(s) => {
-            // "grasp lost: <energy error>": keep the error's words and small indices, drop
-            // its measured values.
-            let words: Vec<&str> = s
-                .trim_start_matches("grasp lost: ")
-                .split_whitespace()
-                .map(|w| {
-                    let w = w.trim_end_matches([',', ':', ';']);
-                    if w.len() > 1 && w.chars().any(|c| c.is_ascii_digit()) {
-                        "#"
-                    } else {
-                        w
-                    }
-                })
-                .collect();
-            let side = if s.contains("outside its limits") {
-                let angle: f64 = s
-                    .split(" at ")
-                    .nth(1)
-                    .and_then(|r| r.split_whitespace().next())
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(f64::NAN);
-                if angle < 0.5 {
-                    " [lower stop]"
-                } else {
-                    " [upper stop]"
-                }
-            } else {
-                ""
-            };
-            format!("lost: {}{side}", words.join(" "))
+    let Termination::GraspLost(failure) = t else {
+        return t.label().to_owned();
+    };
+    match failure.downcast_ref::<SimError>() {
+        Some(SimError::GraspLost(EnergyError::InvalidGrasp { reason })) => {
+            format!("lost: invalid grasp, {}", failure_name(reason))
         }
-        other => format!("{other:?}"),
+        Some(SimError::GraspLost(EnergyError::JointLimit {
+            joint,
+            angle,
+            lower,
+            upper,
+            ..
+        })) => {
+            let side = if (angle - lower).abs() < (angle - upper).abs() {
+                "lower"
+            } else {
+                "upper"
+            };
+            format!("lost: joint {joint} at its {side} stop")
+        }
+        Some(SimError::GraspLost(e)) => {
+            // The variant's name: `NotConverged { .. }` → `NotConverged`.
+            let name = format!("{e:?}");
+            let end = name.find([' ', '(', '{']).unwrap_or(name.len());
+            format!("lost: {}", &name[..end])
+        }
+        _ => format!("lost: {failure}"),
     }
 }
 
@@ -95,9 +90,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let params = TableOneParams::default();
     let mut total: BTreeMap<String, (usize, f64)> = BTreeMap::new();
     for object in &TABLE_ONE {
-        let s = object.sides_cm;
-        let tri =
-            grasp_frame::ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0)?;
+        let s = object.sides.map(|v| v * 100.0);
+        let tri = object.triangle()?;
         let start = start_grasp(&plant, &tri)?;
         let setup = SimSetup::new(start.clone(), params.pom_height)?;
         let wps = random_waypoints(
@@ -150,9 +144,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     for ch in ['A', 'B', 'C', 'D', 'E'] {
-        let s = WRITING_OBJECT_CM;
-        let tri =
-            grasp_frame::ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0)?;
+        let tri = triangle(WRITING_OBJECT)?;
         let start = start_grasp(&plant, &tri)?;
         let setup = SimSetup::new(start, WRITING_POM_HEIGHT)?;
         let letter = Letter::new(ch).ok_or("letter")?;

@@ -5,8 +5,8 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
-use crate::outcome::{Failure, Outcome, Termination};
 use crate::map::TransitionMap;
+use crate::outcome::{Failure, Outcome, Termination};
 use crate::tracker::{Observation, Tracker};
 
 /// How Alg. 1 line 4 turns a POM goal *position* into a grasp-frame goal X_g.
@@ -417,6 +417,16 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             // 9: Hand.execute(ȧ), clamped to the hand's limits
             if let Err(e) = self.hand.read_actuators(&mut self.positions) {
                 termination = hand_failure::<H>(e);
+                break;
+            }
+            // A hand whose limits changed length since `new` could leave a step unclamped:
+            // nothing is sent, and the run ends as the hand's fault.
+            let n = self.step.len();
+            if self.hand.limits().len() != n {
+                termination = Termination::HandFault(Failure::new(ControlError::ActuatorCount {
+                    expected: n,
+                    found: self.hand.limits().len(),
+                }));
                 break;
             }
             for ((s, p), l) in self

@@ -131,7 +131,6 @@ fn median_step(features: &[f64]) -> Option<f64> {
     Some(*m)
 }
 
-
 impl LearnedMap {
     /// Trains the map on feature rows (each [`FEATURE_COUNT`] long, in [`FEATURE_NAMES`] order)
     /// and actuation targets (3 per row) with `params` (the paper's: [`ForestParams::paper`]).

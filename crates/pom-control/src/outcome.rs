@@ -141,9 +141,10 @@ impl Termination {
     pub fn failure(&self) -> Option<&Failure> {
         match self {
             Self::Reached | Self::IterationLimit => None,
-            Self::GraspLost(f) | Self::TrackerFailure(f) | Self::HandFault(f) | Self::MapFailure(f) => {
-                Some(f)
-            }
+            Self::GraspLost(f)
+            | Self::TrackerFailure(f)
+            | Self::HandFault(f)
+            | Self::MapFailure(f) => Some(f),
         }
     }
 
@@ -200,10 +201,16 @@ mod tests {
         let t = Termination::HandFault(f.clone());
         assert_eq!(t.to_string(), "hand fault: bus: port vanished");
         let bus = t.failure().and_then(Failure::downcast_ref::<Bus>);
-        assert_eq!(bus.map(|b| b.0.to_string()).as_deref(), Some("port vanished"));
+        assert_eq!(
+            bus.map(|b| b.0.to_string()).as_deref(),
+            Some("port vanished")
+        );
         assert!(f.downcast_ref::<std::io::Error>().is_none());
         // The chain goes on below the user's error, not through it twice.
-        assert_eq!(f.source().map(ToString::to_string).as_deref(), Some("port vanished"));
+        assert_eq!(
+            f.source().map(ToString::to_string).as_deref(),
+            Some("port vanished")
+        );
     }
 
     #[test]

@@ -9,12 +9,12 @@ use std::rc::Rc;
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
 use pom_control::{
-    ActuatorLimits, ControlError, ControlObserver, ControllerParams, Hand, Observation,
-    Outcome, PathRecorder, PomController, Termination, Tracker, TransitionMap,
+    ActuatorLimits, ControlError, ControlObserver, ControllerParams, Hand, Observation, Outcome,
+    PathRecorder, PomController, Termination, Tracker, TransitionMap,
 };
 use proptest::prelude::*;
 
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, PartialEq, thiserror::Error)]
 enum DoubleError {
     #[error("hand fault: overload")]
     Fault,
@@ -238,16 +238,24 @@ fn hand_faults_and_grasp_losses_are_terminations() {
     shared.borrow_mut().fail_hand_at = Some((3, false));
     let goal = start_pom(&shared) + Vector3::new(0.01, 0.0, 0.0);
     let o = c.reach(&goal, &mut ()).expect("finite goal");
+    // The user's own error comes back typed.
+    let Termination::HandFault(f) = &o.termination else {
+        panic!("{o:?}")
+    };
+    assert_eq!(f.downcast_ref::<DoubleError>(), Some(&DoubleError::Fault));
     assert_eq!(
-        o.termination,
-        Termination::HandFault("hand fault: overload".into())
+        o.termination.to_string(),
+        "hand fault: hand fault: overload"
     );
     assert_eq!(o.iterations, 3);
 
     let (shared, mut c) = setup(wide(), 1.0, ControllerParams::new());
     shared.borrow_mut().fail_hand_at = Some((2, true));
     let o = c.reach(&goal, &mut ()).expect("finite goal");
-    assert_eq!(o.termination, Termination::GraspLost("grasp lost".into()));
+    let Termination::GraspLost(f) = &o.termination else {
+        panic!("{o:?}")
+    };
+    assert_eq!(f.downcast_ref::<DoubleError>(), Some(&DoubleError::Lost));
 }
 
 #[test]
@@ -262,10 +270,10 @@ fn tracker_dropouts_are_retried_then_reported() {
     let (shared, mut c) = setup(wide(), 1.0, params);
     shared.borrow_mut().drop_frames = 3; // one more than allowed, before anything is seen
     let o = c.reach(&goal, &mut ()).expect("finite goal");
-    assert_eq!(
-        o.termination,
-        Termination::TrackerFailure("tracker dropped a frame".into())
-    );
+    let Termination::TrackerFailure(f) = &o.termination else {
+        panic!("{o:?}")
+    };
+    assert_eq!(f.downcast_ref::<DoubleError>(), Some(&DoubleError::Dropout));
     assert_eq!(o.iterations, 0);
     assert!(o.error.is_infinite());
     assert_eq!(shared.borrow().commands, 0);
@@ -300,10 +308,10 @@ fn map_failures_and_bad_goals() {
     )
     .expect("valid");
     let o = c.reach(&goal, &mut ()).expect("finite goal");
-    assert_eq!(
-        o.termination,
-        Termination::MapFailure("map cannot answer".into())
-    );
+    let Termination::MapFailure(f) = &o.termination else {
+        panic!("{o:?}")
+    };
+    assert_eq!(f.downcast_ref::<DoubleError>(), Some(&DoubleError::Map));
 }
 
 #[test]

@@ -18,8 +18,8 @@ fn small_map(rule: ValidityRule) -> LearnedMap {
         .triangles(40)
         .seed(3)
         .settings(GraspSettings::with_rule(rule));
-    let (pairs, _) = underactuated_energy::collect(&HandModel::model_o(), &params, &mut ())
-        .expect("collects");
+    let (pairs, _) =
+        underactuated_energy::collect(&HandModel::model_o(), &params, &mut ()).expect("collects");
     LearnedMap::train_on_pairs(&pairs, &ForestParams::paper().n_trees(20).seed(1)).expect("trains")
 }
 
@@ -150,7 +150,7 @@ fn the_reachable_set_holds_the_start_and_shrinks_under_the_physical_rule() {
     };
     assert!(matches!(
         reachable_set(&start, &pom, &setup.start, &bad),
-        Err(pom_control::experiments::ExperimentError::Control(
+        Err(pom_control::workspace::WorkspaceError::Parameter(
             pom_control::ControlError::InvalidParameter {
                 name: "spacing",
                 ..
@@ -183,7 +183,7 @@ fn a_map_header_whose_rule_contradicts_itself_is_refused() {
 
 #[test]
 fn degenerate_balls_give_no_waypoints_and_no_hang() {
-    use pom_control::experiments::random_waypoints;
+    use pom_control::random_waypoints;
     let c = nalgebra::Point3::new(0.0, 0.0, 0.1);
     assert!(random_waypoints(&c, 0.0, 10, 1).is_empty());
     assert!(random_waypoints(&c, f64::NAN, 10, 1).is_empty());

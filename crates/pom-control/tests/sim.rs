@@ -4,12 +4,12 @@ use std::sync::Arc;
 
 use grasp_frame::ContactTriangle;
 use nalgebra::Vector3;
-use pom_control::experiments::{
-    Controller, Plant, TABLE_ONE, TableOneParams, random_waypoints, table_one_object,
-};
+use pom_control::experiments::{Controller, Plant, TABLE_ONE, TableOneParams, table_one_object};
 use pom_control::sim::{ModelMap, SimHand, SimTracker};
 use pom_control::sim::{POM_STEP_CAP, SimSetup};
-use pom_control::{ControllerParams, Hand, PathRecorder, PomController, Termination};
+use pom_control::{
+    ControllerParams, Hand, PathRecorder, PomController, Termination, random_waypoints,
+};
 use underactuated_energy::{Grasp, GraspSettings, HandModel};
 
 const FRICTION: f64 = 2.0;
@@ -71,16 +71,15 @@ fn table_one_protocol_on_a_few_waypoints() {
     assert_eq!(row.object, 4);
     assert!(row.completed_300 >= row.completed_100);
     assert!(row.completed_300 <= 6);
-    assert!((row.radius_cm - 3.906).abs() < 0.01);
+    assert!((row.radius - 0.03906).abs() < 1e-4);
     let w = random_waypoints(&nalgebra::Point3::origin(), 0.025, 50, 3);
     assert!(w.iter().all(|p| p.coords.norm() <= 0.025));
-    let _ = NoObserver;
 }
 
 #[test]
 fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_columns() {
     use pom_control::experiments::{
-        ExperimentError, WRITING_OBJECT_CM, WritingParams, start_grasp, write_letter,
+        ExperimentError, WRITING_OBJECT, WritingParams, start_grasp, triangle, write_letter,
     };
     // The paper's rule: under the physical one the URDF's distal stop (1.24 rad) ends the letter.
     let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
@@ -95,32 +94,44 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
     for (a, b) in g.triangle().sides().iter().zip(t.sides()) {
         assert!((a - b).abs() < 1e-9);
     }
+    let object = triangle(WRITING_OBJECT).expect("valid");
+    let mut path = PathRecorder::default();
     let r = write_letter(
         'A',
-        WRITING_OBJECT_CM,
+        &object,
         0.075,
         &plant,
         Controller::Model,
         &WritingParams::default(),
+        &mut path,
     )
     .expect("runs");
+    // The caller's observer sees the same POM path as the result records.
+    assert_eq!(path.path.len(), r.path_xy.len());
+    assert!(
+        path.path
+            .iter()
+            .zip(&r.path_xy)
+            .all(|(p, q)| (p.x - q[0]).abs() < 1e-15 && (p.y - q[1]).abs() < 1e-15)
+    );
     assert_eq!((r.letter, r.waypoints), ('A', 7));
     // Under the paper's rule the Model O writes the whole letter, and the last step lands well
     // inside d = 2 mm.
     assert!(r.reached, "{r:?}");
-    assert!(r.error_mm_mean < 1.0, "{}", r.error_mm_mean);
-    assert!((r.ptp_cm - 3.92).abs() < 1e-9);
-    assert!(r.error_mm_mean.is_finite() && r.error_mm_sd.is_finite() && r.traveled_cm >= 0.0);
+    assert!(r.error_mean < 1e-3, "{}", r.error_mean);
+    assert!((r.ptp - 0.0392).abs() < 1e-11);
+    assert!(r.error_mean.is_finite() && r.error_sd.is_finite() && r.traveled >= 0.0);
     assert_eq!(r.target_xy.len(), 7);
     assert!(!r.path_xy.is_empty());
     assert!(matches!(
         write_letter(
             '1',
-            WRITING_OBJECT_CM,
+            &object,
             0.075,
             &plant,
             Controller::Model,
-            &WritingParams::default()
+            &WritingParams::default(),
+            &mut ()
         ),
         Err(ExperimentError::NoLetter('1'))
     ));
@@ -144,13 +155,13 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
         CONTACT_CHANGES, WritingParams, contact_change_c, grasp_near, start_grasp,
     };
     let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
-    let cm = |s: [f64; 3]| ContactTriangle::from_sides(s[0] / 100.0, s[1] / 100.0, s[2] / 100.0);
-    let (s0, h0) = CONTACT_CHANGES[0];
+    let cm = |s: [f64; 3]| ContactTriangle::from_sides(s[0], s[1], s[2]);
+    let (s0, h0) = (CONTACT_CHANGES[0].sides, CONTACT_CHANGES[0].pom_height);
     let g0 = start_grasp(&plant, &cm(s0).expect("valid")).expect("graspable");
     let here = SimSetup::pom_above(&g0, h0)
         .expect("finite")
         .pom_position(&g0.frame());
-    let (s1, h1) = CONTACT_CHANGES[1];
+    let (s1, h1) = (CONTACT_CHANGES[1].sides, CONTACT_CHANGES[1].pom_height);
     let t1 = cm(s1).expect("valid");
     let near = grasp_near(&plant, &t1, h1, &here).expect("graspable");
     let fresh = start_grasp(&plant, &t1).expect("graspable");
@@ -164,7 +175,13 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
     };
     assert!(near.validity().is_valid());
     assert!(xy(&near, h1) <= xy(&fresh, h1) + 1e-12);
-    let r = contact_change_c(&plant, Controller::Model, &WritingParams::default()).expect("runs");
+    let r = contact_change_c(
+        &plant,
+        Controller::Model,
+        &WritingParams::default(),
+        &mut (),
+    )
+    .expect("runs");
     assert_eq!(r.waypoints, 4);
     assert!(r.reached, "{r:?}");
 }

@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use underactuated_energy::{
-    CollectParams, Grasp, GraspSettings, HandModel, RandomGraspParams, SolveOptions,
-    Solver, collect,
+    CollectParams, Grasp, GraspSettings, HandModel, RandomGraspParams, SolveOptions, Solver,
+    collect,
 };
 
 /// The Model O and the seeded random grasp both solve benches start from.
@@ -27,19 +27,22 @@ fn model_o_grasp() -> (Arc<HandModel>, Grasp) {
 fn warm_solve(c: &mut Criterion) {
     let (model, g) = model_o_grasp();
     let a = g.actuation().map(|v| v + 0.01);
-    let t = g.triangle().sides();
+    let t = g.triangle();
     let start = g.joint_angles().to_vec();
     let options = SolveOptions::new();
     let mut solver = Solver::new();
     c.bench_function("warm_solve_model_o", |b| {
         b.iter(|| {
             solver
-                .solve(&model, black_box(&a), &t, &start, &options)
+                .solve(&model, &t, black_box(&a), &start, &options)
                 .expect("converges")
         })
     });
     c.bench_function("step_model_o (solve + validity + frame)", |b| {
-        b.iter(|| g.step(black_box(&[0.01, -0.005, 0.0])).expect("valid step"))
+        b.iter(|| {
+            g.step(black_box(&[0.01, -0.005, 0.0]), &mut solver)
+                .expect("valid step")
+        })
     });
 }
 

@@ -90,8 +90,13 @@ pub fn peer_problems(count: usize, seed: u64) -> Result<Vec<PeerProblem>> {
             a[f] -= rng.random_range(0.1..0.4);
         }
         let options = settings.solve.slack_tendons(slack);
-        let Ok(eq) = solver.solve(&model, &grasp.triangle(), &a, grasp.joint_angles(), &options)
-        else {
+        let Ok(eq) = solver.solve(
+            &model,
+            &grasp.triangle(),
+            &a,
+            grasp.joint_angles(),
+            &options,
+        ) else {
             continue;
         };
         // The verdict as a step of the start grasp would give it (with object normals, the

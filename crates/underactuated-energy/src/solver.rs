@@ -410,7 +410,15 @@ impl Solver {
         start: &[f64],
         options: &SolveOptions,
     ) -> Result<Equilibrium> {
-        solve_with(model, a, &triangle.sides(), start, options, &mut self.ws, None)
+        solve_with(
+            model,
+            a,
+            &triangle.sides(),
+            start,
+            options,
+            &mut self.ws,
+            None,
+        )
     }
 }
 
@@ -571,7 +579,8 @@ pub(crate) fn solve_with(
             }
             let mut tensions = [0.0; 3];
             for (f, tension) in tensions.iter_mut().enumerate() {
-                if let Some(e) = model.fingers[f].tension_unchecked(&q[model.finger_joints(f)], a[f])
+                if let Some(e) =
+                    model.fingers[f].tension_unchecked(&q[model.finger_joints(f)], a[f])
                 {
                     *tension = e;
                 }

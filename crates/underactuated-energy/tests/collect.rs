@@ -2,6 +2,7 @@
 //! property that no NaN leaves a public call.
 
 use std::sync::Arc;
+use underactuated_energy::Solver;
 
 use grasp_frame::{ContactTriangle, FEATURE_NAMES, features};
 use proptest::prelude::*;
@@ -105,12 +106,7 @@ fn bad_collection_parameters_are_named() {
         }
     );
     assert_eq!(
-        collect(
-            &m,
-            &CollectParams::new().pairs(3).triangles(4),
-            &mut ()
-        )
-        .unwrap_err(),
+        collect(&m, &CollectParams::new().pairs(3).triangles(4), &mut ()).unwrap_err(),
         EnergyError::InvalidParameter {
             name: "pairs",
             value: 3.0,
@@ -161,7 +157,7 @@ fn all_finite(g: &Grasp) -> bool {
         && g.contacts()
             .iter()
             .all(|p| p.coords.iter().all(|c| c.is_finite()))
-        && g.transition_map()
+        && g.transition_map(&mut Solver::new())
             .is_ok_and(|m| m.iter().all(|v| v.is_finite()))
 }
 
@@ -173,7 +169,7 @@ proptest! {
         let g = Grasp::random_seeded(Arc::new(HandModel::model_o()), seed, &RandomGraspParams::new(), GraspSettings::default())
             .expect("random grasp");
         prop_assert!(all_finite(&g));
-        match g.step(&da) {
+        match g.step(&da, &mut Solver::new()) {
             Ok((next, twist)) => {
                 prop_assert!(all_finite(&next));
                 prop_assert!(twist.is_finite());

@@ -3,6 +3,7 @@
 mod common;
 
 use std::sync::Arc;
+use underactuated_energy::Solver;
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::{Isometry3, Vector3};
@@ -74,14 +75,16 @@ fn random_grasps_are_seeded_and_valid() {
 fn pom_transition_map_matches_finite_differences() {
     let g = common::random_grasp(model(), 3);
     let pom = PomTransform::from_translation(Vector3::new(0.0, 0.0, 0.05)).expect("finite");
-    let map = g.pom_transition_map(&pom).expect("valid");
+    let map = g
+        .pom_transition_map(&pom, &mut Solver::new())
+        .expect("valid");
     let h = 1e-6;
     for act in 0..3 {
         let mut da = [0.0; 3];
         da[act] = h;
-        let (up, _) = g.step(&da).expect("tiny step");
+        let (up, _) = g.step(&da, &mut Solver::new()).expect("tiny step");
         da[act] = -h;
-        let (dn, _) = g.step(&da).expect("tiny step");
+        let (dn, _) = g.step(&da, &mut Solver::new()).expect("tiny step");
         let fd = (pom.pom_position(&up.frame()) - pom.pom_position(&dn.frame())) / (2.0 * h);
         assert!(
             (map.column(act) - fd).amax() < 1e-6 * map.amax().max(1e-3),
@@ -101,7 +104,9 @@ fn steps_warm_start_and_report_twists() {
         GraspSettings::with_rule(underactuated_energy::ValidityRule::paper()),
     )
     .expect("a random grasp is found");
-    let (next, twist) = g.step(&[0.01, 0.0, -0.01]).expect("small step");
+    let (next, twist) = g
+        .step(&[0.01, 0.0, -0.01], &mut Solver::new())
+        .expect("small step");
     assert!(
         next.equilibrium().iterations <= 4,
         "{}",
@@ -111,13 +116,13 @@ fn steps_warm_start_and_report_twists() {
     let expected = Twist::between(g.frame().pose(), next.frame().pose());
     assert_eq!(twist, expected);
     // First order: the twist is the transition map times the step.
-    let lin = g.transition_map().expect("valid") * Vector3::new(0.01, 0.0, -0.01);
+    let lin = g.transition_map(&mut Solver::new()).expect("valid") * Vector3::new(0.01, 0.0, -0.01);
     assert!(
         (lin.fixed_rows::<3>(0) - twist.translation).norm()
             < 0.05 * twist.translation.norm() + 1e-6
     );
     // A zero step is no motion.
-    let (same, zero) = g.step(&[0.0; 3]).expect("zero step");
+    let (same, zero) = g.step(&[0.0; 3], &mut Solver::new()).expect("zero step");
     assert!(zero.translation.norm() < 1e-12 && zero.rotation.norm() < 1e-12);
     assert!((same.joint_angles()[0] - g.joint_angles()[0]).abs() < 1e-12);
 }
@@ -126,15 +131,8 @@ fn steps_warm_start_and_report_twists() {
 fn bad_steps_are_typed_errors() {
     let g = common::random_grasp(model(), 5);
     assert_eq!(
-        g.step(&[0.0; 2]).unwrap_err(),
-        EnergyError::DimensionMismatch {
-            what: "actuation step",
-            expected: 3,
-            found: 2
-        }
-    );
-    assert_eq!(
-        g.step(&[f64::NAN, 0.0, 0.0]).unwrap_err(),
+        g.step(&[f64::NAN, 0.0, 0.0], &mut Solver::new())
+            .unwrap_err(),
         EnergyError::NonFinite {
             what: "actuation step"
         }
@@ -142,7 +140,8 @@ fn bad_steps_are_typed_errors() {
     let (min, max) = g.actuator_limits()[1];
     let a = g.actuation();
     assert_eq!(
-        g.step(&[0.0, -a[1] - 1.0, 0.0]).unwrap_err(),
+        g.step(&[0.0, -a[1] - 1.0, 0.0], &mut Solver::new())
+            .unwrap_err(),
         EnergyError::ActuationOutOfRange {
             actuator: 1,
             value: a[1] + (-a[1] - 1.0),
@@ -151,7 +150,7 @@ fn bad_steps_are_typed_errors() {
         }
     );
     // Closing one finger by 0.4 rad loses the grasp: a typed error, never NaN.
-    let err = g.step(&[0.4, 0.0, 0.0]).unwrap_err();
+    let err = g.step(&[0.4, 0.0, 0.0], &mut Solver::new()).unwrap_err();
     assert!(
         matches!(
             err,
@@ -330,16 +329,16 @@ fn initialisation_errors_are_typed() {
 fn solver_errors_are_typed() {
     let m = HandModel::model_o();
     let g = common::random_grasp(model(), 4);
-    let t = g.triangle().sides();
+    let t = g.triangle();
     let a = g.actuation();
     let far = vec![0.2; 6];
-    let err = solve(&m, &a, &t, &far, &SolveOptions::new().max_iterations(1)).unwrap_err();
+    let err = solve(&m, &t, &a, &far, &SolveOptions::new().max_iterations(1)).unwrap_err();
     assert!(
         matches!(err, EnergyError::NotConverged { iterations: 1, residual } if residual > 1e-3),
         "{err:?}"
     );
     assert_eq!(
-        solve(&m, &a, &t, &far, &SolveOptions::new().tolerance(0.0)).unwrap_err(),
+        solve(&m, &t, &a, &far, &SolveOptions::new().tolerance(0.0)).unwrap_err(),
         EnergyError::InvalidParameter {
             name: "tolerance",
             value: 0.0,
@@ -349,21 +348,22 @@ fn solver_errors_are_typed() {
     assert_eq!(
         solve(
             &m,
-            &[f64::INFINITY, 0.0, 0.0],
             &t,
+            &[f64::INFINITY, 0.0, 0.0],
             &far,
             &SolveOptions::new()
         )
         .unwrap_err(),
         EnergyError::NonFinite { what: "actuation" }
     );
+    // A joint vector of the wrong length.
     assert_eq!(
-        solve(&m, &a, &[0.01, 0.01, 0.05], &far, &SolveOptions::new()).unwrap_err(),
-        EnergyError::Grasp(grasp_frame::GraspError::TriangleInequality {
-            t_12: 0.01,
-            t_23: 0.01,
-            t_31: 0.05
-        })
+        solve(&m, &t, &a, &far[..5], &SolveOptions::new()).unwrap_err(),
+        EnergyError::DimensionMismatch {
+            what: "joint angles",
+            expected: 6,
+            found: 5
+        }
     );
     // Three fingers on one base: coincident contacts make the KKT system singular.
     let mut spec = m.spec().clone();
@@ -375,13 +375,13 @@ fn solver_errors_are_typed() {
     let q0 = g.joint_angles();
     let start = [q0[0], q0[1], q0[0], q0[1], q0[0], q0[1]];
     assert_eq!(
-        solve(&same, &a, &t, &start, &SolveOptions::new()).unwrap_err(),
+        solve(&same, &t, &a, &start, &SolveOptions::new()).unwrap_err(),
         EnergyError::Singular { iteration: 1 }
     );
     // Letting every tendon out by 1 rad: the square system needs a distal joint far below its
     // stop.
     let open = [0, 1, 2].map(|i| a[i] - 1.0);
-    let err = solve(&m, &open, &t, g.joint_angles(), &SolveOptions::new()).unwrap_err();
+    let err = solve(&m, &t, &open, g.joint_angles(), &SolveOptions::new()).unwrap_err();
     assert!(
         matches!(err, EnergyError::JointLimit { joint: 1, angle, lower, upper, .. }
             if angle < -0.5 && lower.abs() < 1e-300 && (upper - 1.24).abs() < 1e-15),
@@ -417,7 +417,9 @@ fn freedom_model_is_decided_by_the_energy() {
         .expect("three free directions");
     assert!(e > 0.0);
     // The energy is minimal: feasible perturbations (re-solved) never lower it.
-    let (next, _) = g.step(&[0.01, 0.0, 0.0]).expect("small step");
+    let (next, _) = g
+        .step(&[0.01, 0.0, 0.0], &mut Solver::new())
+        .expect("small step");
     assert!(next.equilibrium().energy.is_finite());
     common::transition_map_matches_central_differences(&g, 1e-4);
     assert!(eq.bounds.iter().all(|b| *b == BoundState::Free));
@@ -460,16 +462,16 @@ fn models_and_grasps_cross_threads() {
 #[test]
 fn slack_tendons_release_instead_of_pushing() {
     let g = common::random_grasp(model(), 9);
-    let t = g.triangle().sides();
+    let t = g.triangle();
     let m = g.model();
     // Let tendon 0 out far: taut, it would have to push.
     let mut a = g.actuation();
     a[0] -= 0.3;
-    let taut = solve(m, &a, &t, g.joint_angles(), &SolveOptions::new());
+    let taut = solve(m, &t, &a, g.joint_angles(), &SolveOptions::new());
     let slack = solve(
         m,
-        &a,
         &t,
+        &a,
         g.joint_angles(),
         &SolveOptions::new().slack_tendons(true),
     )
@@ -482,7 +484,9 @@ fn slack_tendons_release_instead_of_pushing() {
     // The slack tendon's constraint holds as an inequality: the finger is more flexed than the
     // tendon demands.
     let f = &m.fingers()[0];
-    let flex = f.actuation_for(&slack.joint_angles[0..2]);
+    let flex = f
+        .actuation_for(&slack.joint_angles[0..2])
+        .expect("two angles");
     assert!(flex >= a[0] - 1e-12);
     assert!(slack.constraint_residual <= 1e-10);
 }
@@ -537,12 +541,15 @@ fn idle_fingers_leave_the_grasps_unchanged() {
         }
         assert_eq!(g.validity().is_valid(), plain.validity().is_valid());
         let (jg, jp) = (
-            g.transition_map().expect("valid"),
-            plain.transition_map().expect("valid"),
+            g.transition_map(&mut Solver::new()).expect("valid"),
+            plain.transition_map(&mut Solver::new()).expect("valid"),
         );
         assert!((jg - jp).amax() <= 1e-12 * jp.amax().max(1.0));
         let da = [0.02, -0.01, 0.005];
-        let ((ng, tg), (np, tp)) = (g.step(&da).expect("step"), plain.step(&da).expect("step"));
+        let ((ng, tg), (np, tp)) = (
+            g.step(&da, &mut Solver::new()).expect("step"),
+            plain.step(&da, &mut Solver::new()).expect("step"),
+        );
         assert_close(ng.joint_angles(), np.joint_angles(), "stepped q*");
         assert!((tg.translation - tp.translation).norm() <= 1e-12);
         assert!((tg.rotation - tp.rotation).norm() <= 1e-12);

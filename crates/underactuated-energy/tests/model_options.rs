@@ -4,6 +4,7 @@
 mod common;
 
 use std::sync::Arc;
+use underactuated_energy::Solver;
 
 use grasp_frame::{ContactTriangle, PomTransform};
 use nalgebra::Vector3;
@@ -45,7 +46,7 @@ fn energy_gradient_fd(model: &HandModel, q: &[f64], a: &[f64; 3]) -> Vec<f64> {
             up[j] += h;
             let mut dn = q.to_vec();
             dn[j] -= h;
-            (model.energy_at(&up, a) - model.energy_at(&dn, a)) / (2.0 * h)
+            (model.energy_at(&up, a).unwrap() - model.energy_at(&dn, a).unwrap()) / (2.0 * h)
         })
         .collect()
 }
@@ -79,7 +80,7 @@ fn elastic_tendons_are_an_energy_minimum_with_their_tensions() {
         assert!((eq.tensions[f] - 2e4 * stretch).abs() < 1e-9 * eq.tensions[f].abs().max(1.0));
         assert_eq!(
             fm.elastic_tension(q, g.actuation()[f]),
-            Some(eq.tensions[f])
+            Ok(Some(eq.tensions[f]))
         );
         assert!(eq.tensions[f] > 0.0);
     }
@@ -88,11 +89,11 @@ fn elastic_tendons_are_an_energy_minimum_with_their_tensions() {
     let rigid = model.with_tendon_stiffness(None).expect("rigid");
     // At the same q the rigid hand at the tendons' taut actuation has the same contact forces
     // (the elastic tendons' preload is the rigid tensions).
-    let a_taut = model.actuation_for(&eq.joint_angles);
+    let a_taut = model.actuation_for(&eq.joint_angles).expect("six angles");
     let r = solve(
         &rigid,
+        &g.triangle(),
         &a_taut,
-        &g.triangle().sides(),
         &eq.joint_angles,
         &SolveOptions::new(),
     )
@@ -109,7 +110,9 @@ fn elastic_tendons_are_an_energy_minimum_with_their_tensions() {
         assert!((r.tensions[f] - eq.tensions[f]).abs() < 1e-6);
     }
     assert!(grad.iter().all(|v| v.is_finite()));
-    let energy = model.energy_at(&eq.joint_angles, &g.actuation());
+    let energy = model
+        .energy_at(&eq.joint_angles, &g.actuation())
+        .expect("six angles");
     assert!((energy - eq.energy).abs() < 1e-12);
 }
 
@@ -119,13 +122,15 @@ fn elastic_transition_maps_match_central_differences() {
     common::transition_map_matches_central_differences(&g, 1e-4);
     let h = 1e-6;
     let pom = PomTransform::from_translation(Vector3::new(0.0, 0.0, 0.05)).expect("finite");
-    let pm = g.pom_transition_map(&pom).expect("valid");
+    let pm = g
+        .pom_transition_map(&pom, &mut Solver::new())
+        .expect("valid");
     for act in 0..3 {
         let mut da = [0.0; 3];
         da[act] = h;
-        let (up, _) = g.step(&da).expect("tiny step");
+        let (up, _) = g.step(&da, &mut Solver::new()).expect("tiny step");
         da[act] = -h;
-        let (dn, _) = g.step(&da).expect("tiny step");
+        let (dn, _) = g.step(&da, &mut Solver::new()).expect("tiny step");
         let fd = (pom.pom_position(&up.frame()) - pom.pom_position(&dn.frame())) / (2.0 * h);
         assert!((pm.column(act) - fd).amax() < 1e-5 * pm.amax(), "{act}");
     }
@@ -146,7 +151,7 @@ fn elastic_tendons_hold_a_joint_at_its_stop() {
     let walk = |model: Arc<HandModel>| -> (bool, Option<EnergyError>) {
         let mut g = Grasp::for_triangle(model, &table_object(), wide_cone()).expect("graspable");
         for _ in 0..300 {
-            match g.step(&[0.01, 0.0, 0.0]) {
+            match g.step(&[0.01, 0.0, 0.0], &mut Solver::new()) {
                 Ok((next, _)) => {
                     if next
                         .equilibrium()
@@ -213,8 +218,14 @@ fn object_normals_lie_in_the_contact_plane_and_turn_with_the_object() {
     }
     let (mut a, mut b) = (gf, go);
     for _ in 0..5 {
-        a = a.step(&[0.02, -0.01, 0.0]).expect("small step").0;
-        b = b.step(&[0.02, -0.01, 0.0]).expect("small step").0;
+        a = a
+            .step(&[0.02, -0.01, 0.0], &mut Solver::new())
+            .expect("small step")
+            .0;
+        b = b
+            .step(&[0.02, -0.01, 0.0], &mut Solver::new())
+            .expect("small step")
+            .0;
     }
     // The same equilibrium either way (the normals enter only the validity check) …
     assert_eq!(a.joint_angles(), b.joint_angles());

@@ -1,6 +1,7 @@
 //! Validity rules: what each admits and rejects (docs/fidelity.md).
 
 use grasp_frame::ContactTriangle;
+use underactuated_energy::Solver;
 use underactuated_energy::{
     EnergyError, Grasp, GraspSettings, HandModel, Invalidity, ValidityRule,
 };
@@ -31,8 +32,14 @@ fn find_step(wanted: impl Fn(&EnergyError) -> bool) -> Option<(Grasp, [f64; 3], 
     for d in dirs {
         let mut cur = start(ValidityRule::paper());
         for _ in 0..150 {
-            let Ok((next, _)) = cur.step(&d) else { break };
-            if let Err(e) = cur.clone().with_settings(physical).step(&d) {
+            let Ok((next, _)) = cur.step(&d, &mut Solver::new()) else {
+                break;
+            };
+            if let Err(e) = cur
+                .clone()
+                .with_settings(physical)
+                .step(&d, &mut Solver::new())
+            {
                 if wanted(&e) {
                     return Some((cur, d, next));
                 }
@@ -65,7 +72,7 @@ fn a_step_outside_the_friction_cone_passes_under_paper_and_fails_under_physical(
     // And the physical rule says which check failed.
     let physical = from.with_settings(GraspSettings::with_rule(ValidityRule::physical()));
     assert!(matches!(
-        physical.step(&step),
+        physical.step(&step, &mut Solver::new()),
         Err(EnergyError::InvalidGrasp {
             reason: Invalidity::OutsideFrictionCone { .. }
         })
@@ -85,7 +92,7 @@ fn a_joint_past_its_stop_passes_under_paper_and_fails_under_physical() {
     assert!(past, "{:?}", next.joint_angles());
     let physical = from.with_settings(GraspSettings::with_rule(ValidityRule::physical()));
     assert!(matches!(
-        physical.step(&step),
+        physical.step(&step, &mut Solver::new()),
         Err(EnergyError::JointLimit { .. })
     ));
 }

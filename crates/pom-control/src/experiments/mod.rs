@@ -88,7 +88,7 @@ pub enum Controller<'a> {
 #[derive(Debug)]
 pub(crate) enum RunMap<'a> {
     Learned(&'a LearnedMap),
-    Model(ModelMap),
+    Model(Box<ModelMap>),
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -172,7 +172,7 @@ pub(crate) fn controller<'a>(
     let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
     let map = match map {
         Controller::Learned(m) => RunMap::Learned(m),
-        Controller::Model => RunMap::Model(ModelMap::new(setup.sim.clone())),
+        Controller::Model => RunMap::Model(Box::new(ModelMap::new(setup.sim.clone()))),
     };
     Ok(PomController::new(hand, tracker, map, params)?)
 }
@@ -239,9 +239,14 @@ fn best_candidate(
         for d1 in offsets {
             for d2 in offsets {
                 let a = [a0[0] + d0, a0[1] + d1, a0[2] + d2];
-                let Ok(g) =
-                    Grasp::form(plant.model.clone(), *triangle, a, &nominal, plant.settings, &mut solver)
-                else {
+                let Ok(g) = Grasp::form(
+                    plant.model.clone(),
+                    *triangle,
+                    a,
+                    &nominal,
+                    plant.settings,
+                    &mut solver,
+                ) else {
                     continue;
                 };
                 let c = cost(&g);
@@ -259,4 +264,3 @@ fn best_candidate(
         }))
     })
 }
-

@@ -127,4 +127,3 @@ pub fn robustness(
     }
     Ok(rows)
 }
-

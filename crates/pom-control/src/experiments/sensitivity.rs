@@ -172,11 +172,7 @@ pub fn sensitivity_row(
         .triangles((pairs / 58).max(1))
         .seed(seed)
         .settings(GraspSettings::with_rule(case.rule));
-    let (data, _) = underactuated_energy::collect(
-        &case.model,
-        &collect,
-        &mut (),
-    )?;
+    let (data, _) = underactuated_energy::collect(&case.model, &collect, &mut ())?;
     let map = LearnedMap::train_on_pairs(&data, forest)?;
     let plant = Plant {
         model: Arc::new(case.model.clone()),
@@ -216,4 +212,3 @@ pub fn sensitivity_row(
         reachable: rows[0].iter().filter_map(|r| r.reachable).sum(),
     })
 }
-

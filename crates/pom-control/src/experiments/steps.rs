@@ -112,4 +112,3 @@ pub fn step_honouring(
         samples: ratios.len(),
     })
 }
-

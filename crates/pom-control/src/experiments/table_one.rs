@@ -227,9 +227,7 @@ fn object_rows(
     let (start, setup, waypoints) = table_one_setup(&triangle, object.object, plant, params)?;
     let reach = match &params.reachable {
         None => None,
-        Some(wp) => Some(table_one_reachable(
-            &setup, &start, &waypoints, params, wp,
-        )?),
+        Some(wp) => Some(table_one_reachable(&setup, &start, &waypoints, params, wp)?),
     };
     let base = params.control.tolerance(params.tolerance);
     let mut rows = Vec::with_capacity(maps.len());

@@ -6,7 +6,9 @@ use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
 
 use super::paper::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT, triangle};
-use super::{Controller, ExperimentError, Plant, SimController, controller, grasp_near, start_grasp};
+use super::{
+    Controller, ExperimentError, Plant, SimController, controller, grasp_near, start_grasp,
+};
 use crate::controller::{ControlObserver, ControllerParams, PathRecorder};
 use crate::letters::Letter;
 use crate::outcome::Outcome;
@@ -286,4 +288,3 @@ pub fn contact_change_c(
     result.changes = changes;
     Ok(result)
 }
-

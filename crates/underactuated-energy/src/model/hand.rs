@@ -164,9 +164,10 @@ impl HandModel {
     /// and the elastic tendons' ½ k_t (r_a a − Σ r θ)², J.
     ///
     /// # Errors
-    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles.
+    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles,
+    /// [`EnergyError::NonFinite`] for an angle that is not finite.
     pub fn energy_at(&self, q: &[f64], a: &[f64; 3]) -> Result<f64> {
-        self.check_length(q)?;
+        self.check_q(q)?;
         Ok(self.energy_at_unchecked(q, a))
     }
 
@@ -231,23 +232,11 @@ impl HandModel {
     /// The actuator positions that keep every tendon taut at joint angles `q`, rad.
     ///
     /// # Errors
-    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles.
+    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles,
+    /// [`EnergyError::NonFinite`] for an angle that is not finite.
     pub fn actuation_for(&self, q: &[f64]) -> Result<[f64; 3]> {
-        self.check_length(q)?;
+        self.check_q(q)?;
         Ok([0, 1, 2].map(|i| self.fingers[i].actuation_unchecked(&q[self.finger_joints(i)])))
-    }
-
-    /// `Ok` if `q` has one angle per joint of the holding fingers.
-    fn check_length(&self, q: &[f64]) -> Result<()> {
-        if q.len() == self.joint_count() {
-            Ok(())
-        } else {
-            Err(EnergyError::DimensionMismatch {
-                what: "joint angles",
-                expected: self.joint_count(),
-                found: q.len(),
-            })
-        }
     }
 
     /// The lower and upper joint limits of the hand's joint vector.
@@ -278,9 +267,10 @@ impl HandModel {
     /// The total elastic energy Σ_i E^i(θ^i) at joint angles `q`, J (Eq. 8).
     ///
     /// # Errors
-    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles.
+    /// [`EnergyError::DimensionMismatch`] unless `q` has [`HandModel::joint_count`] angles,
+    /// [`EnergyError::NonFinite`] for an angle that is not finite.
     pub fn energy(&self, q: &[f64]) -> Result<f64> {
-        self.check_length(q)?;
+        self.check_q(q)?;
         Ok(self.energy_unchecked(q))
     }
 
@@ -290,5 +280,4 @@ impl HandModel {
             .map(|i| self.fingers[i].energy_unchecked(&q[self.finger_joints(i)]))
             .sum()
     }
-
 }

@@ -53,7 +53,6 @@ pub mod model_o {
     pub const NOMINAL_DISTAL: f64 = 0.82;
 }
 
-
 impl HandModel {
     /// The Yale OpenHand Model O with the finger planes aimed at the palm centre (the
     /// well-conditioned ab/adduction setting).
@@ -97,7 +96,6 @@ impl HandModel {
         // Soft fingertips conform to the object's faces: the friction cones are the object's.
         spec.object_normals(true).build()
     }
-
 
     /// A hand with three joints per finger whose constraints leave three degrees of freedom for
     /// the energy to decide (the solver's "freedom" demonstration): the Model O's bases and

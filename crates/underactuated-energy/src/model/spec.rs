@@ -310,7 +310,7 @@ fn finite(field: String, value: f64) -> Result<()> {
     }
 }
 
-fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
+pub(super) fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
     let p = format!("fingers[{i}]");
     for (k, c) in f.base.iter().enumerate() {
         finite(format!("{p}.base[{k}]"), *c)?;
@@ -394,4 +394,3 @@ fn build_finger(i: usize, f: &FingerSpec) -> Result<FingerModel> {
         tendon_stiffness: f.tendon_stiffness,
     })
 }
-

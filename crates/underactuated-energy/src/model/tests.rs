@@ -1,7 +1,10 @@
 //! Tests of the model types.
 
-use super::presets::model_o;
+use nalgebra::Vector3;
+
+use super::spec::build_finger;
 use super::*;
+use crate::error::EnergyError;
 
 #[test]
 fn model_o_round_trips_through_json() {
@@ -129,8 +132,8 @@ fn holding_fingers_are_the_solver_fingers() {
     assert!(!o.to_json().contains("holding"));
     let back = HandModel::from_json(&text).expect("own output parses");
     assert_eq!(back, m);
-    let via_serde: HandModel = serde_json::from_str(&serde_json::to_string(&m).expect("ser"))
-        .expect("serde round trip");
+    let via_serde: HandModel =
+        serde_json::from_str(&serde_json::to_string(&m).expect("ser")).expect("serde round trip");
     assert_eq!(via_serde, m);
     // Scaling keeps the holding fingers.
     let s = m.scaled(Scale::default()).expect("unit scale");

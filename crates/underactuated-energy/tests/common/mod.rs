@@ -3,13 +3,14 @@
 use grasp_frame::{GraspFrame, Twist};
 use nalgebra::Vector3;
 use std::sync::Arc;
+use underactuated_energy::Solver;
 
 use underactuated_energy::{Grasp, GraspSettings, HandModel, RandomGraspParams};
 
 /// Every column of `g`'s transition map (∂X/∂a) equals central differences of the solver's
 /// grasp frame to `tol_rel` of the column's largest entry.
 pub(crate) fn transition_map_matches_central_differences(g: &Grasp, tol_rel: f64) {
-    let map = g.transition_map().expect("valid grasp");
+    let map = g.transition_map(&mut Solver::new()).expect("valid grasp");
     let h = 1e-6;
     for act in 0..3 {
         let mut up = g.actuation();
@@ -17,7 +18,15 @@ pub(crate) fn transition_map_matches_central_differences(g: &Grasp, tol_rel: f64
         let mut dn = g.actuation();
         dn[act] -= h;
         let frame_at = |a: [f64; 3]| {
-            let eq = g.solve_warm(&a).expect("small step converges");
+            let eq = Solver::new()
+                .solve(
+                    g.model(),
+                    &g.triangle(),
+                    &a,
+                    g.joint_angles(),
+                    &g.settings().solve_options(),
+                )
+                .expect("small step converges");
             let p = g.model().contacts(&eq.joint_angles).expect("valid q");
             GraspFrame::from_contacts(p[0], p[1], p[2]).expect("valid contacts")
         };
