@@ -1,7 +1,7 @@
 //! End to end: `dexmanip demo` at small sizes through the library API. The pipeline runs, every
 //! file is written, and the report's figures are the JSON's.
 
-use dexmanip::demo::{self, DemoError, DemoParams, DemoResults, FIGURES, Quiet, figure_stem};
+use dexmanip::demo::{self, DemoError, DemoParams, DemoResults, FIGURES, figure_stem};
 
 fn small() -> DemoParams {
     DemoParams::quick()
@@ -42,7 +42,7 @@ fn cells(line: &str) -> Vec<&str> {
 fn the_demo_runs_and_the_report_is_the_json() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");
-    let results = demo::run(&small(), &out, &mut Quiet).expect("the demo runs");
+    let results = demo::run(&small(), &out, &mut ()).expect("the demo runs");
 
     for f in demo::files(&small()) {
         assert!(out.join(&f).is_file(), "{f} written");
@@ -166,8 +166,8 @@ fn the_same_seed_gives_the_same_files_and_results() {
         .trees(4)
         .folds(0)
         .waypoints(5);
-    let mut a = demo::run(&p, &dir.path().join("a"), &mut Quiet).expect("first run");
-    let mut b = demo::run(&p, &dir.path().join("b"), &mut Quiet).expect("second run");
+    let mut a = demo::run(&p, &dir.path().join("a"), &mut ()).expect("first run");
+    let mut b = demo::run(&p, &dir.path().join("b"), &mut ()).expect("second run");
     assert!(
         a.runs.iter().all(|r| r.r2.is_none()),
         "0 folds skip the cross-validation"
@@ -190,7 +190,7 @@ fn a_file_as_the_output_directory_is_refused_before_anything_runs() {
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join("report");
     std::fs::write(&file, b"not a directory").expect("write");
-    match demo::run(&small(), &file, &mut Quiet) {
+    match demo::run(&small(), &file, &mut ()) {
         Err(DemoError::OutDir { path, reason }) => {
             assert_eq!(path, file);
             assert_eq!(reason, "exists and is not a directory");
@@ -199,7 +199,7 @@ fn a_file_as_the_output_directory_is_refused_before_anything_runs() {
     }
     assert_eq!(std::fs::read(&file).expect("untouched"), b"not a directory");
     assert!(matches!(
-        demo::run(&small().folds(1), &dir.path().join("o"), &mut Quiet),
+        demo::run(&small().folds(1), &dir.path().join("o"), &mut ()),
         Err(DemoError::InvalidParameter { name: "folds", .. })
     ));
     assert!(

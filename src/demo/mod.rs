@@ -9,8 +9,8 @@
 //!
 //! # Example
 //! ```no_run
-//! use dexmanip::demo::{self, DemoParams, Quiet};
-//! let results = demo::run(&DemoParams::quick(), "dexmanip-out".as_ref(), &mut Quiet)?;
+//! use dexmanip::demo::{self, DemoParams};
+//! let results = demo::run(&DemoParams::quick(), "dexmanip-out".as_ref(), &mut ())?;
 //! let paper = &results.runs[0];
 //! println!("Table I, object 1: {} waypoints", paper.table_one.learned[0].completed_300);
 //! # Ok::<(), dexmanip::demo::DemoError>(())
@@ -28,7 +28,7 @@ pub use error::{DemoError, Result};
 pub use files::{prepare_out_dir, save_atomically, write_atomically};
 pub use params::DemoParams;
 pub use pipeline::{
-    ALPHABET, DemoObserver, FILES, LETTERS, Quiet, RULE_FILES, WORD, files, run, write_results,
+    ALPHABET, DemoObserver, FILES, LETTERS, RULE_FILES, WORD, files, run, write_results,
 };
 pub use plots::{FIGURES, draw_all, draw_workspace, figure_stem, register_font};
 pub use report::{num, render, table_cell};

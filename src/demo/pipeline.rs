@@ -36,11 +36,8 @@ pub trait DemoObserver {
     fn stage_finished(&mut self, _stage: &str, _seconds: f64) {}
 }
 
-/// An observer that ignores everything.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct Quiet;
-
-impl DemoObserver for Quiet {}
+/// `()` ignores everything: `demo::run(&params, out, &mut ())`.
+impl DemoObserver for () {}
 
 /// The files of a demo run that do not depend on the rules, relative to the output directory.
 pub const FILES: [&str; 2] = ["results.json", "report.md"];
