@@ -1,6 +1,6 @@
 //! The paper's experiments in simulation, one module per protocol: Table I (Sec. V-A,
 //! [`table_one`](mod@table_one)), the handwriting task and the contact changes (Sec. V-B and V-C,
-//! [`writing`]), robustness to model error ([`robustness`]), how a map honours the requested
+//! [`writing`]), robustness to model error ([`robustness`](mod@robustness)), how a map honours the requested
 //! step ([`steps`]) and the model-sensitivity study ([`sensitivity`]). The paper's own figures are
 //! in [`paper`].
 //!

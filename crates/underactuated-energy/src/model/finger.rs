@@ -18,7 +18,7 @@ pub(crate) struct Joint {
 
 /// A validated planar finger: a serial chain of revolute joints in a vertical plane through its
 /// base, with a torsion spring, a tendon pulley and limits per joint, and an actuator pulley.
-/// See [`FingerSpec`] for the frame conventions.
+/// See [`FingerSpec`](crate::FingerSpec) for the frame conventions.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FingerModel {
     pub(crate) base: Point3<f64>,

@@ -67,7 +67,7 @@ impl HandModel {
     /// two fingers parallel facing the thumb is `[-π/2, π/2, π/2]`.
     ///
     /// # Errors
-    /// [`EnergyError::InvalidModel`] for a non-finite azimuth.
+    /// [`EnergyError::InvalidModel`](crate::EnergyError::InvalidModel) for a non-finite azimuth.
     pub fn model_o_with_planes(closing_azimuths: [f64; 3]) -> Result<Self> {
         use model_o::*;
         let mut spec = HandSpec::new("Yale OpenHand Model O");
