@@ -4,6 +4,8 @@
 //! Run: `cargo bench -p model-o --bench protocol` (prints every figure; nothing is asserted
 //! except that no input panics the decoder).
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -14,8 +16,67 @@ use model_o::packet::{self, Packet};
 use model_o::{
     Bus, Decoder, Instruction, SerialConfig, SerialTransport, StatusError, SyncWriteEntry,
 };
+use pom_control::Hand;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+thread_local! {
+    /// Heap allocations made by this thread (a pty emulator serves from its own thread).
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// The system allocator, counting the allocations of each thread.
+struct Counting;
+
+// SAFETY: every call is forwarded unchanged to the system allocator; only a thread-local counter
+// (const-initialised, no destructor, so it never allocates) is added.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: the caller's layout contract is passed on as is.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by `System.alloc` with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
+
+/// One `ModelOHand` control cycle: read the actuators, then a small step back and forth.
+fn hand_cycle<T: model_o::Transport>(hand: &mut model_o::ModelOHand<T>, k: usize) {
+    let mut a = [0.0; 3];
+    hand.read_actuators(&mut a).unwrap();
+    let s = if k % 2 == 0 { 0.01 } else { -0.01 };
+    hand.execute(&[s, -s, s]).unwrap();
+}
+
+/// Median and p90 of `f` over `n` runs after a warm-up, µs, and the allocations per run of this
+/// thread in steady state.
+fn time_cycles(n: usize, f: &mut dyn FnMut(usize)) -> (f64, f64, f64) {
+    for k in 0..50 {
+        f(k);
+    }
+    let mut times: Vec<f64> = Vec::with_capacity(n);
+    let mut allocs = 0;
+    for k in 0..n {
+        let a = allocations();
+        let t = Instant::now();
+        f(k);
+        let dt = t.elapsed().as_secs_f64() * 1e6;
+        allocs += allocations() - a;
+        times.push(dt);
+    }
+    times.sort_by(f64::total_cmp);
+    (times[n / 2], times[n * 9 / 10], allocs as f64 / n as f64)
+}
 
 fn cycle_packets() -> (Vec<u8>, Vec<u8>, Vec<u8>) {
     let ids = [1u8, 2, 3, 4];
@@ -238,5 +299,31 @@ fn main() {
             .unwrap();
         assert!(r.iter().all(Result::is_ok));
     });
+    drop(bus);
+    drop(pty);
+
+    // --- a ModelOHand control cycle (read_actuators + execute), in memory and over a pty.
+    let limits = model_o::ModelOParams::new().finger_limits(-1.0, 1.0, 0.1);
+    let mut hand = limits
+        .clone()
+        .connect(Bus::new(model_o::emulator::MemoryTransport::new(
+            Emulator::new(&[1, 2, 3, 4]),
+        )))
+        .unwrap();
+    let (median, p90, allocs) = time_cycles(20_000, &mut |k| hand_cycle(&mut hand, k));
+    println!(
+        "hand cycle, in-memory emulator: median {median:.2} µs, p90 {p90:.2} µs, \
+         {allocs:.1} allocations per cycle (client and emulator)"
+    );
+    drop(hand);
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2, 3, 4])).unwrap();
+    let bus = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
+    let mut hand = limits.connect(bus).unwrap();
+    let (median, p90, allocs) = time_cycles(2000, &mut |k| hand_cycle(&mut hand, k));
+    println!(
+        "hand cycle, pty emulator: median {median:.0} µs, p90 {p90:.0} µs, \
+         {allocs:.1} allocations per cycle on the client thread"
+    );
+    drop(hand);
     drop(pty);
 }
