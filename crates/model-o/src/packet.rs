@@ -103,6 +103,69 @@ pub fn check_id(id: u8) -> Result<()> {
     }
 }
 
+/// Where an encoder writes bytes: a plain buffer (unstuffed parameters) or a packet being
+/// stuffed ([`Stuffed`]). Lets one parameter encoder serve both without a temporary buffer.
+pub(crate) trait Sink {
+    /// Appends one byte.
+    fn put(&mut self, byte: u8);
+    /// Appends bytes.
+    fn put_all(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.put(b);
+        }
+    }
+}
+
+impl Sink for Vec<u8> {
+    fn put(&mut self, byte: u8) {
+        self.push(byte);
+    }
+    fn put_all(&mut self, bytes: &[u8]) {
+        self.extend_from_slice(bytes);
+    }
+}
+
+/// A packet's instruction and parameter bytes, stuffed as they are appended.
+pub(crate) struct Stuffed<'a> {
+    out: &'a mut Vec<u8>,
+    ff_run: usize,
+}
+
+impl Sink for Stuffed<'_> {
+    fn put(&mut self, byte: u8) {
+        self.out.push(byte);
+        if byte == 0xFD && self.ff_run >= 2 {
+            self.out.push(0xFD);
+        }
+        self.ff_run = if byte == 0xFF { self.ff_run + 1 } else { 0 };
+    }
+}
+
+/// Encodes one packet whose parameters `body` writes, with byte stuffing, appending it to `out`
+/// without any temporary buffer. On error (of `body`, or of the packet) `out` is left as it was.
+///
+/// # Errors
+/// The error of `body`; [`Error::InvalidId`] for a reserved ID; [`Error::TooLong`] when LEN
+/// would exceed [`DEFAULT_MAX_LENGTH`].
+pub(crate) fn encode_with(
+    id: u8,
+    instruction: u8,
+    out: &mut Vec<u8>,
+    body: impl FnOnce(&mut Stuffed<'_>) -> Result<()>,
+) -> Result<()> {
+    check_id(id)?;
+    let start = out.len();
+    out.extend_from_slice(&HEADER);
+    out.extend_from_slice(&[id, 0, 0]);
+    let mut stuffed = Stuffed { out, ff_run: 0 };
+    stuffed.put(instruction);
+    if let Err(e) = body(&mut stuffed) {
+        out.truncate(start);
+        return Err(e);
+    }
+    finish(start, out)
+}
+
 /// Encodes one packet whose parameters are the concatenation of `parts`, with byte stuffing,
 /// appending it to `out`. On error `out` is left as it was.
 ///
@@ -110,26 +173,12 @@ pub fn check_id(id: u8) -> Result<()> {
 /// [`Error::InvalidId`] for a reserved ID; [`Error::TooLong`] when LEN would exceed
 /// [`DEFAULT_MAX_LENGTH`].
 pub fn encode_parts(id: u8, instruction: u8, parts: &[&[u8]], out: &mut Vec<u8>) -> Result<()> {
-    check_id(id)?;
-    let start = out.len();
-    out.extend_from_slice(&HEADER);
-    out.extend_from_slice(&[id, 0, 0]);
-    // Stuff instruction and parameters as one stream.
-    let mut ff_run = 0usize;
-    let mut push = |out: &mut Vec<u8>, byte: u8| {
-        out.push(byte);
-        if byte == 0xFD && ff_run >= 2 {
-            out.push(0xFD);
+    encode_with(id, instruction, out, |s| {
+        for part in parts {
+            s.put_all(part);
         }
-        ff_run = if byte == 0xFF { ff_run + 1 } else { 0 };
-    };
-    push(out, instruction);
-    for part in parts {
-        for &byte in *part {
-            push(out, byte);
-        }
-    }
-    finish(start, out)
+        Ok(())
+    })
 }
 
 /// Like [`encode_parts`] but without byte stuffing: the form of a fast-read status packet and of
