@@ -291,7 +291,8 @@ fn main() {
     });
     let goals = [[0u8, 8, 0, 0]; 4];
     measure("cycle (sync write + fast sync read, 4 servos)", &mut |b| {
-        let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (i as u8 + 1, &goals[i][..])).collect();
+        let entries: [SyncWriteEntry<[u8; 4]>; 4] =
+            std::array::from_fn(|i| SyncWriteEntry::new(i as u8 + 1, goals[i]));
         b.sync_write(ct::GOAL_POSITION.address, 4, &entries)
             .unwrap();
         let r = b

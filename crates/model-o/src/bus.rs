@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 use crate::control_table::{self, Area, Item};
 use crate::fast::{self, Expected};
 use crate::instruction::{
-    BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry,
+    self, BackupOp, BulkReadEntry, BulkWriteEntry, Instruction, ResetScope, SyncWriteEntry, code,
 };
 use crate::packet::{BROADCAST_ID, PREFIX_LEN, Packet, wire_len};
 use crate::transport::Transport;
@@ -82,6 +82,17 @@ const FENCE_LENGTHS: [usize; 62] = {
 /// Resynchronising requests tried before a transaction is refused as unattributable.
 const MAX_FENCES: usize = 2;
 
+/// A servo's place in a multi-servo read.
+#[derive(Debug)]
+enum Slot {
+    /// Its reply is awaited.
+    Pending,
+    /// Its result has been given to the caller.
+    Reported,
+    /// Refused before sending (it could not be resynchronised); reported once the request is out.
+    Refused(Error),
+}
+
 /// How a transaction's wait ended, and whether anything but the awaited reply came.
 struct Wait {
     result: Result<StatusError>,
@@ -134,8 +145,17 @@ pub struct Bus<T: Transport> {
     transport: T,
     decoder: Decoder,
     tx: Vec<u8>,
+    /// A request encoded (and so validated) before the resynchronising requests it may need,
+    /// which go through `tx`.
+    request: Vec<u8>,
     rx: Vec<u8>,
     packet: Packet,
+    /// Scratch of the multi-servo reads: what each servo's reply holds, where each servo stands,
+    /// the combined reply of a fast read. Their capacity is kept, so a control loop that repeats
+    /// the same reads allocates nothing after its first cycle.
+    expected: Vec<Expected>,
+    slots: Vec<Slot>,
+    raw: Vec<u8>,
     torque: [Option<bool>; 253],
     alerts: [bool; 253],
     late: [LateSet; 253],
@@ -154,8 +174,12 @@ impl<T: Transport> Bus<T> {
             transport,
             decoder: Decoder::new(),
             tx: Vec::with_capacity(64),
+            request: Vec::with_capacity(64),
             rx: vec![0; 1024],
             packet: Packet::default(),
+            expected: Vec::new(),
+            slots: Vec::new(),
+            raw: Vec::new(),
             torque: [None; 253],
             alerts: [false; 253],
             late: [0; 253],
@@ -207,10 +231,33 @@ impl<T: Transport> Bus<T> {
     fn send(&mut self, id: u8, instruction: &Instruction) -> Result<()> {
         self.tx.clear();
         instruction.encode(id, &mut self.tx)?;
+        self.transmit()
+    }
+
+    /// Sends the packet in `tx`.
+    fn transmit(&mut self) -> Result<()> {
         self.decoder.clear();
         self.transport.send(&self.tx)?;
         self.stats.sent += 1;
         Ok(())
+    }
+
+    /// Sends the packet in `request` (encoded before any resynchronising request).
+    fn transmit_request(&mut self) -> Result<()> {
+        std::mem::swap(&mut self.tx, &mut self.request);
+        self.transmit()
+    }
+
+    /// Encodes the request `code` for `id` into `request`, validating it before anything is
+    /// sent.
+    fn encode_request(
+        &mut self,
+        id: u8,
+        code: u8,
+        body: impl FnOnce(&mut crate::packet::Stuffed<'_>) -> Result<()>,
+    ) -> Result<()> {
+        self.request.clear();
+        instruction::encode_with(id, code, &mut self.request, body)
     }
 
     /// Waits for the status packet of `id` answering a request whose successful reply carries
@@ -412,18 +459,15 @@ impl<T: Transport> Bus<T> {
 
     /// One unicast transaction expecting `data_len` bytes of data back.
     fn unicast(&mut self, id: u8, instruction: &Instruction, data_len: usize) -> Result<Vec<u8>> {
-        self.unicast_from(id, id, instruction, data_len)
+        servo_id(id)?;
+        self.request.clear();
+        instruction.encode(id, &mut self.request)?;
+        self.unicast_from(id, id, data_len)
     }
 
-    /// One unicast transaction to `id` whose reply comes from `reply_id` (another ID only when
-    /// the request changes the servo's ID).
-    fn unicast_from(
-        &mut self,
-        id: u8,
-        reply_id: u8,
-        instruction: &Instruction,
-        data_len: usize,
-    ) -> Result<Vec<u8>> {
+    /// One unicast transaction, the request in `request`, to `id` whose reply comes from
+    /// `reply_id` (another ID only when the request changes the servo's ID).
+    fn unicast_from(&mut self, id: u8, reply_id: u8, data_len: usize) -> Result<Vec<u8>> {
         for i in [id, reply_id] {
             if i > crate::MAX_ID {
                 return Err(Error::InvalidId {
@@ -436,7 +480,7 @@ impl<T: Transport> Bus<T> {
         if reply_id != id {
             self.prepare(reply_id, data_len)?;
         }
-        self.send(id, instruction)?;
+        self.transmit_request()?;
         let wait = self.await_status(reply_id, data_len, false);
         let error = match wait.result {
             Ok(error) => {
@@ -615,12 +659,15 @@ impl<T: Transport> Bus<T> {
         if let Some(item) = Self::eeprom_item_in(address, data.len()) {
             self.ensure_torque_off(id, item)?;
         }
-        let instruction = Instruction::Write {
-            address,
-            data: data.to_vec(),
-        };
+        if id != BROADCAST_ID {
+            servo_id(id)?;
+        }
+        self.encode_request(id, code::WRITE, |s| {
+            instruction::put_write(s, address, data);
+            Ok(())
+        })?;
         if id == BROADCAST_ID {
-            self.broadcast(&instruction)?;
+            self.transmit_request()?;
             self.note_torque_write(id, address, data);
             return Ok(());
         }
@@ -633,7 +680,7 @@ impl<T: Transport> Bus<T> {
         } else {
             id
         };
-        self.unicast_from(id, reply_id, &instruction, 0)?;
+        self.unicast_from(id, reply_id, 0)?;
         self.note_torque_write(id, address, data);
         if reply_id != id {
             let (old, new) = (usize::from(id), usize::from(reply_id));
@@ -708,14 +755,17 @@ impl<T: Transport> Bus<T> {
         if let Some(item) = Self::eeprom_item_in(address, data.len()) {
             self.ensure_torque_off(id, item)?;
         }
-        let instruction = Instruction::RegWrite {
-            address,
-            data: data.to_vec(),
-        };
+        if id != BROADCAST_ID {
+            servo_id(id)?;
+        }
+        self.encode_request(id, code::REG_WRITE, |s| {
+            instruction::put_write(s, address, data);
+            Ok(())
+        })?;
         if id == BROADCAST_ID {
-            self.broadcast(&instruction)
+            self.transmit_request()
         } else {
-            self.unicast(id, &instruction, 0).map(drop)
+            self.unicast_from(id, id, 0).map(drop)
         }
     }
 
@@ -776,29 +826,39 @@ impl<T: Transport> Bus<T> {
 
     /// Writes the same range on several servos (no reply).
     ///
+    /// The entries' data is any byte container ([`SyncWriteEntry`]'s `D`): arrays such as
+    /// `i32::to_le_bytes()` or slices make a Sync Write that allocates nothing.
+    ///
+    /// # Example
+    /// ```
+    /// use model_o::{Bus, SyncWriteEntry, control_table as ct, emulator::{Emulator, MemoryTransport}};
+    /// let mut bus = Bus::new(MemoryTransport::new(Emulator::new(&[1, 2])));
+    /// let goals = [SyncWriteEntry::new(1, 1000i32.to_le_bytes()), SyncWriteEntry::new(2, 3000i32.to_le_bytes())];
+    /// bus.sync_write(ct::GOAL_POSITION.address, 4, &goals)?;
+    /// assert_eq!(bus.read_item(2, &ct::GOAL_POSITION)?, 3000);
+    /// # Ok::<(), model_o::Error>(())
+    /// ```
+    ///
     /// # Errors
     /// [`Error::Malformed`] for entries of the wrong length; [`Error::TorqueOn`] for an EEPROM
     /// range while some servo's torque may be on; transport errors.
-    pub fn sync_write(&mut self, address: u16, length: u16, entries: &[(u8, &[u8])]) -> Result<()> {
+    pub fn sync_write<D: AsRef<[u8]>>(
+        &mut self,
+        address: u16,
+        length: u16,
+        entries: &[SyncWriteEntry<D>],
+    ) -> Result<()> {
         if let Some(item) = Self::eeprom_item_in(address, usize::from(length)) {
-            for (id, _) in entries {
-                self.ensure_torque_off(*id, item)?;
+            for e in entries {
+                self.ensure_torque_off(e.id, item)?;
             }
         }
-        let instruction = Instruction::SyncWrite {
-            address,
-            length,
-            entries: entries
-                .iter()
-                .map(|(id, data)| SyncWriteEntry {
-                    id: *id,
-                    data: data.to_vec(),
-                })
-                .collect(),
-        };
-        self.broadcast(&instruction)?;
-        for (id, data) in entries {
-            self.note_torque_write(*id, address, data);
+        self.encode_request(BROADCAST_ID, code::SYNC_WRITE, |s| {
+            instruction::put_sync_write(s, address, length, entries)
+        })?;
+        self.transmit_request()?;
+        for e in entries {
+            self.note_torque_write(e.id, address, e.data.as_ref());
         }
         Ok(())
     }
@@ -807,32 +867,231 @@ impl<T: Transport> Bus<T> {
     ///
     /// # Errors
     /// As [`sync_write`](Self::sync_write).
-    pub fn bulk_write(&mut self, entries: &[BulkWriteEntry]) -> Result<()> {
+    pub fn bulk_write<D: AsRef<[u8]>>(&mut self, entries: &[BulkWriteEntry<D>]) -> Result<()> {
         for e in entries {
-            if let Some(item) = Self::eeprom_item_in(e.address, e.data.len()) {
+            if let Some(item) = Self::eeprom_item_in(e.address, e.data.as_ref().len()) {
                 self.ensure_torque_off(e.id, item)?;
             }
         }
-        self.broadcast(&Instruction::BulkWrite(entries.to_vec()))?;
+        self.encode_request(BROADCAST_ID, code::BULK_WRITE, |s| {
+            instruction::put_bulk_write(s, entries)
+        })?;
+        self.transmit_request()?;
         for e in entries {
-            self.note_torque_write(e.id, e.address, &e.data);
+            self.note_torque_write(e.id, e.address, e.data.as_ref());
         }
         Ok(())
     }
 
-    /// Resynchronises each expected servo whose reply could be taken for a late one; the
-    /// servos that cannot be are given [`Error::Unattributed`] at once.
-    fn prepare_each(&mut self, expected: &[Expected]) -> Result<Vec<Option<Result<Vec<u8>>>>> {
-        let mut slots = Vec::with_capacity(expected.len());
+    /// Reads the same range from several servos, each replying in turn, and calls `on_reply`
+    /// once per servo with its ID and its data or why it has none. Nothing is allocated once
+    /// the bus has served a read of this size (the data is lent from the bus's buffers).
+    ///
+    /// `on_reply` is called in the order the replies are taken in (servos refused before
+    /// sending first, then the replies as they come, then the servos that never answered, in
+    /// request order), exactly once per servo when the call returns `Ok`. A reply is attributed
+    /// to its request as for every transaction (see [`Bus`], *Reply attribution*).
+    ///
+    /// # Example
+    /// ```
+    /// use model_o::{Bus, Error, control_table as ct, emulator::{Emulator, MemoryTransport}};
+    /// let mut bus = Bus::new(MemoryTransport::new(Emulator::new(&[1, 2])));
+    /// let mut ticks = [0i64; 3];
+    /// let ids = [1, 2, 9];
+    /// bus.sync_read_cb(ct::PRESENT_POSITION.address, 4, &ids, |id, data| {
+    ///     let k = ids.iter().position(|&i| i == id).unwrap_or(0);
+    ///     ticks[k] = match data {
+    ///         Ok(d) => ct::PRESENT_POSITION.decode(d).unwrap_or(-1),
+    ///         Err(Error::Timeout { .. }) => -2,
+    ///         Err(_) => -3,
+    ///     };
+    /// })?;
+    /// assert_eq!(ticks, [2048, 2048, -2]);
+    /// # Ok::<(), model_o::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The outer error: the request is malformed ([`Error::Malformed`], [`Error::InvalidId`]:
+    /// nothing is sent and `on_reply` is not called) or the transport failed ([`Error::Io`]:
+    /// `on_reply` may have been called for some servos).
+    pub fn sync_read_cb<F>(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        mut on_reply: F,
+    ) -> Result<()>
+    where
+        F: FnMut(u8, Result<&[u8]>),
+    {
+        self.encode_request(BROADCAST_ID, code::SYNC_READ, |s| {
+            instruction::put_sync_read(s, "Sync Read", address, length, ids)
+        })?;
+        self.expect_same(ids, length);
+        self.read_each(&mut on_reply)
+    }
+
+    /// Reads a different range from each servo, each replying in turn, calling `on_reply` once
+    /// per servo as [`sync_read_cb`](Self::sync_read_cb) does.
+    ///
+    /// # Errors
+    /// As [`sync_read_cb`](Self::sync_read_cb).
+    pub fn bulk_read_cb<F>(&mut self, entries: &[BulkReadEntry], mut on_reply: F) -> Result<()>
+    where
+        F: FnMut(u8, Result<&[u8]>),
+    {
+        self.encode_request(BROADCAST_ID, code::BULK_READ, |s| {
+            instruction::put_bulk_read(s, "Bulk Read", entries)
+        })?;
+        self.expect_each(entries);
+        self.read_each(&mut on_reply)
+    }
+
+    /// Reads the same range from several servos in one combined reply, calling `on_reply` once
+    /// per servo, in request order; a truncated reply still gives the servos before the break.
+    /// Nothing is allocated once the bus has served a read of this size.
+    ///
+    /// # Errors
+    /// As [`sync_read_cb`](Self::sync_read_cb).
+    pub fn fast_sync_read_cb<F>(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        mut on_reply: F,
+    ) -> Result<()>
+    where
+        F: FnMut(u8, Result<&[u8]>),
+    {
+        self.encode_request(BROADCAST_ID, code::FAST_SYNC_READ, |s| {
+            instruction::put_sync_read(s, "Fast Sync Read", address, length, ids)
+        })?;
+        self.expect_same(ids, length);
+        self.read_fast(&mut on_reply)
+    }
+
+    /// Reads a different range from each servo in one combined reply, calling `on_reply` once
+    /// per servo as [`fast_sync_read_cb`](Self::fast_sync_read_cb) does.
+    ///
+    /// # Errors
+    /// As [`sync_read_cb`](Self::sync_read_cb).
+    pub fn fast_bulk_read_cb<F>(&mut self, entries: &[BulkReadEntry], mut on_reply: F) -> Result<()>
+    where
+        F: FnMut(u8, Result<&[u8]>),
+    {
+        self.encode_request(BROADCAST_ID, code::FAST_BULK_READ, |s| {
+            instruction::put_bulk_read(s, "Fast Bulk Read", entries)
+        })?;
+        self.expect_each(entries);
+        self.read_fast(&mut on_reply)
+    }
+
+    /// Reads the same range from several servos, each replying in turn. One result per servo,
+    /// in the order of `ids`: [`sync_read_cb`](Self::sync_read_cb) collected into owned
+    /// buffers (a convenience; a control loop should use the callback).
+    ///
+    /// # Errors
+    /// The outer error: the request could not be encoded or sent.
+    pub fn sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Result<Vec<u8>>>> {
+        let mut out = Collected::new(ids.iter().copied());
+        self.sync_read_cb(address, length, ids, |id, r| out.put(id, r))?;
+        Ok(out.finish())
+    }
+
+    /// Reads a different range from each servo, each replying in turn. One result per servo,
+    /// in the order of `entries` ([`bulk_read_cb`](Self::bulk_read_cb) collected).
+    ///
+    /// # Errors
+    /// As [`sync_read`](Self::sync_read).
+    pub fn bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
+        let mut out = Collected::new(entries.iter().map(|e| e.id));
+        self.bulk_read_cb(entries, |id, r| out.put(id, r))?;
+        Ok(out.finish())
+    }
+
+    /// Reads the same range from several servos in one combined reply. One result per servo,
+    /// in the order of `ids`; a truncated reply still gives the servos before the break
+    /// ([`fast_sync_read_cb`](Self::fast_sync_read_cb) collected).
+    ///
+    /// # Errors
+    /// As [`sync_read`](Self::sync_read).
+    pub fn fast_sync_read(
+        &mut self,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+    ) -> Result<Vec<Result<Vec<u8>>>> {
+        let mut out = Collected::new(ids.iter().copied());
+        self.fast_sync_read_cb(address, length, ids, |id, r| out.put(id, r))?;
+        Ok(out.finish())
+    }
+
+    /// Reads a different range from each servo in one combined reply. One result per servo,
+    /// in the order of `entries` ([`fast_bulk_read_cb`](Self::fast_bulk_read_cb) collected).
+    ///
+    /// # Errors
+    /// As [`sync_read`](Self::sync_read).
+    pub fn fast_bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
+        let mut out = Collected::new(entries.iter().map(|e| e.id));
+        self.fast_bulk_read_cb(entries, |id, r| out.put(id, r))?;
+        Ok(out.finish())
+    }
+
+    /// The replies of a sync read: `length` bytes from each of `ids`.
+    fn expect_same(&mut self, ids: &[u8], length: u16) {
+        self.expected.clear();
+        self.expected
+            .extend(ids.iter().map(|&id| Expected { id, length }));
+    }
+
+    /// The replies of a bulk read: one per entry, of its length.
+    fn expect_each(&mut self, entries: &[BulkReadEntry]) {
+        self.expected.clear();
+        self.expected.extend(entries.iter().map(|e| Expected {
+            id: e.id,
+            length: e.length,
+        }));
+    }
+
+    /// A read answered by one status packet per servo, the request in `request`, the replies
+    /// in `expected`.
+    fn read_each(&mut self, on_reply: &mut dyn FnMut(u8, Result<&[u8]>)) -> Result<()> {
+        let expected = std::mem::take(&mut self.expected);
+        let result = self.read_each_of(&expected, on_reply);
+        self.expected = expected;
+        result
+    }
+
+    fn read_each_of(
+        &mut self,
+        expected: &[Expected],
+        on_reply: &mut dyn FnMut(u8, Result<&[u8]>),
+    ) -> Result<()> {
+        // Resynchronise each servo whose reply could be taken for a late one; the servos that
+        // cannot be are refused (and told so once the request is out).
+        self.slots.clear();
         for e in expected {
-            slots.push(match self.prepare(e.id, usize::from(e.length)) {
-                Ok(()) => None,
-                Err(err @ Error::Unattributed { .. }) => Some(Err(err)),
-                Err(err) if e.id > crate::MAX_ID => Some(Err(err)),
+            let slot = match self.prepare(e.id, usize::from(e.length)) {
+                Ok(()) => Slot::Pending,
+                Err(err @ Error::Unattributed { .. }) => Slot::Refused(err),
                 Err(err) => return Err(err),
-            });
+            };
+            self.slots.push(slot);
         }
-        Ok(slots)
+        self.transmit_request()?;
+        for (slot, e) in self.slots.iter_mut().zip(expected) {
+            if matches!(slot, Slot::Refused(_)) {
+                if let Slot::Refused(err) = std::mem::replace(slot, Slot::Reported) {
+                    on_reply(e.id, Err(err));
+                }
+            }
+        }
+        self.collect_each(expected, on_reply)
     }
 
     /// Collects one status packet per expected servo, in whatever order they come, until all
@@ -840,8 +1099,8 @@ impl<T: Transport> Bus<T> {
     fn collect_each(
         &mut self,
         expected: &[Expected],
-        mut slots: Vec<Option<Result<Vec<u8>>>>,
-    ) -> Result<Vec<Result<Vec<u8>>>> {
+        on_reply: &mut dyn FnMut(u8, Result<&[u8]>),
+    ) -> Result<()> {
         let total: usize = expected
             .iter()
             .map(|e| wire_len(1 + usize::from(e.length)))
@@ -849,7 +1108,11 @@ impl<T: Transport> Bus<T> {
         let timeout = self.transport.reply_timeout(total);
         let deadline = Instant::now() + timeout;
         let mut first_error = None;
-        let mut missing = slots.iter().filter(|s| s.is_none()).count();
+        let mut missing = self
+            .slots
+            .iter()
+            .filter(|s| matches!(s, Slot::Pending))
+            .count();
         while missing > 0 {
             while let Some(result) = self.decoder.next_into(&mut self.packet) {
                 match result {
@@ -863,7 +1126,7 @@ impl<T: Transport> Bus<T> {
                             self.stats.ignored += 1;
                             continue;
                         };
-                        if slots[k].is_some() {
+                        if !matches!(self.slots[k], Slot::Pending) {
                             self.stats.ignored += 1;
                             continue;
                         }
@@ -881,23 +1144,27 @@ impl<T: Transport> Bus<T> {
                         }
                         self.stats.replies += 1;
                         self.note_alert(id, error);
-                        slots[k] = Some(if !ours {
-                            Err(Error::ReplyLength {
-                                id,
-                                expected: want,
-                                found,
-                            })
-                        } else if refused {
-                            Err(Error::Status { id, error })
-                        } else {
-                            Ok(self.packet.status_data().to_vec())
-                        });
                         if ours {
                             self.synced(id);
                         } else {
                             self.unsynced(id, want);
                         }
+                        self.slots[k] = Slot::Reported;
                         missing -= 1;
+                        if !ours {
+                            on_reply(
+                                id,
+                                Err(Error::ReplyLength {
+                                    id,
+                                    expected: want,
+                                    found,
+                                }),
+                            );
+                        } else if refused {
+                            on_reply(id, Err(Error::Status { id, error }));
+                        } else {
+                            on_reply(id, Ok(self.packet.status_data()));
+                        }
                     }
                     Ok(()) => self.stats.ignored += 1,
                 }
@@ -915,108 +1182,54 @@ impl<T: Transport> Bus<T> {
         }
         let timeout_us = timeout.as_micros() as u64;
         let received = self.decoder.pending().len();
-        let mut out = Vec::with_capacity(expected.len());
-        for (slot, e) in slots.into_iter().zip(expected) {
-            out.push(match slot {
-                Some(r) => r,
-                None => {
-                    self.unsynced(e.id, usize::from(e.length));
+        for (k, e) in expected.iter().enumerate() {
+            if matches!(self.slots[k], Slot::Pending) {
+                self.slots[k] = Slot::Reported;
+                self.unsynced(e.id, usize::from(e.length));
+                on_reply(
+                    e.id,
                     Err(first_error.clone().unwrap_or(Error::Timeout {
                         id: e.id,
                         timeout_us,
                         received,
-                    }))
-                }
-            });
+                    })),
+                );
+            }
         }
-        Ok(out)
+        Ok(())
     }
 
-    /// Reads the same range from several servos, each replying in turn. One result per servo.
-    ///
-    /// # Errors
-    /// The outer error: the request could not be encoded or sent.
-    pub fn sync_read(
+    /// A read answered by one combined reply, the request in `request`, the blocks in
+    /// `expected`.
+    fn read_fast(&mut self, on_reply: &mut dyn FnMut(u8, Result<&[u8]>)) -> Result<()> {
+        let expected = std::mem::take(&mut self.expected);
+        let mut raw = std::mem::take(&mut self.raw);
+        let result = self.read_fast_of(&expected, &mut raw, on_reply);
+        self.expected = expected;
+        self.raw = raw;
+        result
+    }
+
+    fn read_fast_of(
         &mut self,
-        address: u16,
-        length: u16,
-        ids: &[u8],
-    ) -> Result<Vec<Result<Vec<u8>>>> {
-        let expected = expected_same(ids, length);
-        let slots = self.prepare_each(&expected)?;
-        self.send(
-            BROADCAST_ID,
-            &Instruction::SyncRead {
-                address,
-                length,
-                ids: ids.to_vec(),
-            },
-        )?;
-        self.collect_each(&expected, slots)
-    }
-
-    /// Reads a different range from each servo, each replying in turn. One result per servo.
-    ///
-    /// # Errors
-    /// As [`sync_read`](Self::sync_read).
-    pub fn bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
-        let expected = expected_of(entries);
-        let slots = self.prepare_each(&expected)?;
-        self.send(BROADCAST_ID, &Instruction::BulkRead(entries.to_vec()))?;
-        self.collect_each(&expected, slots)
-    }
-
-    /// Reads the same range from several servos in one combined reply. One result per servo;
-    /// a truncated reply still gives the servos before the break.
-    ///
-    /// # Errors
-    /// As [`sync_read`](Self::sync_read).
-    pub fn fast_sync_read(
-        &mut self,
-        address: u16,
-        length: u16,
-        ids: &[u8],
-    ) -> Result<Vec<Result<Vec<u8>>>> {
-        let expected = expected_same(ids, length);
-        if let Some(refused) = self.prepare_fast(&expected)? {
-            return Ok(refused);
+        expected: &[Expected],
+        raw: &mut Vec<u8>,
+        on_reply: &mut dyn FnMut(u8, Result<&[u8]>),
+    ) -> Result<()> {
+        if let Some(reason) = self.prepare_fast(expected)? {
+            for e in expected {
+                on_reply(e.id, Err(Error::Unattributed { id: e.id, reason }));
+            }
+            return Ok(());
         }
-        self.send(
-            BROADCAST_ID,
-            &Instruction::FastSyncRead {
-                address,
-                length,
-                ids: ids.to_vec(),
-            },
-        )?;
-        self.collect_fast(&expected)
-    }
-
-    /// Reads a different range from each servo in one combined reply. One result per servo.
-    ///
-    /// # Errors
-    /// As [`sync_read`](Self::sync_read).
-    pub fn fast_bulk_read(&mut self, entries: &[BulkReadEntry]) -> Result<Vec<Result<Vec<u8>>>> {
-        let expected = expected_of(entries);
-        if let Some(refused) = self.prepare_fast(&expected)? {
-            return Ok(refused);
-        }
-        self.send(BROADCAST_ID, &Instruction::FastBulkRead(entries.to_vec()))?;
-        self.collect_fast(&expected)
+        self.transmit_request()?;
+        self.collect_fast(expected, raw, on_reply)
     }
 
     /// Before a fast read: when an earlier combined reply may still come, resynchronise with
-    /// the servo that sent its last block (everything before its reply is then in). Returns the
-    /// per-servo refusals when that fails.
-    fn prepare_fast(&mut self, expected: &[Expected]) -> Result<Option<Vec<Result<Vec<u8>>>>> {
-        let refuse = |reason| {
-            Some(
-                expected
-                    .iter()
-                    .map(|e| Err(Error::Unattributed { id: e.id, reason }))
-                    .collect(),
-            )
-        };
+    /// the servo that sent its last block (everything before its reply is then in). Returns
+    /// why every servo is refused when that fails.
+    fn prepare_fast(&mut self, expected: &[Expected]) -> Result<Option<&'static str>> {
         let Some(last) = self.fast_late else {
             return Ok(None);
         };
@@ -1029,7 +1242,7 @@ impl<T: Transport> Bus<T> {
             last
         };
         if target > crate::MAX_ID {
-            return Ok(refuse("the last servo of the read is not a servo ID"));
+            return Ok(Some("the last servo of the read is not a servo ID"));
         }
         for _ in 0..MAX_FENCES {
             if self.fence(target)? {
@@ -1037,28 +1250,35 @@ impl<T: Transport> Bus<T> {
                 return Ok(None);
             }
         }
-        Ok(refuse(
+        Ok(Some(
             "an earlier combined reply may still come and the line did not resynchronise",
         ))
     }
 
-    fn collect_fast(&mut self, expected: &[Expected]) -> Result<Vec<Result<Vec<u8>>>> {
+    fn collect_fast(
+        &mut self,
+        expected: &[Expected],
+        raw: &mut Vec<u8>,
+        on_reply: &mut dyn FnMut(u8, Result<&[u8]>),
+    ) -> Result<()> {
         let total = PREFIX_LEN + fast::reply_length(expected);
         let timeout = self.transport.reply_timeout(total);
         let deadline = Instant::now() + timeout;
         let mut first_error = None;
-        let raw: Vec<u8> = loop {
-            let mut done = None;
+        raw.clear();
+        loop {
+            let mut done = false;
             while let Some(result) = self.decoder.next_into(&mut self.packet) {
                 match result {
                     Ok(()) if self.packet.is_fast_status() => {
-                        let mut raw = Vec::with_capacity(total);
-                        self.packet.encode(&mut raw)?;
+                        raw.clear();
+                        self.packet.encode(raw)?;
                         if raw.len() == total {
-                            done = Some(raw);
+                            done = true;
                             break;
                         }
                         // A combined reply of another shape: not ours.
+                        raw.clear();
                         self.stats.ignored += 1;
                     }
                     Ok(()) => self.stats.ignored += 1,
@@ -1068,75 +1288,121 @@ impl<T: Transport> Bus<T> {
                     }
                 }
             }
-            if let Some(raw) = done {
+            if done {
                 self.stats.replies += 1;
-                break raw;
+                break;
             }
             let n = self.transport.receive(&mut self.rx, deadline)?;
             if n == 0 {
                 self.stats.timeouts += 1;
                 // Salvage the blocks of a truncated reply.
-                break self.decoder.pending().to_vec();
+                raw.clear();
+                raw.extend_from_slice(self.decoder.pending());
+                break;
             }
             let (decoder, rx) = (&mut self.decoder, &self.rx);
             decoder.push(&rx[..n]);
-        };
+        }
         let timeout_us = timeout.as_micros() as u64;
-        let mut out = Vec::with_capacity(expected.len());
-        match fast::parse(&raw, expected) {
-            Ok(parsed) => {
-                for (e, r) in expected.iter().zip(parsed) {
-                    out.push(match r {
+        let mut incomplete = false;
+        match fast::blocks(raw, expected) {
+            Ok(blocks) => {
+                for (e, r) in expected.iter().zip(blocks) {
+                    match r {
                         Ok((error, data)) => {
                             self.note_alert(e.id, error);
                             if error.number().is_some() {
-                                Err(Error::Status { id: e.id, error })
+                                on_reply(e.id, Err(Error::Status { id: e.id, error }));
                             } else {
-                                Ok(data.to_vec())
+                                on_reply(e.id, Ok(data));
                             }
                         }
-                        Err(Error::Timeout { id, received, .. }) => Err(Error::Timeout {
-                            id,
-                            timeout_us,
-                            received,
-                        }),
-                        Err(other) => Err(other),
-                    });
+                        Err(Error::Timeout { id, received, .. }) => {
+                            incomplete = true;
+                            on_reply(
+                                e.id,
+                                Err(Error::Timeout {
+                                    id,
+                                    timeout_us,
+                                    received,
+                                }),
+                            );
+                        }
+                        Err(other) => {
+                            incomplete = true;
+                            on_reply(e.id, Err(other));
+                        }
+                    }
                 }
             }
             Err(_) => {
                 for e in expected {
-                    out.push(Err(first_error.clone().unwrap_or(Error::Timeout {
-                        id: e.id,
-                        timeout_us,
-                        received: raw.len(),
-                    })));
+                    incomplete = true;
+                    on_reply(
+                        e.id,
+                        Err(first_error.clone().unwrap_or(Error::Timeout {
+                            id: e.id,
+                            timeout_us,
+                            received: raw.len(),
+                        })),
+                    );
                 }
             }
         }
-        if out
-            .iter()
-            .any(|r| !matches!(r, Ok(_) | Err(Error::Status { .. })))
-        {
+        if incomplete {
             // The rest of the combined reply may still come.
             self.fast_late = expected.last().map(|e| e.id);
         }
-        Ok(out)
+        Ok(())
     }
 }
 
-/// The replies a sync read expects: `length` bytes from each of `ids`.
-fn expected_same(ids: &[u8], length: u16) -> Vec<Expected> {
-    ids.iter().map(|&id| Expected { id, length }).collect()
+/// The results of a multi-servo read collected into owned buffers, in request order (the
+/// Vec-returning conveniences).
+struct Collected {
+    ids: Vec<u8>,
+    results: Vec<Option<Result<Vec<u8>>>>,
 }
 
-/// The replies a bulk read expects: one per entry, of its length.
-fn expected_of(entries: &[BulkReadEntry]) -> Vec<Expected> {
-    entries
-        .iter()
-        .map(|e| Expected {
-            id: e.id,
-            length: e.length,
-        })
-        .collect()
+impl Collected {
+    fn new(ids: impl Iterator<Item = u8>) -> Self {
+        let ids: Vec<u8> = ids.collect();
+        let mut results = Vec::with_capacity(ids.len());
+        results.resize_with(ids.len(), || None);
+        Self { ids, results }
+    }
+
+    fn put(&mut self, id: u8, result: Result<&[u8]>) {
+        // The IDs of a request are distinct (checked when it is encoded).
+        if let Some(k) = self.ids.iter().position(|&i| i == id) {
+            self.results[k] = Some(result.map(<[u8]>::to_vec));
+        }
+    }
+
+    fn finish(self) -> Vec<Result<Vec<u8>>> {
+        self.results
+            .into_iter()
+            .zip(self.ids)
+            .map(|(r, id)| {
+                // Every servo is reported once (see `sync_read_cb`); should one not be, it
+                // reads as a reply that never came rather than as data.
+                r.unwrap_or(Err(Error::Timeout {
+                    id,
+                    timeout_us: 0,
+                    received: 0,
+                }))
+            })
+            .collect()
+    }
+}
+
+/// Refuses an ID that is no single servo's before anything is encoded.
+fn servo_id(id: u8) -> Result<()> {
+    if id > crate::MAX_ID {
+        return Err(Error::InvalidId {
+            id,
+            reason: "a servo ID is 0..=252",
+        });
+    }
+    Ok(())
 }

@@ -64,10 +64,20 @@ pub type BlockResult<'a> = Result<(StatusError, &'a [u8])>;
 /// running CRC checks, [`Error::Crc`] for one that does not, [`Error::UnexpectedId`] when another
 /// servo's block is in its place, and [`Error::Timeout`] (with `timeout_us` 0, to be filled in by
 /// the caller) for blocks past the end of `raw`. Blocks after a bad one are still checked.
+/// [`blocks`] gives the same results one by one, without allocating.
 ///
 /// # Errors
 /// The outer error is [`Error::Malformed`] when `raw` does not start with a fast-reply header.
 pub fn parse<'a>(raw: &'a [u8], expected: &[Expected]) -> Result<Vec<BlockResult<'a>>> {
+    Ok(blocks(raw, expected)?.collect())
+}
+
+/// The blocks of a fast reply, one [`BlockResult`] per expected servo in order, as [`parse`]
+/// gives them, read lazily from `raw` (nothing is allocated).
+///
+/// # Errors
+/// [`Error::Malformed`] when `raw` does not start with a fast-reply header.
+pub fn blocks<'a, 'e>(raw: &'a [u8], expected: &'e [Expected]) -> Result<Blocks<'a, 'e>> {
     if raw.len() < PREFIX_LEN + 1
         || raw[..4] != HEADER
         || raw[4] != BROADCAST_ID
@@ -78,38 +88,61 @@ pub fn parse<'a>(raw: &'a [u8], expected: &[Expected]) -> Result<Vec<BlockResult
             reason: "not a fast reply".into(),
         });
     }
-    let mut results = Vec::with_capacity(expected.len());
-    let mut offset = PREFIX_LEN + 1;
-    for e in expected {
+    Ok(Blocks {
+        raw,
+        expected: expected.iter(),
+        offset: PREFIX_LEN + 1,
+    })
+}
+
+/// The iterator of [`blocks`].
+#[derive(Debug, Clone)]
+pub struct Blocks<'a, 'e> {
+    raw: &'a [u8],
+    expected: std::slice::Iter<'e, Expected>,
+    offset: usize,
+}
+
+impl<'a> Iterator for Blocks<'a, '_> {
+    type Item = BlockResult<'a>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let e = self.expected.next()?;
+        let (raw, offset) = (self.raw, self.offset);
         let data_end = offset + 2 + usize::from(e.length);
         let end = data_end + 2;
-        if raw.len() < end {
-            results.push(Err(Error::Timeout {
+        self.offset = end;
+        Some(if raw.len() < end {
+            Err(Error::Timeout {
                 id: e.id,
                 timeout_us: 0,
                 received: raw.len().saturating_sub(offset),
-            }));
+            })
         } else {
             let computed = crc::crc16(&raw[..data_end]);
             let received = u16::from_le_bytes([raw[data_end], raw[data_end + 1]]);
             if computed != received {
-                results.push(Err(Error::Crc { computed, received }));
+                Err(Error::Crc { computed, received })
             } else if raw[offset + 1] != e.id {
-                results.push(Err(Error::UnexpectedId {
+                Err(Error::UnexpectedId {
                     expected: e.id,
                     found: raw[offset + 1],
-                }));
+                })
             } else {
-                results.push(Ok((
+                Ok((
                     StatusError::from_byte(raw[offset]),
                     &raw[offset + 2..data_end],
-                )));
+                ))
             }
-        }
-        offset = end;
+        })
     }
-    Ok(results)
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.expected.size_hint()
+    }
 }
+
+impl ExactSizeIterator for Blocks<'_, '_> {}
 
 #[cfg(test)]
 mod tests {

@@ -5,7 +5,7 @@ use pom_control::{ActuatorLimits, Hand};
 use crate::calibration::Calibration;
 use crate::control_table::{self as ct, OperatingMode};
 use crate::transport::Transport;
-use crate::{Bus, Error, Result};
+use crate::{Bus, Error, Result, SyncWriteEntry};
 
 /// Tolerance on limit checks, rad (well below one tick, 1.5e-3 rad).
 const LIMIT_TOLERANCE: f64 = 1e-9;
@@ -330,17 +330,31 @@ impl<T: Transport> ModelOHand<T> {
         Ok(())
     }
 
+    /// One read of the four present positions, allocating nothing: each servo's reply is
+    /// decoded as it is handed over; the first servo (in calibration order) without a position
+    /// gives the error.
     fn read_once(&mut self) -> Result<[i64; 4]> {
         let ids = self.params.calibration.ids();
-        let results = if self.params.fast_read {
-            self.bus
-                .fast_sync_read(ct::PRESENT_POSITION.address, 4, &ids)?
-        } else {
-            self.bus.sync_read(ct::PRESENT_POSITION.address, 4, &ids)?
+        let mut results: [Option<Result<i64>>; 4] = [None, None, None, None];
+        let on_reply = |id: u8, r: Result<&[u8]>| {
+            if let Some(k) = ids.iter().position(|&i| i == id) {
+                results[k] = Some(r.and_then(|d| ct::PRESENT_POSITION.decode(d)));
+            }
         };
+        let address = ct::PRESENT_POSITION.address;
+        if self.params.fast_read {
+            self.bus.fast_sync_read_cb(address, 4, &ids, on_reply)?;
+        } else {
+            self.bus.sync_read_cb(address, 4, &ids, on_reply)?;
+        }
         let mut ticks = [0i64; 4];
-        for (i, r) in results.into_iter().enumerate() {
-            ticks[i] = ct::PRESENT_POSITION.decode(&r?)?;
+        for (k, r) in results.into_iter().enumerate() {
+            ticks[k] = r.unwrap_or(Err(Error::Timeout {
+                // The bus reports every servo; this is a reply that never came.
+                id: ids[k],
+                timeout_us: 0,
+                received: 0,
+            }))?;
         }
         Ok(ticks)
     }
@@ -511,9 +525,10 @@ impl<T: Transport> Hand for ModelOHand<T> {
                 return Err(e);
             }
         };
-        let bytes: Vec<[u8; 4]> = goals.iter().map(|&g| (g as i32).to_le_bytes()).collect();
         let ids = self.params.calibration.ids();
-        let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (ids[i], &bytes[i][..])).collect();
+        // Goals are within 0..=4095 ticks (checked above), so the i32 is exact.
+        let entries: [SyncWriteEntry<[u8; 4]>; 4] =
+            std::array::from_fn(|i| SyncWriteEntry::new(ids[i], (goals[i] as i32).to_le_bytes()));
         self.fresh = false;
         self.bus
             .sync_write(ct::GOAL_POSITION.address, 4, &entries)

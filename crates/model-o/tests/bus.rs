@@ -5,6 +5,7 @@ use model_o::control_table as ct;
 use model_o::emulator::{Emulator, FaultKind, Faults, MemoryTransport};
 use model_o::{
     BackupOp, BulkReadEntry, BulkWriteEntry, Bus, Error, ErrorNumber, ResetScope, StatusError,
+    SyncWriteEntry,
 };
 
 fn bus(ids: &[u8]) -> Bus<MemoryTransport> {
@@ -94,7 +95,11 @@ fn eeprom_writes_need_torque_known_off() {
         })
     );
     assert_eq!(
-        b.sync_write(ct::HOMING_OFFSET.address, 4, &[(1, &[0, 0, 0, 0])]),
+        b.sync_write(
+            ct::HOMING_OFFSET.address,
+            4,
+            &[SyncWriteEntry::new(1, [0, 0, 0, 0])]
+        ),
         Err(Error::TorqueOn {
             id: 1,
             item: "Homing Offset"
@@ -177,6 +182,115 @@ fn multi_servo_reads_return_one_result_per_servo() {
     assert_eq!(emu.servo(2).unwrap().get(&ct::PROFILE_VELOCITY), 9);
     let found = b.broadcast_ping().unwrap();
     assert_eq!(found.iter().map(|f| f.id).collect::<Vec<_>>(), [1, 2, 4]);
+}
+
+/// What a callback read handed over: each servo's ID and its data or error, in call order.
+type Calls = Vec<(u8, Result<Vec<u8>, Error>)>;
+
+fn record(calls: &mut Calls) -> impl FnMut(u8, Result<&[u8], Error>) + '_ {
+    |id, r| calls.push((id, r.map(<[u8]>::to_vec)))
+}
+
+#[test]
+fn callback_reads_hand_over_each_servo_once_and_agree_with_the_vec_forms() {
+    let mut b = bus(&[1, 2, 4]);
+    for id in [1, 2, 4] {
+        b.write_item(id, &ct::GOAL_POSITION, 1000 + i64::from(id))
+            .unwrap();
+    }
+    let ids = [1, 2, 3, 4];
+    let entries = ids.map(|id| BulkReadEntry {
+        id,
+        address: 116,
+        length: 4,
+    });
+    for kind in ["sync", "fast sync", "bulk", "fast bulk"] {
+        let mut calls = Calls::new();
+        let vec_form = match kind {
+            "sync" => {
+                b.sync_read_cb(116, 4, &ids, record(&mut calls)).unwrap();
+                b.sync_read(116, 4, &ids).unwrap()
+            }
+            "fast sync" => {
+                b.fast_sync_read_cb(116, 4, &ids, record(&mut calls))
+                    .unwrap();
+                b.fast_sync_read(116, 4, &ids).unwrap()
+            }
+            "bulk" => {
+                b.bulk_read_cb(&entries, record(&mut calls)).unwrap();
+                b.bulk_read(&entries).unwrap()
+            }
+            _ => {
+                b.fast_bulk_read_cb(&entries, record(&mut calls)).unwrap();
+                b.fast_bulk_read(&entries).unwrap()
+            }
+        };
+        let mut called: Vec<u8> = calls.iter().map(|c| c.0).collect();
+        called.sort_unstable();
+        assert_eq!(called, ids, "{kind}: each servo exactly once");
+        for (k, &id) in ids.iter().enumerate() {
+            let r = &calls.iter().find(|c| c.0 == id).unwrap().1;
+            // One implementation: the Vec form is the callback's results in request order.
+            assert_eq!(r, &vec_form[k], "{kind}, id {id}");
+            if id == 3 || (id == 4 && kind.starts_with("fast")) {
+                // Absent, or after the absent one in a combined reply.
+                assert!(
+                    matches!(r, Err(Error::Timeout { id: i, .. }) if *i == id),
+                    "{kind}: {r:?}"
+                );
+            } else {
+                assert_eq!(r.as_deref().unwrap(), (1000 + i32::from(id)).to_le_bytes());
+            }
+        }
+    }
+    // A malformed request: typed, nothing sent, the callback never called.
+    let sent = b.stats().sent;
+    let mut calls = Calls::new();
+    assert_eq!(
+        b.sync_read_cb(116, 4, &[1, 1], record(&mut calls)),
+        Err(Error::Malformed {
+            instruction: "Sync Read",
+            reason: "id 1 appears twice".into()
+        })
+    );
+    assert_eq!(
+        b.fast_sync_read_cb(116, 4, &[], record(&mut calls)),
+        Err(Error::Malformed {
+            instruction: "Fast Sync Read",
+            reason: "no servos".into()
+        })
+    );
+    assert_eq!(
+        b.fast_bulk_read_cb(&[], record(&mut calls)),
+        Err(Error::Malformed {
+            instruction: "Fast Bulk Read",
+            reason: "no servos".into()
+        })
+    );
+    assert_eq!(
+        b.sync_write(116, 4, &[SyncWriteEntry::new(1, [0u8; 2])]),
+        Err(Error::Malformed {
+            instruction: "Sync Write",
+            reason: "id 1 has 2 bytes, expected 4".into()
+        })
+    );
+    assert!(calls.is_empty());
+    assert_eq!(b.stats().sent, sent);
+    // Typed entries of any byte container write the same bytes.
+    let data = 1500i32.to_le_bytes();
+    b.sync_write(116, 4, &[SyncWriteEntry::new(1, &data[..])])
+        .unwrap();
+    b.sync_write(116, 4, &[SyncWriteEntry::new(2, data.to_vec())])
+        .unwrap();
+    b.bulk_write(&[BulkWriteEntry {
+        id: 4,
+        address: 116,
+        data,
+    }])
+    .unwrap();
+    for id in [1, 2, 4] {
+        assert_eq!(b.read_item(id, &ct::GOAL_POSITION).unwrap(), 1500);
+    }
 }
 
 #[test]

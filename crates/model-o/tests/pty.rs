@@ -4,7 +4,7 @@ use std::time::Duration;
 
 use model_o::control_table as ct;
 use model_o::emulator::{Emulator, PtyEmulator};
-use model_o::{Bus, Error, SerialConfig, SerialTransport};
+use model_o::{Bus, Error, SerialConfig, SerialTransport, SyncWriteEntry};
 
 fn open(pty: &PtyEmulator) -> Bus<SerialTransport> {
     let config = SerialConfig::new(1_000_000)
@@ -28,7 +28,9 @@ fn serial_transport_talks_to_the_emulator_over_a_pty() {
         bus.write_item(id, &ct::TORQUE_ENABLE, 1).unwrap();
     }
     let goals: Vec<[u8; 4]> = (0..4i32).map(|i| (1000 + 100 * i).to_le_bytes()).collect();
-    let entries: Vec<(u8, &[u8])> = (0..4).map(|i| (i as u8 + 1, &goals[i][..])).collect();
+    let entries: Vec<SyncWriteEntry<&[u8]>> = (0..4)
+        .map(|i| SyncWriteEntry::new(i as u8 + 1, &goals[i][..]))
+        .collect();
     bus.sync_write(ct::GOAL_POSITION.address, 4, &entries)
         .unwrap();
     let r = bus
