@@ -51,31 +51,78 @@ fn allocations() -> u64 {
 }
 
 /// One `ModelOHand` control cycle: read the actuators, then a small step back and forth.
-fn hand_cycle<T: model_o::Transport>(hand: &mut model_o::ModelOHand<T>, k: usize) {
+/// `false` when it failed (over a pty on a loaded machine a reply can miss its deadline).
+fn hand_cycle<T: model_o::Transport>(hand: &mut model_o::ModelOHand<T>, k: usize) -> bool {
     let mut a = [0.0; 3];
-    hand.read_actuators(&mut a).unwrap();
     let s = if k % 2 == 0 { 0.01 } else { -0.01 };
-    hand.execute(&[s, -s, s]).unwrap();
+    hand.read_actuators(&mut a).is_ok() && hand.execute(&[s, -s, s]).is_ok()
 }
 
-/// Median and p90 of `f` over `n` runs after a warm-up, µs, and the allocations per run of this
-/// thread in steady state.
-fn time_cycles(n: usize, f: &mut dyn FnMut(usize)) -> (f64, f64, f64) {
+/// Median and p90 of `f` over `n` runs after a warm-up, µs, the allocations per successful run
+/// of this thread in steady state, and the failed runs.
+fn time_cycles(n: usize, f: &mut dyn FnMut(usize) -> bool) -> (f64, f64, f64, usize) {
     for k in 0..50 {
         f(k);
     }
     let mut times: Vec<f64> = Vec::with_capacity(n);
-    let mut allocs = 0;
+    let (mut allocs, mut failed) = (0, 0);
     for k in 0..n {
         let a = allocations();
         let t = Instant::now();
-        f(k);
+        let ok = f(k);
         let dt = t.elapsed().as_secs_f64() * 1e6;
-        allocs += allocations() - a;
+        if ok {
+            allocs += allocations() - a;
+        } else {
+            failed += 1;
+        }
         times.push(dt);
     }
     times.sort_by(f64::total_cmp);
-    (times[n / 2], times[n * 9 / 10], allocs as f64 / n as f64)
+    let ok = (n - failed).max(1);
+    (
+        times[n / 2],
+        times[n * 9 / 10],
+        allocs as f64 / ok as f64,
+        failed,
+    )
+}
+
+/// The emulator for start-up, then canned replies: the client's own cost per cycle, without
+/// the emulator's.
+#[derive(Debug)]
+struct Replay {
+    emulator: model_o::emulator::MemoryTransport,
+    /// The Fast Sync Read reply of the four servos, once switched to canned replies.
+    canned: Option<Vec<u8>>,
+    rx: Vec<u8>,
+    read: usize,
+}
+
+impl model_o::Transport for Replay {
+    fn send(&mut self, packet: &[u8]) -> model_o::Result<()> {
+        let Some(canned) = &self.canned else {
+            return self.emulator.send(packet);
+        };
+        self.rx.clear();
+        self.read = 0;
+        if packet.get(7) == Some(&model_o::instruction::code::FAST_SYNC_READ) {
+            self.rx.extend_from_slice(canned);
+        }
+        Ok(())
+    }
+    fn receive(&mut self, buf: &mut [u8], deadline: Instant) -> model_o::Result<usize> {
+        if self.canned.is_none() {
+            return self.emulator.receive(buf, deadline);
+        }
+        let n = (self.rx.len() - self.read).min(buf.len());
+        buf[..n].copy_from_slice(&self.rx[self.read..self.read + n]);
+        self.read += n;
+        Ok(n)
+    }
+    fn reply_timeout(&self, reply_bytes: usize) -> Duration {
+        self.emulator.reply_timeout(reply_bytes)
+    }
 }
 
 fn cycle_packets() -> (Vec<u8>, Vec<u8>, Vec<u8>) {
@@ -267,38 +314,34 @@ fn main() {
     for id in 1..=4 {
         bus.write_item(id, &ct::RETURN_DELAY_TIME, 0).unwrap();
     }
-    let mut measure = |name: &str, f: &mut dyn FnMut(&mut Bus<SerialTransport>)| {
+    let mut measure = |name: &str, f: &mut dyn FnMut(&mut Bus<SerialTransport>) -> bool| {
         for _ in 0..50 {
             f(&mut bus);
         }
+        let mut failed = 0;
         let mut times: Vec<f64> = (0..2000)
             .map(|_| {
                 let t = Instant::now();
-                f(&mut bus);
+                failed += usize::from(!f(&mut bus));
                 t.elapsed().as_secs_f64() * 1e6
             })
             .collect();
         times.sort_by(f64::total_cmp);
         println!(
-            "pty round trip, {name}: median {:.0} µs, p90 {:.0} µs, p99 {:.0} µs (target median ≤ 1000 µs)",
+            "pty round trip, {name}: median {:.0} µs, p90 {:.0} µs, p99 {:.0} µs (target median ≤ 1000 µs), {failed} of 2000 failed",
             times[times.len() / 2],
             times[times.len() * 9 / 10],
             times[times.len() * 99 / 100]
         );
     };
-    measure("ping", &mut |b| {
-        b.ping(1).unwrap();
-    });
+    measure("ping", &mut |b| b.ping(1).is_ok());
     let goals = [[0u8, 8, 0, 0]; 4];
     measure("cycle (sync write + fast sync read, 4 servos)", &mut |b| {
         let entries: [SyncWriteEntry<[u8; 4]>; 4] =
             std::array::from_fn(|i| SyncWriteEntry::new(i as u8 + 1, goals[i]));
-        b.sync_write(ct::GOAL_POSITION.address, 4, &entries)
-            .unwrap();
-        let r = b
-            .fast_sync_read(ct::PRESENT_POSITION.address, 4, &[1, 2, 3, 4])
-            .unwrap();
-        assert!(r.iter().all(Result::is_ok));
+        b.sync_write(ct::GOAL_POSITION.address, 4, &entries).is_ok()
+            && b.fast_sync_read(ct::PRESENT_POSITION.address, 4, &[1, 2, 3, 4])
+                .is_ok_and(|r| r.iter().all(Result::is_ok))
     });
     drop(bus);
     drop(pty);
@@ -311,19 +354,53 @@ fn main() {
             Emulator::new(&[1, 2, 3, 4]),
         )))
         .unwrap();
-    let (median, p90, allocs) = time_cycles(20_000, &mut |k| hand_cycle(&mut hand, k));
+    let (median, p90, allocs, failed) = time_cycles(20_000, &mut |k| hand_cycle(&mut hand, k));
     println!(
         "hand cycle, in-memory emulator: median {median:.2} µs, p90 {p90:.2} µs, \
-         {allocs:.1} allocations per cycle (client and emulator)"
+         {allocs:.1} allocations per cycle (client and emulator), {failed} of 20000 failed"
+    );
+    drop(hand);
+    let mut hand = limits
+        .clone()
+        .connect(Bus::new(Replay {
+            emulator: model_o::emulator::MemoryTransport::new(Emulator::new(&[1, 2, 3, 4])),
+            canned: None,
+            rx: Vec::new(),
+            read: 0,
+        }))
+        .unwrap();
+    // Every servo at 2048 ticks (0 rad): the steps stay inside the limits.
+    let expected: Vec<Expected> = (1..=4).map(|id| Expected { id, length: 4 }).collect();
+    let mut canned = Vec::new();
+    let start = fast::begin(&expected, &mut canned);
+    for id in 1..=4 {
+        fast::push_block(
+            start,
+            id,
+            StatusError::OK,
+            &2048i32.to_le_bytes(),
+            &mut canned,
+        );
+    }
+    hand.bus_mut().transport_mut().canned = Some(canned);
+    let (median, p90, allocs, failed) = time_cycles(200_000, &mut |k| hand_cycle(&mut hand, k));
+    println!(
+        "hand cycle, canned replies (the client alone): median {median:.2} µs, p90 {p90:.2} µs, \
+         {allocs:.1} allocations per cycle, {failed} of 200000 failed"
     );
     drop(hand);
     let pty = PtyEmulator::spawn(Emulator::new(&[1, 2, 3, 4])).unwrap();
     let bus = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
-    let mut hand = limits.connect(bus).unwrap();
-    let (median, p90, allocs) = time_cycles(2000, &mut |k| hand_cycle(&mut hand, k));
+    let Ok(mut hand) = limits.connect(bus) else {
+        println!(
+            "hand cycle, pty emulator: start-up failed (a reply missed its deadline under load)"
+        );
+        return;
+    };
+    let (median, p90, allocs, failed) = time_cycles(2000, &mut |k| hand_cycle(&mut hand, k));
     println!(
         "hand cycle, pty emulator: median {median:.0} µs, p90 {p90:.0} µs, \
-         {allocs:.1} allocations per cycle on the client thread"
+         {allocs:.1} allocations per successful cycle on the client thread, {failed} of 2000 failed"
     );
     drop(hand);
     drop(pty);
