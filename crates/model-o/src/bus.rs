@@ -106,8 +106,10 @@ struct Wait {
 /// implies, each until its own deadline ([`Transport::reply_timeout`]). A reply carrying an error
 /// number is [`Error::Status`]; a reply with only the alert bit set is accepted and the servo is
 /// remembered in [`alerts`](Self::alerts) so the caller can read its Hardware Error Status and
-/// recover. Multi-servo reads return one result per servo, so one silent servo does not lose the
-/// others' data.
+/// recover. Multi-servo reads give one result per servo, so one silent servo does not lose the
+/// others' data: to a callback ([`sync_read_cb`](Self::sync_read_cb) and its siblings), which
+/// allocates nothing once the bus's buffers have grown to the read, or collected into a `Vec`
+/// ([`sync_read`](Self::sync_read), …).
 ///
 /// **Reply attribution.** A Protocol 2.0 status packet does not say which request it answers, so
 /// a late reply to one request would look like the reply to the next. The bus makes that
