@@ -1,5 +1,5 @@
-//! A steady-state `ModelOHand` control cycle (read_actuators + execute) allocates nothing on
-//! the client side, counted with a global allocator (this file holds a single test so that no
+//! After its first cycle, a `ModelOHand` control cycle (read_actuators + execute) allocates
+//! nothing on the client side, counted with a global allocator (this file holds a single test so that no
 //! other test allocates concurrently).
 //!
 //! The servos are the in-memory emulator. It stands for hardware on the far side of the wire
@@ -94,7 +94,7 @@ fn client() -> usize {
 fn a_steady_control_cycle_allocates_nothing() {
     for fast_read in [true, false] {
         let mut hand = hand(fast_read);
-        cycles(&mut hand, 5);
+        cycles(&mut hand, 1);
         let (before, servos_before, cycles_before) =
             (client(), SERVOS.load(Ordering::SeqCst), hand.stats().cycles);
         let a = cycles(&mut hand, 1000);
