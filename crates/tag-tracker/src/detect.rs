@@ -1,0 +1,254 @@
+//! AprilTag detection through the AprilRobotics library (3.4.5, built from source and linked
+//! statically by `apriltag-sys`).
+
+use std::ptr::NonNull;
+
+use apriltag_sys as sys;
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TagError};
+use crate::family::TagFamily;
+use crate::image::GrayImage;
+
+/// The detector's parameters (the library's `apriltag_detector_t` fields).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DetectorConfig {
+    /// Quad detection on an image decimated by this factor (1: full resolution). Decoding and the
+    /// corner refinement use the full image.
+    pub quad_decimate: f32,
+    /// Gaussian blur (px) before quad detection.
+    pub quad_sigma: f32,
+    /// Snap edges to strong gradients (recommended).
+    pub refine_edges: bool,
+    /// Sharpening of the decoded samples.
+    pub decode_sharpening: f64,
+    /// Bit errors corrected (≤ 3 for tag36h11; the library's tables grow with it).
+    pub max_hamming: u32,
+    /// Threads the library uses per image.
+    pub threads: u32,
+    /// Detections with a smaller decision margin are dropped.
+    pub min_decision_margin: f32,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            quad_decimate: 1.0,
+            quad_sigma: 0.0,
+            refine_edges: true,
+            decode_sharpening: 0.25,
+            max_hamming: 1,
+            threads: 1,
+            min_decision_margin: 20.0,
+        }
+    }
+}
+
+/// One tag found in an image.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// The tag's ID.
+    pub id: u32,
+    /// Bits corrected.
+    pub hamming: u32,
+    /// The library's decision margin (the mean difference of the bits from the threshold).
+    pub decision_margin: f32,
+    /// The corners in pixels, OpenCV's convention (the library's coordinates less ½ px), in
+    /// [`crate::tag_corners`]' order: the upright tag's bottom-left, bottom-right, top-right,
+    /// top-left.
+    pub corners: [Point2<f64>; 4],
+}
+
+/// A rectangle of an image, px: `x, y` its top-left pixel, `width × height` its size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Roi {
+    /// Left column.
+    pub x: u32,
+    /// Top row.
+    pub y: u32,
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+}
+
+/// Images smaller than this on a side are not searched (no tag fits; the library asserts on
+/// images below its threshold tile).
+pub const MIN_SEARCH_SIDE: u32 = 16;
+
+/// The AprilTag detector for one family.
+///
+/// Owns the library's detector and family; drops them in the order the library needs (detector
+/// first: pupil-apriltags' opposite order corrupts the heap).
+#[derive(Debug)]
+pub struct Detector {
+    td: NonNull<sys::apriltag_detector_t>,
+    family: NonNull<sys::apriltag_family_t>,
+    config: DetectorConfig,
+}
+
+// SAFETY: the detector and family are owned by this value alone and the library keeps no
+// thread-local state; `&mut self` serialises every call.
+unsafe impl Send for Detector {}
+
+impl Detector {
+    /// A detector of `family` with `config`.
+    ///
+    /// # Errors
+    /// [`TagError::Parameter`] for a decimation below 1, a negative sigma, more than 3 bits
+    /// corrected or 0 or more than 64 threads; [`TagError::Detector`] when the library cannot
+    /// allocate.
+    pub fn new(family: TagFamily, config: DetectorConfig) -> Result<Self> {
+        let bad = |name, value: f64, reason| {
+            Err(TagError::Parameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(config.quad_decimate.is_finite() && (1.0..=8.0).contains(&config.quad_decimate)) {
+            return bad(
+                "quad_decimate",
+                f64::from(config.quad_decimate),
+                "must be in 1..=8",
+            );
+        }
+        if !(config.quad_sigma.is_finite() && (0.0..=10.0).contains(&config.quad_sigma)) {
+            return bad(
+                "quad_sigma",
+                f64::from(config.quad_sigma),
+                "must be in 0..=10",
+            );
+        }
+        if config.max_hamming > 3 {
+            return bad(
+                "max_hamming",
+                f64::from(config.max_hamming),
+                "must be at most 3",
+            );
+        }
+        if !(1..=64).contains(&config.threads) {
+            return bad("threads", f64::from(config.threads), "must be in 1..=64");
+        }
+        if !config.decode_sharpening.is_finite() || !config.min_decision_margin.is_finite() {
+            return bad(
+                "decode_sharpening",
+                config.decode_sharpening,
+                "must be finite",
+            );
+        }
+        let TagFamily::Tag36h11 = family;
+        // SAFETY: plain constructors; null is checked.
+        let fam =
+            NonNull::new(unsafe { sys::tag36h11_create() }).ok_or_else(|| TagError::Detector {
+                reason: "tag36h11_create failed".into(),
+            })?;
+        let Some(td) = NonNull::new(unsafe { sys::apriltag_detector_create() }) else {
+            // SAFETY: `fam` came from tag36h11_create and is not used again.
+            unsafe { sys::tag36h11_destroy(fam.as_ptr()) };
+            return Err(TagError::Detector {
+                reason: "apriltag_detector_create failed".into(),
+            });
+        };
+        // SAFETY: both pointers are live; the detector keeps `fam`, which outlives it (Drop).
+        unsafe {
+            sys::apriltag_detector_add_family_bits(
+                td.as_ptr(),
+                fam.as_ptr(),
+                config.max_hamming as i32,
+            );
+            let d = &mut *td.as_ptr();
+            d.quad_decimate = config.quad_decimate;
+            d.quad_sigma = config.quad_sigma;
+            d.refine_edges = config.refine_edges;
+            d.decode_sharpening = config.decode_sharpening;
+            d.nthreads = config.threads as i32;
+        }
+        Ok(Self {
+            td,
+            family: fam,
+            config,
+        })
+    }
+
+    /// The configuration.
+    #[must_use]
+    pub fn config(&self) -> &DetectorConfig {
+        &self.config
+    }
+
+    /// Every tag in the image.
+    pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
+        let full = Roi {
+            x: 0,
+            y: 0,
+            width: image.width(),
+            height: image.height(),
+        };
+        self.detect_roi(image, full)
+    }
+
+    /// Every tag inside `roi` (clipped to the image), in the whole image's pixel coordinates.
+    pub fn detect_roi(&mut self, image: &GrayImage, roi: Roi) -> Vec<Detection> {
+        let x0 = roi.x.min(image.width());
+        let y0 = roi.y.min(image.height());
+        let w = roi.width.min(image.width() - x0);
+        let h = roi.height.min(image.height() - y0);
+        if w < MIN_SEARCH_SIDE || h < MIN_SEARCH_SIDE {
+            return Vec::new();
+        }
+        let stride = image.width() as usize;
+        let offset = y0 as usize * stride + x0 as usize;
+        // A view into the caller's pixels: the library only reads through `buf`.
+        let mut im = sys::image_u8 {
+            width: w as i32,
+            height: h as i32,
+            stride: stride as i32,
+            buf: image.data()[offset..].as_ptr().cast_mut(),
+        };
+        let mut out = Vec::new();
+        // SAFETY: `im` describes `h` rows of `stride` bytes from `offset`, all inside the image's
+        // buffer (x0 + w ≤ width, y0 + h ≤ height); the detector is live; the returned array
+        // and its detections are read, then freed once.
+        unsafe {
+            let zs = sys::apriltag_detector_detect(self.td.as_ptr(), &mut im);
+            if zs.is_null() {
+                return out;
+            }
+            let z = &*zs;
+            let dets = z.data.cast::<*mut sys::apriltag_detection_t>();
+            for i in 0..usize::try_from(z.size).unwrap_or(0) {
+                let d = &**dets.add(i);
+                if d.decision_margin < self.config.min_decision_margin || d.id < 0 {
+                    continue;
+                }
+                let c = |k: usize| {
+                    Point2::new(
+                        d.p[k][0] - 0.5 + f64::from(x0),
+                        d.p[k][1] - 0.5 + f64::from(y0),
+                    )
+                };
+                out.push(Detection {
+                    id: d.id as u32,
+                    hamming: d.hamming.max(0) as u32,
+                    decision_margin: d.decision_margin,
+                    corners: [c(0), c(1), c(2), c(3)],
+                });
+            }
+            sys::apriltag_detections_destroy(zs);
+        }
+        out
+    }
+}
+
+impl Drop for Detector {
+    fn drop(&mut self) {
+        // SAFETY: both came from their constructors and are freed once, the detector (which
+        // refers to the family) first.
+        unsafe {
+            sys::apriltag_detector_destroy(self.td.as_ptr());
+            sys::tag36h11_destroy(self.family.as_ptr());
+        }
+    }
+}
