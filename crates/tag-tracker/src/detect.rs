@@ -178,6 +178,24 @@ impl Detector {
         &self.config
     }
 
+    /// Sets the quad decimation (1..=8) for the following calls.
+    ///
+    /// # Errors
+    /// [`TagError::Parameter`] out of range.
+    pub fn set_quad_decimate(&mut self, decimate: f32) -> Result<()> {
+        if !(decimate.is_finite() && (1.0..=8.0).contains(&decimate)) {
+            return Err(TagError::Parameter {
+                name: "quad_decimate",
+                value: f64::from(decimate),
+                reason: "must be in 1..=8",
+            });
+        }
+        self.config.quad_decimate = decimate;
+        // SAFETY: the detector is live and owned; a plain field write between calls.
+        unsafe { (*self.td.as_ptr()).quad_decimate = decimate };
+        Ok(())
+    }
+
     /// Every tag in the image.
     pub fn detect(&mut self, image: &GrayImage) -> Vec<Detection> {
         let full = Roi {

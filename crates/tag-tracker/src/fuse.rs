@@ -38,6 +38,8 @@ pub struct TrackConfig {
     pub roi: bool,
     /// The margin of a region of interest around the last corners, in tag widths.
     pub roi_margin: f64,
+    /// Tags wider than this (px) are searched for at quad decimation 2 in their region.
+    pub roi_decimate_above_px: f64,
     /// A full-frame search every this many frames, to find tags that came into view (0: never).
     pub full_search_every: u32,
 }
@@ -50,7 +52,8 @@ impl Default for TrackConfig {
             max_rms_px: 1.5,
             max_view_angle: 75f64.to_radians(),
             roi: true,
-            roi_margin: 0.6,
+            roi_margin: 0.3,
+            roi_decimate_above_px: 90.0,
             full_search_every: 0,
         }
     }
@@ -163,7 +166,7 @@ pub struct RigTracker {
     rig: Rig,
     config: TrackConfig,
     detector: Detector,
-    last: Vec<BTreeMap<u32, [Point2<f64>; 4]>>,
+    last: Vec<BTreeMap<u32, ([Point2<f64>; 4], u32)>>,
     frames: u64,
 }
 
@@ -195,6 +198,14 @@ impl RigTracker {
     #[must_use]
     pub fn config(&self) -> &TrackConfig {
         &self.config
+    }
+
+    /// Sets where tag `id` is expected in camera `camera` (its predicted corners): the next frame
+    /// searches around them first. Out-of-range cameras are ignored.
+    pub fn predict(&mut self, camera: usize, id: u32, corners: [Point2<f64>; 4]) {
+        if let Some(m) = self.last.get_mut(camera) {
+            m.insert(id, (corners, 0));
+        }
     }
 
     /// Forgets the last corners (the next frame is searched whole).
@@ -240,7 +251,6 @@ impl RigTracker {
         let mut detections = Vec::with_capacity(frame.images.len());
         for (ci, im) in frame.images.iter().enumerate() {
             let d = self.detect_camera(ci, im, full_now);
-            self.last[ci] = d.iter().map(|d| (d.id, d.corners)).collect();
             detections.push(d);
         }
         let mut ids: Vec<u32> = detections.iter().flatten().map(|d| d.id).collect();
@@ -269,20 +279,41 @@ impl RigTracker {
     fn detect_camera(&mut self, ci: usize, im: &GrayImage, full_now: bool) -> Vec<Detection> {
         let last = &self.last[ci];
         if !self.config.roi || last.is_empty() || full_now {
-            return dedup(self.detector.detect(im));
+            let found = dedup(self.detector.detect(im));
+            self.last[ci] = found.iter().map(|d| (d.id, (d.corners, 0))).collect();
+            return found;
         }
         let mut found: Vec<Detection> = Vec::new();
-        for corners in last.values() {
-            let roi = roi_around(corners, self.config.roi_margin, im.width(), im.height());
+        let base = self.config.detector.quad_decimate;
+        for (corners, misses) in last.values() {
+            // A tag lost for a few frames is looked for in a wider region.
+            let margin = self.config.roi_margin * f64::from(1 + misses);
+            let roi = roi_around(corners, margin, im.width(), im.height());
+            // Quads of a large tag are found as well at half resolution (its corners are then
+            // refined on the full image), at a quarter of the cost.
+            let wide = extent(corners) > self.config.roi_decimate_above_px;
+            let d = if wide { base.max(2.0) } else { base };
+            // Both values passed the configuration's checks.
+            let _ = self.detector.set_quad_decimate(d);
             found.extend(self.detector.detect_roi(im, roi));
         }
+        let _ = self.detector.set_quad_decimate(base);
         let found = dedup(found);
-        if last.keys().all(|id| found.iter().any(|d| d.id == *id)) {
-            found
-        } else {
-            // A tag was lost: search the whole frame.
-            dedup(self.detector.detect(im))
+        if found.is_empty() {
+            // Everything lost: search the whole frame.
+            let found = dedup(self.detector.detect(im));
+            self.last[ci] = found.iter().map(|d| (d.id, (d.corners, 0))).collect();
+            return found;
         }
+        let mut next: BTreeMap<u32, ([Point2<f64>; 4], u32)> =
+            found.iter().map(|d| (d.id, (d.corners, 0))).collect();
+        for (id, (corners, misses)) in last {
+            if !next.contains_key(id) && *misses < LOST_FRAMES {
+                next.insert(*id, (*corners, misses + 1));
+            }
+        }
+        self.last[ci] = next;
+        found
     }
 
     /// Fuses tag `id` over every camera's detections.
@@ -376,6 +407,9 @@ impl RigTracker {
     }
 }
 
+/// Frames a lost tag is still searched for around its last corners (in a growing region).
+const LOST_FRAMES: u32 = 3;
+
 /// One detection per ID (the largest decision margin): a tag seen twice in one image (two ROIs,
 /// or two printed copies) is kept once.
 fn dedup(mut d: Vec<Detection>) -> Vec<Detection> {
@@ -385,6 +419,18 @@ fn dedup(mut d: Vec<Detection>) -> Vec<Detection> {
     });
     d.dedup_by_key(|x| x.id);
     d
+}
+
+fn extent(c: &[Point2<f64>; 4]) -> f64 {
+    let xs = c.iter().map(|p| p.x);
+    let ys = c.iter().map(|p| p.y);
+    let span = |v: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        hi - lo
+    };
+    span(&mut xs.clone()).max(span(&mut ys.clone()))
 }
 
 fn roi_around(c: &[Point2<f64>; 4], margin: f64, w: u32, h: u32) -> Roi {
@@ -400,7 +446,7 @@ fn roi_around(c: &[Point2<f64>; 4], margin: f64, w: u32, h: u32) -> Roi {
         x1 = x1.max(p.x);
         y1 = y1.max(p.y);
     }
-    let m = margin * (x1 - x0).max(y1 - y0) + 12.0;
+    let m = margin * (x1 - x0).max(y1 - y0) + 10.0;
     let cl = |v: f64, hi: u32| v.clamp(0.0, f64::from(hi)) as u32;
     let (ax, ay) = (cl(x0 - m, w), cl(y0 - m, h));
     let (bx, by) = (cl(x1 + m + 1.0, w), cl(y1 + m + 1.0, h));

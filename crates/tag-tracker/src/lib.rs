@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+mod calibrate;
 mod camera;
 mod detect;
 mod doc;
@@ -14,10 +15,13 @@ mod pose;
 mod render;
 mod rig;
 mod source;
+#[cfg(feature = "tracker")]
+pub mod synthetic;
 mod tag36h11;
 #[cfg(feature = "tracker")]
 mod tracker;
 
+pub use calibrate::{Board, BoardTag, CameraCalibration, calibrate_rig};
 pub use camera::CameraModel;
 pub use detect::{Detection, Detector, DetectorConfig, MIN_SEARCH_SIDE, Roi};
 pub use error::{Result, TagError};
@@ -31,7 +35,8 @@ pub use hand::{
 pub use image::{GrayImage, MAX_DIMENSION};
 pub use intrinsics::{parse_intrinsics, read_intrinsics, to_ros_yaml};
 pub use pose::{
-    View, ippe_square, refine, reprojection_rms, single_camera_pose, tag_corners, view_angle,
+    View, ippe_square, refine, refine_camera, reprojection_rms, single_camera_pose, tag_corners,
+    view_angle,
 };
 pub use render::{PlacedTag, RenderSettings, TagTruth, render, truth};
 pub use rig::{Rig, RigCamera, TagSizes};

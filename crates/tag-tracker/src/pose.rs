@@ -305,9 +305,56 @@ pub fn refine(
         });
     }
     let obj = tag_corners(size);
+    levenberg_marquardt(init, views.len() * 8, |pose, out| {
+        residuals(views, &obj, pose, out)
+    })
+}
+
+/// Refines a camera's pose (palm frame → camera frame) from `init` on known points of the palm
+/// frame and their pixels, by Levenberg–Marquardt on the reprojection error; returns the pose
+/// and the RMS (px).
+///
+/// # Errors
+/// [`TagError::Degenerate`] for fewer than 4 points or a start that puts one behind the camera.
+pub fn refine_camera(
+    camera: &CameraModel,
+    points_palm: &[Point3<f64>],
+    pixels: &[Point2<f64>],
+    init: &Isometry3<f64>,
+) -> Result<(Isometry3<f64>, f64)> {
+    if points_palm.len() < 4 || points_palm.len() != pixels.len() {
+        return Err(TagError::Degenerate {
+            reason: "a camera pose needs at least 4 points with pixels",
+        });
+    }
+    // Perturb the camera's pose in the palm frame (so the step is in metres at the camera).
+    let start = init.inverse();
+    let (cam_to_palm, rms) = levenberg_marquardt(&start, points_palm.len() * 2, |c2p, out| {
+        out.clear();
+        let p2c = c2p.inverse();
+        for (x, u) in points_palm.iter().zip(pixels) {
+            let Some(p) = camera.project(&(p2c * x)) else {
+                return false;
+            };
+            out.push(p.x - u.x);
+            out.push(p.y - u.y);
+        }
+        true
+    })?;
+    Ok((cam_to_palm.inverse(), rms))
+}
+
+/// Levenberg–Marquardt over a pose, right-perturbed (pose · exp(δ)), with a central-difference
+/// Jacobian; `resid` fills the residuals (px, in pairs) and returns false when a point falls
+/// behind a camera. Returns the pose and the RMS per residual pair.
+fn levenberg_marquardt(
+    init: &Isometry3<f64>,
+    n_hint: usize,
+    resid: impl Fn(&Isometry3<f64>, &mut Vec<f64>) -> bool,
+) -> Result<(Isometry3<f64>, f64)> {
     let mut pose = *init;
-    let mut r = Vec::with_capacity(views.len() * 8);
-    if !residuals(views, &obj, &pose, &mut r) {
+    let mut r = Vec::with_capacity(n_hint);
+    if !resid(&pose, &mut r) || r.is_empty() {
         return Err(TagError::Degenerate {
             reason: "a corner behind a camera at the start",
         });
@@ -324,9 +371,9 @@ pub fn refine(
         for k in 0..6 {
             let mut d = Vector6::zeros();
             d[k] = h;
-            let okp = residuals(views, &obj, &perturb(&pose, &d), &mut rp);
+            let okp = resid(&perturb(&pose, &d), &mut rp);
             d[k] = -h;
-            let okm = residuals(views, &obj, &perturb(&pose, &d), &mut rm);
+            let okm = resid(&perturb(&pose, &d), &mut rm);
             if !(okp && okm) {
                 return Err(TagError::Degenerate {
                     reason: "a corner crosses behind a camera",
@@ -353,7 +400,7 @@ pub fn refine(
                 continue;
             };
             let cand = perturb(&pose, &step);
-            if residuals(views, &obj, &cand, &mut rp) {
+            if resid(&cand, &mut rp) {
                 let c1 = cost(&rp);
                 if c1 <= c0 {
                     let small = step.norm() < 1e-13 || c0 - c1 <= 1e-18 * c0.max(1e-30);
@@ -370,6 +417,11 @@ pub fn refine(
         if !improved {
             break;
         }
+    }
+    if !pose.translation.vector.iter().all(|x| x.is_finite()) {
+        return Err(TagError::Degenerate {
+            reason: "the refinement diverged",
+        });
     }
     let rms = (c0 / (r.len() / 2) as f64).sqrt();
     Ok((pose, rms))

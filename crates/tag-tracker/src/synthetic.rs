@@ -1,0 +1,123 @@
+//! Synthetic hand scenes for tests, benches and the demo: the Model O's finger tags on distal
+//! links around an object whose tag is the POM, at random poses of the Table I workspace.
+
+use grasp_frame::GraspFrame;
+use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::Rng;
+
+use crate::hand::{HandMarkers, tag_pose_for_contact};
+use crate::render::PlacedTag;
+
+/// A synthetic hand-object state and the tags that show it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HandScene {
+    /// The true contacts p1..p3, palm frame.
+    pub contacts: [Point3<f64>; 3],
+    /// The true POM, palm frame.
+    pub pom: Isometry3<f64>,
+    /// The four tags (fingers p1..p3, then the object).
+    pub tags: Vec<PlacedTag>,
+}
+
+/// Sizes of the finger and object tags, m.
+pub const FINGER_TAG_SIZE: f64 = 0.015;
+/// The object tag's size, m.
+pub const OBJECT_TAG_SIZE: f64 = 0.03;
+
+/// The scene of contacts `contacts`, distal links inclined `link_angles` (rad from vertical,
+/// towards the object) and the POM at `pom` (its tag's centre).
+#[must_use]
+pub fn hand_scene(
+    markers: &HandMarkers,
+    contacts: [Point3<f64>; 3],
+    link_angles: [f64; 3],
+    pom: Isometry3<f64>,
+) -> HandScene {
+    let centroid =
+        Point3::from((contacts[0].coords + contacts[1].coords + contacts[2].coords) / 3.0);
+    let mut tags = Vec::with_capacity(4);
+    for ((m, c), a) in markers.fingers().iter().zip(&contacts).zip(link_angles) {
+        let mut outward = c - centroid;
+        outward.z = 0.0;
+        let outward = outward.try_normalize(1e-9).unwrap_or_else(Vector3::x);
+        // Along the link towards the tip: up and inwards; the back of the link faces out and up.
+        let y = (Vector3::z() * a.cos() - outward * a.sin()).normalize();
+        let z = (outward * a.cos() + Vector3::z() * a.sin()).normalize();
+        let x = y.cross(&z);
+        let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]));
+        tags.push(PlacedTag {
+            id: m.tag,
+            size: FINGER_TAG_SIZE,
+            pose: tag_pose_for_contact(m, c, r),
+        });
+    }
+    let obj = markers.object();
+    tags.push(PlacedTag {
+        id: obj.tag,
+        size: OBJECT_TAG_SIZE,
+        pose: pom * obj.pom_in_tag.inverse(),
+    });
+    HandScene {
+        contacts,
+        pom,
+        tags,
+    }
+}
+
+/// A random state of the Table I workspace: a contact triangle of virtual radius 3.5–5.5 cm
+/// (Sec. IV-B) about 10 cm above the palm, its centre within ±2 cm, tilted up to 15°; the POM
+/// 7.5 cm above the grasp frame (the handwriting task's lever) and its tag tilted up to 20°;
+/// distal links 15–55° from vertical.
+pub fn random_hand_scene(markers: &HandMarkers, rng: &mut impl Rng) -> HandScene {
+    loop {
+        let centre = Vector3::new(
+            rng.random_range(-0.02..0.02),
+            rng.random_range(-0.02..0.02),
+            rng.random_range(0.085..0.115),
+        );
+        let radius = rng.random_range(0.035..0.055);
+        let tilt = UnitQuaternion::from_scaled_axis(
+            random_axis(rng) * rng.random_range(0.0..15f64.to_radians()),
+        );
+        // The thumb at +y, the fingers at ∓x, −y (the Model O's bases).
+        let angles = [90f64, -30.0, 210.0].map(|a| (a + rng.random_range(-8.0..8.0)).to_radians());
+        let contacts = angles.map(|a| {
+            let local = Vector3::new(
+                radius * a.cos(),
+                radius * a.sin(),
+                rng.random_range(-0.004..0.004),
+            );
+            Point3::from(centre + tilt * local)
+        });
+        let Ok(x) = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2]) else {
+            continue;
+        };
+        let z = x.z_axis();
+        if z.z < 0.5 {
+            continue;
+        }
+        let lever = x.origin() + z * 0.075;
+        let tag_rot =
+            UnitQuaternion::from_scaled_axis(
+                random_axis(rng) * rng.random_range(0.0..20f64.to_radians()),
+            ) * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.random_range(-3.0..3.0));
+        let pom = Isometry3::from_parts(Translation3::from(lever.coords), tag_rot);
+        let links = [0; 3].map(|_| rng.random_range(15f64.to_radians()..55f64.to_radians()));
+        return hand_scene(markers, contacts, links, pom);
+    }
+}
+
+fn random_axis(rng: &mut impl Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if let Some(u) = v.try_normalize(1e-3)
+            && v.norm() <= 1.0
+        {
+            return u;
+        }
+    }
+}
