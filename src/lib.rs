@@ -8,3 +8,4 @@ pub mod cli;
 pub mod demo;
 pub mod output;
 pub mod peers;
+pub mod vision;

@@ -234,6 +234,22 @@ pub struct WriteArgs {
     /// The map and output.
     #[command(flatten)]
     pub map: MapArgs,
+    /// What Alg. 1 observes: `ideal` (the simulation's state) or `vision` (four rendered cameras
+    /// read back by tag-tracker; see docs/tracking.md).
+    #[arg(long, value_enum, default_value_t = TrackerChoice::Ideal)]
+    pub tracker: TrackerChoice,
+    /// Seed of the rendered cameras' noise (`--tracker vision`).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// The tracker of `dexmanip write`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrackerChoice {
+    /// The simulation's own state (`SimTracker`).
+    Ideal,
+    /// The four-camera AprilTag rig, rendered and read back (`tag_tracker::VisionTracker`).
+    Vision,
 }
 
 fn load_map(args: &MapArgs) -> Result<Option<LearnedMap>, CliError> {
@@ -757,13 +773,23 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
     let learned = load_map(&args.map)?;
     let info = run_info(&learned, args.map.rule);
     let params = args.map.writing_params()?;
-    let letters = experiments::write_text(
-        &args.text,
-        &args.map.plant()?,
-        controller(&learned),
-        &params,
-    )
-    .map_err(|e| CliError::Failed(e.to_string()))?;
+    let letters = match args.tracker {
+        TrackerChoice::Ideal => experiments::write_text(
+            &args.text,
+            &args.map.plant()?,
+            controller(&learned),
+            &params,
+        )
+        .map_err(|e| CliError::Failed(e.to_string()))?,
+        TrackerChoice::Vision => crate::vision::write_text_vision(
+            &args.text,
+            &args.map.plant()?,
+            learned.as_ref(),
+            &params,
+            args.seed,
+        )
+        .map_err(|e| CliError::Failed(e.to_string()))?,
+    };
     print_letters(&letters);
     write_json(&args.map.json, &LettersJson { run: info, letters })
 }

@@ -38,6 +38,7 @@ pub mod demo;
 pub mod forest;
 pub mod grasp;
 pub mod servo;
+pub mod track;
 pub mod workspace;
 
 /// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
@@ -72,6 +73,9 @@ pub enum Command {
     Workspace(workspace::Args),
     /// Dynamixel servos: scan, ping, read, write, monitor, and an emulated bus (emulate).
     Servo(servo::Args),
+    /// AprilTag tracking: tags, poses and the hand state from image files; `render` synthetic
+    /// frames with ground truth; `calibrate-rig` from a tag board on the palm.
+    Track(track::Args),
 }
 
 /// Why a subcommand failed.
@@ -122,6 +126,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Servo(args) => servo::run(&args),
         Command::Workspace(args) => workspace::run(&args),
         Command::Forest(args) => forest::run(&args),
+        Command::Track(args) => track::run(&args),
     }
 }
 
