@@ -2,10 +2,10 @@
 //! `tag-tracker` as Alg. 1's tracker instead of the ideal `SimTracker`.
 //!
 //! Each observation renders the simulated Model O's state into the rig's four cameras — a 15 mm tag
-//! on the back of each distal link (placed from the energy model's contact and contact normal:
-//! z out of the back of the link, against the normal, y along the link towards the tip), a 30 mm
-//! tag on the object whose centre is the POM — and `tag-tracker` reads the contacts and the POM
-//! back from the pixels. Alg. 1 then sees only what the cameras see, with their noise and their
+//! on each distal link (placed from the energy model's contact and contact normal: on a mount on
+//! the back of the link tilted 50° up, with the Model O's default marker → contact offset), a
+//! 30 mm tag on the object whose centre is the POM — and `tag-tracker` reads the contacts and
+//! the POM back from the pixels. Alg. 1 then sees only what the cameras see, with their noise and their
 //! failures.
 
 use std::collections::BTreeMap;
@@ -88,19 +88,27 @@ impl ControlObserver for Watch {
 
 /// The tags that show the simulation's present state: finger tags on the distal links, the
 /// object's tag at the POM.
-fn scene(sim: &SharedSim, markers: &HandMarkers) -> Vec<PlacedTag> {
+#[must_use]
+pub fn scene(sim: &SharedSim, markers: &HandMarkers) -> Vec<PlacedTag> {
     let s = sim.borrow();
     let contacts = s.grasp.contacts();
     let normals = s.grasp.contact_normals();
     let mut tags = Vec::with_capacity(4);
     for ((m, c), n) in markers.fingers().iter().zip(&contacts).zip(&normals) {
-        // The back of the link faces away from the object (against the inward contact normal)
-        // and up; y along the link towards the tip.
-        let z = (-n).normalize();
-        let along = Vector3::z() - z * z.dot(&Vector3::z());
-        let y = along
+        // The back of the link faces away from the object (against the inward contact normal);
+        // the tag sits on a mount that tilts it 50° up from there, so that the overhead cameras
+        // see it face-on enough (the bare back of the link faces them at ~80°, past the grazing
+        // limit). y runs up the mount, towards the tip.
+        let back = (-n).normalize();
+        let up = Vector3::z() - back * back.dot(&Vector3::z());
+        let up = up
             .try_normalize(1e-6)
-            .unwrap_or_else(|| z.cross(&Vector3::x()).normalize());
+            .unwrap_or_else(|| back.cross(&Vector3::x()).normalize());
+        let tilt = 50f64.to_radians();
+        let z = (back * tilt.cos() + up * tilt.sin()).normalize();
+        let y = (Vector3::z() - z * z.dot(&Vector3::z()))
+            .try_normalize(1e-6)
+            .unwrap_or(up);
         let x = y.cross(&z);
         let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_basis_unchecked(&[x, y, z]));
         tags.push(PlacedTag {

@@ -1,0 +1,69 @@
+//! Vision in the loop: the simulated Model O's state rendered into the four-camera rig and read
+//! back by tag-tracker gives the simulation's contacts and POM.
+
+use std::collections::BTreeMap;
+
+use grasp_frame::ContactTriangle;
+use pom_control::Tracker;
+use pom_control::experiments::{Plant, WRITING_OBJECT_CM, WRITING_POM_HEIGHT, start_grasp};
+use pom_control::sim::SimSetup;
+use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE};
+use tag_tracker::{
+    HandMarkers, RenderSettings, RigTracker, SyntheticSource, TagSizes, TrackConfig, VisionTracker,
+    overhead_rig,
+};
+
+#[test]
+fn the_cameras_see_the_simulated_grasp() {
+    let markers = HandMarkers::model_o();
+    let sizes = BTreeMap::from([
+        (0, OBJECT_TAG_SIZE),
+        (1, FINGER_TAG_SIZE),
+        (2, FINGER_TAG_SIZE),
+        (3, FINGER_TAG_SIZE),
+    ]);
+    let rig = overhead_rig(
+        1280,
+        720,
+        900.0,
+        0.40,
+        0.15,
+        0.10,
+        TagSizes::new(None, sizes).unwrap(),
+    )
+    .unwrap();
+    let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
+    let sides = WRITING_OBJECT_CM.map(|x| x / 100.0);
+    let start = start_grasp(
+        &plant,
+        &ContactTriangle::from_sides(sides[0], sides[1], sides[2]).unwrap(),
+    )
+    .unwrap();
+    let setup = SimSetup::new(start, WRITING_POM_HEIGHT).unwrap();
+    let sim = setup.sim.clone();
+    let source = SyntheticSource::new(
+        rig.clone(),
+        RenderSettings::realistic(),
+        1,
+        30.0,
+        move |_| Some(dexmanip::vision::scene(&sim, &markers)),
+    );
+    let mut t = VisionTracker::new(
+        source,
+        RigTracker::new(rig, TrackConfig::default()).unwrap(),
+        markers,
+        0.01,
+    );
+    let o = t.observe().unwrap_or_else(|e| panic!("{e}"));
+    let s = setup.sim.borrow();
+    let truth = s.grasp.contacts();
+    for i in 0..3 {
+        assert!(
+            (o.contacts[i] - truth[i]).norm() < 0.5e-3,
+            "contact {i}: {} vs {}",
+            o.contacts[i],
+            truth[i]
+        );
+    }
+    assert!((o.pom.translation.vector - s.pom_pose().translation.vector).norm() < 0.3e-3);
+}
