@@ -67,3 +67,19 @@ fn the_cameras_see_the_simulated_grasp() {
     }
     assert!((o.pom.translation.vector - s.pom_pose().translation.vector).norm() < 0.3e-3);
 }
+
+#[test]
+fn the_letter_c_is_written_through_the_cameras() {
+    let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
+    let params = pom_control::experiments::WritingParams::default();
+    let rows = dexmanip::vision::write_text_vision("C", &plant, None, &params, 1).unwrap();
+    assert_eq!(rows.len(), 1);
+    let c = &rows[0];
+    assert!(c.reached, "{c:?}");
+    assert!(
+        c.error_mm_mean <= 1.2,
+        "mean waypoint error {} mm",
+        c.error_mm_mean
+    );
+    assert!(c.path_xy.len() > 5);
+}

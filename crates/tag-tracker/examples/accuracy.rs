@@ -4,6 +4,7 @@
 //!
 //! ```sh
 //! cargo run --release -p tag-tracker --example accuracy -- --poses 1000 --seed 1
+//! cargo run --release -p tag-tracker --example accuracy -- --poses 1000 --seed 1 --corner-noise 0.3
 //! cargo run --release -p tag-tracker --example accuracy -- --poses 20 --write frames/   # frames + truth.json for the peers
 //! ```
 //!
@@ -43,6 +44,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = arg("--seed").map_or(Ok(1), |s| s.parse())?;
     let write = arg("--write").map(std::path::PathBuf::from);
     let full = args.iter().any(|a| a == "--full-frame");
+    // Extra Gaussian noise on every detected corner, px (a harsher reading of the target's
+    // "0.3 px pixel noise" than the image noise alone).
+    let corner_noise: f64 = arg("--corner-noise").map_or(Ok(0.0), |s| s.parse())?;
+    let jitter = rand_distr::Normal::new(0.0, corner_noise.max(1e-300))?;
 
     let markers = HandMarkers::model_o();
     let mut sizes = BTreeMap::new();
@@ -117,7 +122,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             images,
         };
         let t0 = Instant::now();
-        let report = tracker.process(&frame)?;
+        let report = if corner_noise > 0.0 {
+            let mut dets = tracker.detect(&frame)?;
+            for d in dets.iter_mut().flatten() {
+                for c in &mut d.corners {
+                    c.x += rand_distr::Distribution::sample(&jitter, &mut rng);
+                    c.y += rand_distr::Distribution::sample(&jitter, &mut rng);
+                }
+            }
+            tracker.fuse_detections(frame.timestamp, dets)
+        } else {
+            tracker.process(&frame)?
+        };
         let state = hand_state(&markers, &report);
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         match state {

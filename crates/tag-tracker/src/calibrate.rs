@@ -199,7 +199,7 @@ pub fn calibrate_rig(
         }
         let (rms, palm_to_cam) =
             best.ok_or_else(|| fail("no camera pose fits the board's corners".into()))?;
-        if !(rms <= max_rms_px) {
+        if rms.is_nan() || rms > max_rms_px {
             return Err(fail(format!(
                 "reprojection RMS {rms:.3} px over {max_rms_px} px"
             )));

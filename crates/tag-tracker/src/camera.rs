@@ -160,7 +160,7 @@ impl CameraModel {
     /// (z ≤ 1 µm) or for a non-finite result.
     #[must_use]
     pub fn project(&self, p: &Point3<f64>) -> Option<Point2<f64>> {
-        if !(p.z > 1e-6) {
+        if p.z.is_nan() || p.z <= 1e-6 {
             return None;
         }
         let px = self.pixel_of_normalized(Vector2::new(p.x / p.z, p.y / p.z));

@@ -166,7 +166,7 @@ pub struct RigTracker {
     rig: Rig,
     config: TrackConfig,
     detector: Detector,
-    last: Vec<BTreeMap<u32, ([Point2<f64>; 4], u32)>>,
+    last: Vec<LastSeen>,
     frames: u64,
 }
 
@@ -244,15 +244,29 @@ impl RigTracker {
     /// # Errors
     /// As [`RigTracker::check_frame`]. Tags without a pose are in the report's `rejected`.
     pub fn process(&mut self, frame: &RigFrame) -> Result<FrameReport> {
+        let detections = self.detect(frame)?;
+        Ok(self.fuse_detections(frame.timestamp, detections))
+    }
+
+    /// Detects the tags of a rig frame in every camera (around the last corners where known).
+    ///
+    /// # Errors
+    /// As [`RigTracker::check_frame`].
+    pub fn detect(&mut self, frame: &RigFrame) -> Result<Vec<Vec<Detection>>> {
         self.check_frame(frame)?;
         let full_now = self.config.full_search_every > 0
             && self.frames % u64::from(self.config.full_search_every) == 0;
         self.frames += 1;
         let mut detections = Vec::with_capacity(frame.images.len());
         for (ci, im) in frame.images.iter().enumerate() {
-            let d = self.detect_camera(ci, im, full_now);
-            detections.push(d);
+            detections.push(self.detect_camera(ci, im, full_now));
         }
+        Ok(detections)
+    }
+
+    /// Fuses each tag's detections (one list per camera, in the rig's order) into its pose.
+    #[must_use]
+    pub fn fuse_detections(&self, timestamp: f64, detections: Vec<Vec<Detection>>) -> FrameReport {
         let mut ids: Vec<u32> = detections.iter().flatten().map(|d| d.id).collect();
         ids.sort_unstable();
         ids.dedup();
@@ -268,12 +282,12 @@ impl RigTracker {
                 }
             }
         }
-        Ok(FrameReport {
-            timestamp: frame.timestamp,
+        FrameReport {
+            timestamp,
             detections,
             tags,
             rejected,
-        })
+        }
     }
 
     fn detect_camera(&mut self, ci: usize, im: &GrayImage, full_now: bool) -> Vec<Detection> {
@@ -391,7 +405,7 @@ impl RigTracker {
             id,
             reason: e.to_string(),
         })?;
-        if !(rms <= self.config.max_rms_px) {
+        if rms.is_nan() || rms > self.config.max_rms_px {
             return Err(TagRejection::Rms {
                 id,
                 rms_px: rms,
@@ -406,6 +420,9 @@ impl RigTracker {
         })
     }
 }
+
+/// Per camera: each tag's last corners and the frames since it was last seen.
+type LastSeen = BTreeMap<u32, ([Point2<f64>; 4], u32)>;
 
 /// Frames a lost tag is still searched for around its last corners (in a growing region).
 const LOST_FRAMES: u32 = 3;

@@ -354,7 +354,7 @@ pub fn check_jump(
     let names = ["p1", "p2", "p3"];
     for (i, name) in names.iter().enumerate() {
         let d = (new.contacts[i] - last.contacts[i]).norm();
-        if !(d <= limit_m) {
+        if d.is_nan() || d > limit_m {
             return Err(TrackFailure::Jump {
                 what: name,
                 distance_m: d,
@@ -363,7 +363,7 @@ pub fn check_jump(
         }
     }
     let d = (new.pom.translation.vector - last.pom.translation.vector).norm();
-    if !(d <= limit_m) {
+    if d.is_nan() || d > limit_m {
         return Err(TrackFailure::Jump {
             what: "POM",
             distance_m: d,

@@ -164,8 +164,10 @@ avg_reprojection_error: 2.1e-01
         let a = parse_intrinsics(ROS, "ros.yaml").unwrap();
         let b = parse_intrinsics(OPENCV, "cv.yaml").unwrap();
         assert_eq!(a.width(), 1280);
-        assert_eq!(a.focal(), [905.1, 903.4]);
-        assert_eq!(a.principal(), [641.2, 362.5]);
+        assert!((a.focal()[0] - 905.1).abs() < 1e-12 && (a.focal()[1] - 903.4).abs() < 1e-12);
+        assert!(
+            (a.principal()[0] - 641.2).abs() < 1e-12 && (a.principal()[1] - 362.5).abs() < 1e-12
+        );
         for (x, y) in a.distortion().iter().zip(b.distortion()) {
             assert!((x - y).abs() < 1e-15);
         }

@@ -131,7 +131,7 @@ pub fn ippe_square(
     if sols[1].0 < sols[0].0 {
         sols.swap(0, 1);
     }
-    if !(sols[0].1.translation.z > 0.0) {
+    if sols[0].1.translation.z.is_nan() || sols[0].1.translation.z <= 0.0 {
         return Err(TagError::Degenerate {
             reason: "the tag would be behind the camera",
         });
