@@ -24,6 +24,14 @@ use tag_tracker::{
     overhead_rig, render_rig, truth,
 };
 
+/// This thread's CPU time, ms: the time on one core, whatever the machine's load.
+fn thread_cpu_ms() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid clock id and a valid out-pointer.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
+}
+
 fn percentile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() {
@@ -81,6 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let (mut pom_err, mut contact_err, mut t_err) = (Vec::new(), Vec::new(), Vec::new());
     let mut times = Vec::new();
+    let mut cpu = Vec::new();
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
     let mut truth_out = Vec::new();
     for k in 0..poses {
@@ -122,6 +131,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             images,
         };
         let t0 = Instant::now();
+        let c0 = thread_cpu_ms();
         let report = if corner_noise > 0.0 {
             let mut dets = tracker.detect(&frame)?;
             for d in dets.iter_mut().flatten() {
@@ -136,6 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let state = hand_state(&markers, &report);
         times.push(t0.elapsed().as_secs_f64() * 1e3);
+        cpu.push(thread_cpu_ms() - c0);
         match state {
             Ok(s) => {
                 pom_err
@@ -190,9 +201,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         percentile(&mut t_err, 0.95)
     );
     println!(
-        "detection + fusion per rig frame (one thread), ms: median {:.2}, p95 {:.2}",
-        percentile(&mut times, 0.5),
-        percentile(&mut times, 0.95)
+        "detection + fusion + hand state per rig frame, one thread: CPU time median {:.2} ms, p95 {:.2} ms (wall clock median {:.2} ms under this machine's load)",
+        percentile(&mut cpu, 0.5),
+        percentile(&mut cpu, 0.95),
+        percentile(&mut times, 0.5)
     );
     Ok(())
 }

@@ -157,7 +157,6 @@ fn a_tag_seen_edge_on_is_grazing() {
             angle_deg,
             limit_deg,
         }) => assert!(angle_deg > limit_deg),
-        Err(TrackFailure::NotSeen { tag: 0 }) => {} // too oblique to detect at all
         other => panic!("expected a grazing failure, got {other:?}"),
     }
 }
