@@ -57,12 +57,10 @@ fn the_cameras_see_the_simulated_grasp() {
     let o = t.observe().unwrap_or_else(|e| panic!("{e}"));
     let s = setup.sim.borrow();
     let truth = s.grasp.contacts();
-    for i in 0..3 {
+    for (i, (seen, real)) in o.contacts.iter().zip(&truth).enumerate() {
         assert!(
-            (o.contacts[i] - truth[i]).norm() < 0.5e-3,
-            "contact {i}: {} vs {}",
-            o.contacts[i],
-            truth[i]
+            (seen - real).norm() < 0.5e-3,
+            "contact {i}: {seen} vs {real}"
         );
     }
     assert!((o.pom.translation.vector - s.pom_pose().translation.vector).norm() < 0.3e-3);
