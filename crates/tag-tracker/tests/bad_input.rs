@@ -81,3 +81,24 @@ fn non_finite_corners_are_degenerate() {
         Err(tag_tracker::TagError::Degenerate { .. })
     ));
 }
+
+#[test]
+fn jpeg_files_decode_to_luma() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    // 32 × 16, columns 0, 8, 16, … 248 (written by OpenCV at quality 95).
+    let g = GrayImage::open(&dir.join("gradient.jpg")).unwrap();
+    assert_eq!((g.width(), g.height()), (32, 16));
+    for x in [2u32, 10, 20, 29] {
+        let v = i32::from(g.get(x, 8).unwrap());
+        assert!((v - 8 * x as i32).abs() <= 6, "column {x}: {v}");
+    }
+    // A colour JPEG reads as its luma.
+    let c = GrayImage::open(&dir.join("colour.jpg")).unwrap();
+    assert_eq!((c.width(), c.height()), (32, 16));
+    // A truncated JPEG is a typed error.
+    let bytes = std::fs::read(dir.join("gradient.jpg")).unwrap();
+    assert!(matches!(
+        GrayImage::decode(&bytes[..bytes.len() / 3], "cut.jpg"),
+        Err(tag_tracker::TagError::Image { .. })
+    ));
+}
