@@ -1,6 +1,7 @@
 //! The AprilRobotics library (3.4.5, through tag-tracker) against kornia-apriltag 0.2.0 on the
 //! same rendered 1280×720 frames: detection rate, corner error against the renderer's ground
-//! truth, time per full frame on one thread.
+//! truth, time per full frame on one thread (run with RAYON_NUM_THREADS=1: kornia-apriltag
+//! parallelises with rayon).
 
 use std::time::Instant;
 
@@ -24,6 +25,13 @@ fn main() {
 
     let (mut n_truth, mut n_ours, mut n_theirs) = (0usize, 0usize, 0usize);
     let (mut e_ours, mut e_theirs, mut e_theirs_shift) = (Vec::new(), Vec::new(), Vec::new());
+    // kornia documents its order as top-right, bottom-right, bottom-left, top-left; the
+    // permutation is found from the data (the one of the eight that fits best), not assumed.
+    let perms: [[usize; 4]; 8] =
+        [[0, 1, 2, 3], [1, 2, 3, 0], [2, 3, 0, 1], [3, 0, 1, 2], [3, 2, 1, 0], [2, 1, 0, 3], [1, 0, 3, 2], [0, 3, 2, 1]];
+    let mut perm_err = vec![Vec::new(); 8];
+    let mut best_perm_count = [0usize; 8];
+    let mut e_theirs_best = Vec::new();
     let (mut t_ours, mut t_theirs) = (Vec::new(), Vec::new());
     for k in 0..frames {
         // Eight tags per frame: 15 and 30 mm, 5–25 cm below the camera's 40 cm, tilted up to 50°.
@@ -62,6 +70,24 @@ fn main() {
             }
             if let Some(d) = b.iter().find(|d| u32::from(d.id) == w.id) {
                 n_theirs += 1;
+                for (pi, p) in perms.iter().enumerate() {
+                    let e: f64 = w
+                        .corners
+                        .iter()
+                        .enumerate()
+                        .map(|(j, t)| {
+                            // kornia's pixel centres sit at ½ (the AprilTag library's convention).
+                            let c = d.quad.corners[p[j]];
+                            ((f64::from(c.x) - 0.5 - t[0]).powi(2) + (f64::from(c.y) - 0.5 - t[1]).powi(2)).sqrt()
+                        })
+                        .sum::<f64>()
+                        / 4.0;
+                    perm_err[pi].push(e);
+                }
+                let last: Vec<f64> = perm_err.iter().map(|v| *v.last().unwrap_or(&f64::INFINITY)).collect();
+                let (bi, be) = last.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|(i, e)| (i, *e)).unwrap_or((0, f64::NAN));
+                best_perm_count[bi] += 1;
+                e_theirs_best.push(be);
                 // kornia's order: top-right, bottom-right, bottom-left, top-left; ours:
                 // bottom-left, bottom-right, top-right, top-left.
                 let map = [2usize, 1, 0, 3];
@@ -83,6 +109,19 @@ fn main() {
         if v.is_empty() { f64::NAN } else { v[(v.len() - 1) * 95 / 100] }
     };
     println!("{frames} frames, {n_truth} tags in view");
+    for (pi, e) in perm_err.iter_mut().enumerate() {
+        println!(
+            "kornia corners in the order {:?} of ours: mean corner error median {:.3} px; the best order for {} of its detections",
+            perms[pi],
+            med(e),
+            best_perm_count[pi]
+        );
+    }
+    println!(
+        "kornia, each detection in its best order (as if the order were right): mean corner error median {:.3} px, p95 {:.3} px",
+        med(&mut e_theirs_best.clone()),
+        p95(&mut e_theirs_best)
+    );
     println!(
         "apriltag (C 3.4.5):   detected {n_ours} ({:.1} %), corner error median {:.3} px p95 {:.3} px, time median {:.1} ms",
         100.0 * n_ours as f64 / n_truth as f64,
