@@ -20,6 +20,8 @@ pub mod synthetic;
 mod tag36h11;
 #[cfg(feature = "tracker")]
 mod tracker;
+#[cfg(feature = "v4l2")]
+mod v4l2;
 
 pub use calibrate::{Board, BoardTag, CameraCalibration, calibrate_rig};
 pub use camera::CameraModel;
@@ -45,3 +47,5 @@ pub use source::{
 };
 #[cfg(feature = "tracker")]
 pub use tracker::VisionTracker;
+#[cfg(feature = "v4l2")]
+pub use v4l2::V4l2Source;
