@@ -18,6 +18,7 @@ use crate::controller::{ControllerParams, PomController};
 use crate::learned::{LearnedMap, LearnedMapError};
 use crate::map::TransitionMap;
 use crate::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+use crate::tracker::Tracker;
 use crate::workspace::WorkspaceError;
 
 pub mod paper;
@@ -39,7 +40,8 @@ pub use table_one::{
     table_one_object, table_one_reachable, table_one_run, table_one_setup,
 };
 pub use writing::{
-    LetterResult, WritingParams, contact_change_c, write_letter, write_text, writing_reachable_set,
+    LetterResult, WritingParams, contact_change_c, write_letter, write_letter_tracked, write_text,
+    writing_reachable_set,
 };
 
 /// Why an experiment could not run.
@@ -64,6 +66,9 @@ pub enum ExperimentError {
     /// The learned map could not be trained.
     #[error("learned map: {0}")]
     Learned(#[from] LearnedMapError),
+    /// The caller's tracker could not be set up ([`writing::write_letter_tracked`]).
+    #[error("tracker: {0}")]
+    Tracker(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
 impl From<WorkspaceError> for ExperimentError {
@@ -160,16 +165,27 @@ impl Plant {
     }
 }
 
-pub(crate) type SimController<'a> = PomController<SimHand, SimTracker, RunMap<'a>>;
+pub(crate) type SimController<'a, T = SimTracker> = PomController<SimHand, T, RunMap<'a>>;
 
+/// The plant's simulated hand, `map` and the plant's ideal tracker (its noise and seed).
 pub(crate) fn controller<'a>(
     setup: &SimSetup,
     plant: &Plant,
     map: Controller<'a>,
     params: ControllerParams,
 ) -> Result<SimController<'a>, ExperimentError> {
-    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
     let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
+    controller_with(setup, map, params, tracker)
+}
+
+/// The plant's simulated hand and `map` with the caller's `tracker`.
+pub(crate) fn controller_with<'a, T: Tracker>(
+    setup: &SimSetup,
+    map: Controller<'a>,
+    params: ControllerParams,
+    tracker: T,
+) -> Result<SimController<'a, T>, ExperimentError> {
+    let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
     let map = match map {
         Controller::Learned(m) => RunMap::Learned(m),
         Controller::Model => RunMap::Model(Box::new(ModelMap::new(setup.sim.clone()))),

@@ -7,12 +7,15 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT, triangle};
 use super::{
-    Controller, ExperimentError, Plant, SimController, controller, grasp_near, start_grasp,
+    Controller, ExperimentError, Plant, SimController, controller, controller_with, grasp_near,
+    start_grasp,
 };
 use crate::controller::{ControlObserver, ControllerParams, PathRecorder};
 use crate::letters::Letter;
 use crate::outcome::Outcome;
+use crate::sim::SharedSim;
 use crate::sim::SimSetup;
+use crate::tracker::Tracker;
 use crate::workspace::{ReachableSet, WorkspaceParams, reachable_set};
 
 /// One written letter, as the table under Fig. 5. Lengths in metres.
@@ -158,6 +161,58 @@ pub fn write_letter(
     Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
 }
 
+/// [`write_letter`] with a tracker of the caller's over the simulation: `tracker` is given the
+/// fresh simulation (its shared state, to render or read) and returns the tracker Alg. 1 observes
+/// through — cameras reading tags drawn from it, say (`dexmanip write --tracker vision`). The run,
+/// its waypoints and its row are [`write_letter`]'s.
+///
+/// # Errors
+/// As [`write_letter`], and [`ExperimentError::Tracker`] when `tracker` fails.
+#[allow(clippy::too_many_arguments)]
+pub fn write_letter_tracked<T, E>(
+    c: char,
+    object: &ContactTriangle,
+    pom_height: f64,
+    plant: &Plant,
+    map: Controller<'_>,
+    params: &WritingParams,
+    tracker: impl FnOnce(&SharedSim) -> Result<T, E>,
+    observer: &mut impl ControlObserver,
+) -> Result<LetterResult, ExperimentError>
+where
+    T: Tracker,
+    E: std::error::Error + Send + Sync + 'static,
+{
+    let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
+    let tracker = tracker(&setup.sim).map_err(|e| ExperimentError::Tracker(Box::new(e)))?;
+    let mut c = controller_with(&setup, map, letter_params(params), tracker)?;
+    let mut watch = LetterWatch::default();
+    let outcomes = c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
+    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+}
+
+/// The letter, its fresh simulation and its waypoints.
+fn prepare_setup(
+    c: char,
+    object: &ContactTriangle,
+    pom_height: f64,
+    plant: &Plant,
+) -> Result<(Letter, SimSetup, Vec<Point3<f64>>), ExperimentError> {
+    let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
+    let start = start_grasp(plant, object)?;
+    let setup = SimSetup::new(start, pom_height)?;
+    let waypoints = letter.waypoints_at(&setup.start);
+    Ok((letter, setup, waypoints))
+}
+
+/// The controller parameters of a writing run.
+fn letter_params(params: &WritingParams) -> ControllerParams {
+    params
+        .control
+        .tolerance(params.tolerance)
+        .max_iterations(params.max_iterations)
+}
+
 /// The letter, the simulation, its waypoints and the controller of one writing run.
 type LetterRun<'a> = (Letter, SimSetup, Vec<Point3<f64>>, SimController<'a>);
 
@@ -171,15 +226,8 @@ fn prepare_letter<'a>(
     map: Controller<'a>,
     params: &WritingParams,
 ) -> Result<LetterRun<'a>, ExperimentError> {
-    let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
-    let start = start_grasp(plant, object)?;
-    let setup = SimSetup::new(start, pom_height)?;
-    let waypoints = letter.waypoints_at(&setup.start);
-    let cp = params
-        .control
-        .tolerance(params.tolerance)
-        .max_iterations(params.max_iterations);
-    let controller = controller(&setup, plant, map, cp)?;
+    let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
+    let controller = controller(&setup, plant, map, letter_params(params))?;
     Ok((letter, setup, waypoints, controller))
 }
 
