@@ -343,7 +343,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
         .seed(a.seed)
         .n_threads(a.threads)
         .min_split_gap(a.min_split_gap);
-    params.validate().map_err(bad)?;
+    let params = params.check().map_err(bad)?;
     println!(
         "{}: {} rows, {} features -> {} targets ({})",
         table.path,
@@ -467,14 +467,14 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
     println!(
         "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, min_split_gap {:e}, seed {}",
         model.n_trees(),
-        p.get_max_depth()
+        p.max_depth()
             .map_or("unlimited".to_string(), |d| d.to_string()),
-        p.get_min_samples_split(),
-        p.get_min_samples_leaf(),
-        p.get_max_features(),
-        p.get_bootstrap(),
-        p.get_min_split_gap(),
-        p.get_seed()
+        p.min_samples_split(),
+        p.min_samples_leaf(),
+        p.max_features(),
+        p.bootstrap(),
+        p.min_split_gap(),
+        p.seed()
     );
     println!(
         "  trained on {} rows; {} internal nodes, {} leaves, deepest leaf at depth {}; {:.1} MiB in memory",

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 use crate::data::{Dataset, Matrix};
 use crate::error::{ForestError, Result};
 use crate::forest::Forest;
-use crate::params::ForestParams;
+use crate::observe::Observe;
+use crate::params::ParamGuard;
 
 /// Coefficients of determination, one per output, and their uniform average.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -106,11 +107,26 @@ pub struct CvReport {
 /// fold needs two rows) or bad forest parameters; any error of [`Forest::fit`].
 pub fn cross_validate(
     data: &Dataset,
-    params: &ForestParams,
+    params: &impl ParamGuard,
     k: usize,
     seed: u64,
 ) -> Result<CvReport> {
-    params.validate()?;
+    cross_validate_observed(data, params, k, seed, &())
+}
+
+/// [`cross_validate`], telling `observer` as each fold starts and is scored, and of every fold
+/// forest's fit and trees (see [`Observe`]). The observer does not change the result.
+///
+/// # Errors
+/// As [`cross_validate`].
+pub fn cross_validate_observed(
+    data: &Dataset,
+    params: &impl ParamGuard,
+    k: usize,
+    seed: u64,
+    observer: &impl Observe,
+) -> Result<CvReport> {
+    let params = params.check_ref()?;
     let n = data.n_rows();
     if k < 2 || n / k < 2 {
         return Err(ForestError::InvalidParameter {
@@ -133,10 +149,13 @@ pub fn cross_validate(
         let mut in_test = vec![false; n];
         test.iter().for_each(|&i| in_test[i] = true);
         let train: Vec<usize> = (0..n).filter(|&i| !in_test[i]).collect();
-        let forest = Forest::fit(&data.select_rows(&train)?, params)?;
+        observer.fold_started(f, k);
+        let forest = Forest::fit_observed(&data.select_rows(&train)?, params, observer)?;
         let test_data = data.select_rows(test)?;
         let pred = forest.predict_par(test_data.x())?;
-        folds.push(r2_score(test_data.y(), &pred)?);
+        let r2 = r2_score(test_data.y(), &pred)?;
+        observer.fold_finished(f, k, &r2);
+        folds.push(r2);
         start += size;
     }
     let outputs = data.n_outputs();

@@ -9,8 +9,9 @@ use crate::data::Dataset;
 use crate::error::{ForestError, Result};
 use crate::eval::R2;
 use crate::layout::{self, Block, LEAF, MAX_INDEX, Node};
+use crate::observe::Observe;
 use crate::pages;
-use crate::params::ForestParams;
+use crate::params::{ForestValidParams, ParamGuard, ParamsV2};
 use crate::tree::{GrownTree, Presorted, TreeSettings, grow};
 
 /// The most features a forest takes (feature indices are stored in 31 bits).
@@ -44,7 +45,7 @@ pub struct Forest {
     pub(crate) n_train: usize,
     pub(crate) feature_names: Option<Vec<String>>,
     pub(crate) target_names: Option<Vec<String>>,
-    pub(crate) params: ForestParams,
+    pub(crate) params: ForestValidParams,
     /// Each tree's root reference into `tables`.
     pub(crate) roots: Vec<u32>,
     pub(crate) tables: Tables,
@@ -84,7 +85,7 @@ struct ForestOut<'a> {
     n_train: usize,
     feature_names: &'a Option<Vec<String>>,
     target_names: &'a Option<Vec<String>>,
-    params: &'a ForestParams,
+    params: &'a ForestValidParams,
     roots: &'a [u32],
     nodes: &'a [Node],
     values: &'a [f64],
@@ -132,12 +133,49 @@ pub(crate) struct ForestFields {
     n_train: usize,
     feature_names: Option<Vec<String>>,
     target_names: Option<Vec<String>>,
-    params: ForestParams,
+    params: ForestValidParams,
     roots: Vec<u32>,
     nodes: Vec<Node>,
     values: Vec<f64>,
     importances: Vec<f64>,
     oob: Option<R2>,
+}
+
+/// The serialized fields of a format-2 model file, whose parameters predate `max_samples` and
+/// `max_leaf_nodes` (read as `None`, which is what those forests were fitted with).
+#[derive(Deserialize)]
+pub(crate) struct ForestFieldsV2 {
+    n_features: usize,
+    n_outputs: usize,
+    n_train: usize,
+    feature_names: Option<Vec<String>>,
+    target_names: Option<Vec<String>>,
+    params: ParamsV2,
+    roots: Vec<u32>,
+    nodes: Vec<Node>,
+    values: Vec<f64>,
+    importances: Vec<f64>,
+    oob: Option<R2>,
+}
+
+impl TryFrom<ForestFieldsV2> for ForestFields {
+    type Error = ForestError;
+
+    fn try_from(f: ForestFieldsV2) -> Result<ForestFields> {
+        Ok(ForestFields {
+            n_features: f.n_features,
+            n_outputs: f.n_outputs,
+            n_train: f.n_train,
+            feature_names: f.feature_names,
+            target_names: f.target_names,
+            params: f.params.try_into()?,
+            roots: f.roots,
+            nodes: f.nodes,
+            values: f.values,
+            importances: f.importances,
+            oob: f.oob,
+        })
+    }
 }
 
 impl TryFrom<ForestFields> for Forest {
@@ -187,19 +225,34 @@ impl Forest {
         }
     }
 
-    /// Fits a forest to `data` with `params` (the same as [`ForestParams::fit`]).
+    /// Fits a forest to `data` with `params` (a [`crate::ForestParams`] builder, checked first,
+    /// or checked [`ForestValidParams`]).
     ///
     /// Trees are grown in parallel with rayon (on a pool of `params.n_threads` threads when set);
     /// tree `i` draws its bootstrap and feature orders from the ChaCha8 stream `i` of the master
     /// seed, so any thread count gives the identical model.
     ///
     /// # Errors
-    /// [`ForestError::InvalidParameter`] for bad parameters, [`ForestError::ThreadPool`] if the
-    /// pool cannot be built, [`ForestError::TooLarge`] if the forest overflows the layout's
-    /// 31-bit indices.
-    pub fn fit(data: &Dataset, params: &ForestParams) -> Result<Forest> {
-        params.validate()?;
-        let max_features = params.max_features.resolve(data.n_features())?;
+    /// [`ForestError::InvalidParameter`] for bad parameters (also a `max_features` count above
+    /// the feature count, or a `max_samples` count above the row count),
+    /// [`ForestError::ThreadPool`] if the pool cannot be built, [`ForestError::TooLarge`] if the
+    /// forest overflows the layout's 31-bit indices.
+    pub fn fit(data: &Dataset, params: &impl ParamGuard) -> Result<Forest> {
+        Self::fit_observed(data, params, &())
+    }
+
+    /// [`Forest::fit`], telling `observer` when the fit starts and as each tree is grown (from
+    /// the worker threads; see [`Observe`]). The observer does not change the model.
+    ///
+    /// # Errors
+    /// As [`Forest::fit`].
+    pub fn fit_observed(
+        data: &Dataset,
+        params: &impl ParamGuard,
+        observer: &impl Observe,
+    ) -> Result<Forest> {
+        let params = params.check_ref()?;
+        let max_features = params.max_features().resolve(data.n_features())?;
         if data.n_rows() > MAX_INDEX {
             return Err(ForestError::TooLarge {
                 what: "training rows",
@@ -207,29 +260,41 @@ impl Forest {
                 max: MAX_INDEX,
             });
         }
+        let n_draws = match params.max_samples() {
+            Some(m) => m.resolve(data.n_rows())?,
+            None => data.n_rows(),
+        };
         let settings = TreeSettings {
-            max_depth: params.max_depth.unwrap_or(usize::MAX),
-            min_samples_split: params.min_samples_split,
-            min_samples_leaf: params.min_samples_leaf,
+            max_depth: params.max_depth().unwrap_or(usize::MAX),
+            min_samples_split: params.min_samples_split(),
+            min_samples_leaf: params.min_samples_leaf(),
             max_features,
-            bootstrap: params.bootstrap,
-            min_split_gap: params.min_split_gap,
+            bootstrap: params.bootstrap(),
+            n_draws,
+            max_leaf_nodes: params.max_leaf_nodes(),
+            min_split_gap: params.min_split_gap(),
         };
         let pre = Presorted::new(data.x());
         let y = data.y().as_slice();
         let k = data.n_outputs();
-        let seed = params.seed;
+        let seed = params.seed();
+        let n_trees = params.n_trees();
+        observer.fit_started(n_trees);
+        let done = std::sync::atomic::AtomicUsize::new(0);
         let grow_all = || {
-            (0..params.n_trees)
+            (0..n_trees)
                 .into_par_iter()
                 .map(|t| {
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
                     rng.set_stream(t as u64);
-                    grow(&pre, y, k, &settings, &mut rng)
+                    let tree = grow(&pre, y, k, &settings, &mut rng);
+                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    observer.tree_finished(d, n_trees);
+                    tree
                 })
                 .collect::<Vec<GrownTree>>()
         };
-        let trees = match params.n_threads {
+        let trees = match params.n_threads() {
             Some(threads) => rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -242,7 +307,7 @@ impl Forest {
         };
         drop(pre);
         let (mut forest, in_bag) = assemble(data, params, trees)?;
-        if params.oob_score {
+        if params.oob_score() {
             forest.oob = crate::eval::oob_r2(&forest, &in_bag, data);
         }
         Ok(forest)
@@ -313,39 +378,58 @@ impl Forest {
     #[must_use]
     pub fn max_tree_depth(&self) -> usize {
         let mut deepest = 0;
-        let mut stack = Vec::new();
         for &root in &self.roots {
-            stack.push((root, 0usize));
-            while let Some((r, d)) = stack.pop() {
-                if r & LEAF != 0 {
-                    deepest = deepest.max(d);
-                    continue;
+            self.walk_leaves(root, |d| deepest = deepest.max(d));
+        }
+        deepest
+    }
+
+    /// The number of leaves of each tree, in tree order (at most `max_leaf_nodes` each when it
+    /// was set).
+    #[must_use]
+    pub fn tree_leaf_counts(&self) -> Vec<usize> {
+        self.roots
+            .iter()
+            .map(|&root| {
+                let mut leaves = 0;
+                self.walk_leaves(root, |_| leaves += 1);
+                leaves
+            })
+            .collect()
+    }
+
+    /// Calls `leaf` with the depth of every leaf of the tree with root `root`.
+    fn walk_leaves(&self, root: u32, mut leaf: impl FnMut(usize)) {
+        let mut stack = vec![(root, 0usize)];
+        while let Some((r, d)) = stack.pop() {
+            if r & LEAF != 0 {
+                leaf(d);
+                continue;
+            }
+            match &self.tables {
+                Tables::Nodes(nodes) => {
+                    let n = &nodes[r as usize];
+                    stack.push((n.left, d + 1));
+                    stack.push((n.right, d + 1));
                 }
-                match &self.tables {
-                    Tables::Nodes(nodes) => {
-                        let n = &nodes[r as usize];
-                        stack.push((n.left, d + 1));
-                        stack.push((n.right, d + 1));
-                    }
-                    Tables::Blocks { blocks, .. } => {
-                        let b = &blocks[r as usize];
-                        for side in 0..2 {
-                            if b.child_is_leaf(side) {
-                                stack.push((b.refs[2 * side], d + 1));
-                            } else {
-                                stack.push((b.refs[2 * side], d + 2));
-                                stack.push((b.refs[2 * side + 1], d + 2));
-                            }
+                Tables::Blocks { blocks, .. } => {
+                    let b = &blocks[r as usize];
+                    for side in 0..2 {
+                        if b.child_is_leaf(side) {
+                            stack.push((b.refs[2 * side], d + 1));
+                        } else {
+                            stack.push((b.refs[2 * side], d + 2));
+                            stack.push((b.refs[2 * side + 1], d + 2));
                         }
                     }
                 }
             }
         }
-        deepest
     }
 
     /// The parameters the forest was fitted with (the thread count is not recorded: `None`).
-    pub fn params(&self) -> &ForestParams {
+    #[must_use]
+    pub fn params(&self) -> &ForestValidParams {
         &self.params
     }
 
@@ -395,7 +479,7 @@ impl Forest {
 /// Concatenates grown trees into the forest layout, rebasing node and own-value references.
 fn assemble(
     data: &Dataset,
-    params: &ForestParams,
+    params: &ForestValidParams,
     trees: Vec<GrownTree>,
 ) -> Result<(Forest, Vec<Vec<bool>>)> {
     let n_train = data.n_rows();
@@ -481,7 +565,7 @@ fn assemble(
         feature_names: data.feature_names().map(<[String]>::to_vec),
         target_names: data.target_names().map(<[String]>::to_vec),
         // The thread count does not shape the model: it is not recorded.
-        params: params.clone().n_threads(None),
+        params: params.with_threads(None),
         roots,
         tables: Tables::Nodes(nodes),
         values,
@@ -498,6 +582,7 @@ mod tests {
 
     use super::*;
     use crate::data::Matrix;
+    use crate::params::ForestParams;
     use crate::synthetic::regression_15x3;
 
     /// The same forest walked in its nodes rather than its blocks.

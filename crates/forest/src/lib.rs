@@ -6,6 +6,7 @@ mod eval;
 mod forest;
 mod io;
 mod layout;
+mod observe;
 mod pages;
 mod params;
 mod predict;
@@ -14,7 +15,8 @@ mod tree;
 
 pub use data::{Dataset, Matrix};
 pub use error::{ForestError, Result};
-pub use eval::{CvReport, R2, cross_validate, r2_score};
+pub use eval::{CvReport, R2, cross_validate, cross_validate_observed, r2_score};
 pub use forest::{Forest, MAX_FEATURES};
 pub use io::{FORMAT_VERSION, MAGIC};
-pub use params::{ForestParams, MaxFeatures};
+pub use observe::Observe;
+pub use params::{ForestParams, ForestValidParams, MaxFeatures, MaxSamples, ParamGuard};

@@ -1,5 +1,6 @@
 //! Growing one tree: scikit-learn's best splitter with the multi-output squared-error criterion,
-//! on presorted feature columns that are stably re-partitioned at every split, depth first.
+//! on presorted feature columns that are stably re-partitioned at every split, depth first or,
+//! with a leaf limit, best first.
 //!
 //! The tree works on the distinct samples of its bootstrap (weight = times drawn), so the
 //! sample-count rules (`min_samples_split`, `min_samples_leaf`) count distinct samples, as
@@ -51,6 +52,10 @@ pub(crate) struct TreeSettings {
     pub(crate) min_samples_leaf: usize,
     pub(crate) max_features: usize,
     pub(crate) bootstrap: bool,
+    /// Bootstrap draws per tree (scikit-learn's resolved `max_samples`; used with `bootstrap`).
+    pub(crate) n_draws: usize,
+    /// Best-first growth up to this many leaves (`None`: depth first, unlimited).
+    pub(crate) max_leaf_nodes: Option<usize>,
     /// Adjacent values closer than this are not split between, and a feature whose range in a
     /// node is within it is constant there (scikit-learn's `FEATURE_THRESHOLD`).
     pub(crate) min_split_gap: f64,
@@ -115,6 +120,332 @@ type ScanFn = fn(&[Entry], &[f64], &[f64], f64, usize, f64, &mut f64) -> Option<
 
 const NONE: usize = usize::MAX;
 
+/// A found split of a node: its feature and threshold, where its samples were partitioned
+/// (`pos`: the first right sample) and the constant-feature count its children start from.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    feature: u32,
+    threshold: f32,
+    pos: usize,
+    n_constants: usize,
+}
+
+/// A node evaluated (its sums, impurity and best split, its samples partitioned if it splits).
+#[derive(Debug, Clone, Copy)]
+struct Eval {
+    n_node: usize,
+    w_node: f64,
+    sq: f64,
+    impurity: f64,
+    split: Option<Split>,
+}
+
+/// A node waiting in the best-first frontier, with its weighted impurity decrease.
+#[derive(Debug)]
+struct Record {
+    task: Task,
+    eval: Eval,
+    total: Vec<f64>,
+    improvement: f64,
+    seq: usize,
+}
+
+impl PartialEq for Record {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other).is_eq()
+    }
+}
+impl Eq for Record {}
+impl PartialOrd for Record {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Record {
+    /// The larger decrease first; of equal ones, the node added first.
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.improvement
+            .total_cmp(&other.improvement)
+            .then(other.seq.cmp(&self.seq))
+    }
+}
+
+/// One tree's working state: its distinct samples' statistics, the per-feature sorted segments
+/// and the growing nodes.
+struct Builder<'a> {
+    s: &'a TreeSettings,
+    n: usize,
+    nf: usize,
+    k: usize,
+    m: usize,
+    stride: usize,
+    rows: Vec<u32>,
+    stats: Vec<f64>,
+    wsq: Vec<f64>,
+    entries: Vec<Entry>,
+    scan: ScanFn,
+    samples: Vec<u32>,
+    goes_left: Vec<bool>,
+    scratch: Vec<Entry>,
+    scratch_s: Vec<u32>,
+    features: Vec<usize>,
+    constant_features: Vec<usize>,
+    total: Vec<f64>,
+    own_values: Vec<f64>,
+    bnodes: Vec<BuildNode>,
+}
+
+impl Builder<'_> {
+    /// Sums the node's samples into `self.total`, decides whether it is a leaf and, if not,
+    /// searches its best split (scikit-learn's feature draw) and partitions its samples.
+    fn evaluate(&mut self, t: &Task, rng: &mut ChaCha8Rng) -> Eval {
+        let (s, k, m, nf, stride) = (self.s, self.k, self.m, self.nf, self.stride);
+        let n_node = t.end - t.start;
+        self.total.fill(0.0);
+        let mut w_node = 0.0;
+        let mut sq = 0.0;
+        for &l in &self.samples[t.start..t.end] {
+            let st = &self.stats[l as usize * stride..(l as usize + 1) * stride];
+            for j in 0..k {
+                self.total[j] += st[j];
+            }
+            w_node += st[k];
+            sq += self.wsq[l as usize];
+        }
+        let mut impurity = sq / w_node;
+        for &tk in &self.total {
+            impurity -= (tk / w_node) * (tk / w_node);
+        }
+        impurity /= k as f64;
+
+        let is_leaf = t.depth >= s.max_depth
+            || n_node < s.min_samples_split
+            || n_node < 2 * s.min_samples_leaf
+            || impurity <= f64::EPSILON;
+        let mut eval = Eval {
+            n_node,
+            w_node,
+            sq,
+            impurity,
+            split: None,
+        };
+        if is_leaf {
+            return eval;
+        }
+        // scikit-learn's Fisher-Yates feature draw with constant-feature tracking.
+        let features = &mut self.features;
+        let entries = &self.entries;
+        let n_known = t.n_constants;
+        let mut f_i = nf;
+        let (mut n_found, mut n_drawn, mut n_visited) = (0, 0, 0);
+        let mut n_total = n_known;
+        let mut best_proxy = f64::NEG_INFINITY;
+        let mut best: Option<(usize, usize, f32)> = None;
+        while f_i > n_total && (n_visited < s.max_features || n_visited <= n_found + n_drawn) {
+            n_visited += 1;
+            let mut f_j = rng.random_range(n_drawn..f_i - n_found);
+            if f_j < n_known {
+                features.swap(n_drawn, f_j);
+                n_drawn += 1;
+                continue;
+            }
+            f_j += n_found;
+            let feat = features[f_j];
+            let seg = &entries[feat * m + t.start..feat * m + t.end];
+            if f64::from(seg[n_node - 1].v) <= f64::from(seg[0].v) + s.min_split_gap {
+                features.swap(f_j, n_total);
+                n_found += 1;
+                n_total += 1;
+                continue;
+            }
+            f_i -= 1;
+            features.swap(f_i, f_j);
+            if let Some((n_left, thr)) = (self.scan)(
+                seg,
+                &self.stats,
+                &self.total,
+                w_node,
+                s.min_samples_leaf,
+                s.min_split_gap,
+                &mut best_proxy,
+            ) {
+                best = Some((feat, n_left, thr));
+            }
+        }
+        features[..n_known].copy_from_slice(&self.constant_features[..n_known]);
+        self.constant_features[n_known..n_known + n_found]
+            .copy_from_slice(&features[n_known..n_known + n_found]);
+        let Some((feat, n_left, threshold)) = best else {
+            return eval;
+        };
+        let best_seg = &self.entries[feat * m + t.start..feat * m + t.end];
+        for (i, e) in best_seg.iter().enumerate() {
+            self.goes_left[e.s as usize] = i < n_left;
+        }
+        for &f in &self.features[n_total..] {
+            if f == feat {
+                continue;
+            }
+            let seg = &mut self.entries[f * m + t.start..f * m + t.end];
+            partition(seg, &self.goes_left, &mut self.scratch, |e| e.s);
+        }
+        partition(
+            &mut self.samples[t.start..t.end],
+            &self.goes_left,
+            &mut self.scratch_s,
+            |s| *s,
+        );
+        eval.split = Some(Split {
+            feature: feat as u32,
+            threshold,
+            pos: t.start + n_left,
+            n_constants: n_total,
+        });
+        eval
+    }
+
+    /// W·impurity − W_L·impurity_L − W_R·impurity_R of an evaluated node's split (its samples
+    /// are partitioned; `self.total` holds its sums): the quantity best-first growth ranks
+    /// nodes by (scikit-learn's `impurity_improvement` times the constant root weight).
+    fn improvement(&self, t: &Task, e: &Eval, total: &[f64]) -> f64 {
+        let Some(sp) = e.split else {
+            return 0.0;
+        };
+        let (k, stride) = (self.k, self.stride);
+        let mut left = vec![0.0; k];
+        let (mut wl, mut sql) = (0.0, 0.0);
+        for &l in &self.samples[t.start..sp.pos] {
+            let st = &self.stats[l as usize * stride..(l as usize + 1) * stride];
+            for j in 0..k {
+                left[j] += st[j];
+            }
+            wl += st[k];
+            sql += self.wsq[l as usize];
+        }
+        let (wr, sqr) = (e.w_node - wl, e.sq - sql);
+        let (mut il, mut ir) = (sql / wl, sqr / wr);
+        for j in 0..k {
+            let r = total[j] - left[j];
+            il -= (left[j] / wl) * (left[j] / wl);
+            ir -= (r / wr) * (r / wr);
+        }
+        e.w_node * e.impurity - (wl * il + wr * ir) / k as f64
+    }
+
+    /// Records node `id` as its parent's child.
+    fn link(&mut self, t: &Task, id: usize) {
+        if t.parent != NONE {
+            if let Kind::Internal { left, right, .. } = &mut self.bnodes[t.parent].kind {
+                if t.is_left {
+                    *left = id;
+                } else {
+                    *right = id;
+                }
+            }
+        }
+    }
+
+    /// Adds a leaf for the evaluated node `t` with sums `total`.
+    fn leaf(&mut self, t: &Task, e: &Eval, total: &[f64]) {
+        let id = self.bnodes.len();
+        self.link(t, id);
+        let value = if e.n_node == 1 {
+            self.rows[self.samples[t.start] as usize]
+        } else {
+            let row = (self.n + self.own_values.len() / self.k) as u32;
+            self.own_values.extend(total.iter().map(|s| s / e.w_node));
+            row
+        };
+        self.bnodes.push(BuildNode {
+            kind: Kind::Leaf { value },
+            weight: e.w_node,
+            impurity: e.impurity,
+        });
+    }
+
+    /// Adds an internal node for the evaluated node `t` and returns its children's tasks
+    /// (left, right).
+    fn internal(&mut self, t: &Task, e: &Eval, sp: Split) -> (Task, Task) {
+        let id = self.bnodes.len();
+        self.link(t, id);
+        self.bnodes.push(BuildNode {
+            kind: Kind::Internal {
+                feature: sp.feature,
+                threshold: sp.threshold,
+                left: NONE,
+                right: NONE,
+            },
+            weight: e.w_node,
+            impurity: e.impurity,
+        });
+        let child = |start, end, is_left| Task {
+            start,
+            end,
+            depth: t.depth + 1,
+            parent: id,
+            is_left,
+            n_constants: sp.n_constants,
+        };
+        (child(t.start, sp.pos, true), child(sp.pos, t.end, false))
+    }
+
+    /// Depth first, left subtree before right (scikit-learn's `DepthFirstTreeBuilder`).
+    fn depth_first(&mut self, root: Task, rng: &mut ChaCha8Rng) {
+        let mut stack = vec![root];
+        while let Some(t) = stack.pop() {
+            let e = self.evaluate(&t, rng);
+            match e.split {
+                Some(sp) => {
+                    let (left, right) = self.internal(&t, &e, sp);
+                    stack.push(right);
+                    stack.push(left);
+                }
+                None => {
+                    let total = std::mem::take(&mut self.total);
+                    self.leaf(&t, &e, &total);
+                    self.total = total;
+                }
+            }
+        }
+    }
+
+    /// Best first (scikit-learn's `BestFirstTreeBuilder`): every node is evaluated (its split
+    /// found) when it is added, left child before right; the frontier node whose split
+    /// decreases the weighted impurity most is split next, while the tree has fewer than
+    /// `max_leaves` leaves; the rest become leaves.
+    fn best_first(&mut self, root: Task, max_leaves: usize, rng: &mut ChaCha8Rng) {
+        let mut frontier = std::collections::BinaryHeap::new();
+        let mut seq = 0;
+        let mut add =
+            |b: &mut Self, t: Task, frontier: &mut std::collections::BinaryHeap<Record>| {
+                let eval = b.evaluate(&t, rng);
+                let total = b.total.clone();
+                let improvement = b.improvement(&t, &eval, &total);
+                frontier.push(Record {
+                    task: t,
+                    eval,
+                    total,
+                    improvement,
+                    seq,
+                });
+                seq += 1;
+            };
+        add(self, root, &mut frontier);
+        let mut splits_left = max_leaves - 1;
+        while let Some(r) = frontier.pop() {
+            match r.eval.split {
+                Some(sp) if splits_left > 0 => {
+                    splits_left -= 1;
+                    let (left, right) = self.internal(&r.task, &r.eval, sp);
+                    add(self, left, &mut frontier);
+                    add(self, right, &mut frontier);
+                }
+                _ => self.leaf(&r.task, &r.eval, &r.total),
+            }
+        }
+    }
+}
+
 /// Grows one tree on the presorted features and row-major targets `y` (`n × k`).
 pub(crate) fn grow(
     pre: &Presorted,
@@ -126,7 +457,7 @@ pub(crate) fn grow(
     let (n, nf) = (pre.n, pre.n_features);
     let mut counts = vec![0u32; n];
     if s.bootstrap {
-        for _ in 0..n {
+        for _ in 0..s.n_draws {
             counts[rng.random_range(0..n)] += 1;
         }
     } else {
@@ -167,6 +498,7 @@ pub(crate) fn grow(
         }
     }
     entries.truncate(nf * m);
+    drop(local_of);
     let scan: ScanFn = match k {
         1 => scan_fixed::<1>,
         2 => scan_fixed::<2>,
@@ -176,170 +508,41 @@ pub(crate) fn grow(
         6 => scan_fixed::<6>,
         _ => scan_dyn,
     };
-
-    let mut samples: Vec<u32> = (0..m as u32).collect();
-    let mut goes_left = vec![false; m];
-    let mut scratch: Vec<Entry> = Vec::with_capacity(m);
-    let mut scratch_s: Vec<u32> = Vec::with_capacity(m);
-    let mut features: Vec<usize> = (0..nf).collect();
-    let mut constant_features: Vec<usize> = vec![0; nf];
-    let mut total = vec![0.0; k];
-    let mut own_values: Vec<f64> = Vec::new();
-    let mut bnodes: Vec<BuildNode> = Vec::new();
-    let mut stack = vec![Task {
+    let mut b = Builder {
+        s,
+        n,
+        nf,
+        k,
+        m,
+        stride,
+        rows,
+        stats,
+        wsq,
+        entries,
+        scan,
+        samples: (0..m as u32).collect(),
+        goes_left: vec![false; m],
+        scratch: Vec::with_capacity(m),
+        scratch_s: Vec::with_capacity(m),
+        features: (0..nf).collect(),
+        constant_features: vec![0; nf],
+        total: vec![0.0; k],
+        own_values: Vec::new(),
+        bnodes: Vec::new(),
+    };
+    let root = Task {
         start: 0,
         end: m,
         depth: 0,
         parent: NONE,
         is_left: false,
         n_constants: 0,
-    }];
-
-    while let Some(t) = stack.pop() {
-        let n_node = t.end - t.start;
-        total.fill(0.0);
-        let mut w_node = 0.0;
-        let mut sq = 0.0;
-        for &l in &samples[t.start..t.end] {
-            let st = &stats[l as usize * stride..(l as usize + 1) * stride];
-            for j in 0..k {
-                total[j] += st[j];
-            }
-            w_node += st[k];
-            sq += wsq[l as usize];
-        }
-        let mut impurity = sq / w_node;
-        for &tk in &total {
-            impurity -= (tk / w_node) * (tk / w_node);
-        }
-        impurity /= k as f64;
-
-        let mut is_leaf = t.depth >= s.max_depth
-            || n_node < s.min_samples_split
-            || n_node < 2 * s.min_samples_leaf
-            || impurity <= f64::EPSILON;
-
-        let mut split = None;
-        if !is_leaf {
-            // scikit-learn's Fisher-Yates feature draw with constant-feature tracking.
-            let n_known = t.n_constants;
-            let mut f_i = nf;
-            let (mut n_found, mut n_drawn, mut n_visited) = (0, 0, 0);
-            let mut n_total = n_known;
-            let mut best_proxy = f64::NEG_INFINITY;
-            let mut best: Option<(usize, usize, f32)> = None;
-            while f_i > n_total && (n_visited < s.max_features || n_visited <= n_found + n_drawn) {
-                n_visited += 1;
-                let mut f_j = rng.random_range(n_drawn..f_i - n_found);
-                if f_j < n_known {
-                    features.swap(n_drawn, f_j);
-                    n_drawn += 1;
-                    continue;
-                }
-                f_j += n_found;
-                let feat = features[f_j];
-                let seg = &entries[feat * m + t.start..feat * m + t.end];
-                if f64::from(seg[n_node - 1].v) <= f64::from(seg[0].v) + s.min_split_gap {
-                    features.swap(f_j, n_total);
-                    n_found += 1;
-                    n_total += 1;
-                    continue;
-                }
-                f_i -= 1;
-                features.swap(f_i, f_j);
-                if let Some((n_left, thr)) = scan(
-                    seg,
-                    &stats,
-                    &total,
-                    w_node,
-                    s.min_samples_leaf,
-                    s.min_split_gap,
-                    &mut best_proxy,
-                ) {
-                    best = Some((feat, n_left, thr));
-                }
-            }
-            features[..n_known].copy_from_slice(&constant_features[..n_known]);
-            constant_features[n_known..n_known + n_found]
-                .copy_from_slice(&features[n_known..n_known + n_found]);
-            split = best.map(|b| (b, n_total));
-            is_leaf = split.is_none();
-        }
-
-        let id = bnodes.len();
-        if t.parent != NONE {
-            if let Kind::Internal { left, right, .. } = &mut bnodes[t.parent].kind {
-                if t.is_left {
-                    *left = id;
-                } else {
-                    *right = id;
-                }
-            }
-        }
-        match split {
-            Some(((feat, n_left, threshold), n_total)) if !is_leaf => {
-                let pos = t.start + n_left;
-                let best_seg = &entries[feat * m + t.start..feat * m + t.end];
-                for (i, e) in best_seg.iter().enumerate() {
-                    goes_left[e.s as usize] = i < n_left;
-                }
-                for &f in &features[n_total..] {
-                    if f == feat {
-                        continue;
-                    }
-                    let seg = &mut entries[f * m + t.start..f * m + t.end];
-                    partition(seg, &goes_left, &mut scratch, |e| e.s);
-                }
-                partition(
-                    &mut samples[t.start..t.end],
-                    &goes_left,
-                    &mut scratch_s,
-                    |s| *s,
-                );
-                bnodes.push(BuildNode {
-                    kind: Kind::Internal {
-                        feature: feat as u32,
-                        threshold,
-                        left: NONE,
-                        right: NONE,
-                    },
-                    weight: w_node,
-                    impurity,
-                });
-                stack.push(Task {
-                    start: pos,
-                    end: t.end,
-                    depth: t.depth + 1,
-                    parent: id,
-                    is_left: false,
-                    n_constants: n_total,
-                });
-                stack.push(Task {
-                    start: t.start,
-                    end: pos,
-                    depth: t.depth + 1,
-                    parent: id,
-                    is_left: true,
-                    n_constants: n_total,
-                });
-            }
-            _ => {
-                let value = if n_node == 1 {
-                    rows[samples[t.start] as usize]
-                } else {
-                    let row = (n + own_values.len() / k) as u32;
-                    own_values.extend(total.iter().map(|s| s / w_node));
-                    row
-                };
-                bnodes.push(BuildNode {
-                    kind: Kind::Leaf { value },
-                    weight: w_node,
-                    impurity,
-                });
-            }
-        }
+    };
+    match s.max_leaf_nodes {
+        Some(max_leaves) => b.best_first(root, max_leaves, rng),
+        None => b.depth_first(root, rng),
     }
-    finish(bnodes, own_values, nf, counts)
+    finish(b.bnodes, b.own_values, nf, counts)
 }
 
 /// Converts the build nodes to compact nodes and sums the impurity decreases.

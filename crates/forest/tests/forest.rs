@@ -551,8 +551,5 @@ fn min_split_gap_decides_which_gaps_split() {
     assert_eq!(p.clone().fit(&data).unwrap().n_internal_nodes(), 0);
     let split = p.min_split_gap(0.0).fit(&data).unwrap();
     assert_eq!(split.n_internal_nodes(), 39);
-    assert_eq!(
-        split.params().get_min_split_gap().to_bits(),
-        0.0f64.to_bits()
-    );
+    assert_eq!(split.params().min_split_gap().to_bits(), 0.0f64.to_bits());
 }
