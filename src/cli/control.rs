@@ -12,6 +12,7 @@ use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
+use super::progress::TreeBar;
 use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip train`.
@@ -38,6 +39,17 @@ pub struct TrainArgs {
     /// dataset that does not record one, the rule to record in the map.
     #[arg(long, value_parser = parse_rule)]
     pub rule: Option<ValidityRule>,
+    /// Bootstrap draws per tree, scikit-learn's `max_samples`: a count or a fraction of the
+    /// pairs in (0, 1] (as `forest fit`); default: as many as pairs.
+    #[arg(long, value_parser = super::forest::parse_max_samples)]
+    pub max_samples: Option<forest::MaxSamples>,
+    /// The most leaves per tree, scikit-learn's `max_leaf_nodes` (as `forest fit`); default:
+    /// unlimited.
+    #[arg(long)]
+    pub max_leaf_nodes: Option<usize>,
+    /// No progress bars (drawn on stderr, and only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Which map closes the loop.
@@ -302,20 +314,36 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     let params = ForestParams::new()
         .n_trees(args.trees)
         .max_depth((args.depth > 0).then_some(args.depth))
-        .seed(args.seed);
+        .seed(args.seed)
+        .max_samples(args.max_samples)
+        .max_leaf_nodes(args.max_leaf_nodes);
+    if let Err(e) = params.check_ref() {
+        return Err(CliError::BadInput(e.to_string()));
+    }
     let bad = |e: pom_control::LearnedMapError| CliError::BadInput(e.to_string());
     if args.cv > 0 {
         let features = pairs.feature_matrix().to_vec();
         let targets = pairs.target_matrix().to_vec();
-        let cv = LearnedMap::cross_validate(features, targets, &params, args.cv, args.seed)
-            .map_err(bad)?;
+        let bar = TreeBar::new(
+            args.quiet,
+            args.cv * args.trees,
+            &format!("{}-fold CV", args.cv),
+        );
+        let cv = LearnedMap::cross_validate_observed(
+            features, targets, &params, args.cv, args.seed, &bar,
+        );
+        bar.finish();
+        let cv = cv.map_err(bad)?;
         println!(
             "{}-fold cross-validated R²: {:.4} (paper: 0.965)",
             args.cv, cv.mean.mean
         );
     }
     let start = std::time::Instant::now();
-    let mut map = LearnedMap::train_on_pairs(&pairs, &params).map_err(bad)?;
+    let bar = TreeBar::new(args.quiet, args.trees, "fit");
+    let map = LearnedMap::train_on_pairs_observed(&pairs, &params, &bar);
+    bar.finish();
+    let mut map = map.map_err(bad)?;
     if recorded.is_none() {
         map = map.with_rule(args.rule);
     }

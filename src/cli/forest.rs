@@ -17,9 +17,10 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use forest::{Dataset, Forest, ForestParams, Matrix, cross_validate};
+use forest::{Dataset, Forest, ForestParams, Matrix, MaxSamples, cross_validate_observed};
 
 use super::CliError;
+use super::progress::TreeBar;
 use crate::output::{check_outputs, save_atomically, write_atomically};
 
 /// Arguments of `dexmanip forest`.
@@ -72,9 +73,36 @@ pub struct FitArgs {
     /// Adjacent feature values closer than this are not split between (scikit-learn: 1e-7).
     #[arg(long, default_value_t = 1e-7)]
     pub min_split_gap: f64,
+    /// Bootstrap draws per tree, scikit-learn's `max_samples`: a count (`5000`) or a fraction
+    /// of the rows in (0, 1] (`0.25`); default: as many as rows.
+    #[arg(long, value_parser = parse_max_samples)]
+    pub max_samples: Option<MaxSamples>,
+    /// The most leaves per tree, scikit-learn's `max_leaf_nodes` (at least 2; trees then grow
+    /// best-first); default: unlimited.
+    #[arg(long)]
+    pub max_leaf_nodes: Option<usize>,
+    /// No progress bar (it is drawn on stderr, and only when stderr is a terminal).
+    #[arg(long)]
+    pub quiet: bool,
     /// Where to write the model.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Parses `--max-samples`: an integer is a count, a number with a point or exponent a fraction.
+///
+/// # Errors
+/// A message for text that is neither.
+pub fn parse_max_samples(s: &str) -> Result<MaxSamples, String> {
+    if let Ok(n) = s.parse::<usize>() {
+        return Ok(MaxSamples::Count(n));
+    }
+    match s.parse::<f64>() {
+        Ok(f) => Ok(MaxSamples::Fraction(f)),
+        Err(_) => Err(format!(
+            "{s:?} is neither a count (5000) nor a fraction of the rows (0.25)"
+        )),
+    }
 }
 
 /// Arguments of `dexmanip forest predict`.
@@ -342,7 +370,9 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
         .max_depth((a.depth > 0).then_some(a.depth))
         .seed(a.seed)
         .n_threads(a.threads)
-        .min_split_gap(a.min_split_gap);
+        .min_split_gap(a.min_split_gap)
+        .max_samples(a.max_samples)
+        .max_leaf_nodes(a.max_leaf_nodes);
     let params = params.check().map_err(bad)?;
     println!(
         "{}: {} rows, {} features -> {} targets ({})",
@@ -354,7 +384,10 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     );
     if let Some(k) = a.cv {
         let t = Instant::now();
-        let report = cross_validate(&data, &params, k, a.seed).map_err(bad)?;
+        let bar = TreeBar::new(a.quiet, k * params.n_trees(), &format!("{k}-fold CV"));
+        let report = cross_validate_observed(&data, &params, k, a.seed, &bar);
+        bar.finish();
+        let report = report.map_err(bad)?;
         println!(
             "{k}-fold cross-validation (seed {}, {:.1} s):",
             a.seed,
@@ -375,7 +408,10 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
         );
     }
     let t = Instant::now();
-    let model = params.fit(&data).map_err(bad)?;
+    let bar = TreeBar::new(a.quiet, params.n_trees(), "fit");
+    let model = params.fit_observed(&data, &bar);
+    bar.finish();
+    let model = model.map_err(bad)?;
     println!(
         "fitted {} trees ({}) in {:.2} s: {} leaves, {:.1} MiB in memory",
         model.n_trees(),
@@ -465,7 +501,7 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
             .map_or(String::new(), |t| format!(" ({})", t.join(",")))
     );
     println!(
-        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, min_split_gap {:e}, seed {}",
+        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, max_samples {}, max_leaf_nodes {}, min_split_gap {:e}, seed {}",
         model.n_trees(),
         p.max_depth()
             .map_or("unlimited".to_string(), |d| d.to_string()),
@@ -473,6 +509,10 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
         p.min_samples_leaf(),
         p.max_features(),
         p.bootstrap(),
+        p.max_samples()
+            .map_or("all rows".to_owned(), |m| format!("{m:?}")),
+        p.max_leaf_nodes()
+            .map_or("unlimited".to_owned(), |n| n.to_string()),
         p.min_split_gap(),
         p.seed()
     );
@@ -528,8 +568,41 @@ mod tests {
             threads: Some(1),
             cv: Some(3),
             min_split_gap: 1e-7,
+            max_samples: None,
+            max_leaf_nodes: None,
+            quiet: true,
             out,
         }
+    }
+
+    #[test]
+    fn the_bounded_memory_flags_reach_the_model() {
+        assert_eq!(parse_max_samples("5000"), Ok(MaxSamples::Count(5000)));
+        assert_eq!(parse_max_samples("0.25"), Ok(MaxSamples::Fraction(0.25)));
+        assert_eq!(parse_max_samples("1e-1"), Ok(MaxSamples::Fraction(0.1)));
+        assert!(parse_max_samples("half").is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let model = dir.path().join("m.bin");
+        let args = FitArgs {
+            max_samples: Some(MaxSamples::Fraction(0.5)),
+            max_leaf_nodes: Some(4),
+            cv: None,
+            ..fit_args(train_csv(dir.path()), model.clone())
+        };
+        fit(&args).unwrap();
+        let f = Forest::load(&model).unwrap();
+        assert_eq!(f.tree_leaf_counts(), [4; 10]);
+        assert_eq!(f.params().max_samples(), Some(MaxSamples::Fraction(0.5)));
+        // Out of range: bad input naming the parameter, before anything is written.
+        let bad = FitArgs {
+            max_leaf_nodes: Some(1),
+            ..fit_args(train_csv(dir.path()), dir.path().join("n.bin"))
+        };
+        match fit(&bad) {
+            Err(CliError::BadInput(m)) => assert!(m.contains("max_leaf_nodes"), "{m}"),
+            other => panic!("expected bad input, got {other:?}"),
+        }
+        assert!(!dir.path().join("n.bin").exists());
     }
 
     #[test]

@@ -31,6 +31,7 @@ macro_rules! eprintln {
 pub mod out;
 
 mod limits;
+mod progress;
 
 pub mod collect;
 pub mod control;

@@ -91,6 +91,44 @@ impl<O: DemoObserver> Stages<'_, O> {
     }
 }
 
+/// Counts the trees a forest fit has grown ([`forest::Observe`] is called from rayon's workers).
+#[derive(Default)]
+struct TreeCount(std::sync::atomic::AtomicUsize);
+
+impl forest::Observe for TreeCount {
+    fn tree_finished(&self, _done: usize, _n_trees: usize) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// Runs `work` (a forest fit or cross-validation observed by the counter it is given) on a
+/// scoped thread while this thread ticks the stage with the trees grown so far, every 100 ms
+/// and once at the end: the stage's ticks are not thread-safe, the forest's observer must be.
+fn with_tree_ticks<T: Send>(
+    tick: &mut dyn FnMut(usize, &str),
+    message: &str,
+    work: impl FnOnce(&TreeCount) -> T + Send,
+) -> T {
+    let count = &TreeCount::default();
+    let trees = |c: &TreeCount| c.0.load(std::sync::atomic::Ordering::Relaxed);
+    std::thread::scope(|s| {
+        let me = std::thread::current();
+        let worker = s.spawn(move || {
+            let value = work(count);
+            me.unpark();
+            value
+        });
+        while !worker.is_finished() {
+            tick(trees(count), message);
+            std::thread::park_timeout(std::time::Duration::from_millis(100));
+        }
+        tick(trees(count), message);
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+    })
+}
+
 struct CollectTicks<'a>(&'a mut dyn FnMut(usize, &str));
 
 impl underactuated_energy::Observer for CollectTicks<'_> {
@@ -181,34 +219,38 @@ fn rule_run<O: DemoObserver>(
         .seed(params.seed);
     let r2 = if params.folds > 0 {
         let label = format!("{name}: {}-fold cross-validation", params.folds);
-        Some(stages.run(&label, None, |tick| {
-            tick(
-                0,
-                &format!(
-                    "{} forests of {} trees on {} pairs each",
-                    params.folds,
-                    params.trees,
-                    pairs.len() - pairs.len() / params.folds
-                ),
-            );
-            Ok(LearnedMap::cross_validate(
-                pairs.feature_matrix().to_vec(),
-                pairs.target_matrix().to_vec(),
-                &forest,
+        let trees = params.folds * params.trees;
+        Some(stages.run(&label, Some(trees), |tick| {
+            let message = format!(
+                "trees: {} forests of {} on {} pairs each",
                 params.folds,
-                params.seed,
-            )?)
+                params.trees,
+                pairs.len() - pairs.len() / params.folds
+            );
+            Ok(with_tree_ticks(tick, &message, |count| {
+                LearnedMap::cross_validate_observed(
+                    pairs.feature_matrix().to_vec(),
+                    pairs.target_matrix().to_vec(),
+                    &forest,
+                    params.folds,
+                    params.seed,
+                    count,
+                )
+            })?)
         })?)
     } else {
         None
     };
-    let map = stages.run(&format!("{name}: train the forest"), None, |tick| {
-        tick(
-            0,
-            &format!("{} trees on {} pairs", params.trees, pairs.len()),
-        );
-        Ok(LearnedMap::train_on_pairs(&pairs, &forest)?)
-    })?;
+    let map = stages.run(
+        &format!("{name}: train the forest"),
+        Some(params.trees),
+        |tick| {
+            let message = format!("trees on {} pairs", pairs.len());
+            Ok(with_tree_ticks(tick, &message, |count| {
+                LearnedMap::train_on_pairs_observed(&pairs, &forest, count)
+            })?)
+        },
+    )?;
     stages.run(&format!("{name}: write model"), None, |_| {
         save_atomically(&out.join(format!("map-{name}.bin")), |p| {
             map.save(p).map_err(|e| io(p, e))

@@ -145,6 +145,19 @@ impl LearnedMap {
         targets: Vec<f64>,
         params: &ForestParams,
     ) -> Result<Self, LearnedMapError> {
+        Self::train_observed(features, targets, params, &())
+    }
+
+    /// [`LearnedMap::train`], telling `observer` of the fit's progress ([`forest::Observe`]).
+    ///
+    /// # Errors
+    /// As [`LearnedMap::train`].
+    pub fn train_observed(
+        features: Vec<f64>,
+        targets: Vec<f64>,
+        params: &ForestParams,
+        observer: &impl forest::Observe,
+    ) -> Result<Self, LearnedMapError> {
         let info = MapInfo {
             reference_step: median_step(&features),
             pairs: features.len() / FEATURE_COUNT,
@@ -152,7 +165,7 @@ impl LearnedMap {
         };
         let data = dataset(features, targets)?;
         Ok(Self {
-            forest: Forest::fit(&data, params)?,
+            forest: Forest::fit_observed(&data, params, observer)?,
             info,
             normalise: true,
         })
@@ -166,10 +179,23 @@ impl LearnedMap {
         pairs: &underactuated_energy::Dataset,
         params: &ForestParams,
     ) -> Result<Self, LearnedMapError> {
-        let mut map = Self::train(
+        Self::train_on_pairs_observed(pairs, params, &())
+    }
+
+    /// [`LearnedMap::train_on_pairs`], telling `observer` of the fit's progress.
+    ///
+    /// # Errors
+    /// As [`LearnedMap::train`].
+    pub fn train_on_pairs_observed(
+        pairs: &underactuated_energy::Dataset,
+        params: &ForestParams,
+        observer: &impl forest::Observe,
+    ) -> Result<Self, LearnedMapError> {
+        let mut map = Self::train_observed(
             pairs.feature_matrix().to_vec(),
             pairs.target_matrix().to_vec(),
             params,
+            observer,
         )?;
         if let Some(p) = pairs.provenance() {
             map.info.rule = Some(p.rule);
@@ -189,8 +215,25 @@ impl LearnedMap {
         folds: usize,
         seed: u64,
     ) -> Result<forest::CvReport, LearnedMapError> {
+        Self::cross_validate_observed(features, targets, params, folds, seed, &())
+    }
+
+    /// [`LearnedMap::cross_validate`], telling `observer` of every fold and tree.
+    ///
+    /// # Errors
+    /// As [`LearnedMap::train`].
+    pub fn cross_validate_observed(
+        features: Vec<f64>,
+        targets: Vec<f64>,
+        params: &ForestParams,
+        folds: usize,
+        seed: u64,
+        observer: &impl forest::Observe,
+    ) -> Result<forest::CvReport, LearnedMapError> {
         let data = dataset(features, targets)?;
-        Ok(forest::cross_validate(&data, params, folds, seed)?)
+        Ok(forest::cross_validate_observed(
+            &data, params, folds, seed, observer,
+        )?)
     }
 
     /// Wraps a fitted forest, checking its shape, with `info` about its training data.
