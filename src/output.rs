@@ -2,8 +2,9 @@
 //! written atomically.
 //!
 //! The rules (`docs/reliability.md`):
-//! - **Atomic outputs.** A file is written to a temporary sibling (`.NAME.PID.tmp`, same
-//!   directory, so the rename is atomic), synced, then renamed over the target. A failed write —
+//! - **Atomic outputs.** A file is written to a temporary sibling (`.NAME.PID.N.tmp`, same
+//!   directory, so the rename is atomic), synced, then renamed over the target
+//!   ([`checked_file::save_atomically`]). A failed write —
 //!   disk full, `ulimit -f`, a killed process — leaves the previous file untouched, and the
 //!   temporary file is removed.
 //! - **Distinct paths.** An output may not be one of the command's inputs, nor another of its
@@ -57,36 +58,19 @@ impl OutputError {
     }
 }
 
-/// The temporary sibling a file is written to before its rename.
-#[must_use]
-pub fn temporary(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map_or_else(|| "out".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
-}
-
-/// Runs `save` on a temporary sibling of `path`, syncs it, then renames it over `path`; removes
-/// the temporary file on any failure. `io_error` turns a sync or rename failure into `E`.
+/// Runs `save` on a fresh temporary sibling of `path`, syncs it, then renames it over `path`;
+/// the temporary file is removed on every failure (the workspace's one atomic writer,
+/// [`checked_file::save_atomically`]). `io_error` turns a create, sync or rename failure into
+/// `E`.
 ///
 /// # Errors
-/// The error of `save`, or `io_error`'s when syncing or renaming fails.
+/// The error of `save`, or `io_error`'s when creating, syncing or renaming fails.
 pub fn save_atomically_with<E>(
     path: &Path,
     save: impl FnOnce(&Path) -> Result<(), E>,
     io_error: impl FnOnce(&Path, io::Error) -> E,
 ) -> Result<(), E> {
-    let tmp = temporary(path);
-    let result = save(&tmp).and_then(|()| {
-        std::fs::File::open(&tmp)
-            .and_then(|f| f.sync_all())
-            .and_then(|()| std::fs::rename(&tmp, path))
-            .map_err(|e| io_error(path, e))
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    checked_file::save_atomically(path, save, |e| io_error(path, e))
 }
 
 /// [`save_atomically_with`] for a `save` whose error is displayed.

@@ -115,44 +115,10 @@ pub enum ForestError {
         /// The I/O error's message.
         message: String,
     },
-    /// A model file is shorter than its header says.
-    #[error("model file truncated: {found} bytes, expected {expected}")]
-    Truncated {
-        /// The bytes needed.
-        expected: usize,
-        /// The bytes present.
-        found: usize,
-    },
-    /// A model file is longer than its header says.
-    #[error("model file has trailing bytes: {found} bytes, expected {expected}")]
-    TrailingBytes {
-        /// The bytes expected.
-        expected: usize,
-        /// The bytes present.
-        found: usize,
-    },
-    /// The file does not start with the model magic.
-    #[error("not a forest model file (bad magic {found:02x?})")]
-    BadMagic {
-        /// The first bytes found.
-        found: [u8; 8],
-    },
-    /// The file's format version is not one this build reads.
-    #[error("model format version {found} is not supported (this build reads {supported})")]
-    UnsupportedVersion {
-        /// The version in the file.
-        found: u32,
-        /// The version this build reads.
-        supported: u32,
-    },
-    /// The stored checksum does not match the file's contents.
-    #[error("model file checksum mismatch: stored {stored:08x}, computed {computed:08x}")]
-    ChecksumMismatch {
-        /// The CRC-32 stored in the file.
-        stored: u32,
-        /// The CRC-32 of the bytes read.
-        computed: u32,
-    },
+    /// A model file that is not a sound container: bad magic, unsupported version, truncated,
+    /// trailing bytes, impossible lengths or a checksum mismatch.
+    #[error("model file: {0}")]
+    File(#[from] checked_file::FileError),
     /// The payload could not be decoded.
     #[error("model payload could not be decoded: {message}")]
     Decode {

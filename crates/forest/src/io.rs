@@ -1,33 +1,38 @@
-//! Model files: a fixed header, the bincode payload, and a CRC-32 of everything before it.
+//! Model files: a [`checked_file`] container of kind `DXFOREST`.
 //!
-//! | bytes | content |
+//! | part | content |
 //! |---|---|
-//! | 0..8 | magic `DXFOREST` |
-//! | 8..12 | format version, u32 little-endian ([`FORMAT_VERSION`]) |
-//! | 12..16 | feature count, u32 LE |
-//! | 16..20 | output count, u32 LE |
-//! | 20..28 | payload length, u64 LE |
-//! | 28..28+len | the [`Forest`] in bincode 2 (standard configuration, serde) |
-//! | last 4 | CRC-32 (IEEE) of all preceding bytes, u32 LE |
+//! | magic, version | `DXFOREST`, [`FORMAT_VERSION`] (3) |
+//! | header (8 bytes) | feature count, output count: u32 little-endian each |
+//! | payload | the [`Forest`] in bincode 2 (standard configuration, serde) |
+//! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
 //!
-//! Reading checks, in order: length, magic, version, exact length, checksum, decoding, then the
-//! forest's consistency (every reference in range and pointing forward, so no walk can loop or
-//! index out of bounds) and the header's counts against the payload's. A damaged file is always
-//! one of the typed errors, never a panic or a different model.
+//! Reading checks the container (magic, version, lengths, checksum: [`ForestError::File`]), then
+//! decodes, then checks the forest's consistency (every reference in range and pointing forward,
+//! so no walk can loop or index out of bounds, and the parameters in range) and the header's
+//! counts against the payload's. A damaged file is always one of the typed errors, never a panic
+//! or a different model.
+//!
+//! Format 2 (before the shared container, and before `max_samples` and `max_leaf_nodes`) is
+//! still read: the same magic and version field, then the two counts, the payload length (u64),
+//! the payload and the CRC-32 of all preceding bytes, without a header-length field.
 
 use std::path::Path;
 
+use checked_file::{FileError, u32_at, u64_at};
+
 use crate::error::{ForestError, Result};
-use crate::forest::{Forest, ForestFields, Tables};
+use crate::forest::{Forest, ForestFields, ForestFieldsV2, Tables};
 use crate::layout::{LEAF, Node};
 
 /// The first eight bytes of a model file.
 pub const MAGIC: [u8; 8] = *b"DXFOREST";
 
-/// The model format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+/// The model format version this build writes (and the newest it reads; format 2 is read too).
+pub const FORMAT_VERSION: u32 = 3;
 
-const HEADER: usize = 28;
+/// Format 2's fixed header: magic, version, two counts, payload length.
+const HEADER_V2: usize = 28;
 
 impl Forest {
     /// The model file's bytes.
@@ -41,108 +46,50 @@ impl Forest {
                     message: e.to_string(),
                 }
             })?;
-        let mut out = Vec::with_capacity(HEADER + payload.len() + 4);
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(self.n_features as u32).to_le_bytes());
-        out.extend_from_slice(&(self.n_outputs as u32).to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&payload);
-        let crc = crc32fast::hash(&out);
-        out.extend_from_slice(&crc.to_le_bytes());
-        Ok(out)
+        let mut header = [0u8; 8];
+        header[..4].copy_from_slice(&(self.n_features as u32).to_le_bytes());
+        header[4..].copy_from_slice(&(self.n_outputs as u32).to_le_bytes());
+        Ok(checked_file::encode(
+            &MAGIC,
+            FORMAT_VERSION,
+            &header,
+            &payload,
+        ))
     }
 
-    /// A forest from model file bytes.
+    /// A forest from model file bytes (format 3, or format 2).
     ///
     /// # Errors
-    /// [`ForestError::BadMagic`], [`ForestError::Truncated`], [`ForestError::TrailingBytes`],
-    /// [`ForestError::UnsupportedVersion`], [`ForestError::ChecksumMismatch`],
-    /// [`ForestError::Decode`] or [`ForestError::Corrupt`].
+    /// [`ForestError::File`] for a file that is not a sound model container (bad magic,
+    /// unsupported version, truncated, trailing bytes, checksum mismatch),
+    /// [`ForestError::Decode`] or [`ForestError::Corrupt`] for a payload that is not a
+    /// consistent forest.
     pub fn from_bytes(bytes: &[u8]) -> Result<Forest> {
-        if bytes.len() >= 8 && bytes[..8] != MAGIC {
-            let mut found = [0u8; 8];
-            found.copy_from_slice(&bytes[..8]);
-            return Err(ForestError::BadMagic { found });
+        if bytes.starts_with(&MAGIC) && u32_at(bytes, 8) == Some(2) {
+            return from_bytes_v2(bytes);
         }
-        if bytes.len() < HEADER + 4 {
-            if bytes.len() < 8 && bytes[..] != MAGIC[..bytes.len()] {
-                let mut found = [0u8; 8];
-                found[..bytes.len()].copy_from_slice(bytes);
-                return Err(ForestError::BadMagic { found });
-            }
-            return Err(ForestError::Truncated {
-                expected: HEADER + 4,
-                found: bytes.len(),
-            });
-        }
-        let u32_at =
-            |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
-        let version = u32_at(8);
-        if version != FORMAT_VERSION {
-            return Err(ForestError::UnsupportedVersion {
-                found: version,
-                supported: FORMAT_VERSION,
-            });
-        }
-        let (h_features, h_outputs) = (u32_at(12) as usize, u32_at(16) as usize);
-        let mut len = [0u8; 8];
-        len.copy_from_slice(&bytes[20..28]);
-        let payload_len = u64::from_le_bytes(len);
-        let expected = usize::try_from(payload_len)
-            .ok()
-            .and_then(|l| l.checked_add(HEADER + 4))
-            .unwrap_or(usize::MAX);
-        if bytes.len() < expected {
-            return Err(ForestError::Truncated {
-                expected,
-                found: bytes.len(),
-            });
-        }
-        if bytes.len() > expected {
-            return Err(ForestError::TrailingBytes {
-                expected,
-                found: bytes.len(),
-            });
-        }
-        let body = &bytes[..expected - 4];
-        let stored = u32_at(expected - 4);
-        let computed = crc32fast::hash(body);
-        if stored != computed {
-            return Err(ForestError::ChecksumMismatch { stored, computed });
-        }
-        let (fields, used): (ForestFields, usize) =
-            bincode::serde::decode_from_slice(&body[HEADER..], bincode::config::standard())
-                .map_err(|e| ForestError::Decode {
-                    message: e.to_string(),
-                })?;
-        if used != body.len() - HEADER {
+        let file = checked_file::decode(bytes, &MAGIC, &[FORMAT_VERSION])?;
+        if file.header.len() != 8 {
             return Err(ForestError::Corrupt {
-                reason: format!(
-                    "payload decoded from {used} of {} bytes",
-                    body.len() - HEADER
-                ),
+                reason: format!("header of {} bytes, expected 8", file.header.len()),
             });
         }
-        let forest = Forest::try_from(fields)?;
-        if forest.n_features != h_features || forest.n_outputs != h_outputs {
-            return Err(ForestError::Corrupt {
-                reason: format!(
-                    "header says {h_features} features and {h_outputs} outputs, payload {} and {}",
-                    forest.n_features, forest.n_outputs
-                ),
-            });
-        }
-        Ok(forest)
+        let counts = (
+            u32_at(file.header, 0).unwrap_or(0) as usize,
+            u32_at(file.header, 4).unwrap_or(0) as usize,
+        );
+        let fields: ForestFields = decode_payload(file.payload)?;
+        checked_counts(Forest::try_from(fields)?, counts)
     }
 
-    /// Writes the model file.
+    /// Writes the model file atomically ([`checked_file::write_atomically`]: a temporary
+    /// sibling, synced and renamed; nothing is left behind on failure).
     ///
     /// # Errors
     /// [`ForestError::Io`] if the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_bytes()?).map_err(|e| io_error(path, &e))
+        checked_file::write_atomically(path, &self.to_bytes()?).map_err(|e| io_error(path, &e))
     }
 
     /// Reads a model file.
@@ -220,4 +167,78 @@ fn io_error(path: &Path, e: &std::io::Error) -> ForestError {
         kind: e.kind(),
         message: e.to_string(),
     }
+}
+
+/// Decodes a bincode payload that must be used whole.
+fn decode_payload<T: serde::de::DeserializeOwned>(payload: &[u8]) -> Result<T> {
+    let (value, used): (T, usize) =
+        bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(|e| {
+            ForestError::Decode {
+                message: e.to_string(),
+            }
+        })?;
+    if used != payload.len() {
+        return Err(ForestError::Corrupt {
+            reason: format!("payload decoded from {used} of {} bytes", payload.len()),
+        });
+    }
+    Ok(value)
+}
+
+/// The forest, if its counts are the header's.
+fn checked_counts(forest: Forest, (features, outputs): (usize, usize)) -> Result<Forest> {
+    if forest.n_features != features || forest.n_outputs != outputs {
+        return Err(ForestError::Corrupt {
+            reason: format!(
+                "header says {features} features and {outputs} outputs, payload {} and {}",
+                forest.n_features, forest.n_outputs
+            ),
+        });
+    }
+    Ok(forest)
+}
+
+/// Reads a format-2 file (its magic and version already seen).
+fn from_bytes_v2(bytes: &[u8]) -> Result<Forest> {
+    let len = bytes.len() as u64;
+    let (Some(features), Some(outputs), Some(payload_len)) =
+        (u32_at(bytes, 12), u32_at(bytes, 16), u64_at(bytes, 20))
+    else {
+        return Err(FileError::Truncated {
+            expected: HEADER_V2 as u64 + 4,
+            found: len,
+        }
+        .into());
+    };
+    let expected = payload_len
+        .checked_add(HEADER_V2 as u64 + 4)
+        .ok_or(FileError::BadLength {
+            what: "payload",
+            found: payload_len,
+        })?;
+    if len < expected {
+        return Err(FileError::Truncated {
+            expected,
+            found: len,
+        }
+        .into());
+    }
+    if len > expected {
+        return Err(FileError::TrailingBytes {
+            expected,
+            found: len,
+        }
+        .into());
+    }
+    let body = &bytes[..bytes.len() - 4];
+    let stored = u32_at(bytes, body.len()).unwrap_or(0);
+    let computed = crc32fast::hash(body);
+    if stored != computed {
+        return Err(FileError::ChecksumMismatch { stored, computed }.into());
+    }
+    let fields: ForestFieldsV2 = decode_payload(&body[HEADER_V2..])?;
+    checked_counts(
+        Forest::try_from(ForestFields::try_from(fields)?)?,
+        (features as usize, outputs as usize),
+    )
 }

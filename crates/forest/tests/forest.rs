@@ -1,5 +1,6 @@
 //! End-to-end tests of the forest crate: fitting, the prediction paths, evaluation and files.
 
+use checked_file::FileError;
 use forest::{
     Dataset, Forest, ForestError, ForestParams, MAGIC, Matrix, MaxFeatures, cross_validate,
     r2_score,
@@ -308,14 +309,7 @@ fn every_flipped_byte_and_every_truncation_is_a_typed_error() {
             b[i] ^= flip;
             let err = Forest::from_bytes(&b).expect_err("a damaged file must not load");
             assert!(
-                matches!(
-                    err,
-                    ForestError::BadMagic { .. }
-                        | ForestError::UnsupportedVersion { .. }
-                        | ForestError::Truncated { .. }
-                        | ForestError::TrailingBytes { .. }
-                        | ForestError::ChecksumMismatch { .. }
-                ),
+                matches!(err, ForestError::File(_)),
                 "byte {i} ^ {flip:#x}: {err:?}"
             );
         }
@@ -323,7 +317,7 @@ fn every_flipped_byte_and_every_truncation_is_a_typed_error() {
     for len in 0..bytes.len() {
         let err = Forest::from_bytes(&bytes[..len]).expect_err("a truncated file must not load");
         assert!(
-            matches!(err, ForestError::Truncated { found, .. } if found == len),
+            matches!(err, ForestError::File(FileError::Truncated { found, .. }) if found == len as u64),
             "length {len}: {err:?}"
         );
     }
@@ -331,10 +325,10 @@ fn every_flipped_byte_and_every_truncation_is_a_typed_error() {
     longer.push(0);
     assert_eq!(
         Forest::from_bytes(&longer),
-        Err(ForestError::TrailingBytes {
-            expected: bytes.len(),
-            found: bytes.len() + 1
-        })
+        Err(ForestError::File(FileError::TrailingBytes {
+            expected: bytes.len() as u64,
+            found: bytes.len() as u64 + 1
+        }))
     );
 }
 
@@ -345,31 +339,31 @@ fn specific_header_errors() {
     b[0] = b'X';
     assert!(matches!(
         Forest::from_bytes(&b),
-        Err(ForestError::BadMagic { .. })
+        Err(ForestError::File(FileError::BadMagic { .. }))
     ));
     let mut b = bytes.clone();
     b[8] = 1;
     assert_eq!(
         Forest::from_bytes(&b),
-        Err(ForestError::UnsupportedVersion {
+        Err(ForestError::File(FileError::UnsupportedVersion {
             found: 1,
-            supported: 2
-        })
+            supported: 3
+        }))
     );
     let mut b = bytes.clone();
     let n = b.len();
     b[n - 1] ^= 0x10;
     assert!(matches!(
         Forest::from_bytes(&b),
-        Err(ForestError::ChecksumMismatch { .. })
+        Err(ForestError::File(FileError::ChecksumMismatch { .. }))
     ));
     assert!(matches!(
         Forest::from_bytes(b"NOTMODEL"),
-        Err(ForestError::BadMagic { .. })
+        Err(ForestError::File(FileError::BadMagic { .. }))
     ));
     assert!(matches!(
         Forest::from_bytes(b"XY"),
-        Err(ForestError::BadMagic { .. })
+        Err(ForestError::File(FileError::BadMagic { .. }))
     ));
 }
 
@@ -378,7 +372,7 @@ fn a_valid_checksum_over_an_inconsistent_payload_is_rejected() {
     // Re-seal a payload whose header disagrees with it: the checksum passes, validation does not.
     let bytes = small_model().to_bytes().unwrap();
     let mut b = bytes[..bytes.len() - 4].to_vec();
-    b[12] = 9; // header feature count
+    b[24] = 9; // header feature count
     let crc = crc32(&b);
     b.extend_from_slice(&crc.to_le_bytes());
     assert!(matches!(
@@ -386,8 +380,8 @@ fn a_valid_checksum_over_an_inconsistent_payload_is_rejected() {
         Err(ForestError::Corrupt { .. })
     ));
     // A payload that is not a forest at all.
-    let mut junk = bytes[..28].to_vec();
-    junk[20..28].copy_from_slice(&3u64.to_le_bytes());
+    let mut junk = bytes[..32].to_vec();
+    junk[16..24].copy_from_slice(&3u64.to_le_bytes());
     junk.extend_from_slice(&[0xff, 0xff, 0xff]);
     let crc = crc32(&junk);
     junk.extend_from_slice(&crc.to_le_bytes());
@@ -552,4 +546,55 @@ fn min_split_gap_decides_which_gaps_split() {
     let split = p.min_split_gap(0.0).fit(&data).unwrap();
     assert_eq!(split.n_internal_nodes(), 39);
     assert_eq!(split.params().min_split_gap().to_bits(), 0.0f64.to_bits());
+}
+
+/// A model file written by the format-2 code (before the shared container and the bounded-memory
+/// options; `tests/data/forest-v2.bin`, from the commit before this format) loads as the same
+/// forest the present code fits on the same data.
+#[test]
+fn format_2_files_still_load() {
+    let bytes = include_bytes!("data/forest-v2.bin");
+    assert_eq!(&bytes[..8], MAGIC);
+    assert_eq!(bytes[8], 2);
+    let old = Forest::from_bytes(bytes).unwrap();
+    let x: Vec<f64> = (0..80)
+        .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)
+        .collect();
+    let y: Vec<f64> = x
+        .chunks(2)
+        .flat_map(|r| [r[0] + r[1], r[0] * r[1]])
+        .collect();
+    let data = Dataset::new(
+        Matrix::new(40, 2, x).unwrap(),
+        Matrix::new(40, 2, y).unwrap(),
+    )
+    .unwrap()
+    .with_feature_names(["a", "b"])
+    .unwrap()
+    .with_target_names(["s", "p"])
+    .unwrap();
+    let now = ForestParams::new()
+        .n_trees(3)
+        .seed(5)
+        .max_depth(Some(6))
+        .fit(&data)
+        .unwrap();
+    assert_eq!(old, now);
+    assert_eq!(old.params().max_leaf_nodes(), None);
+    // Re-saved, it is a format-3 file of the same forest.
+    let again = old.to_bytes().unwrap();
+    assert_eq!(again[8], 3);
+    assert_eq!(Forest::from_bytes(&again).unwrap(), now);
+    // Damage to an old file is the same typed error as to a new one.
+    let mut b = bytes.to_vec();
+    let n = b.len();
+    b[n - 9] ^= 1;
+    assert!(matches!(
+        Forest::from_bytes(&b),
+        Err(ForestError::File(FileError::ChecksumMismatch { .. }))
+    ));
+    assert!(matches!(
+        Forest::from_bytes(&bytes[..n - 1]),
+        Err(ForestError::File(FileError::Truncated { .. }))
+    ));
 }

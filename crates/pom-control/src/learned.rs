@@ -13,16 +13,18 @@
 //!
 //! # Map files
 //!
-//! | bytes | content |
-//! |---|---|
-//! | 8 | magic `DXMPMAP1` |
-//! | 4 | header length n (u32, little-endian) |
-//! | 4 | CRC-32 (IEEE) of the header (u32) |
-//! | n | the header: [`MapInfo`] as JSON |
-//! | … | the forest's own checked file ([`forest::Forest::to_bytes`]) |
+//! A map file is a [`checked_file`] container of kind `DXLEARNM`, format 2:
 //!
-//! A bare forest file (the format before the header) still loads, with an empty [`MapInfo`]: no
-//! rule or hand recorded and no step normalisation.
+//! | part | content |
+//! |---|---|
+//! | header | [`MapInfo`] as JSON |
+//! | payload | the forest's own model file ([`forest::Forest::to_bytes`]) |
+//! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
+//!
+//! Two older layouts still load. Format 1: the magic `DXMPMAP1`, the header length n (u32,
+//! little-endian), the CRC-32 of the header (u32), the n bytes of JSON, then the forest's file. A
+//! bare forest file (before maps had a header) loads with an empty [`MapInfo`]: no rule or hand
+//! recorded and no step normalisation.
 
 use std::path::Path;
 
@@ -50,6 +52,9 @@ pub enum LearnedMapError {
         /// Its output count.
         outputs: usize,
     },
+    /// A map file that is not a sound container (bad magic, version, lengths or checksum).
+    #[error("map file: {0}")]
+    File(#[from] checked_file::FileError),
     /// A map file whose header is damaged.
     #[error("map file header: {message}")]
     Header {
@@ -106,9 +111,14 @@ pub struct MapInfo {
     pub pairs: usize,
 }
 
-const MAP_MAGIC: [u8; 8] = *b"DXMPMAP1";
-/// The largest header a map file may declare, bytes.
-const MAX_HEADER: usize = 1 << 16;
+/// The magic of map files.
+const MAP_MAGIC: [u8; 8] = *b"DXLEARNM";
+/// The map file format this code writes.
+const MAP_VERSION: u32 = 2;
+/// The magic of format-1 map files.
+const MAP_MAGIC_V1: [u8; 8] = *b"DXMPMAP1";
+/// The largest header a format-1 map file may declare, bytes.
+const MAX_HEADER_V1: usize = 1 << 16;
 
 /// The median step size of feature rows (columns 9–14 are Ẋ), or `None` without positive steps.
 fn median_step(features: &[f64]) -> Option<f64> {
@@ -301,7 +311,7 @@ impl LearnedMap {
         self
     }
 
-    /// The map file's bytes: the header and the forest's file.
+    /// The map file's bytes: the container of the JSON header and the forest's file.
     ///
     /// # Errors
     /// The forest's encoding errors.
@@ -310,31 +320,45 @@ impl LearnedMap {
             message: e.to_string(),
         })?;
         let forest = self.forest.to_bytes()?;
-        let mut out = Vec::with_capacity(16 + header.len() + forest.len());
-        out.extend_from_slice(&MAP_MAGIC);
-        out.extend_from_slice(&(header.len() as u32).to_le_bytes());
-        out.extend_from_slice(&crc32fast::hash(&header).to_le_bytes());
-        out.extend_from_slice(&header);
-        out.extend_from_slice(&forest);
-        Ok(out)
+        Ok(checked_file::encode(
+            &MAP_MAGIC,
+            MAP_VERSION,
+            &header,
+            &forest,
+        ))
     }
 
-    /// Reads a map file's bytes (or a bare forest file's, with an empty [`MapInfo`]).
+    /// Reads a map file's bytes (format 2, format 1, or a bare forest file's, with an empty
+    /// [`MapInfo`]).
     ///
     /// # Errors
-    /// [`LearnedMapError::Header`] for a damaged header, the forest's file errors, and
-    /// [`LearnedMapError::Shape`] for a forest of another shape.
+    /// [`LearnedMapError::File`] for a damaged container, [`LearnedMapError::Header`] for a
+    /// damaged header, the forest's file errors, and [`LearnedMapError::Shape`] for a forest of
+    /// another shape.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, LearnedMapError> {
-        if bytes.len() < 8 || bytes[..8] != MAP_MAGIC {
+        if bytes.starts_with(&MAP_MAGIC_V1) {
+            return Self::from_bytes_v1(bytes);
+        }
+        if !bytes.starts_with(&MAP_MAGIC) {
             return Self::from_forest(Forest::from_bytes(bytes)?);
         }
+        let file = checked_file::decode(bytes, &MAP_MAGIC, &[MAP_VERSION])?;
+        let info: MapInfo =
+            serde_json::from_slice(file.header).map_err(|e| LearnedMapError::Header {
+                message: e.to_string(),
+            })?;
+        Self::from_forest_with_info(Forest::from_bytes(file.payload)?, info)
+    }
+
+    /// Reads a format-1 map file (`DXMPMAP1`).
+    fn from_bytes_v1(bytes: &[u8]) -> Result<Self, LearnedMapError> {
         let bad = |message: String| LearnedMapError::Header { message };
         if bytes.len() < 16 {
             return Err(bad(format!("truncated: {} bytes", bytes.len())));
         }
         let len = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
         let crc = u32::from_le_bytes(bytes[12..16].try_into().expect("4 bytes"));
-        if len > MAX_HEADER || bytes.len() < 16 + len {
+        if len > MAX_HEADER_V1 || bytes.len() < 16 + len {
             return Err(bad(format!(
                 "declares {len} header bytes, the file holds {}",
                 bytes.len().saturating_sub(16)
@@ -351,13 +375,13 @@ impl LearnedMap {
         Self::from_forest_with_info(Forest::from_bytes(&bytes[16 + len..])?, info)
     }
 
-    /// Saves the map file (header and forest).
+    /// Saves the map file (header and forest) atomically ([`checked_file::write_atomically`]).
     ///
     /// # Errors
     /// [`LearnedMapError::Io`] when the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LearnedMapError> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_bytes()?).map_err(|e| LearnedMapError::Io {
+        checked_file::write_atomically(path, &self.to_bytes()?).map_err(|e| LearnedMapError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
         })

@@ -38,17 +38,21 @@ fn map_files_record_rule_hand_and_step_and_refuse_a_damaged_header() {
     assert_eq!(back.info(), &info);
     // A flipped byte in the header is a typed error, not a map without its header.
     let mut bad = bytes.clone();
-    bad[20] ^= 0x40;
+    bad[30] ^= 0x40;
     assert!(matches!(
         LearnedMap::from_bytes(&bad),
-        Err(LearnedMapError::Header { .. })
+        Err(LearnedMapError::File(
+            checked_file::FileError::ChecksumMismatch { .. }
+        ))
     ));
     // A header that claims more bytes than the file has.
-    let mut short = bytes[..18].to_vec();
-    short[8..12].copy_from_slice(&1000u32.to_le_bytes());
+    let mut short = bytes[..40].to_vec();
+    short[12..16].copy_from_slice(&1000u32.to_le_bytes());
     assert!(matches!(
         LearnedMap::from_bytes(&short),
-        Err(LearnedMapError::Header { .. })
+        Err(LearnedMapError::File(
+            checked_file::FileError::Truncated { .. }
+        ))
     ));
     // A bare forest file (the format before the header) still loads, with nothing recorded.
     let legacy = LearnedMap::from_bytes(&map.forest().to_bytes().expect("forest bytes"))
@@ -163,16 +167,12 @@ fn the_reachable_set_holds_the_start_and_shrinks_under_the_physical_rule() {
 fn a_map_header_whose_rule_contradicts_itself_is_refused() {
     let map = small_map(ValidityRule::physical());
     let bytes = map.to_bytes().expect("encodes");
-    let len = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
-    let header = std::str::from_utf8(&bytes[16..16 + len]).expect("JSON");
+    let file = checked_file::decode(&bytes, b"DXLEARNM", &[2]).expect("a map container");
+    let header = std::str::from_utf8(file.header).expect("JSON");
     assert!(header.contains(r#""name":"physical""#), "{header}");
-    // A header that calls the physical rule's parts "paper".
+    // A header that calls the physical rule's parts "paper", in a sound container.
     let lying = header.replace(r#""name":"physical""#, r#""name":"paper""#);
-    let mut out = bytes[..8].to_vec();
-    out.extend_from_slice(&(lying.len() as u32).to_le_bytes());
-    out.extend_from_slice(&crc32fast::hash(lying.as_bytes()).to_le_bytes());
-    out.extend_from_slice(lying.as_bytes());
-    out.extend_from_slice(&bytes[16 + len..]);
+    let out = checked_file::encode(b"DXLEARNM", 2, lying.as_bytes(), file.payload);
     match LearnedMap::from_bytes(&out) {
         Err(LearnedMapError::Header { message }) => {
             assert!(message.contains("contradictory"), "{message}");
@@ -201,6 +201,45 @@ fn a_map_header_with_a_vanishing_reference_step_is_refused() {
     info.reference_step = Some(5e-324);
     assert!(matches!(
         LearnedMap::from_forest_with_info(map.forest().clone(), info),
+        Err(LearnedMapError::Header { .. })
+    ));
+}
+
+/// A format-1 map file (`DXMPMAP1` around a format-2 forest) written by the code before the
+/// shared container (`tests/data/map-v1.bin`) loads with its header, and predicts what the
+/// present code's map trained on the same rows predicts.
+#[test]
+fn format_1_map_files_written_by_the_old_code_still_load() {
+    let bytes = include_bytes!("data/map-v1.bin");
+    assert_eq!(&bytes[..8], b"DXMPMAP1");
+    let old = LearnedMap::from_bytes(bytes).expect("a format-1 map loads");
+    assert_eq!(old.info().rule, Some(ValidityRule::paper()));
+    assert_eq!(old.info().pairs, 60);
+    let x: Vec<f64> = (0..60 * 18)
+        .map(|i| ((i * 7919) % 1000) as f64 / 1000.0 - 0.5)
+        .collect();
+    let t: Vec<f64> = x
+        .chunks(18)
+        .flat_map(|r| [r[9], r[10] - r[11], 0.5 * r[12]])
+        .collect();
+    let now = LearnedMap::train(
+        x,
+        t,
+        &ForestParams::new().n_trees(2).seed(1).max_depth(Some(5)),
+    )
+    .expect("trains")
+    .with_rule(Some(ValidityRule::paper()));
+    assert_eq!(old.info(), now.info());
+    assert_eq!(old.forest(), now.forest());
+    // Saved again, it is a format-2 map of the same content.
+    let again = LearnedMap::from_bytes(&old.to_bytes().expect("encodes")).expect("decodes");
+    assert_eq!(again.info(), now.info());
+    assert_eq!(again.forest(), now.forest());
+    // A damaged old header is still refused.
+    let mut bad = bytes.to_vec();
+    bad[20] ^= 0x40;
+    assert!(matches!(
+        LearnedMap::from_bytes(&bad),
         Err(LearnedMapError::Header { .. })
     ));
 }

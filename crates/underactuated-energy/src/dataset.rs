@@ -1,18 +1,18 @@
 //! The action–reaction dataset (Sec. IV-B): features (X, Ẋ, T) and targets ȧ, with a checked
 //! binary file format and CSV export.
 //!
-//! File layout (all integers little-endian):
+//! The file is a [`checked_file`] container of kind `DXMPAIRS` (all integers little-endian):
 //!
-//! | bytes | content |
+//! | part | content |
 //! |---|---|
-//! | 8 | magic `DXMPAIRS` |
-//! | 4 | format version (u32, currently 2; version 1, without the provenance, is still read) |
-//! | 8 | rows (u64) |
-//! | 4 | feature columns (u32, 18) |
-//! | 4 | target columns (u32, 3) |
-//! | 8 | payload length in bytes (u64) |
-//! | 4 | CRC-32 (IEEE) of the payload (u32) |
-//! | … | payload: bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}` (version 1: without `provenance`) |
+//! | magic, version | `DXMPAIRS`, [`FORMAT_VERSION`] (3) |
+//! | header (16 bytes) | rows (u64), feature columns (u32, 18), target columns (u32, 3) |
+//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}` |
+//! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
+//!
+//! Versions 1 and 2 (before the shared container) are still read: magic, version, rows (u64),
+//! the two column counts (u32), the payload length (u64), the CRC-32 of the payload (u32), then
+//! the payload (version 1: without `provenance`).
 
 use std::io::Write;
 use std::path::Path;
@@ -25,13 +25,15 @@ use crate::rule::ValidityRule;
 
 /// The dataset file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
-/// The dataset file format version this code writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+/// The dataset file format version this code writes (and the newest it reads; versions 1 and 2
+/// are read too).
+pub const FORMAT_VERSION: u32 = 3;
 /// The target names: the actuation step of each actuator, rad.
 pub const TARGET_NAMES: [&str; 3] = ["da_1", "da_2", "da_3"];
 /// The number of targets.
 pub const TARGET_COUNT: usize = 3;
-const HEADER_LEN: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
+/// The fixed header of versions 1 and 2.
+const HEADER_LEN_V2: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
 
 /// Action–reaction pairs: row i holds the features `grasp_frame::features::encode(X, Ẋ, T)`
 /// (18 columns named [`FEATURE_NAMES`]) and the targets ȧ (3 columns named [`TARGET_NAMES`]),
@@ -177,129 +179,50 @@ impl Dataset {
         TARGET_NAMES
     }
 
-    /// The file bytes: header and bincode payload.
+    /// The file bytes: the container with the shape header and the bincode payload.
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
             .expect("a Dataset of plain vectors always encodes");
-        let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
-        out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        out.extend_from_slice(&(self.len() as u64).to_le_bytes());
-        out.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
-        out.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
-        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        out.extend_from_slice(&payload);
-        out
+        let mut header = Vec::with_capacity(16);
+        header.extend_from_slice(&(self.len() as u64).to_le_bytes());
+        header.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
+        header.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
+        checked_file::encode(&MAGIC, FORMAT_VERSION, &header, &payload)
     }
 
-    /// Reads the file bytes, checking magic, version, length, checksum and shape.
+    /// Reads the file bytes (version 3, or the layout of versions 1 and 2), checking magic,
+    /// version, length, checksum and shape.
     ///
     /// # Errors
-    /// [`EnergyError::BadMagic`], [`EnergyError::UnsupportedVersion`], [`EnergyError::Truncated`],
-    /// [`EnergyError::ChecksumMismatch`], [`EnergyError::CorruptDataset`].
+    /// [`EnergyError::File`] for a file that is not a sound container,
+    /// [`EnergyError::CorruptDataset`] for a payload that does not decode or match its shape.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self> {
-        if bytes.len() < 8 || bytes[..8] != MAGIC {
-            return Err(EnergyError::BadMagic);
+        let version = checked_file::u32_at(bytes, 8);
+        if bytes.starts_with(&MAGIC) && matches!(version, Some(1 | 2)) {
+            return from_bytes_v2(bytes);
         }
-        if bytes.len() < HEADER_LEN {
-            return Err(EnergyError::Truncated {
-                expected: HEADER_LEN,
-                found: bytes.len(),
-            });
-        }
-        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
-        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
-        let version = u32_at(8);
-        if version != FORMAT_VERSION && version != 1 {
-            return Err(EnergyError::UnsupportedVersion {
-                found: version,
-                supported: FORMAT_VERSION,
-            });
-        }
-        let rows = u64_at(12);
-        let (fc, tc) = (u32_at(20), u32_at(24));
-        let len = u64_at(28);
-        let crc = u32_at(36);
-        let expected = usize::try_from(len)
-            .ok()
-            .and_then(|l| l.checked_add(HEADER_LEN))
-            .ok_or(EnergyError::CorruptDataset {
-                message: format!("payload length {len} is impossible"),
-            })?;
-        if bytes.len() < expected {
-            return Err(EnergyError::Truncated {
-                expected,
-                found: bytes.len(),
-            });
-        }
-        if bytes.len() > expected {
+        let file = checked_file::decode(bytes, &MAGIC, &[FORMAT_VERSION])?;
+        let h = file.header;
+        let (Some(rows), Some(fc), Some(tc), 16) = (
+            checked_file::u64_at(h, 0),
+            checked_file::u32_at(h, 8),
+            checked_file::u32_at(h, 12),
+            h.len(),
+        ) else {
             return Err(EnergyError::CorruptDataset {
-                message: format!("{} trailing bytes", bytes.len() - expected),
+                message: format!("header of {} bytes, expected 16", h.len()),
             });
-        }
-        let payload = &bytes[HEADER_LEN..];
-        let found = crc32fast::hash(payload);
-        if found != crc {
-            return Err(EnergyError::ChecksumMismatch {
-                expected: crc,
-                found,
-            });
-        }
-        if fc as usize != FEATURE_COUNT || tc as usize != TARGET_COUNT {
-            return Err(EnergyError::CorruptDataset {
-                message: format!(
-                    "shape {fc} features + {tc} targets, expected {FEATURE_COUNT} + {TARGET_COUNT}"
-                ),
-            });
-        }
-        let corrupt = |e: bincode::error::DecodeError| EnergyError::CorruptDataset {
-            message: e.to_string(),
         };
-        let (data, used): (Dataset, usize) = if version == 1 {
-            let (v1, used): (DatasetV1, usize) =
-                bincode::serde::decode_from_slice(payload, bincode::config::standard())
-                    .map_err(corrupt)?;
-            let data = Dataset {
-                features: v1.features,
-                targets: v1.targets,
-                triangles: v1.triangles,
-                provenance: None,
-            };
-            (data, used)
-        } else {
-            bincode::serde::decode_from_slice(payload, bincode::config::standard())
-                .map_err(corrupt)?
-        };
-        if used != payload.len()
-            || data.len() as u64 != rows
-            || data.features.len() != data.len() * FEATURE_COUNT
-            || data.targets.len() != data.len() * TARGET_COUNT
-        {
-            return Err(EnergyError::CorruptDataset {
-                message: format!("payload does not match the header's {rows} rows"),
-            });
-        }
-        if !data
-            .features
-            .iter()
-            .chain(&data.targets)
-            .all(|v| v.is_finite())
-        {
-            return Err(EnergyError::CorruptDataset {
-                message: "non-finite value".into(),
-            });
-        }
-        Ok(data)
+        decode_payload(file.payload, 3, rows, fc, tc)
     }
 
-    /// Writes the dataset file.
+    /// Writes the dataset file atomically ([`checked_file::write_atomically`]).
     ///
     /// # Errors
     /// [`EnergyError::Io`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        std::fs::write(path, self.to_bytes()).map_err(|e| io_error(path, &e))
+        checked_file::write_atomically(path, &self.to_bytes()).map_err(|e| io_error(path, &e))
     }
 
     /// Reads a dataset file.
@@ -349,16 +272,120 @@ impl Dataset {
     /// # Errors
     /// [`EnergyError::Io`].
     pub fn to_csv(&self, path: &Path) -> Result<()> {
-        let file = std::fs::File::create(path).map_err(|e| io_error(path, &e))?;
-        self.write_csv(std::io::BufWriter::new(file))
-            .map_err(|e| match e {
-                EnergyError::Io { message, .. } => EnergyError::Io {
-                    path: path.display().to_string(),
-                    message,
-                },
-                other => other,
-            })
+        checked_file::save_atomically(
+            path,
+            |tmp| {
+                let file = std::fs::File::create(tmp).map_err(|e| io_error(path, &e))?;
+                self.write_csv(std::io::BufWriter::new(file))
+                    .map_err(|e| match e {
+                        EnergyError::Io { message, .. } => EnergyError::Io {
+                            path: path.display().to_string(),
+                            message,
+                        },
+                        other => other,
+                    })
+            },
+            |e| io_error(path, &e),
+        )
     }
+}
+
+/// Reads the layout of versions 1 and 2 (magic and version already seen).
+fn from_bytes_v2(bytes: &[u8]) -> Result<Dataset> {
+    use checked_file::{FileError, u32_at, u64_at};
+    let len = bytes.len() as u64;
+    let (Some(version), Some(rows), Some(fc), Some(tc), Some(payload_len), Some(crc)) = (
+        u32_at(bytes, 8),
+        u64_at(bytes, 12),
+        u32_at(bytes, 20),
+        u32_at(bytes, 24),
+        u64_at(bytes, 28),
+        u32_at(bytes, 36),
+    ) else {
+        return Err(FileError::Truncated {
+            expected: HEADER_LEN_V2 as u64,
+            found: len,
+        }
+        .into());
+    };
+    let expected = payload_len
+        .checked_add(HEADER_LEN_V2 as u64)
+        .ok_or(FileError::BadLength {
+            what: "payload",
+            found: payload_len,
+        })?;
+    if len < expected {
+        return Err(FileError::Truncated {
+            expected,
+            found: len,
+        }
+        .into());
+    }
+    if len > expected {
+        return Err(FileError::TrailingBytes {
+            expected,
+            found: len,
+        }
+        .into());
+    }
+    let payload = &bytes[HEADER_LEN_V2..];
+    let computed = crc32fast::hash(payload);
+    if computed != crc {
+        return Err(FileError::ChecksumMismatch {
+            stored: crc,
+            computed,
+        }
+        .into());
+    }
+    decode_payload(payload, version, rows, fc, tc)
+}
+
+/// Decodes a payload of format `version` and checks it against the header's shape.
+fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> Result<Dataset> {
+    if fc as usize != FEATURE_COUNT || tc as usize != TARGET_COUNT {
+        return Err(EnergyError::CorruptDataset {
+            message: format!(
+                "shape {fc} features + {tc} targets, expected {FEATURE_COUNT} + {TARGET_COUNT}"
+            ),
+        });
+    }
+    let corrupt = |e: bincode::error::DecodeError| EnergyError::CorruptDataset {
+        message: e.to_string(),
+    };
+    let (data, used): (Dataset, usize) = if version == 1 {
+        let (v1, used): (DatasetV1, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard())
+                .map_err(corrupt)?;
+        let data = Dataset {
+            features: v1.features,
+            targets: v1.targets,
+            triangles: v1.triangles,
+            provenance: None,
+        };
+        (data, used)
+    } else {
+        bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(corrupt)?
+    };
+    if used != payload.len()
+        || data.len() as u64 != rows
+        || data.features.len() != data.len() * FEATURE_COUNT
+        || data.targets.len() != data.len() * TARGET_COUNT
+    {
+        return Err(EnergyError::CorruptDataset {
+            message: format!("payload does not match the header's {rows} rows"),
+        });
+    }
+    if !data
+        .features
+        .iter()
+        .chain(&data.targets)
+        .all(|v| v.is_finite())
+    {
+        return Err(EnergyError::CorruptDataset {
+            message: "non-finite value".into(),
+        });
+    }
+    Ok(data)
 }
 
 fn io_error(path: &Path, e: &std::io::Error) -> EnergyError {
@@ -370,6 +397,8 @@ fn io_error(path: &Path, e: &std::io::Error) -> EnergyError {
 
 #[cfg(test)]
 mod tests {
+    use checked_file::FileError;
+
     use super::*;
 
     fn sample() -> Dataset {
@@ -380,6 +409,19 @@ mod tests {
                 .expect("finite");
         }
         d
+    }
+
+    /// The layout of versions 1 and 2 around `payload`.
+    fn old_layout(version: u32, rows: u64, payload: &[u8]) -> Vec<u8> {
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&version.to_le_bytes());
+        bytes.extend_from_slice(&rows.to_le_bytes());
+        bytes.extend_from_slice(&18u32.to_le_bytes());
+        bytes.extend_from_slice(&3u32.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        bytes.extend_from_slice(payload);
+        bytes
     }
 
     #[test]
@@ -400,15 +442,11 @@ mod tests {
             bincode::config::standard(),
         )
         .expect("encodes");
-        let mut bytes = d.to_bytes()[..HEADER_LEN].to_vec();
-        bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
-        bytes[28..36].copy_from_slice(&(payload.len() as u64).to_le_bytes());
-        bytes[36..40].copy_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-        bytes.extend_from_slice(&payload);
-        let back = Dataset::from_bytes(&bytes).expect("a version-1 file reads");
+        let back =
+            Dataset::from_bytes(&old_layout(1, 5, &payload)).expect("a version-1 file reads");
         assert_eq!(back.feature_matrix(), d.feature_matrix());
         assert_eq!(back.provenance(), None);
-        // And a version-2 file keeps its provenance.
+        // And a version-3 file keeps its provenance.
         let p = Provenance {
             hand: "h".into(),
             rule: ValidityRule::paper(),
@@ -418,45 +456,79 @@ mod tests {
         assert_eq!(back.provenance(), Some(&p));
     }
 
+    /// A file written by the version-2 code (`tests/data/pairs-v2.bin`, from the commit before
+    /// the shared container) reads as the same pairs.
+    #[test]
+    fn version_2_files_written_by_the_old_code_are_read() {
+        let bytes = include_bytes!("../tests/data/pairs-v2.bin");
+        assert_eq!(bytes[8], 2);
+        let back = Dataset::from_bytes(bytes).expect("a version-2 file reads");
+        let expected = sample().with_provenance(Some(Provenance {
+            hand: "model-o".into(),
+            rule: ValidityRule::paper(),
+        }));
+        assert_eq!(back, expected);
+        let mut b = bytes.to_vec();
+        let n = b.len();
+        b[n - 1] ^= 1;
+        assert!(matches!(
+            Dataset::from_bytes(&b),
+            Err(EnergyError::File(FileError::ChecksumMismatch { .. }))
+        ));
+        assert_eq!(
+            Dataset::from_bytes(&bytes[..n - 2]),
+            Err(EnergyError::File(FileError::Truncated {
+                expected: n as u64,
+                found: n as u64 - 2
+            }))
+        );
+    }
+
     #[test]
     fn round_trips_and_rejects_bad_files() {
         let d = sample();
         assert_eq!(d.row(4).map(|(_, t)| t[0]), Some(0.04));
         assert!(d.row(5).is_none());
         let bytes = d.to_bytes();
+        assert_eq!(&bytes[..8], b"DXMPAIRS");
+        assert_eq!(bytes[8], 3);
         assert_eq!(Dataset::from_bytes(&bytes).expect("own bytes"), d);
         assert_eq!(
             Dataset::from_bytes(b"NOTADATASET").unwrap_err(),
-            EnergyError::BadMagic
+            EnergyError::File(FileError::BadMagic {
+                expected: MAGIC,
+                found: b"NOTADATA".to_vec()
+            })
         );
         let mut v = bytes.clone();
         v[8] = 9;
         assert_eq!(
             Dataset::from_bytes(&v).unwrap_err(),
-            EnergyError::UnsupportedVersion {
+            EnergyError::File(FileError::UnsupportedVersion {
                 found: 9,
-                supported: 2
-            }
+                supported: 3
+            })
         );
+        let n = bytes.len() as u64;
         let short = &bytes[..bytes.len() - 3];
         assert_eq!(
             Dataset::from_bytes(short).unwrap_err(),
-            EnergyError::Truncated {
-                expected: bytes.len(),
-                found: bytes.len() - 3
-            }
+            EnergyError::File(FileError::Truncated {
+                expected: n,
+                found: n - 3
+            })
         );
         let mut v = bytes.clone();
-        let last = v.len() - 1;
-        v[last] ^= 0xff;
-        let expected = crc32fast::hash(&bytes[HEADER_LEN..]);
-        let found = crc32fast::hash(&v[HEADER_LEN..]);
-        assert_eq!(
+        v[40] ^= 0xff;
+        assert!(matches!(
             Dataset::from_bytes(&v).unwrap_err(),
-            EnergyError::ChecksumMismatch { expected, found }
-        );
-        let mut v = bytes.clone();
-        v[20] = 17;
+            EnergyError::File(FileError::ChecksumMismatch { .. })
+        ));
+        // A sound container whose shape is not the pairs': 17 feature columns.
+        let payload = &bytes[24 + 16..bytes.len() - 4];
+        let mut header = bytes[24..40].to_vec();
+        header[8] = 17;
+        let v = checked_file::encode(&MAGIC, 3, &header, payload);
         assert!(matches!(
             Dataset::from_bytes(&v).unwrap_err(),
             EnergyError::CorruptDataset { .. }
@@ -468,6 +540,26 @@ mod tests {
                 what: "dataset row"
             }
         );
+    }
+
+    #[test]
+    fn saving_is_atomic_and_csv_too() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let bin = dir.path().join("p.bin");
+        let csv = dir.path().join("p.csv");
+        sample().save(&bin).expect("saves");
+        sample().to_csv(&csv).expect("writes csv");
+        assert_eq!(Dataset::load(&bin).expect("loads"), sample());
+        let mut names: Vec<_> = std::fs::read_dir(dir.path())
+            .expect("lists")
+            .map(|e| e.expect("entry").file_name())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["p.bin", "p.csv"]);
+        assert!(matches!(
+            sample().save(&dir.path().join("no/such/dir.bin")),
+            Err(EnergyError::Io { .. })
+        ));
     }
 
     #[test]

@@ -177,33 +177,10 @@ pub enum EnergyError {
     /// A triangle or frame error from `grasp-frame` (impossible triangle, degenerate contacts).
     #[error(transparent)]
     Grasp(#[from] GraspError),
-    /// A dataset file does not start with the dataset magic.
-    #[error("not a dexmanip dataset file (bad magic)")]
-    BadMagic,
-    /// A dataset file has a format version this code does not read.
-    #[error("dataset format version {found} is not supported (this code reads {supported})")]
-    UnsupportedVersion {
-        /// The version in the file.
-        found: u32,
-        /// The version this code reads.
-        supported: u32,
-    },
-    /// A dataset file is shorter than its header says.
-    #[error("dataset file truncated: expected {expected} bytes, found {found}")]
-    Truncated {
-        /// Bytes expected.
-        expected: usize,
-        /// Bytes present.
-        found: usize,
-    },
-    /// The payload's CRC-32 does not match the header.
-    #[error("dataset checksum mismatch: header {expected:#010x}, payload {found:#010x}")]
-    ChecksumMismatch {
-        /// The checksum in the header.
-        expected: u32,
-        /// The checksum of the payload.
-        found: u32,
-    },
+    /// A dataset file that is not a sound container: bad magic, unsupported version,
+    /// truncated, trailing bytes, impossible lengths or a checksum mismatch.
+    #[error("dataset file: {0}")]
+    File(#[from] checked_file::FileError),
     /// The payload does not decode or does not match the header's shape.
     #[error("corrupt dataset: {message}")]
     CorruptDataset {

@@ -1,0 +1,7 @@
+#![doc = include_str!("../README.md")]
+
+mod atomic;
+mod container;
+
+pub use atomic::{save_atomically, write_atomically};
+pub use container::{Contents, FileError, MAX_HEADER, PREFIX_LEN, decode, encode, u32_at, u64_at};
