@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use dexmanip::peers;
-use forest::{Dataset, ForestParams, Matrix, r2_score, synthetic::regression_15x3};
+use forest::{Dataset, ForestParams, Matrix, MaxSamples, r2_score, synthetic::regression_15x3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
@@ -43,6 +43,17 @@ fn sklearn_fit(
     test: &Matrix,
     params: serde_json::Value,
 ) -> (Matrix, Vec<f64>) {
+    let (pred, importances, _) = sklearn_run(model, train, test, params);
+    (pred, importances)
+}
+
+/// As [`sklearn_fit`], also returning each tree's leaf count.
+fn sklearn_run(
+    model: &str,
+    train: &Dataset,
+    test: &Matrix,
+    params: serde_json::Value,
+) -> (Matrix, Vec<f64>, Vec<usize>) {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n);
     write_matrix(&p("x.bin"), train.x());
@@ -62,9 +73,16 @@ fn sklearn_fit(
         .iter()
         .map(|v| v.as_f64().expect("a number"))
         .collect();
+    let leaves = out["leaves"]
+        .as_array()
+        .expect("leaves")
+        .iter()
+        .map(|v| v.as_u64().expect("a count") as usize)
+        .collect();
     (
         read_matrix(&p("pred.bin"), test.rows(), train.n_outputs()),
         importances,
+        leaves,
     )
 }
 
@@ -182,5 +200,128 @@ fn single_tree_equals_sklearn_tree() {
     assert!(
         d < 1e-12,
         "fully grown trees differ on training rows by {d}"
+    );
+}
+
+/// `max_leaf_nodes`: best-first growth gives scikit-learn's tree exactly — bootstrap off, all
+/// features, leaves of at least 20 samples (unique best splits, as in
+/// [`single_tree_equals_sklearn_tree`]): the same leaves, in number and in value, so the same
+/// predictions on held-out rows. This checks the order as well as the splits: a tree cut at k
+/// leaves in any other order than scikit-learn's (largest weighted impurity decrease first)
+/// would keep other splits.
+#[test]
+#[ignore = "needs the peers venv: tests/peers/setup.sh"]
+fn best_first_tree_equals_sklearn_tree() {
+    let train = continuous(3_000, 21);
+    let test = continuous(2_000, 22);
+    for (leaves, leaf, depth) in [
+        (2, 20, None),
+        (8, 20, None),
+        (40, 20, None),
+        (30, 20, Some(4)),
+        (25, 5, None),
+    ] {
+        let ours = ForestParams::new()
+            .n_trees(1)
+            .bootstrap(false)
+            .max_depth(depth)
+            .min_samples_leaf(leaf)
+            .max_leaf_nodes(Some(leaves))
+            .fit(&train)
+            .unwrap();
+        let (p_theirs, _, their_leaves) = sklearn_run(
+            "tree",
+            &train,
+            test.x(),
+            json!({"max_depth": depth, "min_samples_leaf": leaf, "max_leaf_nodes": leaves, "random_state": 0}),
+        );
+        let d = max_abs_diff(&ours.predict(test.x()).unwrap(), &p_theirs);
+        println!(
+            "max_leaf_nodes {leaves}, min_samples_leaf {leaf}, depth {depth:?}: leaves ours {:?} sklearn {their_leaves:?}, max |ours - sklearn| = {d:e}",
+            ours.tree_leaf_counts()
+        );
+        assert_eq!(ours.tree_leaf_counts(), their_leaves);
+        assert!(
+            d < 1e-9,
+            "max_leaf_nodes {leaves}: predictions differ by {d}"
+        );
+    }
+}
+
+/// `max_samples` and `max_leaf_nodes` together: 50 trees on 4,000 rows of the 15 → 3 set, each
+/// on a bootstrap of 30 % (1,200 draws) and at most 128 leaves, against scikit-learn with the
+/// same options, test R² on 20,000 rows averaged over seeds 1, 2, 3 on both sides. Every tree
+/// has exactly 128 leaves on both sides (1,200 draws give about 1,000 distinct rows, always
+/// enough), and the mean R² agree within 0.004. Measured: ours 0.7215–0.7262 over the three
+/// seeds (mean 0.7235), scikit-learn's 0.7219–0.7223 (mean 0.7221); with one seed's spread of
+/// about ±0.0024 the mean of three moves by about ±0.0014, so 0.004 is about three of those.
+#[test]
+#[ignore = "needs the peers venv: tests/peers/setup.sh"]
+fn bounded_forest_r2_matches_sklearn() {
+    let train = regression_15x3(4_000, 11).unwrap();
+    let test = regression_15x3(20_000, 12).unwrap();
+    let seeds = [1u64, 2, 3];
+    let (mut ours, mut theirs) = (0.0, 0.0);
+    for seed in seeds {
+        let forest = ForestParams::new()
+            .n_trees(50)
+            .max_depth(Some(30))
+            .max_samples(Some(MaxSamples::Fraction(0.3)))
+            .max_leaf_nodes(Some(128))
+            .seed(seed)
+            .fit(&train)
+            .unwrap();
+        assert!(forest.tree_leaf_counts().iter().all(|&c| c == 128));
+        let a = r2_score(test.y(), &forest.predict_par(test.x()).unwrap()).unwrap();
+        let (p, _, leaves) = sklearn_run(
+            "forest",
+            &train,
+            test.x(),
+            json!({"n_estimators": 50, "max_depth": 30, "max_samples": 0.3, "max_leaf_nodes": 128, "random_state": seed, "n_jobs": 2}),
+        );
+        assert!(leaves.iter().all(|&c| c == 128), "{leaves:?}");
+        let b = r2_score(test.y(), &p).unwrap();
+        println!(
+            "seed {seed}: test R² ours {:.5}, scikit-learn {:.5}",
+            a.mean, b.mean
+        );
+        ours += a.mean / seeds.len() as f64;
+        theirs += b.mean / seeds.len() as f64;
+    }
+    println!("mean test R²: ours {ours:.5}, scikit-learn {theirs:.5}");
+    assert!(
+        (ours - theirs).abs() <= 0.004,
+        "ours {ours} vs scikit-learn {theirs}"
+    );
+    // An integer max_samples is a count of draws on both sides: 1,000 draws, unlimited leaves.
+    let forest = ForestParams::new()
+        .n_trees(50)
+        .max_depth(Some(30))
+        .max_samples(Some(MaxSamples::Count(1_000)))
+        .seed(1)
+        .fit(&train)
+        .unwrap();
+    let a = r2_score(test.y(), &forest.predict_par(test.x()).unwrap()).unwrap();
+    let (p, _, leaves) = sklearn_run(
+        "forest",
+        &train,
+        test.x(),
+        json!({"n_estimators": 50, "max_depth": 30, "max_samples": 1000, "random_state": 1, "n_jobs": 2}),
+    );
+    let b = r2_score(test.y(), &p).unwrap();
+    let mean = |v: &[usize]| v.iter().sum::<usize>() as f64 / v.len() as f64;
+    let (ol, tl) = (mean(&forest.tree_leaf_counts()), mean(&leaves));
+    println!(
+        "max_samples 1000: R² ours {:.5} sklearn {:.5}; mean leaves ours {ol} sklearn {tl}",
+        a.mean, b.mean
+    );
+    // Fully grown on the ~885 distinct rows of 1,000 draws from 4,000 (measured: 885.9 leaves a
+    // tree ours, 884.9 scikit-learn's; R² 0.7784 both): the leaf counts agree within 2 %.
+    assert!((ol - tl).abs() / tl < 0.02, "leaves {ol} vs {tl}");
+    assert!(
+        (a.mean - b.mean).abs() <= 0.01,
+        "R² {} vs {}",
+        a.mean,
+        b.mean
     );
 }

@@ -7,12 +7,13 @@ Input keys:
   train_x, train_y, test_x: paths; n_train, n_test, n_features, n_outputs: shapes
   model: "forest" (RandomForestRegressor) or "tree" (DecisionTreeRegressor)
   params: n_estimators, max_depth (null: unlimited), min_samples_leaf, bootstrap, random_state,
-          n_jobs
+          n_jobs, max_samples (int, float or null), max_leaf_nodes (int or null)
   pred_out: path where the test predictions are written (float64, row-major)
   bench: optional {"single_rows": N, "batch_rows": M} to time predict on one row (N calls) and a
          batch (the first M test rows, n_jobs=1), and measure the fitted model's memory
 
-Output keys: fit_s, importances (feature_importances_), and with bench: single_median_s, single_p99_s, batch_rows_per_s, model_bytes.
+Output keys: fit_s, importances (feature_importances_), leaves (each tree's leaf count), and with
+bench: single_median_s, single_p99_s, batch_rows_per_s, model_bytes.
 """
 
 import json
@@ -49,6 +50,7 @@ def main():
         model = DecisionTreeRegressor(
             max_depth=p.get("max_depth"),
             min_samples_leaf=p.get("min_samples_leaf", 1),
+            max_leaf_nodes=p.get("max_leaf_nodes"),
             random_state=p.get("random_state", 0),
         )
     else:
@@ -58,12 +60,16 @@ def main():
             min_samples_leaf=p.get("min_samples_leaf", 1),
             max_features=1.0,
             bootstrap=p.get("bootstrap", True),
+            max_samples=p.get("max_samples"),
+            max_leaf_nodes=p.get("max_leaf_nodes"),
             random_state=p.get("random_state", 0),
             n_jobs=p.get("n_jobs", 1),
         )
     t = time.perf_counter()
     model.fit(x, y if k > 1 else y.ravel())
     out = {"fit_s": time.perf_counter() - t, "importances": model.feature_importances_.tolist()}
+    trees = model.estimators_ if hasattr(model, "estimators_") else [model]
+    out["leaves"] = [int(t.get_n_leaves()) for t in trees]
     if hasattr(model, "n_jobs"):
         model.n_jobs = 1
     pred = model.predict(xt).reshape(req["n_test"], k)
