@@ -50,6 +50,10 @@ pub struct TrainArgs {
     /// No progress bars (drawn on stderr, and only when stderr is a terminal).
     #[arg(long)]
     pub quiet: bool,
+    /// Held-back pairs (another `dexmanip collect`, e.g. another seed) to report the forest's
+    /// test R² on.
+    #[arg(long)]
+    pub holdout: Option<PathBuf>,
 }
 
 /// Which map closes the loop.
@@ -290,7 +294,15 @@ fn check_json(args: &MapArgs) -> Result<(), CliError> {
 /// # Errors
 /// [`CliError::BadInput`] for an unreadable pairs file or bad parameters.
 pub fn train(args: &TrainArgs) -> Result<(), CliError> {
-    check_outputs(&[("PAIRS", &args.pairs)], &[("--out", &args.out)])?;
+    let mut inputs = vec![("PAIRS", args.pairs.as_path())];
+    inputs.extend(args.holdout.iter().map(|h| ("--holdout", h.as_path())));
+    check_outputs(&inputs, &[("--out", &args.out)])?;
+    let holdout = match &args.holdout {
+        Some(path) => Some(underactuated_energy::Dataset::load(path).map_err(|e| {
+            CliError::BadInput(format!("cannot read --holdout {}: {e}", path.display()))
+        })?),
+        None => None,
+    };
     let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
         CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
     })?;
@@ -344,6 +356,35 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     let map = LearnedMap::train_on_pairs_observed(&pairs, &params, &bar);
     bar.finish();
     let mut map = map.map_err(bad)?;
+    let forest = map.forest();
+    println!(
+        "forest: {} trees, {} leaves, {:.1} MiB in memory, fitted in {:.2} s",
+        forest.n_trees(),
+        forest.n_leaves(),
+        forest.memory_bytes() as f64 / 1_048_576.0,
+        start.elapsed().as_secs_f64()
+    );
+    if let Some(test) = &holdout {
+        let r2 = forest::Matrix::new(
+            test.len(),
+            grasp_frame::FEATURE_COUNT,
+            test.feature_matrix().to_vec(),
+        )
+        .and_then(|x| forest.predict_par(&x))
+        .and_then(|p| {
+            forest::Matrix::new(test.len(), 3, test.target_matrix().to_vec())
+                .and_then(|y| forest::r2_score(&y, &p))
+        })
+        .map_err(|e| CliError::BadInput(format!("--holdout: {e}")))?;
+        println!(
+            "held-back R² on {} pairs: {:.4} (per actuator {:.4} {:.4} {:.4})",
+            test.len(),
+            r2.mean,
+            r2.per_output[0],
+            r2.per_output[1],
+            r2.per_output[2]
+        );
+    }
     if recorded.is_none() {
         map = map.with_rule(args.rule);
     }
