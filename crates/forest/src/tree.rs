@@ -206,8 +206,8 @@ impl Builder<'_> {
         let mut sq = 0.0;
         for &l in &self.samples[t.start..t.end] {
             let st = &self.stats[l as usize * stride..(l as usize + 1) * stride];
-            for j in 0..k {
-                self.total[j] += st[j];
+            for (t, v) in self.total.iter_mut().zip(&st[..k]) {
+                *t += v;
             }
             w_node += st[k];
             sq += self.wsq[l as usize];
@@ -316,8 +316,8 @@ impl Builder<'_> {
         let (mut wl, mut sql) = (0.0, 0.0);
         for &l in &self.samples[t.start..sp.pos] {
             let st = &self.stats[l as usize * stride..(l as usize + 1) * stride];
-            for j in 0..k {
-                left[j] += st[j];
+            for (t, v) in left.iter_mut().zip(&st[..k]) {
+                *t += v;
             }
             wl += st[k];
             sql += self.wsq[l as usize];
