@@ -674,7 +674,9 @@ mod tests {
         assert!(m.contains("feature column \"b\""), "{m}");
         // A corrupt model file.
         let junk = write(dir.path(), "junk.bin", "not a model at all, clearly");
-        assert!(bad_input(info(&InfoArgs { model: junk })).contains("not a forest model"));
+        assert!(
+            bad_input(info(&InfoArgs { model: junk })).contains("model file: not a DXFOREST file")
+        );
         // A bad hyper-parameter.
         let mut a = fit_args(train_csv(dir.path()), out);
         a.trees = 0;
