@@ -1,0 +1,597 @@
+//! `dexmanip.control`: Alg. 1 (`PomController`) with a learned or exact map, driving a hand and a
+//! tracker written in Python (duck-typed) or the simulated ones; and the paper's experiments,
+//! returning the same records as the CLI's JSON.
+//!
+//! A Python hand has `limits()` (a sequence of `(min, max, max_step)` per actuator, read once when
+//! the controller is built), `read_actuators()` (a sequence of positions, rad) and
+//! `execute(step)` (a float64 array, rad, already clamped to the limits). A Python tracker has
+//! `observe()`, returning `(contacts, pom)`: a 3 × 3 array (p1–p3, one per row, m) and a 4 × 4
+//! pose, palm frame. An exception raised inside them ends the run as a typed termination (a hand
+//! fault, a tracker failure after the retries, or — for an exception of class
+//! `dexmanip.control.GraspLost` — a lost grasp) that carries the exception; a return of the wrong
+//! type or shape is a `TypeError`/`ValueError` carried the same way.
+
+use std::sync::Arc;
+
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::Point3;
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use pom_control::experiments::{self, Controller, Plant};
+use pom_control::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+use pom_control::{
+    ActuatorLimits, ControllerParams, Hand, LearnedMap as RustLearnedMap, Observation, Outcome,
+    PomController as RustController, Tracker, TransitionMap,
+};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{matrix, vector};
+use crate::energy::{rule, to_py, triangle};
+use crate::errors::{failed, value_error};
+use crate::forest::Forest;
+use crate::grasp::{contacts, pose};
+
+pyo3::create_exception!(
+    _native,
+    GraspLost,
+    pyo3::exceptions::PyException,
+    "Raise it from a Python hand's method when the grasp is lost: Alg. 1 then ends with a lost grasp rather than a hand fault."
+);
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("GraspLost", m.py().get_type::<GraspLost>())?;
+    m.add_class::<LearnedMap>()?;
+    m.add_class::<Simulation>()?;
+    m.add_class::<ExactMap>()?;
+    m.add_class::<PomController>()?;
+    m.add_function(wrap_pyfunction!(table_one, m)?)?;
+    m.add_function(wrap_pyfunction!(write_text, m)?)?;
+    Ok(())
+}
+
+/// The learned map (a forest over the grasp-frame features, honouring the requested step).
+#[pyclass(module = "dexmanip._native", frozen)]
+pub(crate) struct LearnedMap {
+    inner: Arc<RustLearnedMap>,
+}
+
+#[pymethods]
+impl LearnedMap {
+    /// Reads a map file (`dexmanip train --out`).
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        let inner = RustLearnedMap::load(&path).map_err(value_error)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// A map from a fitted forest of 18 features → 3 actuator steps (nothing recorded of its
+    /// training data, so the step is not normalised).
+    #[staticmethod]
+    fn from_forest(forest: &Forest) -> PyResult<Self> {
+        let inner = RustLearnedMap::from_forest(forest.inner.clone()).map_err(value_error)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// What the file records of the training data (rule, hand, reference step, pairs).
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, self.inner.info())
+    }
+
+    /// Writes the map file.
+    fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
+        self.inner.save(&path).map_err(failed)
+    }
+}
+
+/// The simulated Model O holding an object: the plant of Alg. 1 in simulation. Pass it as the
+/// hand and as the tracker of a `PomController` (the native simulated hand and tracker), or
+/// drive it from Python through `read_actuators`, `execute` and `observe`.
+#[pyclass(module = "dexmanip._native", unsendable)]
+pub(crate) struct Simulation {
+    setup: SimSetup,
+    start: underactuated_energy::Grasp,
+    hand: SimHand,
+    tracker: SimTracker,
+}
+
+#[pymethods]
+impl Simulation {
+    /// The plant holding an object of triangle `sides` (m) at its start grasp (the valid grasp
+    /// with the widest friction margin near the nominal pose), the POM `pom_height` m above the
+    /// grasp frame, under validity rule `rule`.
+    #[new]
+    #[pyo3(signature = (sides, pom_height = 0.05, *, rule = "paper"))]
+    fn new(py: Python<'_>, sides: [f64; 3], pom_height: f64, rule: &str) -> PyResult<Self> {
+        let plant = Plant::with_rule(self::rule(rule)?);
+        let t = triangle(sides)?;
+        let start = py
+            .detach(|| experiments::start_grasp(&plant, &t))
+            .map_err(failed)?;
+        let setup = SimSetup::new(start.clone(), pom_height).map_err(failed)?;
+        let hand = SimHand::new(setup.sim.clone(), setup.max_step).map_err(failed)?;
+        let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0).map_err(failed)?;
+        Ok(Self {
+            setup,
+            start,
+            hand,
+            tracker,
+        })
+    }
+
+    /// The start POM position, palm frame, m.
+    #[getter]
+    fn start_pom(&self) -> [f64; 3] {
+        let p = self.setup.start;
+        [p.x, p.y, p.z]
+    }
+
+    /// The energy model's exact map of this plant (an oracle: it knows the plant), to drive a
+    /// Python hand over the simulation.
+    fn exact_map(&self) -> ExactMap {
+        ExactMap {
+            sim: self.setup.sim.clone(),
+        }
+    }
+
+    /// Puts the plant back at its start grasp.
+    fn reset(&self) {
+        self.setup.reset(self.start.clone());
+    }
+
+    /// The actuator limits `(min, max, max_step)` per actuator, rad.
+    fn limits(&self) -> Vec<(f64, f64, f64)> {
+        self.hand
+            .limits()
+            .iter()
+            .map(|l| (l.min(), l.max(), l.max_step()))
+            .collect()
+    }
+
+    /// The actuator positions, rad.
+    fn read_actuators(&mut self) -> PyResult<[f64; 3]> {
+        let mut p = [0.0; 3];
+        self.hand.read_actuators(&mut p).map_err(sim_error)?;
+        Ok(p)
+    }
+
+    /// Executes an actuator step (rad, within the limits); a lost grasp raises `GraspLost`.
+    fn execute(&mut self, step: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        self.hand.execute(vector(&step)?).map_err(sim_error)
+    }
+
+    /// The contacts (3 × 3) and the POM pose (4 × 4), palm frame.
+    fn observe<'py>(&mut self, py: Python<'py>) -> PyResult<Pair<'py>> {
+        let o = self.tracker.observe().map_err(sim_error)?;
+        let c = crate::arrays::to_matrix(
+            py,
+            o.contacts.iter().flat_map(|p| [p.x, p.y, p.z]).collect(),
+            3,
+            3,
+        )?;
+        Ok((c, crate::grasp::to_pose(py, &o.pom)?))
+    }
+}
+
+/// Two 2-D arrays.
+type Pair<'py> = (
+    Bound<'py, numpy::PyArray2<f64>>,
+    Bound<'py, numpy::PyArray2<f64>>,
+);
+
+/// The exact map of a `Simulation`'s plant (`Simulation.exact_map()`).
+#[pyclass(module = "dexmanip._native", unsendable)]
+pub(crate) struct ExactMap {
+    sim: pom_control::sim::SharedSim,
+}
+
+fn sim_error(e: SimError) -> PyErr {
+    match e {
+        SimError::GraspLost(_) => GraspLost::new_err(e.to_string()),
+        SimError::OutOfLimits { .. } | SimError::Length(_) => value_error(e),
+        _ => failed(e),
+    }
+}
+
+/// A hand written in Python.
+#[derive(Debug)]
+struct PyHand {
+    obj: Py<PyAny>,
+    limits: Vec<ActuatorLimits>,
+}
+
+impl PyHand {
+    fn new(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let raw: Vec<(f64, f64, f64)> = obj.call_method0("limits")?.extract()?;
+        let limits = raw
+            .into_iter()
+            .map(|(min, max, step)| ActuatorLimits::new(min, max, step).map_err(value_error))
+            .collect::<PyResult<_>>()?;
+        Ok(Self {
+            obj: obj.clone().unbind(),
+            limits,
+        })
+    }
+}
+
+impl Hand for PyHand {
+    type Error = PyErr;
+    fn limits(&self) -> &[ActuatorLimits] {
+        &self.limits
+    }
+    fn read_actuators(&mut self, positions: &mut [f64]) -> Result<(), PyErr> {
+        Python::attach(|py| {
+            let v: Vec<f64> = self
+                .obj
+                .bind(py)
+                .call_method0("read_actuators")?
+                .extract()?;
+            if v.len() != positions.len() {
+                return Err(value_error(format!(
+                    "read_actuators returned {} positions for {} actuators",
+                    v.len(),
+                    positions.len()
+                )));
+            }
+            positions.copy_from_slice(&v);
+            Ok(())
+        })
+    }
+    fn execute(&mut self, step: &[f64]) -> Result<(), PyErr> {
+        Python::attach(|py| {
+            let a = PyArray1::from_slice(py, step);
+            self.obj.bind(py).call_method1("execute", (a,))?;
+            Ok(())
+        })
+    }
+    fn grasp_lost(error: &PyErr) -> bool {
+        Python::attach(|py| error.is_instance_of::<GraspLost>(py))
+    }
+}
+
+/// A tracker written in Python.
+#[derive(Debug)]
+struct PyTracker {
+    obj: Py<PyAny>,
+}
+
+impl Tracker for PyTracker {
+    type Error = PyErr;
+    fn observe(&mut self) -> Result<Observation, PyErr> {
+        Python::attach(|py| {
+            let seen = self.obj.bind(py).call_method0("observe")?;
+            let (c, m): (Bound<'_, PyAny>, Bound<'_, PyAny>) = seen.extract().map_err(|_| {
+                PyTypeError::new_err("observe() must return (contacts 3 × 3, pom 4 × 4)")
+            })?;
+            let contacts = contacts(&as_f64(py, &c)?)?;
+            let pom = pose(&as_f64(py, &m)?, "pom")?;
+            Ok(Observation { contacts, pom })
+        })
+    }
+}
+
+/// `x` as a C-contiguous float64 2-D array (converted by numpy when it is not one).
+fn as_f64<'py>(py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    if let Ok(a) = x.extract::<PyReadonlyArray2<'py, f64>>() {
+        if a.as_slice().is_ok() {
+            return Ok(a);
+        }
+    }
+    let kw = PyDict::new(py);
+    kw.set_item("dtype", "float64")?;
+    let arr = py
+        .import("numpy")?
+        .call_method("ascontiguousarray", (x,), Some(&kw))?;
+    arr.extract::<PyReadonlyArray2<'py, f64>>().map_err(|_| {
+        PyTypeError::new_err("observe(): expected 2-D arrays (contacts 3 × 3, pom 4 × 4)")
+    })
+}
+
+/// The hand of a controller: Python's or the simulation's.
+#[derive(Debug)]
+enum AnyHand {
+    Py(PyHand),
+    Sim(Box<SimHand>),
+}
+
+/// A hand's error: the Python exception or the simulation's error.
+#[derive(Debug, thiserror::Error)]
+enum AnyError {
+    #[error("{0}")]
+    Py(PyErr),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Learned(#[from] pom_control::LearnedMapError),
+}
+
+impl Hand for AnyHand {
+    type Error = AnyError;
+    fn limits(&self) -> &[ActuatorLimits] {
+        match self {
+            Self::Py(h) => h.limits(),
+            Self::Sim(h) => h.limits(),
+        }
+    }
+    fn read_actuators(&mut self, positions: &mut [f64]) -> Result<(), AnyError> {
+        match self {
+            Self::Py(h) => h.read_actuators(positions).map_err(AnyError::Py),
+            Self::Sim(h) => Ok(h.read_actuators(positions)?),
+        }
+    }
+    fn execute(&mut self, step: &[f64]) -> Result<(), AnyError> {
+        match self {
+            Self::Py(h) => h.execute(step).map_err(AnyError::Py),
+            Self::Sim(h) => Ok(h.execute(step)?),
+        }
+    }
+    fn grasp_lost(error: &AnyError) -> bool {
+        match error {
+            AnyError::Py(e) => PyHand::grasp_lost(e),
+            AnyError::Sim(e) => SimHand::grasp_lost(e),
+            AnyError::Learned(_) => false,
+        }
+    }
+}
+
+/// The tracker of a controller: Python's or the simulation's.
+#[derive(Debug)]
+enum AnyTracker {
+    Py(PyTracker),
+    Sim(Box<SimTracker>),
+}
+
+impl Tracker for AnyTracker {
+    type Error = AnyError;
+    fn observe(&mut self) -> Result<Observation, AnyError> {
+        match self {
+            Self::Py(t) => t.observe().map_err(AnyError::Py),
+            Self::Sim(t) => Ok(t.observe()?),
+        }
+    }
+}
+
+/// The map of a controller: learned, or the simulation's exact map.
+#[derive(Debug)]
+enum AnyMap {
+    Learned(Arc<RustLearnedMap>),
+    Model(Box<ModelMap>),
+}
+
+impl TransitionMap for AnyMap {
+    type Error = AnyError;
+    fn actuators(&self) -> usize {
+        3
+    }
+    fn actuation(
+        &self,
+        x: &GraspFrame,
+        s: &Twist,
+        t: &ContactTriangle,
+        out: &mut [f64],
+    ) -> Result<(), AnyError> {
+        match self {
+            Self::Learned(m) => Ok(m.actuation(x, s, t, out)?),
+            Self::Model(m) => Ok(m.actuation(x, s, t, out)?),
+        }
+    }
+}
+
+/// Alg. 1: drives the POM to goals through a map, commanding a hand and observing a tracker.
+#[pyclass(module = "dexmanip._native", unsendable)]
+pub(crate) struct PomController {
+    inner: RustController<AnyHand, AnyTracker, AnyMap>,
+}
+
+/// A termination as a record: `{"termination": label, "failure": message or None,
+/// "exception": the Python exception or None}`.
+fn outcome<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("error", o.error)?;
+    d.set_item("iterations", o.iterations)?;
+    d.set_item("traveled", o.traveled)?;
+    d.set_item("reached", o.reached())?;
+    d.set_item("termination", o.termination.label())?;
+    let failure = o.termination.failure();
+    d.set_item("failure", failure.map(ToString::to_string))?;
+    let exception = failure
+        .and_then(|f| f.downcast_ref::<AnyError>())
+        .and_then(|e| match e {
+            AnyError::Py(e) => Some(e.clone_ref(py).into_value(py)),
+            _ => None,
+        });
+    d.set_item("exception", exception)?;
+    Ok(d)
+}
+
+#[pymethods]
+impl PomController {
+    /// A controller. `hand`: a Python hand or a `Simulation`; `tracker`: a Python tracker or a
+    /// `Simulation`; `map`: a `LearnedMap` or `"model"` (the simulation's exact map, which needs
+    /// a `Simulation` as hand or tracker). The keyword arguments are Alg. 1's parameters.
+    #[new]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = 1e-3, max_iterations = 300, speed = 1e-3, slow_radius = 5e-3, min_fraction = 0.2, land = true, tracker_retries = 3))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        hand: &Bound<'_, PyAny>,
+        tracker: &Bound<'_, PyAny>,
+        map: &Bound<'_, PyAny>,
+        tolerance: f64,
+        max_iterations: usize,
+        speed: f64,
+        slow_radius: f64,
+        min_fraction: f64,
+        land: bool,
+        tracker_retries: usize,
+    ) -> PyResult<Self> {
+        let mut shared = None;
+        let hand = match hand.cast::<Simulation>() {
+            Ok(sim) => {
+                let s = sim.borrow();
+                shared = Some(s.setup.sim.clone());
+                AnyHand::Sim(Box::new(
+                    SimHand::new(s.setup.sim.clone(), s.setup.max_step).map_err(failed)?,
+                ))
+            }
+            Err(_) => AnyHand::Py(PyHand::new(hand)?),
+        };
+        let tracker = match tracker.cast::<Simulation>() {
+            Ok(sim) => {
+                let s = sim.borrow();
+                shared.get_or_insert_with(|| s.setup.sim.clone());
+                AnyTracker::Sim(Box::new(
+                    SimTracker::new(s.setup.sim.clone(), 0.0, 0.0, 0).map_err(failed)?,
+                ))
+            }
+            Err(_) => AnyTracker::Py(PyTracker {
+                obj: tracker.clone().unbind(),
+            }),
+        };
+        let map = if let Ok(m) = map.cast::<LearnedMap>() {
+            AnyMap::Learned(Arc::clone(&m.get().inner))
+        } else if let Ok(m) = map.cast::<ExactMap>() {
+            AnyMap::Model(Box::new(ModelMap::new(m.borrow().sim.clone())))
+        } else if map.extract::<String>().is_ok_and(|s| s == "model") {
+            let sim = shared.ok_or_else(|| {
+                value_error("map \"model\" is the simulation's exact map: pass a Simulation as the hand or the tracker")
+            })?;
+            AnyMap::Model(Box::new(ModelMap::new(sim)))
+        } else {
+            return Err(PyTypeError::new_err(
+                "map: expected a LearnedMap, an ExactMap or \"model\"",
+            ));
+        };
+        let params = ControllerParams::new()
+            .tolerance(tolerance)
+            .max_iterations(max_iterations)
+            .speed(speed)
+            .slow_radius(slow_radius)
+            .min_fraction(min_fraction)
+            .land(land)
+            .tracker_retries(tracker_retries);
+        let inner = RustController::new(hand, tracker, map, params).map_err(value_error)?;
+        Ok(Self { inner })
+    }
+
+    /// Alg. 1 for one goal position (palm frame, m): a record with the final distance `error`
+    /// (m), `iterations`, `traveled` (m), `reached`, `termination`, `failure` and `exception`.
+    fn reach<'py>(&mut self, py: Python<'py>, goal: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
+        let o = self
+            .inner
+            .reach(&Point3::from(goal), &mut ())
+            .map_err(value_error)?;
+        outcome(py, &o)
+    }
+
+    /// Runs a waypoint sequence (n × 3) as the paper does; one record per waypoint run.
+    fn run_waypoints<'py>(
+        &mut self,
+        py: Python<'py>,
+        waypoints: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let (n, k, w) = matrix(&waypoints)?;
+        if k != 3 {
+            return Err(value_error(format!(
+                "waypoints: expected n × 3, got {n} × {k}"
+            )));
+        }
+        let goals: Vec<Point3<f64>> = w.chunks(3).map(|c| Point3::new(c[0], c[1], c[2])).collect();
+        let outs = self
+            .inner
+            .run_waypoints(&goals, &mut ())
+            .map_err(value_error)?;
+        outs.iter().map(|o| outcome(py, o)).collect()
+    }
+}
+
+/// The map of an experiment: a `LearnedMap` or `"model"`.
+fn controller<'a>(
+    map: &'a Bound<'_, PyAny>,
+    keep: &'a mut Option<Arc<RustLearnedMap>>,
+) -> PyResult<bool> {
+    if let Ok(m) = map.cast::<LearnedMap>() {
+        *keep = Some(Arc::clone(&m.get().inner));
+        Ok(true)
+    } else if map.extract::<String>().is_ok_and(|s| s == "model") {
+        Ok(false)
+    } else {
+        Err(PyTypeError::new_err(
+            "map: expected a LearnedMap or \"model\"",
+        ))
+    }
+}
+
+/// Table I (Sec. V-A) with `map` under `rule`: one record per object, as `dexmanip eval table1
+/// --json` writes them (SI units), with the interpreter released.
+#[pyfunction]
+#[pyo3(signature = (map, *, rule = "paper", waypoints = 500, seed = 1, reachable = false))]
+fn table_one<'py>(
+    py: Python<'py>,
+    map: &Bound<'py, PyAny>,
+    rule: &str,
+    waypoints: usize,
+    seed: u64,
+    reachable: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut keep = None;
+    let learned = controller(map, &mut keep)?;
+    let plant = Plant::with_rule(self::rule(rule)?);
+    let params = experiments::TableOneParams {
+        waypoints,
+        seed,
+        reachable: reachable.then(pom_control::workspace::WorkspaceParams::default),
+        ..experiments::TableOneParams::default()
+    };
+    let rows = py
+        .detach(|| {
+            let c = match (&keep, learned) {
+                (Some(m), true) => Controller::Learned(m),
+                _ => Controller::Model,
+            };
+            experiments::table_one(&plant, c, &params)
+        })
+        .map_err(failed)?;
+    to_py(py, &rows)
+}
+
+/// Writes `text` (letters A–Z) with the handwriting object (Sec. V-B) under `rule`: one record
+/// per letter, as `dexmanip write --json` writes them (SI units).
+#[pyfunction]
+#[pyo3(signature = (text, map, *, rule = "paper"))]
+fn write_text<'py>(
+    py: Python<'py>,
+    text: &str,
+    map: &Bound<'py, PyAny>,
+    rule: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    if let Some(c) = text
+        .chars()
+        .find(|c| !c.is_ascii_uppercase() && !c.is_whitespace())
+    {
+        return Err(value_error(format!("cannot write {c:?}: letters are A–Z")));
+    }
+    let mut keep = None;
+    let learned = controller(map, &mut keep)?;
+    let plant = Plant::with_rule(self::rule(rule)?);
+    let text = text.to_owned();
+    let letters = py
+        .detach(|| {
+            let c = match (&keep, learned) {
+                (Some(m), true) => Controller::Learned(m),
+                _ => Controller::Model,
+            };
+            experiments::write_text(
+                &text,
+                &plant,
+                c,
+                &experiments::WritingParams::default(),
+                &mut (),
+            )
+        })
+        .map_err(failed)?;
+    to_py(py, &letters)
+}
