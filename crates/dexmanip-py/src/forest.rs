@@ -10,7 +10,21 @@ use crate::arrays::{matrix, to_matrix, to_vector, vector};
 use crate::errors::{self, value_error};
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Forest>()
+    m.add_class::<Forest>()?;
+    m.add_function(wrap_pyfunction!(synthetic_15x3, m)?)
+}
+
+/// The `forest` crate's synthetic benchmark set (`forest::synthetic::regression_15x3`): `n` rows
+/// of 15 features → 3 targets, seeded — the data of `cargo bench --bench forest_vs_sklearn`.
+#[pyfunction]
+fn synthetic_15x3<'py>(
+    py: Python<'py>,
+    n: usize,
+    seed: u64,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let d = forest::synthetic::regression_15x3(n, seed).map_err(errors::forest)?;
+    let (x, y) = (d.x().as_slice().to_vec(), d.y().as_slice().to_vec());
+    Ok((to_matrix(py, x, n, 15)?, to_matrix(py, y, n, 3)?))
 }
 
 /// A fitted random forest (multi-output regression). Immutable and thread-safe.
@@ -167,6 +181,20 @@ impl Forest {
             .as_slice_mut()
             .map_err(|_| value_error("out: expected a C-contiguous float64 array"))?;
         self.inner.predict_into(row, out).map_err(errors::forest)
+    }
+
+    /// The native cost of one `predict_into` of `row`, s: `n` calls timed in a Rust loop (for the
+    /// benchmark of the binding's overhead; not an API to build on).
+    fn _native_predict_seconds(&self, row: PyReadonlyArray1<'_, f64>, n: usize) -> PyResult<f64> {
+        let row = vector(&row)?;
+        let mut out = vec![0.0; self.inner.n_outputs()];
+        let n = n.max(1);
+        let start = std::time::Instant::now();
+        for _ in 0..n {
+            self.inner.predict_into(std::hint::black_box(row), &mut out).map_err(errors::forest)?;
+            std::hint::black_box(&out);
+        }
+        Ok(start.elapsed().as_secs_f64() / n as f64)
     }
 
     /// The impurity-based feature importances (they sum to 1).
