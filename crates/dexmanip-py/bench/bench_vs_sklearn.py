@@ -5,8 +5,9 @@ beside scikit-learn's and the ratio.
 
 Forest: 29,000 x 15 -> 3 (the forest crate's synthetic set), 200 trees, depth 30, n_jobs=2: fit
 time, single-row predict latency (median of 2,000 calls), batch predict (10,000 rows, one job),
-R2 on 10,000 held-out rows, and the binding's overhead per single-row call (the call minus the
-native per-row cost, measured on the same forest). Collect: 29,000 pairs over 500 triangles.
+R2 on 10,000 held-out rows, and the binding's overhead per single-row call (the median call from
+Python minus the median native call on the same row, timed in Rust: medians, because on a loaded
+machine a mean counts the time the process waits for a core). Collect: 29,000 pairs over 500 triangles.
 Alg. 1: the same goals driven with the native simulated hand and with a Python one over the same
 simulation; the overhead per iteration is the difference.
 Environment: BENCH_TREES (default 200) for a quicker look.
@@ -66,7 +67,7 @@ def main():
     print(f"  R2: ours {r_ours:.4f}, scikit-learn {r_sk:.4f}, difference {abs(r_ours - r_sk):.4f} (target <= 0.002)")
     # The native cost of the same call, timed in a Rust loop on the same row.
     native = ours._forest
-    per_row = min(native._native_predict_seconds(np.ascontiguousarray(Xt[0]), 2000) for _ in range(5))
+    per_row = native._native_predict_seconds(np.ascontiguousarray(Xt[0]), 2000)
     out = np.empty(3)
     raw = latency(lambda r: native.predict_into(r, out), np.ascontiguousarray(Xt[0]))
     print(f"  binding overhead per single-row call: predict {(l_ours - per_row) * 1e6:.2f} us, "

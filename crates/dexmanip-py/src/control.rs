@@ -67,8 +67,40 @@ impl LearnedMap {
         })
     }
 
+    /// Trains the paper's map on pairs from `dexmanip.energy.collect` (`features` n × 18,
+    /// `targets` n × 3): a forest of `n_estimators` trees of depth `max_depth`, seeded, that
+    /// honours the requested step (the training pairs' median step is recorded), with the
+    /// interpreter released.
+    #[staticmethod]
+    #[pyo3(signature = (features, targets, *, n_estimators = 200, max_depth = 30, seed = 0, rule = None))]
+    fn train(
+        py: Python<'_>,
+        features: PyReadonlyArray2<'_, f64>,
+        targets: PyReadonlyArray2<'_, f64>,
+        n_estimators: usize,
+        max_depth: usize,
+        seed: u64,
+        rule: Option<&str>,
+    ) -> PyResult<Self> {
+        let rule = rule.map(self::rule).transpose()?;
+        let (_, _, f) = matrix(&features)?;
+        let (_, _, t) = matrix(&targets)?;
+        let (f, t) = (f.to_vec(), t.to_vec());
+        let params = forest::ForestParams::paper()
+            .n_trees(n_estimators)
+            .max_depth(Some(max_depth))
+            .seed(seed);
+        let inner = py
+            .detach(move || RustLearnedMap::train(f, t, &params))
+            .map_err(value_error)?
+            .with_rule(rule);
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
     /// A map from a fitted forest of 18 features → 3 actuator steps (nothing recorded of its
-    /// training data, so the step is not normalised).
+    /// training data, so the step is not normalised: prefer `train`).
     #[staticmethod]
     fn from_forest(forest: &Forest) -> PyResult<Self> {
         let inner = RustLearnedMap::from_forest(forest.inner.clone()).map_err(value_error)?;

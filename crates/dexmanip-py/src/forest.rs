@@ -183,18 +183,23 @@ impl Forest {
         self.inner.predict_into(row, out).map_err(errors::forest)
     }
 
-    /// The native cost of one `predict_into` of `row`, s: `n` calls timed in a Rust loop (for the
-    /// benchmark of the binding's overhead; not an API to build on).
+    /// The native cost of one `predict_into` of `row`, s: the median of `n` calls, each timed in
+    /// Rust (for the benchmark of the binding's overhead, whose Python side is a median of
+    /// single calls too; not an API to build on).
     fn _native_predict_seconds(&self, row: PyReadonlyArray1<'_, f64>, n: usize) -> PyResult<f64> {
         let row = vector(&row)?;
         let mut out = vec![0.0; self.inner.n_outputs()];
-        let n = n.max(1);
-        let start = std::time::Instant::now();
-        for _ in 0..n {
-            self.inner.predict_into(std::hint::black_box(row), &mut out).map_err(errors::forest)?;
+        let mut times = Vec::with_capacity(n.max(1));
+        for _ in 0..n.max(1) {
+            let start = std::time::Instant::now();
+            self.inner
+                .predict_into(std::hint::black_box(row), &mut out)
+                .map_err(errors::forest)?;
             std::hint::black_box(&out);
+            times.push(start.elapsed().as_secs_f64());
         }
-        Ok(start.elapsed().as_secs_f64() / n as f64)
+        times.sort_by(f64::total_cmp);
+        Ok(times[times.len() / 2])
     }
 
     /// The impurity-based feature importances (they sum to 1).

@@ -107,6 +107,16 @@ def collect(
 
 class LearnedMap:
     @staticmethod
+    def train(
+        features: F64,
+        targets: F64,
+        *,
+        n_estimators: int = ...,
+        max_depth: int = ...,
+        seed: int = ...,
+        rule: Optional[str] = ...,
+    ) -> "LearnedMap": ...
+    @staticmethod
     def load(path: Union[str, PathLike[str]]) -> "LearnedMap": ...
     @staticmethod
     def from_forest(forest: Forest) -> "LearnedMap": ...
