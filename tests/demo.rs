@@ -67,7 +67,7 @@ fn the_demo_runs_and_the_report_is_the_json() {
     assert_eq!(results.runs.len(), 2);
     for run in &results.runs {
         let name = run.name();
-        let pairs = underactuated_energy::Dataset::load(&out.join(format!("pairs-{name}.bin")))
+        let pairs = underactuated_energy::Pairs::load(&out.join(format!("pairs-{name}.bin")))
             .expect("dataset");
         assert_eq!(pairs.len(), 1500);
         assert_eq!(pairs.provenance().map(|p| p.rule), Some(run.rule));

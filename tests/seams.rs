@@ -132,7 +132,7 @@ proptest! {
 
     #[test]
     fn decoders_take_any_bytes(bytes in prop::collection::vec(any::<u8>(), 0..256), text in ".{0,200}") {
-        let _ = underactuated_energy::Dataset::from_bytes(&bytes);
+        let _ = underactuated_energy::Pairs::from_bytes(&bytes);
         let _ = forest::Forest::from_bytes(&bytes);
         let _ = pom_control::LearnedMap::from_bytes(&bytes);
         let _ = HandModel::from_json(&text);

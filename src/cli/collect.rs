@@ -184,7 +184,7 @@ mod tests {
         let dir = tempfile::tempdir().expect("tempdir");
         let a = args(dir.path());
         run(&a).expect("collects");
-        let d = underactuated_energy::Dataset::load(&a.out).expect("reads back");
+        let d = underactuated_energy::Pairs::load(&a.out).expect("reads back");
         assert_eq!(d.len(), 40);
         let csv = std::fs::read_to_string(dir.path().join("pairs.csv")).expect("csv");
         assert_eq!(csv.lines().count(), 41);

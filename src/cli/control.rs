@@ -314,12 +314,12 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     inputs.extend(args.holdout.iter().map(|h| ("--holdout", h.as_path())));
     check_outputs(&inputs, &[("--out", &args.out)])?;
     let holdout = match &args.holdout {
-        Some(path) => Some(underactuated_energy::Dataset::load(path).map_err(|e| {
+        Some(path) => Some(underactuated_energy::Pairs::load(path).map_err(|e| {
             CliError::BadInput(format!("cannot read --holdout {}: {e}", path.display()))
         })?),
         None => None,
     };
-    let pairs = underactuated_energy::Dataset::load(&args.pairs).map_err(|e| {
+    let pairs = underactuated_energy::Pairs::load(&args.pairs).map_err(|e| {
         CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
     })?;
     let recorded = pairs.provenance().map(|p| p.rule);

@@ -183,7 +183,7 @@ impl LearnedMap {
     /// # Errors
     /// As [`LearnedMap::train`].
     pub fn train_on_pairs(
-        pairs: &underactuated_energy::Dataset,
+        pairs: &underactuated_energy::Pairs,
         params: &ForestParams,
     ) -> Result<Self, LearnedMapError> {
         Self::train_on_pairs_observed(pairs, params, &())
@@ -194,7 +194,7 @@ impl LearnedMap {
     /// # Errors
     /// As [`LearnedMap::train`].
     pub fn train_on_pairs_observed(
-        pairs: &underactuated_energy::Dataset,
+        pairs: &underactuated_energy::Pairs,
         params: &ForestParams,
         observer: &impl forest::Observe,
     ) -> Result<Self, LearnedMapError> {

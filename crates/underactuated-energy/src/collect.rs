@@ -18,7 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::dataset::Dataset;
+use crate::dataset::Pairs;
 use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
 use crate::init::RandomGraspParams;
@@ -200,7 +200,7 @@ pub struct CollectReport {
 }
 
 struct TriangleRun {
-    data: Dataset,
+    data: Pairs,
     sides: [f64; 3],
     rejected: usize,
     lost: usize,
@@ -222,7 +222,7 @@ pub fn collect(
     model: &HandModel,
     params: &CollectParams,
     observer: &mut impl Observer,
-) -> Result<(Dataset, CollectReport)> {
+) -> Result<(Pairs, CollectReport)> {
     params.validate()?;
     params.settings.validity.validate()?;
     // A step longer than the diagonal of the actuators' ranges leaves them from any start.
@@ -260,7 +260,7 @@ pub fn collect(
         }
         observer.progress(end, pairs_done);
     }
-    let mut data = Dataset::new();
+    let mut data = Pairs::new();
     let mut report = CollectReport {
         triangles: n,
         ..CollectReport::default()
@@ -302,7 +302,7 @@ fn run_triangle(
     rng.set_stream(k as u64);
     let (mut init, mut rejected) =
         Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;
-    let mut data = Dataset::new();
+    let mut data = Pairs::new();
     let mut solver = Solver::new();
     let mut cur = init.clone();
     let (mut lost, mut redrawn, mut fails) = (0, 0, 0);

@@ -1,5 +1,6 @@
-//! The action–reaction dataset (Sec. IV-B): features (X, Ẋ, T) and targets ȧ, with a checked
-//! binary file format and CSV export.
+//! The action–reaction pairs of Sec. IV-B ([`Pairs`]): features (X, Ẋ, T) and targets ȧ, with a
+//! checked binary file format and CSV export. (`forest::Dataset` is the forest's generic training
+//! matrix; `LearnedMap::train_on_pairs` turns one into the other.)
 //!
 //! The file is a [`checked_file`] container of kind `DXMPAIRS` (all integers little-endian):
 //!
@@ -40,7 +41,7 @@ const HEADER_LEN_V2: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
 /// plus the index of the contact triangle the pair was collected on (for grouped
 /// cross-validation).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct Dataset {
+pub struct Pairs {
     features: Vec<f64>,
     targets: Vec<f64>,
     triangles: Vec<u32>,
@@ -65,7 +66,7 @@ struct DatasetV1 {
     triangles: Vec<u32>,
 }
 
-impl Dataset {
+impl Pairs {
     /// An empty dataset.
     #[must_use]
     pub fn new() -> Self {
@@ -106,7 +107,7 @@ impl Dataset {
         self
     }
 
-    pub(crate) fn append(&mut self, other: Dataset) {
+    pub(crate) fn append(&mut self, other: Pairs) {
         self.features.extend(other.features);
         self.targets.extend(other.targets);
         self.triangles.extend(other.triangles);
@@ -124,7 +125,7 @@ impl Dataset {
         self.triangles.is_empty()
     }
 
-    /// Row i's features (18 values); panics if i ≥ len, like slice indexing (see [`Dataset::row`]).
+    /// Row i's features (18 values); panics if i ≥ len, like slice indexing (see [`Pairs::row`]).
     #[must_use]
     pub fn features(&self, i: usize) -> &[f64] {
         &self.features[i * FEATURE_COUNT..(i + 1) * FEATURE_COUNT]
@@ -137,7 +138,7 @@ impl Dataset {
     }
 
     /// Row i's features and targets, or `None` past the end (the non-panicking form of
-    /// [`Dataset::features`] and [`Dataset::targets`]).
+    /// [`Pairs::features`] and [`Pairs::targets`]).
     #[must_use]
     pub fn row(&self, i: usize) -> Option<(&[f64], &[f64])> {
         (i < self.len()).then(|| (self.features(i), self.targets(i)))
@@ -183,7 +184,7 @@ impl Dataset {
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
-            .expect("a Dataset of plain vectors always encodes");
+            .expect("a Pairs of plain vectors always encodes");
         let mut header = Vec::with_capacity(16);
         header.extend_from_slice(&(self.len() as u64).to_le_bytes());
         header.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
@@ -228,7 +229,7 @@ impl Dataset {
     /// Reads a dataset file.
     ///
     /// # Errors
-    /// [`EnergyError::Io`] and the errors of [`Dataset::from_bytes`].
+    /// [`EnergyError::Io`] and the errors of [`Pairs::from_bytes`].
     pub fn load(path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
         Self::from_bytes(&bytes)
@@ -267,7 +268,7 @@ impl Dataset {
         })
     }
 
-    /// Writes CSV to a file (see [`Dataset::write_csv`]).
+    /// Writes CSV to a file (see [`Pairs::write_csv`]).
     ///
     /// # Errors
     /// [`EnergyError::Io`].
@@ -291,7 +292,7 @@ impl Dataset {
 }
 
 /// Reads the layout of versions 1 and 2 (magic and version already seen).
-fn from_bytes_v2(bytes: &[u8]) -> Result<Dataset> {
+fn from_bytes_v2(bytes: &[u8]) -> Result<Pairs> {
     use checked_file::{FileError, u32_at, u64_at};
     let len = bytes.len() as u64;
     let (Some(version), Some(rows), Some(fc), Some(tc), Some(payload_len), Some(crc)) = (
@@ -341,7 +342,7 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Dataset> {
 }
 
 /// Decodes a payload of format `version` and checks it against the header's shape.
-fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> Result<Dataset> {
+fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> Result<Pairs> {
     if fc as usize != FEATURE_COUNT || tc as usize != TARGET_COUNT {
         return Err(EnergyError::CorruptDataset {
             message: format!(
@@ -352,11 +353,11 @@ fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> 
     let corrupt = |e: bincode::error::DecodeError| EnergyError::CorruptDataset {
         message: e.to_string(),
     };
-    let (data, used): (Dataset, usize) = if version == 1 {
+    let (data, used): (Pairs, usize) = if version == 1 {
         let (v1, used): (DatasetV1, usize) =
             bincode::serde::decode_from_slice(payload, bincode::config::standard())
                 .map_err(corrupt)?;
-        let data = Dataset {
+        let data = Pairs {
             features: v1.features,
             targets: v1.targets,
             triangles: v1.triangles,
@@ -401,8 +402,8 @@ mod tests {
 
     use super::*;
 
-    fn sample() -> Dataset {
-        let mut d = Dataset::new();
+    fn sample() -> Pairs {
+        let mut d = Pairs::new();
         for i in 0..5 {
             let f: [f64; 18] = std::array::from_fn(|k| (i * 18 + k) as f64 * 1e-3);
             d.push(&f, &[0.01 * i as f64, -0.02, 0.003], i as u32 / 2)
@@ -442,8 +443,7 @@ mod tests {
             bincode::config::standard(),
         )
         .expect("encodes");
-        let back =
-            Dataset::from_bytes(&old_layout(1, 5, &payload)).expect("a version-1 file reads");
+        let back = Pairs::from_bytes(&old_layout(1, 5, &payload)).expect("a version-1 file reads");
         assert_eq!(back.feature_matrix(), d.feature_matrix());
         assert_eq!(back.provenance(), None);
         // And a version-3 file keeps its provenance.
@@ -452,7 +452,7 @@ mod tests {
             rule: ValidityRule::paper(),
         };
         let with = d.with_provenance(Some(p.clone()));
-        let back = Dataset::from_bytes(&with.to_bytes()).expect("reads");
+        let back = Pairs::from_bytes(&with.to_bytes()).expect("reads");
         assert_eq!(back.provenance(), Some(&p));
     }
 
@@ -462,7 +462,7 @@ mod tests {
     fn version_2_files_written_by_the_old_code_are_read() {
         let bytes = include_bytes!("../tests/data/pairs-v2.bin");
         assert_eq!(bytes[8], 2);
-        let back = Dataset::from_bytes(bytes).expect("a version-2 file reads");
+        let back = Pairs::from_bytes(bytes).expect("a version-2 file reads");
         let expected = sample().with_provenance(Some(Provenance {
             hand: "model-o".into(),
             rule: ValidityRule::paper(),
@@ -472,11 +472,11 @@ mod tests {
         let n = b.len();
         b[n - 1] ^= 1;
         assert!(matches!(
-            Dataset::from_bytes(&b),
+            Pairs::from_bytes(&b),
             Err(EnergyError::File(FileError::ChecksumMismatch { .. }))
         ));
         assert_eq!(
-            Dataset::from_bytes(&bytes[..n - 2]),
+            Pairs::from_bytes(&bytes[..n - 2]),
             Err(EnergyError::File(FileError::Truncated {
                 expected: n as u64,
                 found: n as u64 - 2
@@ -492,9 +492,9 @@ mod tests {
         let bytes = d.to_bytes();
         assert_eq!(&bytes[..8], b"DXMPAIRS");
         assert_eq!(bytes[8], 3);
-        assert_eq!(Dataset::from_bytes(&bytes).expect("own bytes"), d);
+        assert_eq!(Pairs::from_bytes(&bytes).expect("own bytes"), d);
         assert_eq!(
-            Dataset::from_bytes(b"NOTADATASET").unwrap_err(),
+            Pairs::from_bytes(b"NOTADATASET").unwrap_err(),
             EnergyError::File(FileError::BadMagic {
                 expected: MAGIC,
                 found: b"NOTADATA".to_vec()
@@ -503,7 +503,7 @@ mod tests {
         let mut v = bytes.clone();
         v[8] = 9;
         assert_eq!(
-            Dataset::from_bytes(&v).unwrap_err(),
+            Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::File(FileError::UnsupportedVersion {
                 found: 9,
                 supported: 3
@@ -512,7 +512,7 @@ mod tests {
         let n = bytes.len() as u64;
         let short = &bytes[..bytes.len() - 3];
         assert_eq!(
-            Dataset::from_bytes(short).unwrap_err(),
+            Pairs::from_bytes(short).unwrap_err(),
             EnergyError::File(FileError::Truncated {
                 expected: n,
                 found: n - 3
@@ -521,7 +521,7 @@ mod tests {
         let mut v = bytes.clone();
         v[40] ^= 0xff;
         assert!(matches!(
-            Dataset::from_bytes(&v).unwrap_err(),
+            Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::File(FileError::ChecksumMismatch { .. })
         ));
         // A sound container whose shape is not the pairs': 17 feature columns.
@@ -530,10 +530,10 @@ mod tests {
         header[8] = 17;
         let v = checked_file::encode(&MAGIC, 3, &header, payload);
         assert!(matches!(
-            Dataset::from_bytes(&v).unwrap_err(),
+            Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::CorruptDataset { .. }
         ));
-        let mut d2 = Dataset::new();
+        let mut d2 = Pairs::new();
         assert_eq!(
             d2.push(&[f64::NAN; 18], &[0.0; 3], 0).unwrap_err(),
             EnergyError::NonFinite {
@@ -549,7 +549,7 @@ mod tests {
         let csv = dir.path().join("p.csv");
         sample().save(&bin).expect("saves");
         sample().to_csv(&csv).expect("writes csv");
-        assert_eq!(Dataset::load(&bin).expect("loads"), sample());
+        assert_eq!(Pairs::load(&bin).expect("loads"), sample());
         let mut names: Vec<_> = std::fs::read_dir(dir.path())
             .expect("lists")
             .map(|e| e.expect("entry").file_name())

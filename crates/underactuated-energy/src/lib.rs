@@ -20,7 +20,7 @@ mod transition;
 pub mod validity;
 
 pub use collect::{CollectParams, CollectReport, Coverage, Observer, collect};
-pub use dataset::{Dataset, Provenance, TARGET_NAMES};
+pub use dataset::{Pairs, Provenance, TARGET_NAMES};
 pub use error::{EnergyError, GraspRejections, Result};
 pub use grasp::{Grasp, GraspSettings};
 pub use init::RandomGraspParams;

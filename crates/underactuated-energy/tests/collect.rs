@@ -7,7 +7,7 @@ use underactuated_energy::Solver;
 use grasp_frame::{ContactTriangle, FEATURE_NAMES, features};
 use proptest::prelude::*;
 use underactuated_energy::{
-    CollectParams, Dataset, EnergyError, Grasp, GraspSettings, HandModel, Observer,
+    CollectParams, EnergyError, Grasp, GraspSettings, HandModel, Observer, Pairs,
     RandomGraspParams, TARGET_NAMES, collect,
 };
 
@@ -64,8 +64,8 @@ fn dataset_rows_are_steps_of_their_triangles() {
     assert_eq!(report.triangles, 5 + report.redrawn_triangles);
     // 101 = 5 × 20 + 1: the first triangle takes the extra pair.
     assert_eq!(d.triangle_indices().iter().filter(|t| **t == 0).count(), 21);
-    assert_eq!(Dataset::feature_names(), FEATURE_NAMES);
-    assert_eq!(Dataset::target_names(), TARGET_NAMES);
+    assert_eq!(Pairs::feature_names(), FEATURE_NAMES);
+    assert_eq!(Pairs::target_names(), TARGET_NAMES);
     for i in 0..d.len() {
         let (x, step, t) = features::decode(d.features(i)).expect("valid features");
         let r = t.virtual_radius();
@@ -82,14 +82,14 @@ fn dataset_rows_are_steps_of_their_triangles() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("pairs.bin");
     d.save(&path).expect("writes");
-    assert_eq!(Dataset::load(&path).expect("reads"), d);
+    assert_eq!(Pairs::load(&path).expect("reads"), d);
     let csv = dir.path().join("pairs.csv");
     d.to_csv(&csv).expect("writes");
     let text = std::fs::read_to_string(&csv).expect("reads");
     assert_eq!(text.lines().count(), 102);
     let missing = dir.path().join("none.bin");
     assert!(matches!(
-        Dataset::load(&missing).unwrap_err(),
+        Pairs::load(&missing).unwrap_err(),
         EnergyError::Io { .. }
     ));
 }

@@ -456,7 +456,7 @@ fn models_and_grasps_cross_threads() {
     fn send_sync<T: Send + Sync + Clone>() {}
     send_sync::<HandModel>();
     send_sync::<Grasp>();
-    send_sync::<underactuated_energy::Dataset>();
+    send_sync::<underactuated_energy::Pairs>();
 }
 
 #[test]

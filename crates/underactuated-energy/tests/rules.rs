@@ -125,7 +125,7 @@ fn the_rule_is_recorded_in_collected_datasets() {
             .triangles(2)
             .settings(GraspSettings::with_rule(rule));
         let (data, _) = collect(&HandModel::model_o(), &params, &mut ()).expect("collects");
-        let back = underactuated_energy::Dataset::from_bytes(&data.to_bytes()).expect("reads");
+        let back = underactuated_energy::Pairs::from_bytes(&data.to_bytes()).expect("reads");
         let p = back.provenance().expect("collect records its provenance");
         assert_eq!(p.rule, rule);
         assert_eq!(p.hand, "Yale OpenHand Model O");
