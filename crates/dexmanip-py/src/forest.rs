@@ -14,14 +14,13 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synthetic_15x3, m)?)
 }
 
+/// Features and targets.
+type Xy<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// The `forest` crate's synthetic benchmark set (`forest::synthetic::regression_15x3`): `n` rows
 /// of 15 features → 3 targets, seeded — the data of `cargo bench --bench forest_vs_sklearn`.
 #[pyfunction]
-fn synthetic_15x3<'py>(
-    py: Python<'py>,
-    n: usize,
-    seed: u64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+fn synthetic_15x3<'py>(py: Python<'py>, n: usize, seed: u64) -> PyResult<Xy<'py>> {
     let d = forest::synthetic::regression_15x3(n, seed).map_err(errors::forest)?;
     let (x, y) = (d.x().as_slice().to_vec(), d.y().as_slice().to_vec());
     Ok((to_matrix(py, x, n, 15)?, to_matrix(py, y, n, 3)?))
