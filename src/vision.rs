@@ -8,8 +8,6 @@
 //! the POM back from the pixels. Alg. 1 then sees only what the cameras see, with their noise and their
 //! failures.
 
-use std::collections::BTreeMap;
-
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use pom_control::LearnedMap;
 use pom_control::experiments::{
@@ -17,10 +15,10 @@ use pom_control::experiments::{
     WritingParams,
 };
 use pom_control::sim::SharedSim;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE};
+use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, model_o_rig};
 use tag_tracker::{
-    HandMarkers, PlacedTag, RenderSettings, RigTracker, SyntheticSource, TagSizes, TrackConfig,
-    VisionTracker, overhead_rig, tag_pose_for_contact,
+    HandMarkers, PlacedTag, RenderSettings, RigTracker, SyntheticSource, TrackConfig,
+    VisionTracker, tag_pose_for_contact,
 };
 
 /// Why a vision-in-the-loop run could not be set up.
@@ -94,19 +92,7 @@ pub fn write_text_vision(
     seed: u64,
 ) -> Result<Vec<LetterResult>, VisionError> {
     let markers = HandMarkers::model_o();
-    let mut sizes = BTreeMap::from([(markers.object().tag, OBJECT_TAG_SIZE)]);
-    for f in markers.fingers() {
-        sizes.insert(f.tag, FINGER_TAG_SIZE);
-    }
-    let rig = overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes)?,
-    )?;
+    let rig = model_o_rig()?;
     let object =
         experiments::triangle(WRITING_OBJECT).map_err(|e| VisionError::Sim(e.to_string()))?;
     let map = learned.map_or(Controller::Model, Controller::Learned);

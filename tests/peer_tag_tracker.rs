@@ -3,35 +3,19 @@
 //! for the camera model and single-camera IPPE poses. The frames are rendered by tag-tracker and
 //! written as PNG, so both sides read the same pixels.
 
-use std::collections::BTreeMap;
-
 use dexmanip::peers;
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    CameraModel, Detector, DetectorConfig, HandMarkers, RenderSettings, TagFamily, TagSizes,
-    ippe_square, overhead_rig, render_rig, single_camera_pose,
+    CameraModel, Detector, DetectorConfig, HandMarkers, RenderSettings, TagFamily, ippe_square,
+    render_rig, single_camera_pose,
 };
 
 fn rig() -> tag_tracker::Rig {
-    let mut sizes = BTreeMap::new();
-    for id in 1..=3 {
-        sizes.insert(id, FINGER_TAG_SIZE);
-    }
-    sizes.insert(0, OBJECT_TAG_SIZE);
-    overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes).unwrap(),
-    )
-    .unwrap()
+    model_o_rig().unwrap()
 }
 
 fn k_of(c: &CameraModel) -> Value {

@@ -1,37 +1,19 @@
 //! Vision in the loop: the simulated Model O's state rendered into the four-camera rig and read
 //! back by tag-tracker gives the simulation's contacts and POM.
 
-use std::collections::BTreeMap;
-
 use grasp_frame::ContactTriangle;
 use pom_control::Tracker;
 use pom_control::experiments::{Plant, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp};
 use pom_control::sim::SimSetup;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE};
+use tag_tracker::synthetic::model_o_rig;
 use tag_tracker::{
-    HandMarkers, RenderSettings, RigTracker, SyntheticSource, TagSizes, TrackConfig, VisionTracker,
-    overhead_rig,
+    HandMarkers, RenderSettings, RigTracker, SyntheticSource, TrackConfig, VisionTracker,
 };
 
 #[test]
 fn the_cameras_see_the_simulated_grasp() {
     let markers = HandMarkers::model_o();
-    let sizes = BTreeMap::from([
-        (0, OBJECT_TAG_SIZE),
-        (1, FINGER_TAG_SIZE),
-        (2, FINGER_TAG_SIZE),
-        (3, FINGER_TAG_SIZE),
-    ]);
-    let rig = overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes).unwrap(),
-    )
-    .unwrap();
+    let rig = model_o_rig().unwrap();
     let plant = Plant::with_rule(underactuated_energy::ValidityRule::paper());
     let sides = WRITING_OBJECT;
     let start = start_grasp(

@@ -2,18 +2,16 @@
 //! (`track`), synthetic frames with their ground truth (`track render`), and rig calibration from
 //! a tag board on the palm (`track calibrate-rig`). See `docs/tracking.md`.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use nalgebra::Isometry3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
     Board, Detector, FrameSource, HandMarkers, ImageDirSource, PlacedTag, RenderSettings, Rig,
-    RigFrame, RigTracker, TagError, TagSizes, TrackConfig, calibrate_rig, hand_state, overhead_rig,
-    render_rig, truth,
+    RigFrame, RigTracker, TagError, TrackConfig, calibrate_rig, hand_state, render_rig, truth,
 };
 
 use super::CliError;
@@ -242,22 +240,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 
 /// The simulated four-camera rig of docs/tracking.md.
 fn default_rig() -> Result<Rig, CliError> {
-    let markers = HandMarkers::model_o();
-    let mut sizes = BTreeMap::new();
-    for f in markers.fingers() {
-        sizes.insert(f.tag, FINGER_TAG_SIZE);
-    }
-    sizes.insert(markers.object().tag, OBJECT_TAG_SIZE);
-    overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes).map_err(tag_err)?,
-    )
-    .map_err(tag_err)
+    model_o_rig().map_err(tag_err)
 }
 
 fn scene_frames(

@@ -4,36 +4,21 @@
 //!
 //! `cargo bench -p tag-tracker --bench rig_frame`
 
-use std::collections::BTreeMap;
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Translation3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
     Detector, DetectorConfig, HandMarkers, PlacedTag, RenderSettings, RigFrame, RigTracker,
-    TagFamily, TagSizes, TrackConfig, hand_state, overhead_rig, render_rig,
+    TagFamily, TrackConfig, hand_state, render_rig,
 };
 
 fn bench(c: &mut Criterion) {
     let markers = HandMarkers::model_o();
-    let mut sizes = BTreeMap::new();
-    for f in markers.fingers() {
-        sizes.insert(f.tag, FINGER_TAG_SIZE);
-    }
-    sizes.insert(markers.object().tag, OBJECT_TAG_SIZE);
-    let rig = overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes).unwrap(),
-    )
-    .unwrap();
+    let rig = model_o_rig().unwrap();
     let scene = random_hand_scene(&markers, &mut ChaCha8Rng::seed_from_u64(1));
     let n = 20;
     let frames: Vec<RigFrame> = (0..n)

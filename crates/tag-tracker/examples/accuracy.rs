@@ -18,10 +18,9 @@ use std::time::Instant;
 use nalgebra::{Point2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    HandMarkers, RenderSettings, RigFrame, RigTracker, TagSizes, TrackConfig, hand_state,
-    overhead_rig, render_rig, truth,
+    HandMarkers, RenderSettings, RigFrame, RigTracker, TrackConfig, hand_state, render_rig, truth,
 };
 
 /// This thread's CPU time, ms: the time on one core, whatever the machine's load.
@@ -61,20 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let jitter = rand_distr::Normal::new(0.0, corner_noise.max(1e-300))?;
 
     let markers = HandMarkers::model_o();
-    let mut sizes = BTreeMap::new();
-    for f in markers.fingers() {
-        sizes.insert(f.tag, FINGER_TAG_SIZE);
-    }
-    sizes.insert(markers.object().tag, OBJECT_TAG_SIZE);
-    let rig = overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes)?,
-    )?;
+    let rig = model_o_rig()?;
     let settings = RenderSettings::realistic();
     let config = TrackConfig {
         roi: !full,

@@ -4,14 +4,12 @@
 //!
 //! `cargo run --release -p tag-tracker --example poses_from_files [DIR]`
 
-use std::collections::BTreeMap;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    FrameSource, HandMarkers, ImageDirSource, RenderSettings, Rig, RigTracker, TagSizes,
-    TrackConfig, hand_state, overhead_rig, render_rig,
+    FrameSource, HandMarkers, ImageDirSource, RenderSettings, Rig, RigTracker, TrackConfig,
+    hand_state, render_rig,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -21,19 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     // A recording: rig.yaml and cam0/ … cam3/ with one PNG per frame.
     let markers = HandMarkers::model_o();
-    let mut sizes = BTreeMap::from([(markers.object().tag, OBJECT_TAG_SIZE)]);
-    for f in markers.fingers() {
-        sizes.insert(f.tag, FINGER_TAG_SIZE);
-    }
-    let rig = overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes)?,
-    )?;
+    let rig = model_o_rig()?;
     std::fs::create_dir_all(&dir)?;
     rig.save(&dir.join("rig.yaml"))?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);

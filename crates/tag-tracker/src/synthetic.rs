@@ -5,8 +5,13 @@ use grasp_frame::GraspFrame;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 
+use std::collections::BTreeMap;
+
+use crate::error::Result;
 use crate::hand::{HandMarkers, tag_pose_for_contact};
 use crate::render::PlacedTag;
+use crate::rig::{Rig, TagSizes};
+use crate::source::overhead_rig;
 
 /// A synthetic hand-object state and the tags that show it.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,6 +28,30 @@ pub struct HandScene {
 pub const FINGER_TAG_SIZE: f64 = 0.015;
 /// The object tag's size, m.
 pub const OBJECT_TAG_SIZE: f64 = 0.03;
+
+/// The simulated rig of `docs/tracking.md` and of the accuracy and speed targets: four
+/// 1280 × 720 cameras (f = 900 px, mild distortion) 40 cm above the palm at the corners of a
+/// 30 cm square, looking at the point 10 cm above its centre ([`overhead_rig`]), knowing the
+/// Model O markers' tags ([`HandMarkers::model_o`]: 15 mm on the fingers, 30 mm on the object).
+///
+/// # Errors
+/// None for these constants; the type is [`overhead_rig`]'s.
+pub fn model_o_rig() -> Result<Rig> {
+    let markers = HandMarkers::model_o();
+    let mut sizes = BTreeMap::from([(markers.object().tag, OBJECT_TAG_SIZE)]);
+    for f in markers.fingers() {
+        sizes.insert(f.tag, FINGER_TAG_SIZE);
+    }
+    overhead_rig(
+        1280,
+        720,
+        900.0,
+        0.40,
+        0.15,
+        0.10,
+        TagSizes::new(None, sizes)?,
+    )
+}
 
 /// The scene of contacts `contacts`, distal links inclined `link_angles` (rad from vertical,
 /// towards the object) and the POM at `pom` (its tag's centre).

@@ -1,34 +1,18 @@
 //! The hand state through the whole pipeline (renderer → detector → fused poses → contacts, T,
 //! X, POM) as a `pom_control::Tracker`, and each typed failure.
 
-use std::collections::BTreeMap;
-
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use pom_control::Tracker;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tag_tracker::synthetic::{FINGER_TAG_SIZE, HandScene, OBJECT_TAG_SIZE, random_hand_scene};
+use tag_tracker::synthetic::{HandScene, model_o_rig, random_hand_scene};
 use tag_tracker::{
     GrayImage, HandMarkers, PlacedTag, RenderSettings, RigFrame, RigTracker, SyntheticSource,
-    TagError, TagSizes, TrackConfig, TrackFailure, VisionTracker, overhead_rig,
+    TagError, TrackConfig, TrackFailure, VisionTracker,
 };
 
 fn rig() -> tag_tracker::Rig {
-    let mut sizes = BTreeMap::new();
-    for id in 1..=3 {
-        sizes.insert(id, FINGER_TAG_SIZE);
-    }
-    sizes.insert(0, OBJECT_TAG_SIZE);
-    overhead_rig(
-        1280,
-        720,
-        900.0,
-        0.40,
-        0.15,
-        0.10,
-        TagSizes::new(None, sizes).unwrap(),
-    )
-    .unwrap()
+    model_o_rig().unwrap()
 }
 
 fn scene(seed: u64) -> HandScene {
