@@ -113,6 +113,26 @@ pub fn u64_at(bytes: &[u8], offset: usize) -> Option<u64> {
     Some(u64::from_le_bytes(a))
 }
 
+/// Checks that a file of `found` bytes is exactly `fixed` bytes of framing plus a payload of
+/// `payload` bytes — the one length check of the container and of the readers of older layouts.
+///
+/// # Errors
+/// [`FileError::BadLength`] when the sum overflows, [`FileError::Truncated`] for a shorter file,
+/// [`FileError::TrailingBytes`] for a longer one.
+pub fn check_length(found: u64, fixed: u64, payload: u64) -> Result<(), FileError> {
+    let expected = payload.checked_add(fixed).ok_or(FileError::BadLength {
+        what: "payload",
+        found: payload,
+    })?;
+    if found < expected {
+        return Err(FileError::Truncated { expected, found });
+    }
+    if found > expected {
+        return Err(FileError::TrailingBytes { expected, found });
+    }
+    Ok(())
+}
+
 /// The container bytes of a file of kind `magic`, format `version`.
 ///
 /// # Panics
@@ -163,24 +183,7 @@ pub fn decode<'a>(
             found: u64::from(h),
         });
     }
-    let expected =
-        p.checked_add(PREFIX_LEN as u64 + u64::from(h) + 4)
-            .ok_or(FileError::BadLength {
-                what: "payload",
-                found: p,
-            })?;
-    if len < expected {
-        return Err(FileError::Truncated {
-            expected,
-            found: len,
-        });
-    }
-    if len > expected {
-        return Err(FileError::TrailingBytes {
-            expected,
-            found: len,
-        });
-    }
+    check_length(len, PREFIX_LEN as u64 + u64::from(h) + 4, p)?;
     // The whole file is in memory, so every length below fits in usize.
     let body_end = bytes.len() - 4;
     check_crc(bytes, body_end)?;

@@ -4,4 +4,6 @@ mod atomic;
 mod container;
 
 pub use atomic::{save_atomically, write_atomically};
-pub use container::{Contents, FileError, MAX_HEADER, PREFIX_LEN, decode, encode, u32_at, u64_at};
+pub use container::{
+    Contents, FileError, MAX_HEADER, PREFIX_LEN, check_length, decode, encode, u32_at, u64_at,
+};

@@ -210,26 +210,7 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Forest> {
         }
         .into());
     };
-    let expected = payload_len
-        .checked_add(HEADER_V2 as u64 + 4)
-        .ok_or(FileError::BadLength {
-            what: "payload",
-            found: payload_len,
-        })?;
-    if len < expected {
-        return Err(FileError::Truncated {
-            expected,
-            found: len,
-        }
-        .into());
-    }
-    if len > expected {
-        return Err(FileError::TrailingBytes {
-            expected,
-            found: len,
-        }
-        .into());
-    }
+    checked_file::check_length(len, HEADER_V2 as u64 + 4, payload_len)?;
     let body = &bytes[..bytes.len() - 4];
     let stored = u32_at(bytes, body.len()).unwrap_or(0);
     let computed = crc32fast::hash(body);

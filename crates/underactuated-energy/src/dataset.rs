@@ -309,26 +309,7 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Pairs> {
         }
         .into());
     };
-    let expected = payload_len
-        .checked_add(HEADER_LEN_V2 as u64)
-        .ok_or(FileError::BadLength {
-            what: "payload",
-            found: payload_len,
-        })?;
-    if len < expected {
-        return Err(FileError::Truncated {
-            expected,
-            found: len,
-        }
-        .into());
-    }
-    if len > expected {
-        return Err(FileError::TrailingBytes {
-            expected,
-            found: len,
-        }
-        .into());
-    }
+    checked_file::check_length(len, HEADER_LEN_V2 as u64, payload_len)?;
     let payload = &bytes[HEADER_LEN_V2..];
     let computed = crc32fast::hash(payload);
     if computed != crc {
