@@ -231,8 +231,10 @@ fn bus_faults_never_make_a_wrong_command() {
         settings: serde_json::Value::Null,
     };
     let runner = Runner::start(&mut log, header, RunSettings::default(), StopFlag::new()).unwrap();
-    let transport =
-        model_o::SerialTransport::open(twin.port(), model_o::SerialConfig::new(57_600)).unwrap();
+    // The twin's transport, as `dexmanip run --hand twin` opens it: the emulator's time, a 2 ms
+    // adapter latency.
+    let config = model_o::SerialConfig::new(57_600).latency(Duration::from_millis(2));
+    let transport = twin.transport(config).unwrap();
     let mut hand = model_o::ModelOParams::new()
         .calibration(cal)
         .limits(twin.limits())

@@ -4,7 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use model_o::{Bus, Calibration, ModelOParams, PositionLimits, SerialConfig, SerialTransport};
+use model_o::{
+    Bus, Calibration, ModelOParams, PositionLimits, SerialConfig, SerialTransport, Transport,
+};
 use pom_control::experiments::Plant;
 use pom_control::{ActuatorLimits, LearnedMap};
 use serde_json::json;
@@ -379,6 +381,8 @@ struct Prepared<'a> {
 /// The hand's port and limits, and what the log's header says of the hand and the tracker.
 struct Wiring<'a> {
     port: &'a str,
+    /// The twin whose pseudo-terminal `port` is (its bus then runs on the emulator's time).
+    twin: Option<&'a Twin>,
     limits: [ActuatorLimits; 3],
     hand_json: serde_json::Value,
     tracker_json: serde_json::Value,
@@ -455,6 +459,7 @@ fn run_twin(
     let mut operator = twin.operator();
     let wiring = Wiring {
         port: twin.port(),
+        twin: Some(&twin),
         limits: twin.limits(),
         hand_json,
         tracker_json,
@@ -519,6 +524,7 @@ fn run_physical(
         "markers": common.markers.as_ref().map(|p| p.display().to_string())});
     let wiring = Wiring {
         port,
+        twin: None,
         limits,
         hand_json,
         tracker_json,
@@ -576,7 +582,15 @@ fn execute<T: crate::run::RunTracker>(
     if let Some(ms) = common.latency_ms.or(twin_latency) {
         config = config.latency(std::time::Duration::from_millis(ms));
     }
-    match start_hand(port, config, calibration, limits, currents, abduction, stop) {
+    let open = || -> model_o::Result<Box<dyn Transport>> {
+        Ok(match wiring.twin {
+            // The twin's emulator shares the machine with everything else: its replies are
+            // awaited on its own time, not the scheduler's (`model_o::emulator::PtyTransport`).
+            Some(twin) => Box::new(twin.transport(config)?),
+            None => Box::new(SerialTransport::open(port, config)?),
+        })
+    };
+    match start_hand(port, open, calibration, limits, currents, abduction, stop) {
         Ok((mut hand, statuses)) => {
             runner.event("startup", statuses).map_err(failed)?;
             runner
@@ -589,18 +603,18 @@ fn execute<T: crate::run::RunTracker>(
 
 /// Opens the bus, checks the servos and starts the hand; the statuses as the log's start-up
 /// event.
-fn start_hand(
+fn start_hand<T: Transport>(
     port: &str,
-    config: SerialConfig,
+    open: impl FnOnce() -> model_o::Result<T>,
     calibration: Calibration,
     limits: [ActuatorLimits; 3],
     currents: [f64; 2],
     abduction: f64,
     stop: &StopFlag,
-) -> Result<(model_o::ModelOHand<SerialTransport>, serde_json::Value), RunError> {
+) -> Result<(model_o::ModelOHand<T>, serde_json::Value), RunError> {
     let [form_current, run_current] = currents;
     let interrupted = || RunError::Interrupted("during start-up");
-    let transport = SerialTransport::open(port, config).map_err(|e| {
+    let transport = open().map_err(|e| {
         if stop.requested() {
             interrupted()
         } else {
@@ -764,6 +778,17 @@ fn finish(end: &crate::run::End, log: &Path) -> Result<(), CliError> {
         log.display()
     );
     match end.kind.as_str() {
+        // A run whose safe stop failed did not end well, however its goals went.
+        "completed" if !(end.released && end.torque_off) => Err(CliError::Failed(format!(
+            "the run completed but the safe stop did not: released {}, torque off {}{} (log {})",
+            end.released,
+            end.torque_off,
+            end.stop_errors
+                .iter()
+                .map(|e| format!("; {e}"))
+                .collect::<String>(),
+            log.display()
+        ))),
         "completed" => Ok(()),
         "interrupted" => Err(CliError::Interrupted(end.reason.clone())),
         _ => Err(CliError::Failed(format!(

@@ -25,7 +25,18 @@ impl<T: Transport> RunHand for ModelOHand<T> {
             Ok(r) => Release {
                 reached: r.reached,
                 torque_off: true,
-                errors: Vec::new(),
+                errors: if r.reached {
+                    Vec::new()
+                } else {
+                    vec![format!(
+                        "the release pose was not reached within {:.1} s: tendons at {:?} rad \
+                         against {:?} rad (goals sent {} times); torque is off",
+                        r.elapsed.as_secs_f64(),
+                        r.positions,
+                        r.target,
+                        r.sends
+                    )]
+                },
             },
             Err(e) => {
                 let mut errors = vec![e.to_string()];

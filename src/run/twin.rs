@@ -368,6 +368,19 @@ impl Twin {
         })
     }
 
+    /// The twin's bus as a transport: its pseudo-terminal, with replies awaited on the emulator's
+    /// time ([`model_o::emulator::PtyTransport`]), so that a loaded machine does not turn a reply
+    /// into a timeout while injected faults still time out at the deadline `config` gives.
+    ///
+    /// # Errors
+    /// Those of [`PtyEmulator::transport`].
+    pub fn transport(
+        &self,
+        config: model_o::SerialConfig,
+    ) -> model_o::Result<model_o::emulator::PtyTransport> {
+        self.world.borrow().pty.transport(config)
+    }
+
     /// The pseudo-terminal's path: open it as the hand's serial port.
     #[must_use]
     pub fn port(&self) -> &str {

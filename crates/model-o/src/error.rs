@@ -276,6 +276,21 @@ pub enum Error {
     /// The hand was shut down or released: it sends nothing more.
     #[error("the hand is shut down (torque off): connect again to use it")]
     ShutDown,
+    /// A value sent by an unacknowledged Sync Write was not taken by a servo, read back after
+    /// every retry.
+    #[error(
+        "servo {id}: {what} {sent} was sent but the servo holds {held} (read back after the retries)"
+    )]
+    GoalNotTaken {
+        /// The servo.
+        id: u8,
+        /// The control-table item.
+        what: &'static str,
+        /// The raw value sent.
+        sent: i64,
+        /// The raw value the servo holds.
+        held: i64,
+    },
 }
 
 impl Error {

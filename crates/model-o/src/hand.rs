@@ -13,6 +13,11 @@ use crate::{Bus, Error, Result, SyncWriteEntry};
 /// Time between two position reads while [`ModelOHand::release`] waits for the release pose.
 const RELEASE_POLL: Duration = Duration::from_millis(2);
 
+/// Time between two sendings of the release goals while the pose is not reached: a lost Sync
+/// Write costs at most this long (the servos take ~100 ms to travel 0.1 rad at the XM430's
+/// no-load speed anyway).
+const RELEASE_RESEND: Duration = Duration::from_millis(100);
+
 /// What [`ModelOParams::connect`] does with the servos' Min/Max Position Limit (EEPROM).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
 pub enum PositionLimits {
@@ -37,6 +42,9 @@ pub struct Release {
     pub positions: [f64; 3],
     /// The time from sending the release goals to the last read.
     pub elapsed: Duration,
+    /// How many times the release goals were sent (again every 100 ms while the pose was not
+    /// reached, since a Sync Write has no reply and a noisy bus may lose it).
+    pub sends: u32,
 }
 
 /// Tolerance on limit checks, rad (well below one tick, 1.5e-3 rad).
@@ -266,7 +274,7 @@ impl ModelOParams {
 
     /// The start-up checks, without changing anything on the servos: validates the settings,
     /// pings the four servos (each ping retried `retries` times), reads each one's
-    /// [`ServoStatus`] and checks it ([`ServoStatus::check`] with the temperature margin), then
+    /// [`ServoStatus`] (retried likewise) and checks it ([`ServoStatus::check`] with the temperature margin), then
     /// — with [`PositionLimits::Check`] — that each servo's position limits contain the tick
     /// range the calibration and actuator limits need, and — in current-based mode — that the
     /// goal current is within each tendon servo's Current Limit. Returns the four reports, in
@@ -309,7 +317,7 @@ impl ModelOParams {
         }
         let mut report = Vec::with_capacity(4);
         for &id in &ids {
-            let status = ServoStatus::read(bus, id)?;
+            let status = retried(self.retries, || ServoStatus::read(bus, id))?;
             status.check(self.temperature_margin)?;
             report.push(status);
         }
@@ -370,11 +378,14 @@ impl ModelOParams {
             stats: HandStats::default(),
             shut_down: false,
         };
+        // Each servo's start-up transactions are idempotent writes and reads: on a communication
+        // failure they are run again, `retries` times at most.
+        let retries = hand.params.retries;
         for i in 0..4 {
-            hand.configure(i)?;
+            retried(retries, || hand.configure(i))?;
         }
         for i in 0..4 {
-            hand.hold_and_enable(i)?;
+            retried(retries, || hand.hold_and_enable(i))?;
         }
         Ok(hand)
     }
@@ -526,46 +537,47 @@ impl<T: Transport> ModelOHand<T> {
         Ok(())
     }
 
-    /// One read of the four present positions, allocating nothing: each servo's reply is
-    /// decoded as it is handed over; the first servo (in calibration order) without a position
+    /// One read of `item` from the servos `ids`, allocating nothing: each servo's reply is
+    /// decoded as it is handed over; the first servo (in the order of `ids`) without a value
     /// gives the error.
-    fn read_once(&mut self) -> Result<[i64; 4]> {
-        let ids = self.params.calibration.ids();
-        let mut results: [Option<Result<i64>>; 4] = [None, None, None, None];
+    fn read_once<const N: usize>(&mut self, item: &ct::Item, ids: [u8; N]) -> Result<[i64; N]> {
+        let mut results: [Option<Result<i64>>; N] = std::array::from_fn(|_| None);
         let on_reply = |id: u8, r: Result<&[u8]>| {
             if let Some(k) = ids.iter().position(|&i| i == id) {
-                results[k] = Some(r.and_then(|d| ct::PRESENT_POSITION.decode(d)));
+                results[k] = Some(r.and_then(|d| item.decode(d)));
             }
         };
-        let address = ct::PRESENT_POSITION.address;
+        let (address, size) = (item.address, u16::from(item.size));
         if self.params.fast_read {
-            self.bus.fast_sync_read_cb(address, 4, &ids, on_reply)?;
+            self.bus.fast_sync_read_cb(address, size, &ids, on_reply)?;
         } else {
-            self.bus.sync_read_cb(address, 4, &ids, on_reply)?;
+            self.bus.sync_read_cb(address, size, &ids, on_reply)?;
         }
-        let mut ticks = [0i64; 4];
+        let mut values = [0i64; N];
         for (k, r) in results.into_iter().enumerate() {
-            ticks[k] = r.unwrap_or(Err(Error::Timeout {
+            values[k] = r.unwrap_or(Err(Error::Timeout {
                 // The bus reports every servo; this is a reply that never came.
                 id: ids[k],
                 timeout_us: 0,
                 received: 0,
             }))?;
         }
-        Ok(ticks)
+        Ok(values)
     }
 
     fn retryable(e: &Error) -> bool {
         e.is_communication() || matches!(e, Error::Status { .. })
     }
 
-    /// Reads the four positions; recovers alerted servos first (bounded by `max_recoveries`
-    /// per servo), retries communication failures (bounded by `retries`).
-    fn read_positions(&mut self) -> Result<[i64; 4]> {
+    /// Reads `item` from the servos `ids`; recovers alerted servos first (bounded by
+    /// `max_recoveries` per servo), retries communication failures (bounded by `retries`). A
+    /// value is returned only from a read that succeeded whole after every recovery: never one
+    /// from before a recovery or from another servo.
+    fn read_item_all<const N: usize>(&mut self, item: &ct::Item, ids: [u8; N]) -> Result<[i64; N]> {
         let mut attempts = 0;
         let mut recovered = false;
         loop {
-            let result = self.read_once();
+            let result = self.read_once(item, ids);
             if self.pending.iter().any(|&p| p) || self.bus.alerts().next().is_some() {
                 recovered = true;
                 match self.recover_alerts() {
@@ -595,6 +607,12 @@ impl<T: Transport> ModelOHand<T> {
                 }
             }
         }
+    }
+
+    /// Reads the four positions (see [`read_item_all`](Self::read_item_all)).
+    fn read_positions(&mut self) -> Result<[i64; 4]> {
+        let ids = self.params.calibration.ids();
+        self.read_item_all(&ct::PRESENT_POSITION, ids)
     }
 
     /// Counters.
@@ -673,13 +691,15 @@ impl<T: Transport> ModelOHand<T> {
         self.params.goal_current
     }
 
-    /// Changes the three tendon servos' Goal Current, A, in one Sync Write.
+    /// Changes the three tendon servos' Goal Current, A, in one Sync Write, read back from the
+    /// servos and sent again (`retries` times at most) until every one holds it.
     ///
     /// # Errors
     /// [`Error::ShutDown`] after [`shutdown`](Self::shutdown) or [`release`](Self::release);
     /// [`Error::InvalidConfig`] when the hand is in position mode or for a negative or
     /// non-finite value; [`Error::GoalCurrent`] above a servo's Current Limit (nothing is
-    /// sent); and the errors of the write.
+    /// sent); [`Error::GoalNotTaken`] when a servo still holds another value after the retries;
+    /// and the errors of the write and the read-back.
     pub fn set_goal_current(&mut self, amperes: f64) -> Result<()> {
         if self.shut_down {
             return Err(Error::ShutDown);
@@ -706,57 +726,63 @@ impl<T: Transport> ModelOHand<T> {
         // 0 ≤ raw ≤ Current Limit ≤ 1193: the i16 is exact.
         let entries: [SyncWriteEntry<[u8; 2]>; 3] =
             std::array::from_fn(|i| SyncWriteEntry::new(ids[i], (raw as i16).to_le_bytes()));
-        self.bus.sync_write(ct::GOAL_CURRENT.address, 2, &entries)?;
+        // A Sync Write has no reply, and a noisy bus may lose it: read the goal back and send it
+        // again until every servo has it, `retries` times at most.
+        let tendons = [ids[0], ids[1], ids[2]];
+        let mut attempts = 0;
+        loop {
+            self.bus.sync_write(ct::GOAL_CURRENT.address, 2, &entries)?;
+            let held = self.read_item_all(&ct::GOAL_CURRENT, tendons)?;
+            if held.iter().all(|&h| h == raw) {
+                break;
+            }
+            if attempts >= self.params.retries {
+                let k = held.iter().position(|&h| h != raw).unwrap_or(0);
+                return Err(Error::GoalNotTaken {
+                    id: tendons[k],
+                    what: "Goal Current",
+                    sent: raw,
+                    held: held[k],
+                });
+            }
+            attempts += 1;
+            self.stats.retries += 1;
+        }
         self.params.goal_current = Some(amperes);
         Ok(())
     }
 
     /// The three tendon servos' Present Current, A, in the actuators' sense: the servo's
     /// signed reading times the calibration direction, so a tendon pulling towards closing
-    /// reads positive. One Fast Sync Read (or Sync Read, as configured); allocates nothing.
+    /// reads positive. One Fast Sync Read (or Sync Read, as configured), recovered and retried
+    /// as the positions are (`retries`, `max_recoveries`); allocates nothing.
     ///
     /// # Errors
-    /// The first servo's error (in calibration order) of the read; the bus's errors.
+    /// After the retries, the first servo's error (in calibration order) of the last read; the
+    /// bus's errors.
     pub fn present_currents(&mut self) -> Result<[f64; 3]> {
         let all = self.params.calibration.ids();
-        let ids = [all[0], all[1], all[2]];
-        let mut results: [Option<Result<i64>>; 3] = [None, None, None];
-        let on_reply = |id: u8, r: Result<&[u8]>| {
-            if let Some(k) = ids.iter().position(|&i| i == id) {
-                results[k] = Some(r.and_then(|d| ct::PRESENT_CURRENT.decode(d)));
-            }
-        };
-        let address = ct::PRESENT_CURRENT.address;
-        if self.params.fast_read {
-            self.bus.fast_sync_read_cb(address, 2, &ids, on_reply)?;
-        } else {
-            self.bus.sync_read_cb(address, 2, &ids, on_reply)?;
-        }
-        let mut out = [0.0; 3];
-        for (k, r) in results.into_iter().enumerate() {
-            let raw = r.unwrap_or(Err(Error::Timeout {
-                id: ids[k],
-                timeout_us: 0,
-                received: 0,
-            }))?;
+        let raw = self.read_item_all(&ct::PRESENT_CURRENT, [all[0], all[1], all[2]])?;
+        Ok(std::array::from_fn(|k| {
             let direction = f64::from(self.params.calibration.servos[k].direction);
-            out[k] = direction * ct::units::current_to_ampere(raw);
-        }
-        Ok(out)
+            direction * ct::units::current_to_ampere(raw[k])
+        }))
     }
 
     /// Opens the hand and lets go: sends the release angles `open` (rad, clamped into the
     /// actuator limits — never outside them; the ab/adduction servo keeps its angle), polls the
     /// present positions until every tendon is within the release tolerance
-    /// ([`ModelOParams::release_tolerance`]) of its angle or `timeout` has passed, then
+    /// ([`ModelOParams::release_tolerance`]) of its angle or `timeout` has passed — sending the
+    /// goals again every 100 ms meanwhile, since a lost Sync Write is not reported — then
     /// switches torque off on all four servos — also when the move failed. The hand sends
-    /// nothing afterwards.
+    /// nothing afterwards. Reads that fail on a noisy bus are retried until the timeout;
+    /// [`Release::positions`] are those of the last read that came through.
     ///
     /// # Errors
     /// Before anything is sent: [`Error::ShutDown`] when already shut down, and
     /// [`Error::ActuatorLimit`] for a non-finite angle (value NaN; the hand keeps holding).
-    /// Otherwise the first error of the move (sending the goals, reading positions), else of
-    /// switching torque off.
+    /// Otherwise a device error of the move, or the last communication error when not one
+    /// position read came through before the timeout; else the error of switching torque off.
     pub fn release(&mut self, open: [f64; 3], timeout: Duration) -> Result<Release> {
         if self.shut_down {
             return Err(Error::ShutDown);
@@ -794,24 +820,48 @@ impl<T: Transport> ModelOHand<T> {
         let entries: [SyncWriteEntry<[u8; 4]>; 4] =
             std::array::from_fn(|i| SyncWriteEntry::new(ids[i], (goals[i] as i32).to_le_bytes()));
         self.fresh = false;
-        self.bus
-            .sync_write(ct::GOAL_POSITION.address, 4, &entries)?;
         let start = Instant::now();
+        let mut sent_at: Option<Instant> = None;
+        let mut sends = 0u32;
+        let mut positions: Option<[f64; 3]> = None;
+        let mut last_error = None;
         loop {
-            let ticks = self.read_positions()?;
+            // A Sync Write has no reply and a noisy bus may lose it: the goals are sent again
+            // every RELEASE_RESEND until the pose is reached or the time is up.
+            if sent_at.is_none_or(|t| t.elapsed() >= RELEASE_RESEND) {
+                match self.bus.sync_write(ct::GOAL_POSITION.address, 4, &entries) {
+                    Ok(()) => sends += 1,
+                    Err(e) if e.is_communication() => last_error = Some(e),
+                    Err(e) => return Err(e),
+                }
+                sent_at = Some(Instant::now());
+            }
+            match self.read_positions() {
+                Ok(ticks) => {
+                    let p: [f64; 3] =
+                        std::array::from_fn(|i| self.params.calibration.servos[i].to_rad(ticks[i]));
+                    self.present = p;
+                    positions = Some(p);
+                }
+                Err(e) if Self::retryable(&e) => last_error = Some(e),
+                Err(e) => return Err(e),
+            }
             let elapsed = start.elapsed();
-            let positions: [f64; 3] =
-                std::array::from_fn(|i| self.params.calibration.servos[i].to_rad(ticks[i]));
-            self.present = positions;
-            let reached =
-                (0..3).all(|i| (positions[i] - target[i]).abs() <= self.params.release_tolerance);
+            let reached = positions.is_some_and(|p| {
+                (0..3).all(|i| (p[i] - target[i]).abs() <= self.params.release_tolerance)
+            });
             if reached || elapsed >= timeout {
-                return Ok(Release {
-                    reached,
-                    target,
-                    positions,
-                    elapsed,
-                });
+                return match (positions, last_error) {
+                    // Not one read came through in the whole time: the pose is unknown.
+                    (None, Some(e)) => Err(e),
+                    (p, _) => Ok(Release {
+                        reached,
+                        target,
+                        positions: p.unwrap_or(target.map(|_| f64::NAN)),
+                        elapsed,
+                        sends,
+                    }),
+                };
             }
             std::thread::sleep(RELEASE_POLL.min(timeout - elapsed));
         }
@@ -900,6 +950,18 @@ impl<T: Transport> Hand for ModelOHand<T> {
             .inspect_err(|_| self.stats.reported += 1)?;
         self.stats.cycles += 1;
         Ok(())
+    }
+}
+
+/// Runs `f`, again after a communication failure (a lost, late or corrupt reply), `retries`
+/// times at most; any other error at once.
+fn retried<R>(retries: u32, mut f: impl FnMut() -> Result<R>) -> Result<R> {
+    let mut attempts = 0;
+    loop {
+        match f() {
+            Err(e) if e.is_communication() && attempts < retries => attempts += 1,
+            r => return r,
+        }
     }
 }
 

@@ -79,6 +79,11 @@ impl SerialConfig {
         self
     }
 
+    /// Whether echo suppression is on.
+    pub(crate) fn echoes(&self) -> bool {
+        self.echo
+    }
+
     /// Whether to try setting the USB latency timer to 1 ms on open (Linux `ttyUSB*` only).
     pub fn low_latency(mut self, on: bool) -> Self {
         self.low_latency = on;
@@ -184,7 +189,7 @@ impl SerialTransport {
         }
     }
 
-    fn read_until(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize> {
+    pub(crate) fn read_until(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize> {
         let now = Instant::now();
         if now >= deadline {
             return Ok(0);

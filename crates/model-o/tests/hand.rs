@@ -343,3 +343,160 @@ fn release_that_times_out_still_switches_torque_off() {
     let emu = hand.bus().transport().emulator();
     assert!(emu.servos().iter().all(|s| s.get(&ct::TORQUE_ENABLE) == 0));
 }
+
+/// A wire that loses the next `count` instruction packets with instruction `code` (and, when
+/// given, starting address): the servos never see them, so a read gets no reply and a Sync
+/// Write is silently not applied — what a noisy bus does to one transaction.
+struct Losing<T> {
+    inner: T,
+    code: u8,
+    address: Option<u16>,
+    count: usize,
+    lost: usize,
+}
+
+impl<T> Losing<T> {
+    fn new(inner: T, code: u8, address: Option<u16>, count: usize) -> Self {
+        Self {
+            inner,
+            code,
+            address,
+            count,
+            lost: 0,
+        }
+    }
+}
+
+impl<T: model_o::Transport> model_o::Transport for Losing<T> {
+    fn send(&mut self, packet: &[u8]) -> model_o::Result<()> {
+        // FF FF FD 00 | ID | LEN_L LEN_H | INST | parameters (a sync instruction's address first)
+        let address = packet.get(8..10).map(|a| u16::from_le_bytes([a[0], a[1]]));
+        if self.count > 0
+            && packet.get(7) == Some(&self.code)
+            && (self.address.is_none() || self.address == address)
+        {
+            self.count -= 1;
+            self.lost += 1;
+            return self.inner.send(&[]);
+        }
+        self.inner.send(packet)
+    }
+    fn receive(&mut self, buf: &mut [u8], deadline: std::time::Instant) -> model_o::Result<usize> {
+        self.inner.receive(buf, deadline)
+    }
+    fn reply_timeout(&self, reply_bytes: usize) -> Duration {
+        self.inner.reply_timeout(reply_bytes)
+    }
+}
+
+use model_o::instruction::code;
+
+#[test]
+fn release_sends_its_goals_again_until_the_hand_is_open() {
+    // The first three Sync Writes of Goal Position after the set-up are lost on the wire.
+    let mut hand = ModelOParams::new()
+        .finger_limits(0.0, 1.0, 0.3)
+        .connect(Bus::new(Losing::new(
+            transport(Emulator::new(&[1, 2, 3, 4])),
+            code::SYNC_WRITE,
+            Some(ct::GOAL_POSITION.address),
+            0,
+        )))
+        .unwrap();
+    let mut a = [0.0; 3];
+    for _ in 0..100 {
+        hand.read_actuators(&mut a).unwrap();
+        if a.iter().all(|&x| x > 0.5) {
+            break;
+        }
+        hand.execute(&a.map(|x| (0.6 - x).clamp(-0.3, 0.3)))
+            .unwrap();
+    }
+    assert!(a.iter().all(|&x| x > 0.5), "closed first: {a:?}");
+    hand.bus_mut().transport_mut().count = 3;
+    let r = hand.release([0.0; 3], Duration::from_secs(5)).unwrap();
+    assert_eq!(hand.bus().transport().lost, 3);
+    assert!(r.reached, "{r:?}");
+    assert!(r.sends >= 4, "the goals were sent again: {r:?}");
+    assert!(r.positions.iter().all(|&p| p.abs() <= 0.05), "{r:?}");
+    let emu = hand.bus().transport().inner.emulator();
+    assert!(emu.servos().iter().all(|s| s.get(&ct::TORQUE_ENABLE) == 0));
+}
+
+#[test]
+fn tendon_currents_are_retried_as_positions_are() {
+    let mut hand = ModelOParams::new()
+        .finger_limits(0.0, 1.0, 0.3)
+        .current_based(0.5)
+        .connect(Bus::new(Losing::new(
+            transport(Emulator::new(&[1, 2, 3, 4])),
+            code::FAST_SYNC_READ,
+            Some(ct::PRESENT_CURRENT.address),
+            2,
+        )))
+        .unwrap();
+    let retries = hand.stats().retries;
+    // Two lost reads, two retries (the default): the third read answers.
+    let currents = hand.present_currents().unwrap();
+    assert!(currents.iter().all(|c| c.is_finite()), "{currents:?}");
+    assert_eq!(hand.bus().transport().lost, 2);
+    assert_eq!(hand.stats().retries - retries, 2);
+    // One more lost read than there are retries: the error is reported, no value.
+    hand.bus_mut().transport_mut().count = 3;
+    assert!(matches!(
+        hand.present_currents(),
+        Err(Error::Timeout { id: 1, .. })
+    ));
+}
+
+#[test]
+fn a_lost_goal_current_is_read_back_and_sent_again() {
+    let mut hand = ModelOParams::new()
+        .finger_limits(0.0, 1.0, 0.3)
+        .current_based(0.15)
+        .connect(Bus::new(Losing::new(
+            transport(Emulator::new(&[1, 2, 3, 4])),
+            code::SYNC_WRITE,
+            Some(ct::GOAL_CURRENT.address),
+            1,
+        )))
+        .unwrap();
+    hand.set_goal_current(1.0).unwrap();
+    assert_eq!(hand.bus().transport().lost, 1);
+    let raw = (1.0 / ct::units::AMPERE_PER_UNIT).round() as i64;
+    let emu = hand.bus().transport().inner.emulator();
+    for id in 1..=3 {
+        assert_eq!(
+            emu.servo(id).unwrap().get(&ct::GOAL_CURRENT),
+            raw,
+            "servo {id}"
+        );
+    }
+    // Every write lost: a typed error naming the servo and both values.
+    hand.bus_mut().transport_mut().count = usize::MAX;
+    assert_eq!(
+        hand.set_goal_current(0.5),
+        Err(Error::GoalNotTaken {
+            id: 1,
+            what: "Goal Current",
+            sent: (0.5 / ct::units::AMPERE_PER_UNIT).round() as i64,
+            held: raw,
+        })
+    );
+}
+
+#[test]
+fn start_up_reads_are_retried() {
+    // The first two Read instructions (the start-up status reads) get no reply.
+    let hand = ModelOParams::new()
+        .finger_limits(0.0, 1.0, 0.3)
+        .connect(Bus::new(Losing::new(
+            transport(Emulator::new(&[1, 2, 3, 4])),
+            code::READ,
+            None,
+            2,
+        )))
+        .unwrap();
+    assert_eq!(hand.bus().transport().lost, 2);
+    assert_eq!(hand.startup_status().len(), 4);
+}

@@ -195,3 +195,90 @@ fn a_hand_whose_emulator_vanishes_mid_run_fails_promptly() {
     assert!(pty.with(|e| e.servo(1).unwrap().get(&ct::GOAL_CURRENT)) > 0);
     drop(hand); // nothing is written after shutdown, and nothing hangs
 }
+
+/// The emulator's thread held off for 300 ms (as a loaded machine's scheduler may hold it): on
+/// a plain serial transport with a few milliseconds' timeout the reply is lost; on the pty's own
+/// transport, which waits on the emulator's time, it is not, while a reply the emulator really
+/// drops is still a timeout at the deadline.
+#[test]
+fn the_ptys_transport_waits_on_the_emulators_time_not_the_schedulers() {
+    use std::time::Instant;
+
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2])).unwrap();
+    let config = SerialConfig::new(1_000_000)
+        .latency(Duration::from_millis(1))
+        .return_delay(Duration::ZERO);
+    let stall = |pty: &PtyEmulator| {
+        std::thread::scope(|s| {
+            let (tx, rx) = std::sync::mpsc::channel();
+            s.spawn(move || {
+                pty.with(|_| {
+                    tx.send(()).unwrap();
+                    std::thread::sleep(Duration::from_millis(300));
+                });
+            });
+            rx.recv().unwrap();
+        });
+    };
+    let mut plain = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
+    std::thread::scope(|s| {
+        s.spawn(|| stall(&pty));
+        // Give the staller the lock first; the emulator cannot serve until it lets go.
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(
+            matches!(plain.ping(1), Err(Error::Timeout { id: 1, .. })),
+            "the plain transport's few milliseconds run out while the emulator is held"
+        );
+    });
+    drop(plain);
+    std::thread::sleep(Duration::from_millis(100));
+
+    let mut bus = Bus::new(pty.transport(config).unwrap());
+    assert_eq!(bus.ping(1).unwrap().id, 1);
+    std::thread::scope(|s| {
+        s.spawn(|| stall(&pty));
+        std::thread::sleep(Duration::from_millis(50));
+        let t = Instant::now();
+        assert_eq!(
+            bus.ping(2).unwrap().id,
+            2,
+            "the reply came when the emulator did"
+        );
+        assert!(
+            t.elapsed() >= Duration::from_millis(100),
+            "{:?}",
+            t.elapsed()
+        );
+    });
+    assert_eq!(bus.transport().stalls(), 0);
+    // A servo that is not there: a timeout, found as soon as the emulator has had the ping.
+    let t = Instant::now();
+    assert!(matches!(bus.ping(7), Err(Error::Timeout { id: 7, .. })));
+    assert!(
+        t.elapsed() < model_o::emulator::PTY_STALL_LIMIT,
+        "{:?}",
+        t.elapsed()
+    );
+    // Injected drops and late replies are timeouts at the deadline, as on a real bus, and a late
+    // reply is flushed before the next transaction.
+    for spec in ["drop=1", "delay=1,delay_ms=200"] {
+        pty.with(|e| e.set_faults(model_o::emulator::Faults::parse(spec).unwrap(), 1));
+        assert!(
+            matches!(bus.ping(1), Err(Error::Timeout { id: 1, .. })),
+            "{spec}"
+        );
+        pty.with(|e| e.set_faults(model_o::emulator::Faults::none(), 0));
+        assert_eq!(bus.read_item(2, &ct::MODEL_NUMBER).unwrap(), 1020, "{spec}");
+    }
+    assert_eq!(
+        bus.stats().ignored,
+        0,
+        "nothing late was decoded as a reply"
+    );
+    assert_eq!(bus.transport().stalls(), 0);
+    // Echo suppression is a half-duplex adapter's: refused on a pseudo-terminal.
+    assert!(matches!(
+        pty.transport(config.echo(true)),
+        Err(Error::InvalidConfig { .. })
+    ));
+}

@@ -13,7 +13,7 @@ mod servo;
 
 pub use faults::{FaultCounts, FaultKind, Faults};
 pub use memory::MemoryTransport;
-pub use pty::PtyEmulator;
+pub use pty::{PTY_STALL_LIMIT, PtyEmulator, PtyTransport};
 pub use servo::{Load, LoadDirection, VirtualServo};
 
 use rand::{Rng, SeedableRng};

@@ -9,7 +9,31 @@ use std::time::{Duration, Instant};
 use serialport::{SerialPort, TTYPort};
 
 use super::Emulator;
-use crate::{Error, Result};
+use crate::{Error, Result, SerialConfig, SerialTransport, Transport};
+
+/// How long a [`PtyTransport`] waits at most for the emulator to take up a request or for its
+/// reply to come through the pseudo-terminal before it gives up (a hang guard, not a timing
+/// model: on a loaded machine the emulator's thread may wait far longer than a reply's time on
+/// the wire before it is scheduled, and that wait is not the bus's).
+pub const PTY_STALL_LIMIT: Duration = Duration::from_secs(2);
+
+/// What the serving thread has done, in bytes since it started: the twin of a wire's state.
+#[derive(Debug, Default, Clone, Copy)]
+struct Progress {
+    /// Instruction bytes read from the master side and processed.
+    consumed: u64,
+    /// Reply bytes written to the master side.
+    written: u64,
+    /// How long after taking up the request the emulator waits before it writes the reply it is
+    /// now waiting to write (a return delay, an injected delay); `None` when no write is pending.
+    pending_delay: Option<Duration>,
+}
+
+type SharedProgress = Arc<Mutex<Progress>>;
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
 
 /// The emulator served on the master side of a pseudo-terminal, in a background thread.
 ///
@@ -32,6 +56,7 @@ pub struct PtyEmulator {
     path: String,
     stop: Arc<AtomicBool>,
     shared: Arc<Mutex<Emulator>>,
+    progress: SharedProgress,
     handle: Option<JoinHandle<()>>,
 }
 
@@ -49,16 +74,50 @@ impl PtyEmulator {
         master.set_timeout(Duration::from_millis(2))?;
         let stop = Arc::new(AtomicBool::new(false));
         let shared = Arc::new(Mutex::new(emulator));
-        let (stop2, shared2) = (Arc::clone(&stop), Arc::clone(&shared));
+        let progress = SharedProgress::default();
+        let (stop2, shared2, progress2) = (
+            Arc::clone(&stop),
+            Arc::clone(&shared),
+            Arc::clone(&progress),
+        );
         let handle = std::thread::Builder::new()
             .name("dxl-emulator".into())
-            .spawn(move || serve(&mut master, slave, &stop2, &shared2))
+            .spawn(move || serve(&mut master, slave, &stop2, &shared2, &progress2))
             .map_err(|e| Error::io(&e))?;
         Ok(Self {
             path,
             stop,
             shared,
+            progress,
             handle: Some(handle),
+        })
+    }
+
+    /// Opens the pseudo-terminal as a [`PtyTransport`]: a [`SerialTransport`] on
+    /// [`path`](Self::path) whose reply deadlines count only the time the emulator has had the
+    /// request, so a loaded machine cannot turn a reply into a timeout. See [`PtyTransport`].
+    ///
+    /// # Errors
+    /// Those of [`SerialTransport::open`]; [`Error::InvalidConfig`] with echo suppression on.
+    pub fn transport(&self, config: SerialConfig) -> Result<PtyTransport> {
+        if config.echoes() {
+            return Err(Error::InvalidConfig {
+                name: "echo suppression",
+                value: "on".into(),
+                reason: "a pseudo-terminal has no half-duplex echo; use SerialTransport to test it",
+            });
+        }
+        let inner = SerialTransport::open(&self.path, config)?;
+        // Start in step with the emulator: whatever an earlier client left on the line is that
+        // client's.
+        let start = *lock(&self.progress);
+        Ok(PtyTransport {
+            inner,
+            progress: Arc::clone(&self.progress),
+            sent: start.consumed,
+            received: start.written,
+            sent_at: Instant::now(),
+            stalls: 0,
         })
     }
 
@@ -118,7 +177,13 @@ impl Drop for PtyEmulator {
     }
 }
 
-fn serve(master: &mut TTYPort, slave: TTYPort, stop: &AtomicBool, shared: &Mutex<Emulator>) {
+fn serve(
+    master: &mut TTYPort,
+    slave: TTYPort,
+    stop: &AtomicBool,
+    shared: &Mutex<Emulator>,
+    progress: &Mutex<Progress>,
+) {
     // Keep the slave open so the master does not see a hang-up between clients.
     let _slave = slave;
     let mut buf = [0u8; 4096];
@@ -152,15 +217,174 @@ fn serve(master: &mut TTYPort, slave: TTYPort, stop: &AtomicBool, shared: &Mutex
             }
         };
         last = now;
+        // The bytes are counted as consumed only once every reply they caused is written, or
+        // once a delayed reply's due time is published: a client waiting for the emulator then
+        // never mistakes "not yet written" for "no reply".
+        let mut written = 0u64;
+        let mut published = n == 0;
         for r in responses {
             if r.bytes.is_empty() {
                 continue;
             }
             if r.delay_s > 0.0 {
-                std::thread::sleep(Duration::from_secs_f64(r.delay_s.min(5.0)));
+                let delay = Duration::from_secs_f64(r.delay_s.min(5.0));
+                {
+                    let mut p = lock(progress);
+                    if !published {
+                        p.consumed += n as u64;
+                        published = true;
+                    }
+                    p.written += written;
+                    p.pending_delay = Some(delay);
+                }
+                written = 0;
+                std::thread::sleep(delay);
             }
             let _ = master.write_all(&r.bytes);
             let _ = master.flush();
+            written += r.bytes.len() as u64;
         }
+        if !published || written > 0 {
+            let mut p = lock(progress);
+            if !published {
+                p.consumed += n as u64;
+            }
+            p.written += written;
+            p.pending_delay = None;
+        } else if n > 0 {
+            lock(progress).pending_delay = None;
+        }
+    }
+}
+
+/// A [`SerialTransport`] on a [`PtyEmulator`]'s pseudo-terminal whose reply deadlines are the
+/// emulator's, not the scheduler's: what a digital twin's bus needs on a shared machine.
+///
+/// A real adapter answers in the reply's time on the wire plus its latency; an emulator in
+/// another thread answers when the operating system next runs that thread, which on a loaded
+/// machine can be tens of milliseconds later. A `PtyTransport` knows how far the emulator has
+/// got (the instruction bytes it has taken up, the reply bytes it has written, a reply it has
+/// decided to delay), and counts a reply missing only when the bus's deadline has passed **and**
+/// the emulator has taken up everything sent, written every reply it will write by then, and
+/// every written byte has been read. So an injected drop, a corrupt reply or a delay beyond the
+/// deadline behave exactly as on a real bus (detected at the deadline computed from the
+/// [`SerialConfig`]), while a thread descheduled for a while only makes the transaction take
+/// longer. [`PTY_STALL_LIMIT`] bounds every wait, so a hung emulator is a timeout, not a hang.
+///
+/// # Example
+/// ```
+/// use std::time::Duration;
+/// use model_o::{Bus, SerialConfig, emulator::{Emulator, PtyEmulator}};
+/// let pty = PtyEmulator::spawn(Emulator::new(&[1]))?;
+/// let config = SerialConfig::new(1_000_000).latency(Duration::from_millis(1));
+/// let mut bus = Bus::new(pty.transport(config)?);
+/// assert_eq!(bus.ping(1)?.id, 1);
+/// assert!(bus.ping(2).is_err()); // no servo 2: a timeout at the deadline, as on a real bus
+/// # Ok::<(), model_o::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct PtyTransport {
+    inner: SerialTransport,
+    progress: SharedProgress,
+    /// Instruction bytes written by this transport (on the emulator's count).
+    sent: u64,
+    /// Reply bytes read by this transport (on the emulator's count).
+    received: u64,
+    /// When the last packet was sent.
+    sent_at: Instant,
+    stalls: u64,
+}
+
+impl PtyTransport {
+    /// How many waits ran into [`PTY_STALL_LIMIT`] (the emulator did not keep up); each was then
+    /// treated as a timeout and the counts taken afresh from the emulator's.
+    #[must_use]
+    pub fn stalls(&self) -> u64 {
+        self.stalls
+    }
+
+    /// The serial transport underneath.
+    #[must_use]
+    pub fn serial(&self) -> &SerialTransport {
+        &self.inner
+    }
+
+    /// Whether the emulator has taken up everything sent and every reply byte it has written has
+    /// been read; with `window` (the time the bus allows a reply, from the send), also that no
+    /// reply is still to come within it: a reply the emulator delays longer than the window
+    /// (counted from when it took the request up, the emulator's time) is late, as on a wire.
+    fn settled(&self, window: Option<Duration>) -> bool {
+        let p = *lock(&self.progress);
+        p.consumed >= self.sent
+            && self.received >= p.written
+            && match (p.pending_delay, window) {
+                (None, _) => true,
+                (Some(delay), Some(window)) => delay > window,
+                (Some(_), None) => false,
+            }
+    }
+
+    /// Takes the counts afresh from the emulator's after a stall.
+    fn resync(&mut self) {
+        let p = *lock(&self.progress);
+        self.stalls += 1;
+        self.sent = p.consumed;
+        self.received = p.written;
+    }
+}
+
+/// How long one read waits before the emulator's progress is looked at again.
+const POLL: Duration = Duration::from_millis(1);
+
+impl Transport for PtyTransport {
+    fn send(&mut self, packet: &[u8]) -> Result<()> {
+        // Discard pending input by reading it, so that every reply byte is counted: first wait
+        // until the emulator is done with the previous transaction (late replies included).
+        let limit = Instant::now() + PTY_STALL_LIMIT;
+        let mut scratch = [0u8; 256];
+        while !self.settled(None) {
+            if Instant::now() >= limit {
+                self.resync();
+                break;
+            }
+            let n = self.inner.read_until(&mut scratch, Instant::now() + POLL)?;
+            self.received += n as u64;
+        }
+        self.inner.send(packet)?;
+        self.sent += packet.len() as u64;
+        self.sent_at = Instant::now();
+        Ok(())
+    }
+
+    fn receive(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize> {
+        let limit = Instant::now().max(deadline) + PTY_STALL_LIMIT;
+        loop {
+            let now = Instant::now();
+            // Bytes already there are returned at once; otherwise wait a little for them (up to
+            // the deadline, then a poll at a time while the emulator is still at work).
+            let until = if now < deadline {
+                deadline.min(now + POLL)
+            } else {
+                now + POLL
+            };
+            let n = self.inner.read_until(buf, until)?;
+            if n > 0 {
+                self.received += n as u64;
+                return Ok(n);
+            }
+            let now = Instant::now();
+            let window = deadline.saturating_duration_since(self.sent_at);
+            if now >= deadline && self.settled(Some(window)) {
+                return Ok(0);
+            }
+            if now >= limit {
+                self.resync();
+                return Ok(0);
+            }
+        }
+    }
+
+    fn reply_timeout(&self, reply_bytes: usize) -> Duration {
+        self.inner.reply_timeout(reply_bytes)
     }
 }
