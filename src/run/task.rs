@@ -65,6 +65,26 @@ pub enum TaskError {
         /// Why.
         reason: &'static str,
     },
+    /// More goals than a run may have ([`MAX_GOALS`]).
+    #[error(
+        "{what} makes {goals} goals, more than the {max} a run may have (20 times Table I's 500; \
+         see docs/reliability.md)",
+        max = MAX_GOALS
+    )]
+    TooManyGoals {
+        /// What asked for them: the option and its value (`--n 100000`), the letters.
+        what: String,
+        /// How many goals that makes.
+        goals: usize,
+    },
+    /// A goal that no run can have.
+    #[error("goal {index}: {reason}")]
+    Goal {
+        /// The goal's index, from 0.
+        index: usize,
+        /// Why.
+        reason: String,
+    },
     /// A waypoint file that cannot be read.
     #[error("{path}:{line}: {reason}")]
     File {
@@ -77,61 +97,159 @@ pub enum TaskError {
     },
 }
 
-/// The most goals a waypoint file may hold.
-const MAX_GOALS: usize = 100_000;
+/// The most goals a task may have, whatever its kind (`random --n`, the letters of `write`, the
+/// rows of a waypoint file). 20 times the largest protocol of the paper (Table I's 500 random
+/// waypoints per object); at the default 30 Hz and Alg. 1's 300 iterations per goal it is up to
+/// 28 hours of running, far beyond any session with a hand. It also keeps what happens after
+/// the grasp is formed small: the goals are made then (relative to the POM seen), the seeded
+/// random goals' spacing check is quadratic (5·10⁷ distance checks at the bound), and the log's
+/// `goals` event is one line of about 1.3 MB. Checked by [`Task::validate`] and by
+/// [`Task::waypoint_file`], before anything moves.
+pub const MAX_GOALS: usize = 10_000;
+/// The longest line of a waypoint file, bytes: a row of three full-precision numbers is under
+/// 80 bytes, so 4 KiB leaves room for any comment and stops at once on a file with no line
+/// breaks (`/dev/zero`, a binary file).
+pub const MAX_WAYPOINT_LINE: usize = 4096;
+/// The largest waypoint file, bytes: [`MAX_GOALS`] rows of 1.6 KiB each (a row and a long
+/// comment). Checked from the file's size for a regular file, while reading for anything else
+/// (a pipe, a device).
+pub const MAX_WAYPOINT_FILE: u64 = 16 << 20;
 /// The farthest a goal may lie from the palm origin, m: nothing the Model O holds is further.
 const MAX_REACH: f64 = 0.5;
 
+/// Whether a waypoint file's first row names its columns x, y, z (in metres): `x,y,z`, any
+/// case, quoted or not, each name optionally `pom_`-prefixed and followed by the unit `m`
+/// (`x_m`, `x (m)`, `x [m]`, `x/m`). `Err` for a header in another unit (`x_mm`).
+fn header_row(fields: &[&str]) -> Result<bool, String> {
+    if fields.len() != 3 {
+        return Ok(false);
+    }
+    let mut unit_error = None;
+    for (f, axis) in fields.iter().zip(['x', 'y', 'z']) {
+        let f = f
+            .trim()
+            .trim_matches(|c| c == '"' || c == '\'')
+            .to_ascii_lowercase();
+        let f = f.strip_prefix("pom_").unwrap_or(&f);
+        let Some(rest) = f.strip_prefix(axis) else {
+            return Ok(false);
+        };
+        let unit: String = rest
+            .chars()
+            .filter(|c| !matches!(c, '_' | ' ' | '(' | ')' | '[' | ']' | '/'))
+            .collect();
+        match unit.as_str() {
+            "" | "m" => {}
+            "mm" | "cm" | "um" | "µm" | "in" => {
+                unit_error = Some(format!(
+                    "the header {:?} names {unit}: a waypoint file is in metres",
+                    fields.join(",")
+                ));
+            }
+            _ => return Ok(false),
+        }
+    }
+    unit_error.map_or(Ok(true), Err)
+}
+
 impl Task {
-    /// Reads a waypoint file: `x,y,z` in metres per line, palm frame; a first line that is not
-    /// numbers is a header; `#` starts a comment.
+    /// Reads a waypoint file: `x,y,z` in metres per line, palm frame; `#` starts a comment. The
+    /// first row may be a header naming the columns (`x,y,z`, or `x_m,y_m,z_m`, …); any other
+    /// row that is not three numbers is an error naming its line. The file is read with a bound
+    /// ([`MAX_WAYPOINT_FILE`], [`MAX_WAYPOINT_LINE`], [`MAX_GOALS`]), so a device or a pipe that
+    /// never ends (`/dev/zero`) ends in an error at once.
     ///
     /// # Errors
-    /// [`TaskError::File`] naming the line, [`TaskError::Empty`].
+    /// [`TaskError::File`] naming the line (0: the file itself), [`TaskError::Empty`].
     pub fn waypoint_file(path: &Path) -> Result<Self, TaskError> {
+        use super::log::{LineEnd, read_line_bounded};
+        use std::io::{BufReader, Read};
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TaskError::File {
+        let file_error = |line, reason: String| TaskError::File {
             path: name.clone(),
-            line: 0,
-            reason: e.to_string(),
-        })?;
+            line,
+            reason,
+        };
+        let file = std::fs::File::open(path).map_err(|e| file_error(0, e.to_string()))?;
+        if let Ok(meta) = file.metadata() {
+            if meta.is_dir() {
+                return Err(file_error(0, "a directory, not a waypoint file".into()));
+            }
+            if meta.is_file() && meta.len() > MAX_WAYPOINT_FILE {
+                return Err(file_error(
+                    0,
+                    format!(
+                        "{} bytes, more than the {MAX_WAYPOINT_FILE} a waypoint file may have \
+                         (at most {MAX_GOALS} goals)",
+                        meta.len()
+                    ),
+                ));
+            }
+        }
+        let mut reader = BufReader::new(file.take(MAX_WAYPOINT_FILE + 1));
         let mut goals = Vec::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
+        let mut buf = Vec::new();
+        let mut seen_content = false;
+        for n in 1.. {
+            let bad = |reason: String| file_error(n, reason);
+            let end = read_line_bounded(&mut reader, &mut buf, MAX_WAYPOINT_LINE)
+                .map_err(|e| bad(e.to_string()))?;
+            // The reader stops after MAX_WAYPOINT_FILE + 1 bytes: once they are all taken, the
+            // input (a pipe, a device: its size is not known up front) is too long.
+            if reader.get_ref().limit() == 0 {
+                return Err(file_error(
+                    0,
+                    format!(
+                        "more than {MAX_WAYPOINT_FILE} bytes: not a waypoint file (at most \
+                         {MAX_GOALS} goals)"
+                    ),
+                ));
+            }
+            match end {
+                LineEnd::Eof => break,
+                LineEnd::TooLong if buf.contains(&0) => {
+                    return Err(bad("a NUL byte: not a text file".into()));
+                }
+                LineEnd::TooLong => {
+                    return Err(bad(format!(
+                        "longer than {MAX_WAYPOINT_LINE} bytes: not a waypoint file"
+                    )));
+                }
+                LineEnd::Newline | LineEnd::Unterminated => {}
+            }
+            if buf.contains(&0) {
+                return Err(bad("a NUL byte: not a text file".into()));
+            }
+            let text = std::str::from_utf8(&buf)
+                .map_err(|e| bad(format!("not UTF-8 text (at byte {})", e.valid_up_to())))?;
+            let line = text.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
                 continue;
             }
-            let bad = |reason: String| TaskError::File {
-                path: name.clone(),
-                line: n + 1,
-                reason,
-            };
+            let first = !seen_content;
+            seen_content = true;
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
             let values: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
-            match values {
-                Err(_) if goals.is_empty() && n == first_content_line(&text) => continue,
-                Err(_) => return Err(bad(format!("expected x,y,z numbers, found {line:?}"))),
-                Ok(v) if v.len() != 3 => {
-                    return Err(bad(format!("expected 3 values, found {}", v.len())));
+            let Ok(v) = values else {
+                if first && header_row(&fields).map_err(bad)? {
+                    continue;
                 }
-                Ok(v) => {
-                    let p = [v[0], v[1], v[2]];
-                    if !p.iter().all(|c| c.is_finite()) {
-                        return Err(bad("a value is not finite".into()));
-                    }
-                    if Vector3::from(p).norm() > MAX_REACH {
-                        return Err(bad(format!(
-                            "({}, {}, {}) m is more than {MAX_REACH} m from the palm: \
-                             positions are in metres",
-                            p[0], p[1], p[2]
-                        )));
-                    }
-                    goals.push(p);
-                    if goals.len() > MAX_GOALS {
-                        return Err(bad(format!("more than {MAX_GOALS} goals")));
-                    }
-                }
+                return Err(bad(format!(
+                    "expected x,y,z numbers in metres{}, found {line:?}",
+                    if first { " (or a header x,y,z)" } else { "" }
+                )));
+            };
+            if v.len() != 3 {
+                return Err(bad(format!("expected 3 values, found {}", v.len())));
             }
+            let p = [v[0], v[1], v[2]];
+            check_goal(&p).map_err(bad)?;
+            if goals.len() == MAX_GOALS {
+                return Err(bad(format!(
+                    "more than {MAX_GOALS} goals, the most a run may have"
+                )));
+            }
+            goals.push(p);
         }
         if goals.is_empty() {
             return Err(TaskError::Empty);
@@ -140,6 +258,25 @@ impl Task {
             source: name,
             goals,
         })
+    }
+
+    /// How many goals the task makes (`return` goals included), counted without making them.
+    /// Saturates rather than overflows.
+    #[must_use]
+    pub fn goal_count(&self) -> usize {
+        match self {
+            Self::Write { text, .. } => text
+                .chars()
+                .filter(|c| !c.is_whitespace())
+                .filter_map(Letter::new)
+                .enumerate()
+                .fold(0usize, |n, (k, l)| {
+                    n.saturating_add(l.waypoints.len() + usize::from(k > 0))
+                }),
+            Self::Waypoints { goals, .. } => goals.len(),
+            Self::Random { n, .. } => *n,
+            Self::ContactChange => Letter::new('C').map_or(0, |l| l.waypoints.len()),
+        }
     }
 
     /// Checks the task's settings.
@@ -162,6 +299,16 @@ impl Task {
                 if text.trim().is_empty() {
                     return Err(TaskError::Empty);
                 }
+                let goals = self.goal_count();
+                if goals > MAX_GOALS {
+                    return Err(TaskError::TooManyGoals {
+                        what: format!(
+                            "TEXT ({} letters)",
+                            text.chars().filter(|c| !c.is_whitespace()).count()
+                        ),
+                        goals,
+                    });
+                }
                 if !(scale.is_finite() && *scale > 0.0 && *scale <= 10.0) {
                     return Err(TaskError::Bad {
                         name: "--scale",
@@ -178,11 +325,31 @@ impl Task {
                 }
                 Ok(())
             }
-            Self::Waypoints { goals, .. } if goals.is_empty() => Err(TaskError::Empty),
-            Self::Waypoints { .. } | Self::ContactChange => Ok(()),
+            Self::Waypoints { goals, source } => {
+                if goals.is_empty() {
+                    return Err(TaskError::Empty);
+                }
+                if goals.len() > MAX_GOALS {
+                    return Err(TaskError::TooManyGoals {
+                        what: format!("the waypoints of {source}"),
+                        goals: goals.len(),
+                    });
+                }
+                for (i, p) in goals.iter().enumerate() {
+                    check_goal(p).map_err(|reason| TaskError::Goal { index: i, reason })?;
+                }
+                Ok(())
+            }
+            Self::ContactChange => Ok(()),
             Self::Random { n, radius, .. } => {
                 if *n == 0 {
                     return Err(TaskError::Empty);
+                }
+                if *n > MAX_GOALS {
+                    return Err(TaskError::TooManyGoals {
+                        what: format!("--n {n}"),
+                        goals: *n,
+                    });
                 }
                 if !(radius.is_finite() && *radius > 0.0 && *radius <= 0.05) {
                     return Err(TaskError::Bad {
@@ -290,11 +457,19 @@ impl Task {
     }
 }
 
-/// The index of the first line with content (not blank, not only a comment).
-fn first_content_line(text: &str) -> usize {
-    text.lines()
-        .position(|l| !l.split('#').next().unwrap_or("").trim().is_empty())
-        .unwrap_or(0)
+/// Checks one goal: finite, and within [`MAX_REACH`] of the palm (a file in millimetres is
+/// caught here).
+fn check_goal(p: &[f64; 3]) -> Result<(), String> {
+    if !p.iter().all(|c| c.is_finite()) {
+        return Err("a value is not finite".into());
+    }
+    if Vector3::from(*p).norm() > MAX_REACH {
+        return Err(format!(
+            "({}, {}, {}) m is more than {MAX_REACH} m from the palm: positions are in metres",
+            p[0], p[1], p[2]
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -382,5 +557,124 @@ mod tests {
         }
         std::fs::write(&p, "x,y,z\n").unwrap();
         assert!(matches!(Task::waypoint_file(&p), Err(TaskError::Empty)));
+    }
+
+    #[test]
+    fn every_kind_of_task_is_bounded_before_its_goals_are_made() {
+        let random = |n| Task::Random {
+            n,
+            radius: 0.01,
+            seed: 0,
+        };
+        match random(100_000_000_000).validate() {
+            Err(TaskError::TooManyGoals { what, goals }) => {
+                assert_eq!(
+                    (what.as_str(), goals),
+                    ("--n 100000000000", 100_000_000_000)
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        random(MAX_GOALS).validate().unwrap();
+        let write = |text: String| Task::Write {
+            text,
+            scale: 1.0,
+            origin: [0.0; 3],
+        };
+        let ab = write("A B".into());
+        assert_eq!(ab.goal_count(), ab.goals(&Point3::origin()).unwrap().len());
+        let per_a = Letter::new('A').unwrap().waypoints.len() + 1;
+        let most = (MAX_GOALS + 1) / per_a;
+        write("A".repeat(most)).validate().unwrap();
+        match write("A".repeat(most + 1)).validate() {
+            Err(TaskError::TooManyGoals { what, goals }) => {
+                assert_eq!(what, format!("TEXT ({} letters)", most + 1));
+                assert_eq!(goals, (most + 1) * per_a - 1);
+            }
+            other => panic!("{other:?}"),
+        }
+        let waypoints = |goals: Vec<[f64; 3]>| Task::Waypoints {
+            source: "w.csv".into(),
+            goals,
+        };
+        assert!(matches!(
+            waypoints(vec![[0.0, 0.0, 0.1]; MAX_GOALS + 1]).validate(),
+            Err(TaskError::TooManyGoals { goals, .. }) if goals == MAX_GOALS + 1
+        ));
+        assert!(matches!(
+            waypoints(vec![[0.0, 0.0, 0.1], [0.0, f64::NAN, 0.1]]).validate(),
+            Err(TaskError::Goal { index: 1, .. })
+        ));
+        assert_eq!(Task::ContactChange.goal_count(), 4);
+    }
+
+    fn read(text: &[u8]) -> Result<Task, TaskError> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("w.csv");
+        std::fs::write(&p, text).unwrap();
+        Task::waypoint_file(&p)
+    }
+
+    fn bad_line(text: &[u8]) -> (usize, String) {
+        match read(text) {
+            Err(TaskError::File { line, reason, .. }) => (line, reason),
+            other => panic!("{:?}: {other:?}", String::from_utf8_lossy(text)),
+        }
+    }
+
+    #[test]
+    fn only_a_recognisable_header_is_taken_as_one() {
+        for header in [
+            "x,y,z",
+            "X, Y, Z",
+            "x_m,y_m,z_m",
+            "x (m),y (m),z (m)",
+            "\"x [m]\",\"y [m]\",\"z [m]\"",
+            "pom_x,pom_y,pom_z",
+        ] {
+            let Ok(Task::Waypoints { goals, .. }) = read(format!("{header}\n0,0,0.1\n").as_bytes())
+            else {
+                panic!("{header:?} is a header");
+            };
+            assert_eq!(goals, [[0.0, 0.0, 0.1]], "{header:?}");
+        }
+        // The issue's file: a mistyped first row is an error naming it, not a header dropped.
+        let (line, reason) = bad_line(b"0.004,-0.029,0.18S4\n0.01,0.0,0.1\n");
+        assert_eq!(line, 1);
+        assert!(reason.contains("\"0.004,-0.029,0.18S4\""), "{reason}");
+        for text in ["a,b,c\n0,0,0.1\n", "x,y\n0,0,0.1\n", "y,x,z\n0,0,0.1\n"] {
+            assert_eq!(bad_line(text.as_bytes()).0, 1, "{text:?}");
+        }
+        let (line, reason) = bad_line(b"# mm\nx_mm,y_mm,z_mm\n4,-29,180\n");
+        assert_eq!(line, 2);
+        assert!(
+            reason.contains("names mm") && reason.contains("metres"),
+            "{reason}"
+        );
+        // A header after the first row is an error too.
+        assert_eq!(bad_line(b"0,0,0.1\nx,y,z\n").0, 2);
+    }
+
+    #[test]
+    fn waypoint_files_are_read_with_a_bound() {
+        let (line, reason) = bad_line(&[0u8; 10_000]);
+        assert_eq!(line, 1);
+        assert!(reason.contains("NUL"), "{reason}");
+        let long = format!("0,0,0.1 #{}\n", "-".repeat(MAX_WAYPOINT_LINE));
+        let (line, reason) = bad_line(format!("0,0,0.1\n{long}").as_bytes());
+        assert_eq!(line, 2);
+        assert!(reason.contains(&MAX_WAYPOINT_LINE.to_string()), "{reason}");
+        assert_eq!(bad_line(b"0,0,0.1\n\xff\xfe,0,0\n").0, 2);
+        // A regular file over the bound is refused from its size, unread.
+        let big = vec![b'\n'; MAX_WAYPOINT_FILE as usize + 1];
+        let (line, reason) = bad_line(&big);
+        assert_eq!(line, 0);
+        assert!(reason.contains("more than"), "{reason}");
+        let rows: String = "0,0,0.1\n".repeat(MAX_GOALS + 1);
+        assert_eq!(bad_line(rows.as_bytes()).0, MAX_GOALS + 1);
+        let Ok(Task::Waypoints { goals, .. }) = read(&rows.as_bytes()[8..]) else {
+            panic!("MAX_GOALS rows are fine")
+        };
+        assert_eq!(goals.len(), MAX_GOALS);
     }
 }
