@@ -790,15 +790,18 @@ pub struct ReportArgs {
 /// Runs `dexmanip report`.
 ///
 /// # Errors
-/// [`CliError::BadInput`] for a log that cannot be read.
+/// [`CliError::BadInput`] for a log that cannot be read or has no iterations (nothing written).
+/// A log damaged after its header is reported up to the damage, with a warning.
 pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     let mut outputs: Vec<(&str, &Path)> = Vec::new();
     if let Some(j) = &args.json {
         outputs.push(("--json", j));
     }
     crate::output::check_outputs(&[("LOG", args.log.as_path())], &outputs)?;
-    let log = crate::run::RunLog::read(&args.log).map_err(bad)?;
-    let r = crate::run::report::RunReport::of(&log);
+    let r = crate::run::report::RunReport::read(&args.log).map_err(bad)?;
+    if let Some(cut) = &r.log_cut {
+        eprintln!("warning: {}: {cut}", args.log.display());
+    }
     println!(
         "{} run: {}",
         r.task,

@@ -3,11 +3,12 @@
 //! point-to-point length; and the run's loop figures (late iterations, the runner's own time).
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 use pom_control::experiments::LetterResult;
 use serde::Serialize;
 
-use super::log::{Goal, Iteration, RunLog};
+use super::log::{Goal, Iteration, LogDamage, LogError, RunLog};
 
 /// What a log says of a run, in SI units.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -23,6 +24,38 @@ pub struct RunReport {
     pub not_started: Vec<String>,
     /// Loop figures.
     pub loop_figures: LoopFigures,
+    /// Where the log is damaged, when it is ([`RunReport::read`]): the report covers the records
+    /// before this line only. `None` for a whole log.
+    pub log_cut: Option<LogDamage>,
+}
+
+/// Why a log gives no report.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ReportError {
+    /// The log cannot be read (its header is damaged, it is not a run log, I/O).
+    #[error(transparent)]
+    Log(#[from] LogError),
+    /// The log has no iterations: the run ended before its first one (a dry run, a refused
+    /// start-up, a grasp that was not formed), or the log is cut before it.
+    #[error(
+        "{}: no iterations to report: {}; no table, plot or JSON written",
+        path.display(),
+        match (end, cut) {
+            (Some(end), _) => format!("the run ended before its first iteration ({end})"),
+            (None, Some(cut)) => cut.to_string(),
+            (None, None) => "the log has no end record (the run was killed before its first \
+                             iteration)".to_owned(),
+        }
+    )]
+    NoIterations {
+        /// The log.
+        path: PathBuf,
+        /// How the run ended, from the log's end record.
+        end: Option<String>,
+        /// Where the log is damaged, if it is.
+        cut: Option<LogDamage>,
+    },
 }
 
 /// The loop's timing, from the iterations' records.
@@ -79,7 +112,27 @@ fn goals(log: &RunLog) -> Vec<Goal> {
 }
 
 impl RunReport {
-    /// The report of a log.
+    /// Reads the log at `path` up to its first damaged line ([`RunLog::read_to_damage`]) and
+    /// reports it; the report's [`log_cut`](RunReport::log_cut) says where the log is damaged.
+    ///
+    /// # Errors
+    /// [`ReportError::Log`] for a log whose header cannot be read, [`ReportError::NoIterations`]
+    /// for a log without a single iteration (nothing to tabulate or plot).
+    pub fn read(path: &Path) -> Result<Self, ReportError> {
+        let (log, cut) = RunLog::read_to_damage(path)?;
+        if log.iterations().next().is_none() {
+            return Err(ReportError::NoIterations {
+                path: path.to_owned(),
+                end: log.end().map(|e| e.reason.clone()),
+                cut,
+            });
+        }
+        let mut report = Self::of(&log);
+        report.log_cut = cut;
+        Ok(report)
+    }
+
+    /// The report of a log (read whole; [`log_cut`](RunReport::log_cut) is `None`).
     #[must_use]
     pub fn of(log: &RunLog) -> Self {
         let goals = goals(log);
@@ -189,6 +242,7 @@ impl RunReport {
             segments,
             not_started,
             loop_figures,
+            log_cut: None,
         }
     }
 }
