@@ -45,3 +45,13 @@ fn fail(e: &io::Error) -> ! {
     err_line(format_args!("error: writing to stdout: {e}"));
     std::process::exit(1);
 }
+
+/// Says on stderr that the flag `old` is deprecated in favour of `new` (`how`: what changes, e.g.
+/// "the same value, in cm"). The old name keeps working: the note does not change the exit code.
+/// The rule it serves (docs/reliability.md): every length on the command line carries its unit in
+/// the flag's name.
+pub fn deprecated(old: &str, new: &str, how: &str) {
+    err_line(format_args!(
+        "note: {old} is deprecated: use {new} ({how}); {old} will be removed in a later release"
+    ));
+}

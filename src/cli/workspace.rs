@@ -16,10 +16,13 @@ use super::control::{ControllerChoice, load_learned, parse_rule};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Table I's object (1–5).
-    #[arg(long, conflicts_with = "sides")]
+    #[arg(long, conflicts_with_all = ["sides_cm", "sides"])]
     pub object: Option<usize>,
-    /// Or the contact triangle T, cm: "t12,t23,t31".
-    #[arg(long)]
+    /// Or the contact triangle T, cm (as Table I gives it): "t12,t23,t31", e.g. 7.5,8,7.8.
+    #[arg(long, conflicts_with = "sides")]
+    pub sides_cm: Option<String>,
+    /// The old name of `--sides-cm` (the same value, in cm): still read, with a note on stderr.
+    #[arg(long, hide = true)]
     pub sides: Option<String>,
     /// The validity rule: `paper` or `physical`.
     #[arg(long, default_value = "paper", value_parser = parse_rule)]
@@ -85,18 +88,34 @@ pub struct WorkspaceReport {
     pub poms: Vec<[f64; 3]>,
 }
 
-fn parse_sides(text: &str) -> Result<[f64; 3], CliError> {
+/// The lattice spacings `reachable_set` accepts, mm (`WorkspaceParams`: 1e-4 to 0.01 m): checked
+/// here in the flag's unit, before any work, so that the message names `--spacing-mm` and mm.
+const SPACING_MM: (f64, f64) = (0.1, 10.0);
+
+fn parse_sides(flag: &str, text: &str) -> Result<[f64; 3], CliError> {
     let v: Vec<f64> = text
         .split(',')
         .map(|c| c.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|_| CliError::BadInput(format!("--sides {text:?}: three numbers in cm")))?;
+        .map_err(|_| CliError::BadInput(format!("{flag} {text:?}: three numbers in cm")))?;
     match v.as_slice() {
         [a, b, c] => Ok([*a, *b, *c]),
         _ => Err(CliError::BadInput(format!(
-            "--sides {text:?}: three numbers in cm, found {}",
+            "{flag} {text:?}: three numbers in cm, found {}",
             v.len()
         ))),
+    }
+}
+
+/// `--spacing-mm`: in `SPACING_MM`, said in mm.
+fn check_spacing_mm(mm: f64) -> Result<(), CliError> {
+    let (lo, hi) = SPACING_MM;
+    if mm >= lo && mm <= hi {
+        Ok(())
+    } else {
+        Err(CliError::BadInput(format!(
+            "--spacing-mm {mm}: the lattice spacing must lie in [{lo}, {hi}] mm"
+        )))
     }
 }
 
@@ -106,22 +125,31 @@ fn parse_sides(text: &str) -> Result<[f64; 3], CliError> {
 /// [`CliError::BadInput`] for a bad object, triangle, step or map, or a grasp that cannot be
 /// formed; [`CliError::Failed`] when a run or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
+    if args.sides.is_some() {
+        super::out::deprecated("--sides", "--sides-cm", "the same value, in cm");
+    }
+    check_spacing_mm(args.spacing_mm)?;
     let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
     let mut outputs: Vec<(&str, &Path)> =
         args.json.iter().map(|j| ("--json", j.as_path())).collect();
     outputs.extend(args.plot.iter().map(|p| ("--plot", p.as_path())));
     crate::output::check_outputs(&inputs, &outputs)?;
-    let (object, sides_cm) = match (&args.object, &args.sides) {
+    let sides = match (&args.sides_cm, &args.sides) {
+        (Some(s), _) => Some(("--sides-cm", s)),
+        (None, Some(s)) => Some(("--sides", s)),
+        (None, None) => None,
+    };
+    let (object, sides_cm) = match (&args.object, sides) {
         (Some(n), None) => {
             let o = TABLE_ONE.iter().find(|o| o.object == *n).ok_or_else(|| {
                 CliError::BadInput(format!("--object {n}: Table I's objects are 1–5"))
             })?;
             (o.object, o.sides.map(|s| s * 100.0))
         }
-        (None, Some(s)) => (0, parse_sides(s)?),
+        (None, Some((flag, s))) => (0, parse_sides(flag, s)?),
         _ => {
             return Err(CliError::BadInput(
-                "name the object: --object N (Table I) or --sides \"t12,t23,t31\" (cm)".into(),
+                "name the object: --object N (Table I) or --sides-cm \"t12,t23,t31\"".into(),
             ));
         }
     };
@@ -130,7 +158,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         sides_cm[1] / 100.0,
         sides_cm[2] / 100.0,
     )
-    .map_err(|e| CliError::BadInput(format!("--sides: {e}")))?;
+    .map_err(|e| CliError::BadInput(format!("--sides-cm: {e}")))?;
     super::limits::check_waypoints(args.waypoints)?;
     let learned = match args.controller {
         Some(c) => load_learned(c, &args.map)?,
@@ -145,13 +173,22 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         seed: args.seed,
         ..TableOneParams::default()
     };
-    let (start, setup, waypoints) =
-        experiments::table_one_setup(&triangle, object, &plant, &params).map_err(|e| {
-            CliError::BadInput(format!(
-                "the Model O cannot form a grasp of T = {sides_cm:?} cm under the {} rule: {e}",
-                args.rule.name()
-            ))
-        })?;
+    let (start, setup, waypoints) = experiments::table_one_setup(
+        &triangle, object, &plant, &params,
+    )
+    .map_err(|e| {
+        // Sides under 1 cm are far smaller than anything the Model O holds: most likely
+        // metres given where centimetres are asked for.
+        let hint = if object == 0 && sides_cm.iter().all(|s| *s < 1.0) {
+            " (--sides-cm is in centimetres: the writing object is 7.5,8,7.8)"
+        } else {
+            ""
+        };
+        CliError::BadInput(format!(
+            "the Model O cannot form a grasp of T = {sides_cm:?} cm under the {} rule: {e}{hint}",
+            args.rule.name()
+        ))
+    })?;
     let pom = setup.sim.borrow().pom;
     let clock = Instant::now();
     let set = reachable_set(
