@@ -139,6 +139,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         (None, Some(s)) => Some(("--sides", s)),
         (None, None) => None,
     };
+    let sides_flag = sides.map_or("--sides-cm", |(flag, _)| flag);
     let (object, sides_cm) = match (&args.object, sides) {
         (Some(n), None) => {
             let o = TABLE_ONE.iter().find(|o| o.object == *n).ok_or_else(|| {
@@ -158,7 +159,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         sides_cm[1] / 100.0,
         sides_cm[2] / 100.0,
     )
-    .map_err(|e| CliError::BadInput(format!("--sides-cm: {e}")))?;
+    .map_err(|e| CliError::BadInput(format!("{sides_flag}: {e}")))?;
     super::limits::check_waypoints(args.waypoints)?;
     let learned = match args.controller {
         Some(c) => load_learned(c, &args.map)?,
