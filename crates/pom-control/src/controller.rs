@@ -1,4 +1,6 @@
-//! Alg. 1 (POM Control) as [`PomController`].
+//! Alg. 1 (POM Control) as an executor, [`PomController`].
+
+use std::time::Instant;
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::{Isometry3, Point3};
@@ -6,7 +8,11 @@ use nalgebra::{Isometry3, Point3};
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
 use crate::map::TransitionMap;
+#[cfg(doc)]
+use crate::observe::ControlObserver;
+use crate::observe::{Command, Flow, Iteration, Observe, PaceAt, Parts, Timings};
 use crate::outcome::{Failure, Outcome, Termination};
+use crate::planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 use crate::tracker::{Observation, Tracker};
 
 /// How Alg. 1 line 4 turns a POM goal *position* into a grasp-frame goal X_g.
@@ -211,56 +217,36 @@ fn land_default() -> bool {
     true
 }
 
-/// Watches Alg. 1 run; every method has a no-op default.
-pub trait ControlObserver {
-    /// Called with every observed POM position (the first before any step), palm frame.
-    fn on_pom(&mut self, _iteration: usize, _pom: &Point3<f64>, _error: f64) {}
-    /// Called with every command sent to the hand (already clamped), rad.
-    fn on_command(&mut self, _iteration: usize, _step: &[f64]) {}
-    /// Called when a goal is finished.
-    fn on_outcome(&mut self, _goal: &Point3<f64>, _outcome: &Outcome) {}
-}
-
-/// `()` ignores everything: `controller.reach(&goal, &mut ())`.
-impl ControlObserver for () {}
-
-/// An observer that records the POM path.
-#[derive(Debug, Default, Clone)]
-pub struct PathRecorder {
-    /// Every POM position observed, palm frame.
-    pub path: Vec<Point3<f64>>,
-}
-
-impl ControlObserver for PathRecorder {
-    fn on_pom(&mut self, _iteration: usize, pom: &Point3<f64>, _error: f64) {
-        self.path.push(*pom);
-    }
-}
-
-/// Alg. 1: drives the point of manipulation M to goals by querying a [`TransitionMap`] and
-/// commanding a [`Hand`], observing through a [`Tracker`].
+/// Alg. 1 as an executor: drives the point of manipulation M to goals by asking a [`Planner`] for
+/// each step — by default [`Greedy`], Alg. 1's own `carVel` and one query of a [`TransitionMap`]
+/// — and commanding a [`Hand`], observing through a [`Tracker`]; an [`Observe`] sees every
+/// iteration whole, paces it and may stop it.
 ///
-/// Every line of Alg. 1 is in [`PomController::reach`]. One deliberate deviation: line 4
-/// (X_g ← invTrans(M_g, t)) is repeated after line 12 in every iteration, because t is recomputed
-/// there; with the paper's single X_g, a contact change (Sec. V-C, t changes) would steer the grasp
-/// frame to a goal that no longer puts the POM on M_g.
+/// Every line of Alg. 1 is in [`PomController::reach`] (lines 7–8 by way of the planner). One
+/// deliberate deviation: line 4 (X_g ← invTrans(M_g, t)) is repeated after line 12 in every
+/// iteration, because t is recomputed there; with the paper's single X_g, a contact change
+/// (Sec. V-C, t changes) would steer the grasp frame to a goal that no longer puts the POM on M_g.
 #[derive(Debug)]
-pub struct PomController<H, T, M> {
+pub struct PomController<H, T, M, P = Greedy> {
     hand: H,
     tracker: T,
     map: M,
+    planner: P,
     params: ControllerParams,
     positions: Vec<f64>,
+    requested: Vec<f64>,
     step: Vec<f64>,
 }
 
 enum Seen {
     Ok(Observation),
     Failed(Failure),
+    Stopped,
 }
 
 impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
-    /// A controller for a hand, a tracker and a map.
+    /// A controller for a hand, a tracker and a map, stepping greedily as Alg. 1 does
+    /// ([`PomController::with_planner`] for another planner).
     ///
     /// # Errors
     /// [`ControlError::InvalidParameter`] for bad parameters, [`ControlError::ActuatorCount`] when
@@ -278,10 +264,29 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             hand,
             tracker,
             map,
+            planner: Greedy,
             params,
             positions: vec![0.0; n],
+            requested: vec![0.0; n],
             step: vec![0.0; n],
         })
+    }
+}
+
+impl<H: Hand, T: Tracker, M: TransitionMap, P> PomController<H, T, M, P> {
+    /// The same controller choosing its steps with `planner`.
+    #[must_use]
+    pub fn with_planner<Q: Planner<M>>(self, planner: Q) -> PomController<H, T, M, Q> {
+        PomController {
+            hand: self.hand,
+            tracker: self.tracker,
+            map: self.map,
+            planner,
+            params: self.params,
+            positions: self.positions,
+            requested: self.requested,
+            step: self.step,
+        }
     }
 
     /// The parameters.
@@ -315,19 +320,48 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
         &self.map
     }
 
+    /// The planner.
+    pub fn planner_mut(&mut self) -> &mut P {
+        &mut self.planner
+    }
+
     /// Takes the parts back.
     pub fn into_parts(self) -> (H, T, M) {
         (self.hand, self.tracker, self.map)
     }
+}
 
-    fn observe(&mut self) -> Seen {
-        let mut failures = 0;
+impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M, P> {
+    /// Observes, paced by `observer` before every attempt, retrying up to `tracker_retries`.
+    fn observe<O: Observe<H, T, M> + ?Sized>(
+        &mut self,
+        iteration: usize,
+        observer: &mut O,
+        timings: &mut Timings,
+    ) -> Seen {
+        let mut attempt = 0;
         loop {
-            match self.tracker.observe() {
+            let t0 = Instant::now();
+            let flow = observer.pace(
+                PaceAt { iteration, attempt },
+                Parts {
+                    hand: &self.hand,
+                    tracker: &mut self.tracker,
+                    map: &self.map,
+                },
+            );
+            let t1 = Instant::now();
+            timings.pace += t1 - t0;
+            if flow == Flow::Stop {
+                return Seen::Stopped;
+            }
+            let seen = self.tracker.observe();
+            timings.tracker += t1.elapsed();
+            match seen {
                 Ok(o) => return Seen::Ok(o),
                 Err(e) => {
-                    failures += 1;
-                    if failures > self.params.tracker_retries {
+                    attempt += 1;
+                    if attempt > self.params.tracker_retries {
                         return Seen::Failed(Failure::new(e));
                     }
                 }
@@ -338,12 +372,16 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
     /// Alg. 1 for one POM goal position `m_goal` (palm frame): returns ε, the iterations, the path
     /// length and why it stopped. Never panics and never commands a step outside the hand's limits.
     ///
+    /// `observer` sees every iteration, paces it and may stop it ([`Observe`] says in what
+    /// order); any [`ControlObserver`] is one, and `&mut ()` observes nothing. Nothing on this
+    /// path allocates, except the [`Failure`] of a run that fails.
+    ///
     /// # Errors
     /// [`ControlError::NonFiniteGoal`] for a NaN or infinite goal (nothing is commanded).
-    pub fn reach(
+    pub fn reach<O: Observe<H, T, M> + ?Sized>(
         &mut self,
         m_goal: &Point3<f64>,
-        observer: &mut impl ControlObserver,
+        observer: &mut O,
     ) -> Result<Outcome> {
         if !m_goal.coords.iter().all(|c| c.is_finite()) {
             return Err(ControlError::NonFiniteGoal {
@@ -354,122 +392,223 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
         }
         let d = self.params.tolerance;
         let mut traveled = 0.0;
-        let untracked = |e: Failure, observer: &mut dyn ControlObserver| {
+        let end = |termination, observer: &mut O| {
             // Nothing was seen, so ε is unknown: report it as infinite rather than NaN.
             let o = Outcome {
                 error: f64::INFINITY,
                 iterations: 0,
-                termination: Termination::TrackerFailure(e),
+                termination,
                 traveled: 0.0,
             };
-            observer.on_outcome(m_goal, &o);
+            observer.outcome(m_goal, &o);
             Ok(o)
         };
+        self.planner.begin(m_goal);
+        let mut timings = Timings::default();
         // 1–3: T ← Camera.calcT(); M ← Camera.readPOM(); t ← calcTrans(T, M)
-        let first = match self.observe() {
+        let mut seen = match self.observe(0, observer, &mut timings) {
             Seen::Ok(o) => o,
-            Seen::Failed(e) => return untracked(e, observer),
+            Seen::Failed(e) => return end(Termination::TrackerFailure(e), observer),
+            Seen::Stopped => return end(Termination::Interrupted, observer),
         };
-        let (mut triangle, mut m, mut t) = match calc(&first) {
+        let (mut triangle, mut grasp, mut m, mut t) = match calc(&seen) {
             Ok(v) => v,
-            Err(e) => return untracked(Failure::new(e), observer),
+            Err(e) => return end(Termination::TrackerFailure(Failure::new(e)), observer),
         };
         let mut epsilon = (pos(&m) - m_goal).norm();
-        observer.on_pom(0, &pos(&m), epsilon);
-        if epsilon < d {
-            let o = Outcome {
-                error: epsilon,
-                iterations: 0,
-                termination: Termination::Reached,
-                traveled,
-            };
-            observer.on_outcome(m_goal, &o);
-            return Ok(o);
-        }
+        let flow = observer.iteration(
+            &Iteration {
+                index: 0,
+                goal: m_goal,
+                observation: &seen,
+                grasp: &grasp,
+                triangle: &triangle,
+                pom: pos(&m),
+                distance: epsilon,
+                command: None,
+                timings,
+            },
+            Parts {
+                hand: &self.hand,
+                tracker: &mut self.tracker,
+                map: &self.map,
+            },
+        );
         let mut termination = Termination::IterationLimit;
         let mut iterations = 0;
-        // 5: for i = 1 to iter
-        for i in 1..=self.params.max_iterations {
-            iterations = i;
-            // 6: X ← invTrans(M, t)
-            let x = match t.inv_trans(&m) {
-                Ok(x) => x,
-                Err(e) => {
-                    termination = Termination::TrackerFailure(Failure::new(e));
+        if epsilon < d {
+            termination = Termination::Reached;
+        } else if flow == Flow::Stop {
+            termination = Termination::Interrupted;
+        } else {
+            // 5: for i = 1 to iter
+            for i in 1..=self.params.max_iterations {
+                iterations = i;
+                let mut timings = Timings::default();
+                // 6: X ← invTrans(M, t)
+                let x = match t.inv_trans(&m) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        termination = Termination::TrackerFailure(Failure::new(e));
+                        break;
+                    }
+                };
+                // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t)
+                let x_goal = match self.params.goal_frame(&t, m_goal, &x) {
+                    Ok(x) => x,
+                    Err(e) => {
+                        termination = Termination::TrackerFailure(Failure::new(e));
+                        break;
+                    }
+                };
+                // 7: Ẋ ← carVel(X, X_g); 8: ȧ ← h(X, Ẋ, T) — the planner's choice (Greedy's
+                // is exactly these two lines).
+                let input = PlanInput {
+                    iteration: i,
+                    observation: &seen,
+                    triangle: &triangle,
+                    transform: &t,
+                    grasp: &x,
+                    goal: m_goal,
+                    goal_frame: &x_goal,
+                    distance: epsilon,
+                    params: &self.params,
+                };
+                let t0 = Instant::now();
+                let planned = self.planner.plan(&self.map, &input, &mut self.requested);
+                timings.plan = t0.elapsed();
+                let reference = match planned {
+                    Ok(Plan::Step { reference }) => reference,
+                    Ok(Plan::Unreachable { reason }) => {
+                        termination = Termination::Unreachable { reason };
+                        break;
+                    }
+                    Err(PlanError::Map(e)) => {
+                        termination = Termination::MapFailure(Failure::new(e));
+                        break;
+                    }
+                    Err(PlanError::Planner(e)) => {
+                        termination = Termination::PlannerFailure(Failure::new(e));
+                        break;
+                    }
+                };
+                // 9: Hand.execute(ȧ), clamped to the hand's limits
+                let t0 = Instant::now();
+                let read = self.hand.read_actuators(&mut self.positions);
+                timings.hand = t0.elapsed();
+                if let Err(e) = read {
+                    termination = hand_failure::<H>(e);
                     break;
                 }
-            };
-            // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t)
-            let x_goal = match self.params.goal_frame(&t, m_goal, &x) {
-                Ok(x) => x,
-                Err(e) => {
-                    termination = Termination::TrackerFailure(Failure::new(e));
+                // A hand whose limits changed length since `new` could leave a step unclamped:
+                // nothing is sent, and the run ends as the hand's fault.
+                let n = self.step.len();
+                if self.hand.limits().len() != n {
+                    termination =
+                        Termination::HandFault(Failure::new(ControlError::ActuatorCount {
+                            expected: n,
+                            found: self.hand.limits().len(),
+                        }));
                     break;
                 }
-            };
-            // 7: Ẋ ← carVel(X, X_g)
-            let x_dot = self.params.car_vel(&x, &x_goal, epsilon);
-            // 8: ȧ ← h(X, Ẋ, T)
-            if let Err(e) = self.map.actuation(&x, &x_dot, &triangle, &mut self.step) {
-                termination = Termination::MapFailure(Failure::new(e));
-                break;
-            }
-            // 9: Hand.execute(ȧ), clamped to the hand's limits
-            if let Err(e) = self.hand.read_actuators(&mut self.positions) {
-                termination = hand_failure::<H>(e);
-                break;
-            }
-            // A hand whose limits changed length since `new` could leave a step unclamped:
-            // nothing is sent, and the run ends as the hand's fault.
-            let n = self.step.len();
-            if self.hand.limits().len() != n {
-                termination = Termination::HandFault(Failure::new(ControlError::ActuatorCount {
-                    expected: n,
-                    found: self.hand.limits().len(),
-                }));
-                break;
-            }
-            for ((s, p), l) in self
-                .step
-                .iter_mut()
-                .zip(&self.positions)
-                .zip(self.hand.limits())
-            {
-                *s = l.clamp_step(*p, *s);
-            }
-            observer.on_command(i, &self.step);
-            if let Err(e) = self.hand.execute(&self.step) {
-                termination = hand_failure::<H>(e);
-                break;
-            }
-            // 10–12: T ← calcT(); M ← readPOM(); t ← calcTrans(T, M)
-            let seen = match self.observe() {
-                Seen::Ok(o) => o,
-                Seen::Failed(e) => {
-                    termination = Termination::TrackerFailure(e);
+                for (((s, r), p), l) in self
+                    .step
+                    .iter_mut()
+                    .zip(&self.requested)
+                    .zip(&self.positions)
+                    .zip(self.hand.limits())
+                {
+                    *s = l.clamp_step(*p, *r);
+                }
+                let command = Command {
+                    iteration: i,
+                    goal_frame: x_goal,
+                    reference,
+                    positions: &self.positions,
+                    requested: &self.requested,
+                    sent: &self.step,
+                };
+                let flow = observer.command(
+                    &command,
+                    Parts {
+                        hand: &self.hand,
+                        tracker: &mut self.tracker,
+                        map: &self.map,
+                    },
+                );
+                if flow == Flow::Stop {
+                    termination = Termination::Interrupted;
                     break;
                 }
-            };
-            let previous = pos(&m);
-            match calc(&seen) {
-                Ok((tri, pom, trans)) => {
-                    triangle = tri;
-                    m = pom;
-                    t = trans;
-                }
-                Err(e) => {
-                    termination = Termination::TrackerFailure(Failure::new(e));
+                let t0 = Instant::now();
+                let executed = self.hand.execute(&self.step);
+                timings.hand += t0.elapsed();
+                if let Err(e) = executed {
+                    termination = hand_failure::<H>(e);
                     break;
                 }
-            }
-            traveled += (pos(&m) - previous).norm();
-            // 13: ε ← dist(M, M_g)
-            epsilon = (pos(&m) - m_goal).norm();
-            observer.on_pom(i, &pos(&m), epsilon);
-            // 14–15: if ε < d then break
-            if epsilon < d {
-                termination = Termination::Reached;
-                break;
+                // 10–12: T ← calcT(); M ← readPOM(); t ← calcTrans(T, M)
+                seen = match self.observe(i, observer, &mut timings) {
+                    Seen::Ok(o) => o,
+                    Seen::Failed(e) => {
+                        termination = Termination::TrackerFailure(e);
+                        break;
+                    }
+                    Seen::Stopped => {
+                        termination = Termination::Interrupted;
+                        break;
+                    }
+                };
+                let previous = pos(&m);
+                match calc(&seen) {
+                    Ok((tri, x, pom, trans)) => {
+                        triangle = tri;
+                        grasp = x;
+                        m = pom;
+                        t = trans;
+                    }
+                    Err(e) => {
+                        termination = Termination::TrackerFailure(Failure::new(e));
+                        break;
+                    }
+                }
+                traveled += (pos(&m) - previous).norm();
+                // 13: ε ← dist(M, M_g)
+                epsilon = (pos(&m) - m_goal).norm();
+                let flow = observer.iteration(
+                    &Iteration {
+                        index: i,
+                        goal: m_goal,
+                        observation: &seen,
+                        grasp: &grasp,
+                        triangle: &triangle,
+                        pom: pos(&m),
+                        distance: epsilon,
+                        command: Some(Command {
+                            iteration: i,
+                            goal_frame: x_goal,
+                            reference,
+                            positions: &self.positions,
+                            requested: &self.requested,
+                            sent: &self.step,
+                        }),
+                        timings,
+                    },
+                    Parts {
+                        hand: &self.hand,
+                        tracker: &mut self.tracker,
+                        map: &self.map,
+                    },
+                );
+                // 14–15: if ε < d then break
+                if epsilon < d {
+                    termination = Termination::Reached;
+                    break;
+                }
+                if flow == Flow::Stop {
+                    termination = Termination::Interrupted;
+                    break;
+                }
             }
         }
         let o = Outcome {
@@ -478,19 +617,20 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             termination,
             traveled,
         };
-        observer.on_outcome(m_goal, &o);
+        observer.outcome(m_goal, &o);
         Ok(o)
     }
 
     /// Runs a waypoint sequence as the paper does: the next waypoint starts where the last one
-    /// ended, reached or not. Stops early on a grasp loss, a tracker failure or a hand fault.
+    /// ended, reached or not. Stops early on anything after which
+    /// [`Termination::may_continue`] is false: a grasp loss, a failure, an interruption.
     ///
     /// # Errors
     /// [`ControlError::NonFiniteGoal`] for a NaN or infinite waypoint (checked before moving).
-    pub fn run_waypoints(
+    pub fn run_waypoints<O: Observe<H, T, M> + ?Sized>(
         &mut self,
         waypoints: &[Point3<f64>],
-        observer: &mut impl ControlObserver,
+        observer: &mut O,
     ) -> Result<Vec<Outcome>> {
         if let Some(w) = waypoints
             .iter()
@@ -528,11 +668,14 @@ fn hand_failure<H: Hand>(e: H::Error) -> Termination {
     }
 }
 
-/// Alg. 1 `calcT`, `readPOM` and `calcTrans` for one observation.
-fn calc(o: &Observation) -> grasp_frame::Result<(ContactTriangle, Isometry3<f64>, PomTransform)> {
+/// The contact triangle, the grasp frame, the POM and t of an observation.
+type Calc = (ContactTriangle, GraspFrame, Isometry3<f64>, PomTransform);
+
+/// Alg. 1 `calcT`, `readPOM` and `calcTrans` for one observation (and the grasp frame they use).
+fn calc(o: &Observation) -> grasp_frame::Result<Calc> {
     let [p1, p2, p3] = o.contacts;
     let triangle = ContactTriangle::from_contacts(p1, p2, p3)?;
     let grasp = GraspFrame::from_contacts(p1, p2, p3)?;
     let t = PomTransform::calc_trans(&grasp, &o.pom)?;
-    Ok((triangle, o.pom, t))
+    Ok((triangle, grasp, o.pom, t))
 }

@@ -6,7 +6,9 @@ mod error;
 mod hand;
 pub mod letters;
 mod map;
+mod observe;
 mod outcome;
+mod planner;
 mod tracker;
 pub mod waypoints;
 
@@ -19,12 +21,16 @@ pub mod sim;
 #[cfg(feature = "sim")]
 pub mod workspace;
 
-pub use controller::{ControlObserver, ControllerParams, GoalMode, PathRecorder, PomController};
+pub use controller::{ControllerParams, GoalMode, PomController};
 pub use error::{ControlError, Result};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 pub use map::TransitionMap;
+pub use observe::{
+    Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,
+};
 pub use outcome::{Failure, Outcome, Termination};
+pub use planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 pub use tracker::{Observation, Tracker};
 pub use waypoints::random_waypoints;

@@ -118,11 +118,25 @@ pub enum Termination {
     HandFault(Failure),
     /// The transition map could not answer.
     MapFailure(Failure),
+    /// The caller's observer asked to stop ([`Flow::Stop`](crate::Flow::Stop) from
+    /// [`Observe`](crate::Observe)): a Ctrl-C, a deadline, a log that cannot be written. Nothing
+    /// was sent to the hand after the stop; the outcome's `iterations` says how far the goal got.
+    Interrupted,
+    /// The planner found no way on from here to the goal
+    /// ([`Plan::Unreachable`](crate::Plan::Unreachable)); nothing was sent that iteration. The
+    /// grasp is intact, so a waypoint sequence goes on to the next goal.
+    Unreachable {
+        /// Why, as the planner said it (its own type, for [`Failure::downcast_ref`]).
+        reason: Failure,
+    },
+    /// The planner itself failed (its own error, not the map's, which is
+    /// [`Termination::MapFailure`]).
+    PlannerFailure(Failure),
 }
 
 impl Termination {
     /// A short, stable label: `reached`, `iteration limit`, `grasp lost`, `tracker failure`,
-    /// `hand fault` or `map failure`.
+    /// `hand fault`, `map failure`, `interrupted`, `unreachable` or `planner failure`.
     #[must_use]
     pub fn label(&self) -> &'static str {
         match self {
@@ -132,27 +146,38 @@ impl Termination {
             Self::TrackerFailure(_) => "tracker failure",
             Self::HandFault(_) => "hand fault",
             Self::MapFailure(_) => "map failure",
+            Self::Interrupted => "interrupted",
+            Self::Unreachable { .. } => "unreachable",
+            Self::PlannerFailure(_) => "planner failure",
         }
     }
 
-    /// The error behind a failed run (`None` for [`Termination::Reached`] and
-    /// [`Termination::IterationLimit`]).
+    /// The error behind a failed run, or the planner's reason for an unreachable goal (`None` for
+    /// [`Termination::Reached`], [`Termination::IterationLimit`] and
+    /// [`Termination::Interrupted`]).
     #[must_use]
     pub fn failure(&self) -> Option<&Failure> {
         match self {
-            Self::Reached | Self::IterationLimit => None,
+            Self::Reached | Self::IterationLimit | Self::Interrupted => None,
             Self::GraspLost(f)
             | Self::TrackerFailure(f)
             | Self::HandFault(f)
-            | Self::MapFailure(f) => Some(f),
+            | Self::MapFailure(f)
+            | Self::Unreachable { reason: f }
+            | Self::PlannerFailure(f) => Some(f),
         }
     }
 
-    /// Whether a waypoint sequence may go on after this (reached, or out of iterations): the
-    /// paper's rule in [`PomController::run_waypoints`](crate::PomController::run_waypoints).
+    /// Whether a waypoint sequence may go on after this: the paper's rule in
+    /// [`PomController::run_waypoints`](crate::PomController::run_waypoints) — reached, or out of
+    /// iterations — and an unreachable goal (the hand still holds the object where the last
+    /// iteration left it). Not after an interruption or any failure.
     #[must_use]
     pub fn may_continue(&self) -> bool {
-        matches!(self, Self::Reached | Self::IterationLimit)
+        matches!(
+            self,
+            Self::Reached | Self::IterationLimit | Self::Unreachable { .. }
+        )
     }
 }
 
@@ -221,8 +246,38 @@ mod tests {
         let back: Termination = serde_json::from_str(&json).unwrap();
         assert_eq!(back, t);
         assert!(back.failure().unwrap().downcast_ref::<Bus>().is_none());
+        let unreachable = Termination::Unreachable {
+            reason: Failure::new(Bus(std::io::Error::other("outside the reachable set"))),
+        };
+        let json = serde_json::to_string(&unreachable).unwrap();
+        assert_eq!(
+            json,
+            r#"{"Unreachable":{"reason":"bus: outside the reachable set"}}"#
+        );
+        assert_eq!(
+            serde_json::from_str::<Termination>(&json).unwrap(),
+            unreachable
+        );
+        assert_eq!(
+            serde_json::to_string(&Termination::Interrupted).unwrap(),
+            r#""Interrupted""#
+        );
         let reached: Termination = serde_json::from_str(r#""Reached""#).unwrap();
         assert_eq!(reached, Termination::Reached);
         assert!(reached.may_continue() && !t.may_continue());
+        assert!(unreachable.may_continue() && !Termination::Interrupted.may_continue());
+    }
+
+    #[test]
+    fn the_new_kinds_have_labels_and_keep_their_reasons() {
+        assert_eq!(Termination::Interrupted.to_string(), "interrupted");
+        assert!(Termination::Interrupted.failure().is_none());
+        let u = Termination::Unreachable {
+            reason: Failure::new(Bus(std::io::Error::other("no feasible step"))),
+        };
+        assert_eq!(u.to_string(), "unreachable: bus: no feasible step");
+        assert!(u.failure().and_then(Failure::downcast_ref::<Bus>).is_some());
+        let p = Termination::PlannerFailure(Failure::new(Bus(std::io::Error::other("qp"))));
+        assert_eq!((p.label(), p.may_continue()), ("planner failure", false));
     }
 }

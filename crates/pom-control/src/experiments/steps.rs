@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 use super::paper::TABLE_ONE;
 use super::table_one::{TableOneParams, table_one_setup};
 use super::{Controller, ExperimentError, Plant, controller};
-use crate::controller::{ControlObserver, ControllerParams};
+use crate::controller::ControllerParams;
+use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
 
 /// How well a map honours the requested step size: the achieved POM step over the requested one,

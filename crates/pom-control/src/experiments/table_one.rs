@@ -9,7 +9,8 @@ use underactuated_energy::Grasp;
 
 use super::paper::{PaperObject, TABLE_ONE};
 use super::{Controller, ExperimentError, Plant, controller, start_grasp};
-use crate::controller::{ControlObserver, ControllerParams};
+use crate::controller::ControllerParams;
+use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
 use crate::sim::SimSetup;
 use crate::waypoints::random_waypoints;

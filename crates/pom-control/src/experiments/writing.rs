@@ -10,8 +10,9 @@ use super::{
     Controller, ExperimentError, Plant, SimController, controller, controller_with, grasp_near,
     start_grasp,
 };
-use crate::controller::{ControlObserver, ControllerParams, PathRecorder};
+use crate::controller::ControllerParams;
 use crate::letters::Letter;
+use crate::observe::{ControlObserver, PathRecorder};
 use crate::outcome::Outcome;
 use crate::sim::SharedSim;
 use crate::sim::SimSetup;
