@@ -40,7 +40,6 @@ pub struct Parts<'a, H, T, M> {
 /// retry after a failed observation) of iteration `iteration` (0: the goal's first observation,
 /// Alg. 1 lines 1–3; i ≥ 1: lines 10–12 after the hand command of iteration i).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[non_exhaustive]
 pub struct PaceAt {
     /// The iteration, 0 to `max_iterations`.
     pub iteration: usize,
