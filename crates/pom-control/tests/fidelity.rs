@@ -1,5 +1,6 @@
 //! The fidelity work: map files that record their rule, a learned map that honours the requested
 //! step, and the reachable workspace.
+#![cfg(feature = "experiments")]
 
 use forest::ForestParams;
 use grasp_frame::{ContactTriangle, Twist};

@@ -1,4 +1,5 @@
 //! Alg. 1 on the simulated Model O with the energy model's exact map.
+#![cfg(feature = "experiments")]
 
 use std::sync::Arc;
 
