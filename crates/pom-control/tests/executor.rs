@@ -36,8 +36,18 @@ struct Seen {
     distance: f64,
     grasp: GraspFrame,
     sides: [f64; 3],
-    command: Option<([f64; 3], [f64; 3], [f64; 3], GraspFrame, grasp_frame::Twist)>,
+    command: Option<SeenCommand>,
     plan_and_hand_zero: bool,
+}
+
+/// An iteration's command, copied out.
+#[derive(Debug, Clone, Copy)]
+struct SeenCommand {
+    positions: [f64; 3],
+    requested: [f64; 3],
+    sent: [f64; 3],
+    goal_frame: GraspFrame,
+    reference: grasp_frame::Twist,
 }
 
 /// Records every hook; stops where told; notes each hook into the plant's event list.
@@ -56,6 +66,10 @@ struct Full {
 
 fn arr(v: &[f64]) -> [f64; 3] {
     [v[0], v[1], v[2]]
+}
+
+fn bits(v: [f64; 3]) -> [u64; 3] {
+    v.map(f64::to_bits)
 }
 
 impl Observe<DoubleHand, DoubleTracker, DoubleMap> for Full {
@@ -101,14 +115,12 @@ impl Observe<DoubleHand, DoubleTracker, DoubleMap> for Full {
             distance: it.distance,
             grasp: *it.grasp,
             sides: it.triangle.sides(),
-            command: it.command.map(|c| {
-                (
-                    arr(c.positions),
-                    arr(c.requested),
-                    arr(c.sent),
-                    c.goal_frame,
-                    c.reference,
-                )
+            command: it.command.map(|c| SeenCommand {
+                positions: arr(c.positions),
+                requested: arr(c.requested),
+                sent: arr(c.sent),
+                goal_frame: c.goal_frame,
+                reference: c.reference,
             }),
             plan_and_hand_zero: it.timings.plan.is_zero() && it.timings.hand.is_zero(),
         });
@@ -152,14 +164,21 @@ fn an_observer_sees_every_iteration_with_its_data() {
         // X is the observed contacts' grasp frame: the POM 5 cm along its z.
         let lever = s.grasp.pose() * Point3::new(0.0, 0.0, 0.05);
         assert!((lever - s.pom).norm() < 1e-12);
-        let Some((positions, requested, sent, goal_frame, reference)) = s.command else {
+        let Some(SeenCommand {
+            positions,
+            requested,
+            sent,
+            goal_frame,
+            reference,
+        }) = s.command
+        else {
             assert_eq!(k, 0, "only iteration 0 has no command");
             assert!(s.plan_and_hand_zero);
             continue;
         };
         // The positions are what the hand read, the sent step what it executed.
-        assert_eq!(positions, p.read[k - 1]);
-        assert_eq!(sent, p.executed[k - 1]);
+        assert_eq!(bits(positions), bits(p.read[k - 1]));
+        assert_eq!(bits(sent), bits(p.executed[k - 1]));
         // Sent is requested clamped to the hand's limits.
         let l = wide();
         for i in 0..3 {
@@ -168,7 +187,7 @@ fn an_observer_sees_every_iteration_with_its_data() {
                 l.clamp_step(positions[i], requested[i]).to_bits()
             );
         }
-        clamped += usize::from(sent != requested);
+        clamped += usize::from(bits(sent) != bits(requested));
         // Greedy's reference is carVel from the last X towards X_g, for the last ε.
         // (Greedy's X is line 6's invTrans(M, t), the observed frame up to rounding.)
         let last = &full.seen[k - 1];
