@@ -504,6 +504,19 @@ fn sigint_mid_run_stops_safely() {
     assert_eq!(end.kind, "interrupted");
     assert!(end.torque_off, "{end:?}");
     assert!(end.iterations >= 3);
+    // The goal the signal cut short says so, not "tracker failure: stop requested".
+    let parsed = RunLog::read(&log).unwrap();
+    let last = parsed
+        .waypoint_ends()
+        .last()
+        .expect("the cut goal is logged");
+    assert_eq!(last.termination, "interrupted", "{last:?}");
+    assert!(
+        parsed
+            .waypoint_ends()
+            .all(|w| !w.message.contains("stop requested")),
+        "no goal ends as a failure of another kind"
+    );
 }
 
 #[test]
@@ -590,5 +603,44 @@ fn waypoint_files_and_random_goals_run_on_the_twin() {
         let d =
             ((p[0] - pom[0]).powi(2) + (p[1] - pom[1]).powi(2) + (p[2] - pom[2]).powi(2)).sqrt();
         assert!(d <= 0.003 + 1e-4, "a random goal {d} m from the start POM");
+    }
+}
+
+/// A fifth of the replies and unacknowledged writes lost once the grasp is formed: the release
+/// goals are sent again until the hand is open, so every run ends released with torque off
+/// (whether its goals completed or a read failed past its retries), and a run exits 0 only when
+/// it completed and its safe stop did too.
+#[test]
+fn a_lossy_bus_still_ends_released_with_torque_off() {
+    for seed in ["1", "3"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (out, log) = run_cli(
+            dir.path(),
+            &[
+                "write",
+                "C",
+                "--camera",
+                "ideal",
+                "--twin-faults",
+                "drop=0.2",
+                "--twin-fault-seed",
+                seed,
+            ],
+        );
+        let end = end_of(&log);
+        assert!(
+            end.released && end.torque_off,
+            "seed {seed}: {end:?}\n{}",
+            stderr(&out)
+        );
+        assert!(
+            ["completed", "hand"].contains(&end.kind.as_str()),
+            "seed {seed}: {end:?}"
+        );
+        assert_eq!(
+            out.status.success(),
+            end.kind == "completed",
+            "seed {seed}: {end:?}"
+        );
     }
 }

@@ -37,8 +37,8 @@ use std::time::{Duration, Instant};
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::Point3;
 use pom_control::{
-    ActuatorLimits, ControlObserver, ControllerParams, Hand, Observation, Outcome, PomController,
-    Termination, Tracker, TransitionMap,
+    ActuatorLimits, Command, ControllerParams, Flow, Hand, Observation, Observe, Outcome, PaceAt,
+    Parts, PomController, Termination, Tracker, TransitionMap,
 };
 use serde::Serialize;
 
@@ -418,10 +418,8 @@ struct PacedTracker<'a, T> {
 impl<T: RunTracker> Tracker for PacedTracker<'_, T> {
     type Error = Paced<T::Error>;
     fn observe(&mut self) -> Result<Observation, Self::Error> {
-        self.shared.borrow_mut().pace();
-        if self.shared.borrow().stop.requested() {
-            return Err(Paced::Stopped);
-        }
+        // The frame's deadline was kept, and a stop looked at, by the executor's pace hook
+        // (`Logger::pace`); a stop asked since is the next hook's.
         let t0 = Instant::now();
         let seen = self.tracker.observe();
         let spent = t0.elapsed();
@@ -473,8 +471,40 @@ struct Logger<'a> {
     error: Option<LogError>,
 }
 
-impl ControlObserver for Logger<'_> {
-    fn on_pom(&mut self, i: usize, pom: &Point3<f64>, distance: f64) {
+impl<H, T, M> Observe<H, T, M> for Logger<'_> {
+    /// Keeps the loop rate: sleeps until the frame is due (waking for a stop), then stops the
+    /// goal — `Termination::Interrupted` — when a stop was asked.
+    fn pace(&mut self, _at: PaceAt, _parts: Parts<'_, H, T, M>) -> Flow {
+        let mut s = self.shared.borrow_mut();
+        s.pace();
+        if s.stop.requested() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+
+    /// A stop asked since the last frame: nothing more is sent.
+    fn command(&mut self, _command: &Command<'_>, _parts: Parts<'_, H, T, M>) -> Flow {
+        if self.shared.borrow().stop.requested() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+
+    fn iteration(&mut self, it: &pom_control::Iteration<'_>, _parts: Parts<'_, H, T, M>) -> Flow {
+        self.record(it.index, &it.pom, it.distance);
+        if self.error.is_some() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+impl Logger<'_> {
+    fn record(&mut self, i: usize, pom: &Point3<f64>, distance: f64) {
         let mut s = self.shared.borrow_mut();
         let Some(o) = s.observed else { return };
         let (x, triangle) = frame_and_sides(&o);
@@ -979,6 +1009,7 @@ fn termination_error(t: &Termination) -> RunError {
         Termination::GraspLost(_) => RunError::GraspLost(message),
         Termination::TrackerFailure(_) => RunError::Tracker(message),
         Termination::MapFailure(_) => RunError::Map(message),
+        Termination::Interrupted => RunError::Interrupted("during the goal"),
         _ => RunError::Hand(message),
     }
 }
