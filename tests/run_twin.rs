@@ -644,3 +644,71 @@ fn a_lossy_bus_still_ends_released_with_torque_off() {
         );
     }
 }
+
+/// Friction that used to pass silently: a triangle tolerance given as if in millimetres (5 m
+/// accepts any object), a rig without the size of a marker's tag (found only once the hand had
+/// closed), and a twin whose plant runs under another rule than the map was trained under.
+#[test]
+fn settings_that_would_defeat_a_check_are_refused_or_said_before_anything_moves() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, log) = run_cli(
+        dir.path(),
+        &[
+            "write",
+            "C",
+            "--camera",
+            "ideal",
+            "--triangle-tolerance",
+            "5",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("at most 0.02 m"), "{}", stderr(&out));
+    assert!(!log.exists(), "nothing started");
+
+    // The simulated rig, sized for every tag but the object's (tag 0).
+    let rig = tag_tracker::synthetic::model_o_rig().unwrap();
+    let sizes: std::collections::BTreeMap<u32, f64> = rig
+        .tags()
+        .by_id()
+        .iter()
+        .filter(|(id, _)| **id != 0)
+        .map(|(id, s)| (*id, *s))
+        .collect();
+    let rig = tag_tracker::Rig::new(
+        rig.cameras().to_vec(),
+        tag_tracker::TagSizes::new(None, sizes).unwrap(),
+    )
+    .unwrap();
+    let rig_path = dir.path().join("rig.yaml");
+    rig.save(&rig_path).unwrap();
+    let rig_arg = rig_path.display().to_string();
+    let (out, log) = run_cli(dir.path(), &["write", "C", "--rig", &rig_arg]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("no size for the object tag 0"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!log.exists(), "nothing started");
+
+    // The map is the paper rule's; the twin asked to run the physical rule says so.
+    let (out, _) = run_cli(
+        dir.path(),
+        &[
+            "write",
+            "C",
+            "--camera",
+            "ideal",
+            "--twin-rule",
+            "physical",
+            "--dry-run",
+        ],
+    );
+    assert!(
+        stderr(&out).contains("trained on pairs collected under the paper rule")
+            && stderr(&out).contains("runs under the physical rule"),
+        "{}",
+        stderr(&out)
+    );
+}

@@ -319,6 +319,18 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(rule) => Plant::with_rule(rule),
         None => Plant::nominal(),
     };
+    if let (Some(twin), Some(trained)) = (common.twin_rule, map.info().rule)
+        && twin != trained
+    {
+        eprintln!(
+            "warning: the map {} was trained on pairs collected under the {} rule, but the \
+             twin's plant runs under the {} rule: the run tests the map on a plant it was not \
+             trained for",
+            common.map.display(),
+            trained.name(),
+            twin.name()
+        );
+    }
     let hand_name = plant.model.spec().name.clone();
     if let Some(h) = &map.info().hand
         && *h != hand_name
@@ -344,6 +356,32 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(p) => Some(tag_tracker::Rig::load(p).map_err(bad)?),
         None => None,
     };
+    // Every marker's tag must have a size in the rig, or its pose cannot be found: said now,
+    // before anything moves, rather than when the closed hand waits for its contacts.
+    if let (Some(rig), Some(path)) = (&rig, &common.rig) {
+        let tags = markers
+            .fingers()
+            .iter()
+            .map(|f| ("finger", f.tag))
+            .chain([("object", markers.object().tag)]);
+        let missing: Vec<String> = tags
+            .filter(|(_, id)| rig.tags().get(*id).is_none())
+            .map(|(what, id)| format!("{what} tag {id}"))
+            .collect();
+        if !missing.is_empty() {
+            return Err(bad(format!(
+                "{}: the rig gives no size for the {} (tags: sizes by ID, or a default size), \
+                 so the tracker cannot find {}",
+                path.display(),
+                missing.join(", "),
+                if missing.len() == 1 {
+                    "its pose"
+                } else {
+                    "their poses"
+                }
+            )));
+        }
+    }
     crate::output::check_outputs(
         &[("--map", common.map.as_path())],
         &[("--log", common.log.as_path())],

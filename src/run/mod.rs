@@ -65,6 +65,12 @@ pub trait RunHand: Hand {
     fn release(&mut self, pose: [f64; 3], timeout: Duration) -> Release;
 }
 
+/// The loosest [`RunSettings::triangle_tolerance`], m.
+pub const MAX_TRIANGLE_TOLERANCE: f64 = 0.02;
+
+/// The longest forming or release timeout, s (an hour).
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
+
 /// How a [`RunHand::release`] went.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct Release {
@@ -185,6 +191,27 @@ impl RunSettings {
         positive("form timeout", self.form_timeout)?;
         positive("triangle tolerance", self.triangle_tolerance)?;
         positive("release timeout", self.release_timeout)?;
+        // A side tolerance near a side's own length would accept any object: the collection's
+        // triangles (virtual radius 3.5–5.5 cm) have sides of about 60–95 mm, so 20 mm, a quarter
+        // of one, is as loose as a check that still tells objects apart can be.
+        if self.triangle_tolerance > MAX_TRIANGLE_TOLERANCE {
+            return Err(RunError::Settings(format!(
+                "triangle tolerance = {} m: at most {MAX_TRIANGLE_TOLERANCE} m (20 mm); a looser \
+                 check would accept any object (the value is in metres)",
+                self.triangle_tolerance
+            )));
+        }
+        // Timeouts become `Duration`s: bounded so that no checked value can panic there.
+        for (name, v) in [
+            ("form timeout", self.form_timeout),
+            ("release timeout", self.release_timeout),
+        ] {
+            if v > MAX_TIMEOUT_S {
+                return Err(RunError::Settings(format!(
+                    "{name} = {v} s: at most {MAX_TIMEOUT_S} s"
+                )));
+            }
+        }
         if self.rate_hz > 1000.0 {
             return Err(RunError::Settings(format!(
                 "rate = {} Hz: at most 1000 Hz",
