@@ -162,10 +162,10 @@ fn a_grasp_of_another_object_is_refused_and_released() {
             "C",
             "--camera",
             "ideal",
-            "--object",
-            "0.06,0.06,0.06",
-            "--twin-object",
-            "0.075,0.080,0.078",
+            "--object-mm",
+            "60,60,60",
+            "--twin-object-mm",
+            "75,80,78",
         ],
     );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
@@ -585,7 +585,13 @@ fn waypoint_files_and_random_goals_run_on_the_twin() {
     let (out, log) = run_cli(
         &sub,
         &[
-            "random", "--n", "3", "--radius", "0.003", "--camera", "ideal",
+            "random",
+            "--n",
+            "3",
+            "--radius-mm",
+            "3",
+            "--camera",
+            "ideal",
         ],
     );
     assert!(out.status.success(), "{}", stderr(&out));
@@ -664,6 +670,24 @@ fn settings_that_would_defeat_a_check_are_refused_or_said_before_anything_moves(
     );
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("at most 0.02 m"), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("--triangle-tolerance is deprecated: use --triangle-tolerance-mm"),
+        "the old name (metres) still works, with a note: {}",
+        stderr(&out)
+    );
+    assert!(!log.exists(), "nothing started");
+    let (out, log) = run_cli(
+        dir.path(),
+        &[
+            "write",
+            "C",
+            "--camera",
+            "ideal",
+            "--triangle-tolerance-mm",
+            "50",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(!log.exists(), "nothing started");
 
     // The simulated rig, sized for every tag but the object's (tag 0).

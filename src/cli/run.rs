@@ -34,9 +34,12 @@ pub enum TaskCommand {
         /// Scale of the letters (1: the paper's 9.3 mm tall letters).
         #[arg(long, default_value_t = 1.0)]
         scale: f64,
-        /// Offset of the letters' centre from the start POM, m: `x,y,z`.
+        /// Offset of the letters' centre from the start POM, mm: `x,y,z`.
         #[arg(long, value_parser = parse_xyz, default_value = "0,0,0")]
-        origin: [f64; 3],
+        origin_mm: [f64; 3],
+        /// The same in metres (the old name; deprecated).
+        #[arg(long = "origin", value_parser = parse_xyz, hide = true, conflicts_with = "origin_mm")]
+        origin_m: Option<[f64; 3]>,
         /// The hand, cameras, map and log.
         #[command(flatten)]
         common: Common,
@@ -54,9 +57,12 @@ pub enum TaskCommand {
         /// Goals.
         #[arg(long, default_value_t = 20)]
         n: usize,
-        /// Radius of the ball around the start POM, m.
-        #[arg(long, default_value_t = 0.01)]
-        radius: f64,
+        /// Radius of the ball around the start POM, mm.
+        #[arg(long, default_value_t = 10.0)]
+        radius_mm: f64,
+        /// The same in metres (the old name; deprecated).
+        #[arg(long = "radius", hide = true, conflicts_with = "radius_mm")]
+        radius_m: Option<f64>,
         /// Seed of the goals.
         #[arg(long, default_value_t = 0)]
         goal_seed: u64,
@@ -94,7 +100,7 @@ pub enum CameraChoice {
 }
 
 /// What every `dexmanip run` task takes.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct Common {
     /// The hand.
     #[arg(long, value_enum, default_value_t = HandChoice::Physical)]
@@ -122,14 +128,26 @@ pub struct Common {
     /// The ab/adduction angle held, rad from its calibrated zero (physical hand).
     #[arg(long)]
     pub abduction: Option<f64>,
-    /// The object's contact triangle, m: `a,b,c` (default: the handwriting object, 75, 80,
+    /// The object's contact triangle, mm: `a,b,c` (default: the handwriting object, 75, 80,
     /// 78 mm; the contact-change C's first triangle for `contact-change`). The grasp is refused
-    /// when T differs from it by more than `--triangle-tolerance`.
+    /// when T differs from it by more than `--triangle-tolerance-mm`.
     #[arg(long, value_parser = parse_xyz)]
+    pub object_mm: Option<[f64; 3]>,
+    /// The same in metres (the old name; deprecated).
+    #[arg(long = "object", value_parser = parse_xyz, hide = true, conflicts_with = "object_mm")]
+    pub object_m: Option<[f64; 3]>,
+    /// The object's contact triangle, m (from `--object-mm` or `--object`).
+    #[arg(skip)]
     pub object: Option<[f64; 3]>,
-    /// The twin's POM height above the grasp frame, m (default 0.075, the tag on the handwriting
+    /// The twin's POM height above the grasp frame, mm (default 75, the tag on the handwriting
     /// object; a physical hand's POM is where its object tag is, `--markers`).
     #[arg(long)]
+    pub pom_height_mm: Option<f64>,
+    /// The same in metres (the old name; deprecated).
+    #[arg(long = "pom-height", hide = true, conflicts_with = "pom_height_mm")]
+    pub pom_height_m: Option<f64>,
+    /// The twin's POM height, m (from `--pom-height-mm` or `--pom-height`).
+    #[arg(skip)]
     pub pom_height: Option<f64>,
     /// The cameras.
     #[arg(long, value_enum)]
@@ -162,15 +180,37 @@ pub struct Common {
     /// Goal current during the run, A.
     #[arg(long, default_value_t = 1.0)]
     pub run_current: f64,
-    /// Largest difference of a side of the contact triangle from the task's object, m.
-    #[arg(long, default_value_t = 5e-3)]
+    /// Largest difference of a side of the contact triangle from the task's object, mm (at
+    /// most 20).
+    #[arg(long, default_value_t = 5.0)]
+    pub triangle_tolerance_mm: f64,
+    /// The same in metres (the old name; deprecated).
+    #[arg(
+        long = "triangle-tolerance",
+        hide = true,
+        conflicts_with = "triangle_tolerance_mm"
+    )]
+    pub triangle_tolerance_m: Option<f64>,
+    /// The side tolerance, m (from `--triangle-tolerance-mm` or `--triangle-tolerance`).
+    #[arg(skip = 5e-3)]
     pub triangle_tolerance: f64,
     /// Seed of the rendered cameras' noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The object the twin's plant holds, m: `a,b,c` (default: `--object`, else the task's);
-    /// another than `--object` tests the grasp check.
+    /// The object the twin's plant holds, mm: `a,b,c` (default: `--object-mm`, else the
+    /// task's); another than `--object-mm` tests the grasp check.
     #[arg(long, value_parser = parse_xyz)]
+    pub twin_object_mm: Option<[f64; 3]>,
+    /// The same in metres (the old name; deprecated).
+    #[arg(
+        long = "twin-object",
+        value_parser = parse_xyz,
+        hide = true,
+        conflicts_with = "twin_object_mm"
+    )]
+    pub twin_object_m: Option<[f64; 3]>,
+    /// The twin's object, m (from `--twin-object-mm` or `--twin-object`).
+    #[arg(skip)]
     pub twin_object: Option<[f64; 3]>,
     /// The twin's physics: the energy model's validity rule (`paper` or `physical`); default: the
     /// rule the map's pairs were collected under, as the demo pairs each map with its plant.
@@ -243,6 +283,53 @@ impl Operator for Keyboard {
     }
 }
 
+/// A length given in mm under its new flag, or in metres under its old one (with a note), in
+/// metres.
+fn metres<const N: usize>(
+    mm: Option<[f64; N]>,
+    m: Option<[f64; N]>,
+    old: &str,
+    new: &str,
+) -> Option<[f64; N]> {
+    match (mm, m) {
+        (Some(mm), _) => Some(mm.map(|v| v / 1e3)),
+        (None, Some(m)) => {
+            super::out::deprecated(old, new, "the same length in mm, 1000 times the value");
+            Some(m)
+        }
+        (None, None) => None,
+    }
+}
+
+impl Common {
+    /// The lengths in metres, from the unit-named flags or their deprecated metre names.
+    fn in_metres(&self) -> Self {
+        let mut c = self.clone();
+        c.object = metres(self.object_mm, self.object_m, "--object", "--object-mm");
+        c.twin_object = metres(
+            self.twin_object_mm,
+            self.twin_object_m,
+            "--twin-object",
+            "--twin-object-mm",
+        );
+        c.pom_height = metres(
+            self.pom_height_mm.map(|v| [v]),
+            self.pom_height_m.map(|v| [v]),
+            "--pom-height",
+            "--pom-height-mm",
+        )
+        .map(|[v]| v);
+        c.triangle_tolerance = metres(
+            Some([self.triangle_tolerance_mm]).filter(|_| self.triangle_tolerance_m.is_none()),
+            self.triangle_tolerance_m.map(|v| [v]),
+            "--triangle-tolerance",
+            "--triangle-tolerance-mm",
+        )
+        .map_or(5e-3, |[v]| v);
+        c
+    }
+}
+
 /// Runs `dexmanip run`.
 ///
 /// # Errors
@@ -253,13 +340,20 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         TaskCommand::Write {
             text,
             scale,
-            origin,
+            origin_mm,
+            origin_m,
             common,
         } => (
             Task::Write {
                 text: text.clone(),
                 scale: *scale,
-                origin: *origin,
+                origin: metres(
+                    Some(*origin_mm).filter(|_| origin_m.is_none()),
+                    *origin_m,
+                    "--origin",
+                    "--origin-mm",
+                )
+                .unwrap_or([0.0; 3]),
             },
             common,
         ),
@@ -268,19 +362,27 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         }
         TaskCommand::Random {
             n,
-            radius,
+            radius_mm,
+            radius_m,
             goal_seed,
             common,
         } => (
             Task::Random {
                 n: *n,
-                radius: *radius,
+                radius: metres(
+                    Some([*radius_mm]).filter(|_| radius_m.is_none()),
+                    radius_m.map(|v| [v]),
+                    "--radius",
+                    "--radius-mm",
+                )
+                .map_or(0.01, |[v]| v),
                 seed: *goal_seed,
             },
             common,
         ),
         TaskCommand::ContactChange { common } => (Task::ContactChange, common),
     };
+    let common = &common.in_metres();
     task.validate().map_err(bad)?;
     // The stop flag first: a Ctrl-C from here on goes through the safe stop.
     let stop = StopFlag::on_signals().map_err(|e| CliError::Failed(e.to_string()))?;
@@ -345,7 +447,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let pom_height = common.pom_height.unwrap_or(task_height);
     if !(pom_height.is_finite() && pom_height > 0.0 && pom_height < 0.5) {
         return Err(bad(format!(
-            "--pom-height {pom_height}: need metres in (0, 0.5)"
+            "--pom-height-mm {}: need mm in (0, 500)",
+            pom_height * 1e3
         )));
     }
     let markers = match &common.markers {

@@ -318,9 +318,9 @@ impl Task {
                 }
                 if !origin.iter().all(|c| c.is_finite() && c.abs() <= 0.05) {
                     return Err(TaskError::Bad {
-                        name: "--origin",
-                        value: format!("{origin:?}"),
-                        reason: "need finite offsets of at most 0.05 m",
+                        name: "--origin-mm",
+                        value: format!("{:?}", origin.map(|c| c * 1e3)),
+                        reason: "need finite offsets of at most 50 mm",
                     });
                 }
                 Ok(())
@@ -353,9 +353,9 @@ impl Task {
                 }
                 if !(radius.is_finite() && *radius > 0.0 && *radius <= 0.05) {
                     return Err(TaskError::Bad {
-                        name: "--radius",
-                        value: radius.to_string(),
-                        reason: "need a radius in (0, 0.05] m",
+                        name: "--radius-mm",
+                        value: (radius * 1e3).to_string(),
+                        reason: "need a radius in (0, 50] mm",
                     });
                 }
                 Ok(())
