@@ -58,6 +58,108 @@ pub struct Detection {
     /// [`crate::tag_corners`]' order: the upright tag's bottom-left, bottom-right, top-right,
     /// top-left.
     pub corners: [Point2<f64>; 4],
+    /// How whole the tag's black border looks: the smallest contrast across the border (the
+    /// white quiet zone half a cell outside it less the black border half a cell inside), over
+    /// 16 samples per edge, divided by their median; 1 for a clean tag, near 0 or below where
+    /// something covers part of the border (a finger, the object, the region's or the image's
+    /// edge). See [`border_score`].
+    pub border: f32,
+}
+
+/// Samples per edge of [`border_score`].
+const BORDER_SAMPLES: usize = 16;
+
+/// How whole a tag's border looks in `image` given its corners (pixels, OpenCV's convention,
+/// in [`crate::tag_corners`]' order): over [`BORDER_SAMPLES`] points along each edge (not the
+/// the whole edge, corner to corner) and along each corner's diagonal, the contrast between the point half a cell outside the black
+/// square (the white quiet zone) and half a cell inside (the black border), the smallest
+/// contrast divided by the median. A tag partly covered has samples whose two sides are the
+/// same occluder, so its score falls towards 0 (or below). Samples off the image count as 0
+/// contrast. Returns 0 for corners that give no homography.
+#[must_use]
+pub fn border_score(image: &GrayImage, corners: &[Point2<f64>; 4]) -> f32 {
+    // The black square spans cells −4..4 in the tag plane (x right, y up).
+    let tag = [(-4.0, -4.0), (4.0, -4.0), (4.0, 4.0), (-4.0, 4.0)];
+    let Some(h) = homography(&tag, corners) else {
+        return 0.0;
+    };
+    let map = |x: f64, y: f64| {
+        let w = h[6] * x + h[7] * y + 1.0;
+        (
+            (h[0] * x + h[1] * y + h[2]) / w,
+            (h[3] * x + h[4] * y + h[5]) / w,
+        )
+    };
+    let sample = |(x, y): (f64, f64)| -> Option<f64> {
+        if !(x.is_finite() && y.is_finite()) || x < 0.0 || y < 0.0 {
+            return None;
+        }
+        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+        if x0 + 1 >= image.width() || y0 + 1 >= image.height() {
+            return None;
+        }
+        let (fx, fy) = (x - f64::from(x0), y - f64::from(y0));
+        let g = |dx, dy| f64::from(image.get(x0 + dx, y0 + dy).unwrap_or(0));
+        Some(
+            g(0, 0) * (1.0 - fx) * (1.0 - fy)
+                + g(1, 0) * fx * (1.0 - fy)
+                + g(0, 1) * (1.0 - fx) * fy
+                + g(1, 1) * fx * fy,
+        )
+    };
+    let mut contrast = [0f64; 4 * BORDER_SAMPLES + 4];
+    for e in 0..4 {
+        let (a, b) = (tag[e], tag[(e + 1) % 4]);
+        // The outward normal of a counter-clockwise square's edge a → b is (dy, −dx) / |ab|.
+        let (nx, ny) = ((b.1 - a.1) / 8.0, -(b.0 - a.0) / 8.0);
+        for k in 0..BORDER_SAMPLES {
+            let t = (k as f64 + 0.5) / BORDER_SAMPLES as f64;
+            let (px, py) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            let out = sample(map(px + 0.5 * nx, py + 0.5 * ny));
+            let inn = sample(map(px - 0.5 * nx, py - 0.5 * ny));
+            contrast[e * BORDER_SAMPLES + k] = match (out, inn) {
+                (Some(o), Some(i)) => o - i,
+                _ => 0.0,
+            };
+        }
+    }
+    // Each corner along its diagonal: the quiet zone's corner cell and the black corner cell.
+    for (e, &(x, y)) in tag.iter().enumerate() {
+        let (sx, sy) = (x.signum() * 0.5, y.signum() * 0.5);
+        let out = sample(map(x + sx, y + sy));
+        let inn = sample(map(x - sx, y - sy));
+        contrast[4 * BORDER_SAMPLES + e] = match (out, inn) {
+            (Some(o), Some(i)) => o - i,
+            _ => 0.0,
+        };
+    }
+    let min = contrast.iter().copied().fold(f64::INFINITY, f64::min);
+    contrast.sort_by(f64::total_cmp);
+    let median = contrast[contrast.len() / 2];
+    if median > 0.0 {
+        (min / median) as f32
+    } else {
+        0.0
+    }
+}
+
+/// The homography (h33 = 1, row-major, 8 values) taking the plane points `from` to `to`.
+fn homography(from: &[(f64, f64); 4], to: &[Point2<f64>; 4]) -> Option<[f64; 8]> {
+    let mut a = nalgebra::SMatrix::<f64, 8, 8>::zeros();
+    let mut b = nalgebra::SVector::<f64, 8>::zeros();
+    for i in 0..4 {
+        let ((x, y), (p, q)) = (from[i], (to[i].x, to[i].y));
+        a.row_mut(2 * i)
+            .copy_from_slice(&[x, y, 1.0, 0.0, 0.0, 0.0, -p * x, -p * y]);
+        a.row_mut(2 * i + 1)
+            .copy_from_slice(&[0.0, 0.0, 0.0, x, y, 1.0, -q * x, -q * y]);
+        b[2 * i] = p;
+        b[2 * i + 1] = q;
+    }
+    let h = a.lu().solve(&b)?;
+    h.iter()
+        .all(|v| v.is_finite())
+        .then(|| std::array::from_fn(|i| h[i]))
 }
 
 /// A rectangle of an image, px: `x, y` its top-left pixel, `width × height` its size.
@@ -247,11 +349,13 @@ impl Detector {
                         d.p[k][1] - 0.5 + f64::from(y0),
                     )
                 };
+                let corners = [c(0), c(1), c(2), c(3)];
                 out.push(Detection {
                     id: d.id as u32,
                     hamming: d.hamming.max(0) as u32,
                     decision_margin: d.decision_margin,
-                    corners: [c(0), c(1), c(2), c(3)],
+                    corners,
+                    border: border_score(image, &corners),
                 });
             }
             sys::apriltag_detections_destroy(zs);

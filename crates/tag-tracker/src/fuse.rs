@@ -1,15 +1,15 @@
 //! Per rig frame: detection in every camera (in regions of interest around the tags' last
 //! corners, the whole frame on loss) and each tag's pose fused over the cameras that see it.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::{Isometry3, Point2};
 use serde::{Deserialize, Serialize};
 
-use crate::detect::{Detection, Detector, DetectorConfig, Roi};
+use crate::detect::{Detection, Detector, DetectorConfig};
 use crate::error::{Result, TagError};
 use crate::image::GrayImage;
-use crate::pose::{View, ippe_square, refine, reprojection_rms, view_angle};
+use crate::pose::{View, ippe_square, refine_weighted, reprojection_rms, view_angle};
 use crate::rig::Rig;
 
 /// The images of one rig frame, taken together: one per camera in the rig's order, and one
@@ -22,7 +22,7 @@ pub struct RigFrame {
     pub images: Vec<GrayImage>,
 }
 
-/// How tags are accepted.
+/// How tags are searched for and accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrackConfig {
     /// The detector's parameters.
@@ -42,6 +42,19 @@ pub struct TrackConfig {
     pub roi_decimate_above_px: f64,
     /// A full-frame search every this many frames, to find tags that came into view (0: never).
     pub full_search_every: u32,
+    /// A tag seen since the last reset but lost by every camera is searched for over the whole
+    /// image of every camera, one of this many horizontal bands per camera and frame, so that it
+    /// is found within this many frames of coming back into view (0: never).
+    pub sweep_bands: u32,
+    /// A view whose tag border scores below this ([`crate::Detection::border`]) is partly covered
+    /// and not used: its corners are biased.
+    pub min_border: f32,
+    /// A pose is ambiguous when the best pose more than 20° away from it (IPPE's other solution,
+    /// refined) fits the corners within this factor of its RMS; an ambiguous pose is reported
+    /// only when the tag's pose of the last frames picks one of the two.
+    pub ambiguity_ratio: f64,
+    /// Weight each view by its expected corner error ([`corner_sigma_px`]) rather than equally.
+    pub weight_views: bool,
 }
 
 impl Default for TrackConfig {
@@ -55,6 +68,10 @@ impl Default for TrackConfig {
             roi_margin: 0.3,
             roi_decimate_above_px: 90.0,
             full_search_every: 0,
+            sweep_bands: 3,
+            min_border: 0.6,
+            ambiguity_ratio: 2.0,
+            weight_views: true,
         }
     }
 }
@@ -80,8 +97,46 @@ impl TrackConfig {
         if !(self.roi_margin.is_finite() && self.roi_margin >= 0.0) {
             return bad("roi_margin", self.roi_margin);
         }
+        if self.sweep_bands > 64 {
+            return bad("sweep_bands", f64::from(self.sweep_bands));
+        }
+        if !(self.min_border.is_finite() && self.min_border <= 1.0) {
+            return bad("min_border", f64::from(self.min_border));
+        }
+        if !(self.ambiguity_ratio.is_finite() && self.ambiguity_ratio >= 1.0) {
+            return bad("ambiguity_ratio", self.ambiguity_ratio);
+        }
         Ok(())
     }
+}
+
+/// The expected error of a detected corner, px, from the size of the tag's cells in the image:
+/// `q` = its shortest edge / 8 (a cell of the black square along the most foreshortened edge).
+///
+/// Measured on rendered frames (`examples/view_errors.rs`, 300 poses, seed 11: blur 0.6 px,
+/// noise 2 grey levels): the median corner error is 0.02 px for cells of 4 px or more
+/// (0.019 px at 4–6 px, 0.025 px for the 30 mm tag's 6–20 px), 0.058 px at 3–4 px and 0.22 px
+/// at 2–3 px; this interpolates those medians (log-linearly, at the bins' centres) and holds
+/// the ends. Steep views of small tags are the small cells: 0.019 px below 45°, 0.16 px at
+/// 60–75° for the 15 mm finger tags.
+#[must_use]
+pub fn corner_sigma_px(corners: &[Point2<f64>; 4]) -> f64 {
+    const TABLE: [(f64, f64); 4] = [(2.0, 0.25), (2.5, 0.22), (3.5, 0.058), (5.0, 0.02)];
+    let q = (0..4)
+        .map(|i| (corners[(i + 1) % 4] - corners[i]).norm())
+        .fold(f64::INFINITY, f64::min)
+        / 8.0;
+    if !q.is_finite() || q <= TABLE[0].0 {
+        return TABLE[0].1;
+    }
+    for w in TABLE.windows(2) {
+        let ((q0, s0), (q1, s1)) = (w[0], w[1]);
+        if q <= q1 {
+            let t = (q - q0) / (q1 - q0);
+            return (s0.ln() * (1.0 - t) + s1.ln() * t).exp();
+        }
+    }
+    TABLE[TABLE.len() - 1].1
 }
 
 /// A tag's pose in the palm frame, fused over the cameras that see it.
@@ -145,6 +200,35 @@ pub enum TagRejection {
         /// The tag.
         id: u32,
     },
+    /// Every usable view of the tag has part of its border covered (its corners would be biased).
+    #[error(
+        "tag {id} partly covered in every view ({cameras} camera(s), border score {border:.2} < {limit:.2})"
+    )]
+    Occluded {
+        /// The tag.
+        id: u32,
+        /// Cameras whose view was partly covered.
+        cameras: usize,
+        /// The best border score among them.
+        border: f32,
+        /// The least accepted score ([`TrackConfig::min_border`]).
+        limit: f32,
+    },
+    /// Two poses fit the corners nearly equally well (IPPE's two solutions of a square, seen
+    /// by one camera or at steep angles) and no recent pose of the tag picks one.
+    #[error(
+        "tag {id}: ambiguous pose, two poses {apart_deg:.0}° apart fit with RMS {rms_px:.3} and {alternative_rms_px:.3} px"
+    )]
+    Ambiguous {
+        /// The tag.
+        id: u32,
+        /// The better pose's RMS, px.
+        rms_px: f64,
+        /// The other pose's RMS, px.
+        alternative_rms_px: f64,
+        /// The rotation between the two, degrees.
+        apart_deg: f64,
+    },
 }
 
 /// What one rig frame showed.
@@ -161,14 +245,64 @@ pub struct FrameReport {
 }
 
 /// Tracks every tag of a rig's frames.
+///
+/// Each camera searches regions of interest around its tags' last corners; a tag one camera
+/// lost but another sees is searched for where the fused pose puts it; a tag every camera lost
+/// is swept for over the whole images ([`TrackConfig::sweep_bands`]); a detection that touches
+/// the edge of the region it was found in is searched for again in a region grown around it
+/// (see `docs/tracking.md`).
 #[derive(Debug)]
 pub struct RigTracker {
-    rig: Rig,
-    config: TrackConfig,
-    detector: Detector,
-    last: Vec<LastSeen>,
-    frames: u64,
+    pub(crate) rig: Rig,
+    pub(crate) config: TrackConfig,
+    pub(crate) detector: Detector,
+    /// Per camera: each tag's last corners and the frames since it was last seen.
+    pub(crate) tracks: Vec<BTreeMap<u32, Track>>,
+    /// The tags seen (or predicted) since the last reset.
+    pub(crate) known: BTreeSet<u32>,
+    /// Each tag's last accepted pose and the frame it was accepted in.
+    pub(crate) poses: BTreeMap<u32, (Isometry3<f64>, u64)>,
+    pub(crate) frames: u64,
+    pub(crate) stats: SearchStats,
 }
+
+/// One camera's memory of one tag.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Track {
+    pub(crate) corners: [Point2<f64>; 4],
+    pub(crate) misses: u32,
+}
+
+/// Counts of the searches a [`RigTracker`] ran since it was made: what the search strategy
+/// costs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct SearchStats {
+    /// Rig frames detected.
+    pub frames: u64,
+    /// Regions searched around a tag's last corners.
+    pub roi: u64,
+    /// Regions searched where another camera's fused pose puts a tag.
+    pub predicted: u64,
+    /// Bands of the image searched for tags every camera lost.
+    pub bands: u64,
+    /// Pixels searched in those bands.
+    pub band_pixels: u64,
+    /// Whole images searched.
+    pub full: u64,
+    /// Detections that touched their region's edge and were searched for again around them.
+    pub regrown: u64,
+    /// Of those, the ones not found whole again (dropped).
+    pub clipped_dropped: u64,
+}
+
+/// Frames a tag's pose is remembered to resolve an ambiguous pose.
+const PRIOR_FRAMES: u64 = 3;
+/// A remembered pose picks one of two ambiguous poses when that one is within this angle of it
+/// and the other at least twice as far.
+const PRIOR_MAX_ANGLE: f64 = 15.0 * std::f64::consts::PI / 180.0;
+/// Poses further apart than this are the two branches of an ambiguity, not one minimum.
+const BRANCH_ANGLE: f64 = 20.0 * std::f64::consts::PI / 180.0;
 
 impl RigTracker {
     /// A tracker of `rig`'s frames.
@@ -183,8 +317,11 @@ impl RigTracker {
             rig,
             config,
             detector,
-            last: vec![BTreeMap::new(); n],
+            tracks: vec![BTreeMap::new(); n],
+            known: BTreeSet::new(),
+            poses: BTreeMap::new(),
             frames: 0,
+            stats: SearchStats::default(),
         })
     }
 
@@ -200,17 +337,26 @@ impl RigTracker {
         &self.config
     }
 
+    /// The searches run so far.
+    #[must_use]
+    pub fn search_stats(&self) -> SearchStats {
+        self.stats
+    }
+
     /// Sets where tag `id` is expected in camera `camera` (its predicted corners): the next frame
     /// searches around them first. Out-of-range cameras are ignored.
     pub fn predict(&mut self, camera: usize, id: u32, corners: [Point2<f64>; 4]) {
-        if let Some(m) = self.last.get_mut(camera) {
-            m.insert(id, (corners, 0));
+        if let Some(m) = self.tracks.get_mut(camera) {
+            m.insert(id, Track { corners, misses: 0 });
+            self.known.insert(id);
         }
     }
 
-    /// Forgets the last corners (the next frame is searched whole).
+    /// Forgets every tag (the next frame is searched whole).
     pub fn reset(&mut self) {
-        self.last.iter_mut().for_each(BTreeMap::clear);
+        self.tracks.iter_mut().for_each(BTreeMap::clear);
+        self.known.clear();
+        self.poses.clear();
     }
 
     /// Checks a frame against the rig: one image per camera, each of its camera's size.
@@ -248,25 +394,13 @@ impl RigTracker {
         Ok(self.fuse_detections(frame.timestamp, detections))
     }
 
-    /// Detects the tags of a rig frame in every camera (around the last corners where known).
-    ///
-    /// # Errors
-    /// As [`RigTracker::check_frame`].
-    pub fn detect(&mut self, frame: &RigFrame) -> Result<Vec<Vec<Detection>>> {
-        self.check_frame(frame)?;
-        let full_now = self.config.full_search_every > 0
-            && self.frames % u64::from(self.config.full_search_every) == 0;
-        self.frames += 1;
-        let mut detections = Vec::with_capacity(frame.images.len());
-        for (ci, im) in frame.images.iter().enumerate() {
-            detections.push(self.detect_camera(ci, im, full_now));
-        }
-        Ok(detections)
-    }
-
-    /// Fuses each tag's detections (one list per camera, in the rig's order) into its pose.
-    #[must_use]
-    pub fn fuse_detections(&self, timestamp: f64, detections: Vec<Vec<Detection>>) -> FrameReport {
+    /// Fuses each tag's detections (one list per camera, in the rig's order) into its pose, and
+    /// remembers the accepted poses (to resolve an ambiguous pose in the next frames).
+    pub fn fuse_detections(
+        &mut self,
+        timestamp: f64,
+        detections: Vec<Vec<Detection>>,
+    ) -> FrameReport {
         let mut ids: Vec<u32> = detections.iter().flatten().map(|d| d.id).collect();
         ids.sort_unstable();
         ids.dedup();
@@ -275,6 +409,7 @@ impl RigTracker {
         for id in ids {
             match self.fuse(id, &detections) {
                 Ok(t) => {
+                    self.poses.insert(id, (t.tag_to_palm, self.frames));
                     tags.insert(id, t);
                 }
                 Err(r) => {
@@ -290,48 +425,8 @@ impl RigTracker {
         }
     }
 
-    fn detect_camera(&mut self, ci: usize, im: &GrayImage, full_now: bool) -> Vec<Detection> {
-        let last = &self.last[ci];
-        if !self.config.roi || last.is_empty() || full_now {
-            let found = dedup(self.detector.detect(im));
-            self.last[ci] = found.iter().map(|d| (d.id, (d.corners, 0))).collect();
-            return found;
-        }
-        let mut found: Vec<Detection> = Vec::new();
-        let base = self.config.detector.quad_decimate;
-        for (corners, misses) in last.values() {
-            // A tag lost for a few frames is looked for in a wider region.
-            let margin = self.config.roi_margin * f64::from(1 + misses);
-            let roi = roi_around(corners, margin, im.width(), im.height());
-            // Quads of a large tag are found as well at half resolution (its corners are then
-            // refined on the full image), at a quarter of the cost.
-            let wide = extent(corners) > self.config.roi_decimate_above_px;
-            let d = if wide { base.max(2.0) } else { base };
-            // Both values passed the configuration's checks.
-            let _ = self.detector.set_quad_decimate(d);
-            found.extend(self.detector.detect_roi(im, roi));
-        }
-        let _ = self.detector.set_quad_decimate(base);
-        let found = dedup(found);
-        if found.is_empty() {
-            // Everything lost: search the whole frame.
-            let found = dedup(self.detector.detect(im));
-            self.last[ci] = found.iter().map(|d| (d.id, (d.corners, 0))).collect();
-            return found;
-        }
-        let mut next: BTreeMap<u32, ([Point2<f64>; 4], u32)> =
-            found.iter().map(|d| (d.id, (d.corners, 0))).collect();
-        for (id, (corners, misses)) in last {
-            if !next.contains_key(id) && *misses < LOST_FRAMES {
-                next.insert(*id, (*corners, misses + 1));
-            }
-        }
-        self.last[ci] = next;
-        found
-    }
-
     /// Fuses tag `id` over every camera's detections.
-    fn fuse(
+    pub(crate) fn fuse(
         &self,
         id: u32,
         detections: &[Vec<Detection>],
@@ -341,14 +436,21 @@ impl RigTracker {
         };
         let cams = self.rig.cameras();
         let mut views = Vec::new();
+        let mut weights = Vec::new();
         let mut used = Vec::new();
         let mut candidates = Vec::new();
         let mut min_angle = f64::INFINITY;
         let mut last_err = None;
+        let (mut covered, mut best_border) = (0usize, f32::NEG_INFINITY);
         for (ci, dets) in detections.iter().enumerate() {
             let Some(d) = dets.iter().find(|d| d.id == id) else {
                 continue;
             };
+            if d.border < self.config.min_border {
+                covered += 1;
+                best_border = best_border.max(d.border);
+                continue;
+            }
             let cam = &cams[ci];
             let sols = match ippe_square(&cam.model, &d.corners, size) {
                 Ok(s) => s,
@@ -367,22 +469,35 @@ impl RigTracker {
                 palm_to_camera: cam.camera_to_palm.inverse(),
                 corners: d.corners,
             });
+            weights.push(if self.config.weight_views {
+                1.0 / corner_sigma_px(&d.corners)
+            } else {
+                1.0
+            });
             used.push(ci);
             for s in sols {
                 candidates.push(cam.camera_to_palm * s);
             }
         }
-        if views.is_empty()
-            && let Some(reason) = last_err
-            && !min_angle.is_finite()
-        {
-            return Err(TagRejection::Degenerate { id, reason });
-        }
-        if views.is_empty() && min_angle.is_finite() {
-            return Err(TagRejection::Grazing {
+        if views.is_empty() {
+            if covered > 0 {
+                return Err(TagRejection::Occluded {
+                    id,
+                    cameras: covered,
+                    border: best_border,
+                    limit: self.config.min_border,
+                });
+            }
+            if min_angle.is_finite() {
+                return Err(TagRejection::Grazing {
+                    id,
+                    angle_deg: min_angle.to_degrees(),
+                    limit_deg: self.config.max_view_angle.to_degrees(),
+                });
+            }
+            return Err(TagRejection::Degenerate {
                 id,
-                angle_deg: min_angle.to_degrees(),
-                limit_deg: self.config.max_view_angle.to_degrees(),
+                reason: last_err.unwrap_or_else(|| "no usable view".into()),
             });
         }
         if views.len() < self.config.min_cameras {
@@ -392,19 +507,71 @@ impl RigTracker {
                 required: self.config.min_cameras,
             });
         }
-        let init = candidates
-            .iter()
-            .filter_map(|c| reprojection_rms(&views, size, c).map(|e| (e, c)))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, c)| *c)
-            .ok_or_else(|| TagRejection::Degenerate {
-                id,
-                reason: "no start pose in front of every camera".into(),
-            })?;
-        let (pose, rms) = refine(&views, size, &init).map_err(|e| TagRejection::Degenerate {
+        // Weights scale the residuals; normalised to a mean of 1 so the weighted RMS stays in px.
+        let mean_w = weights.iter().sum::<f64>() / weights.len() as f64;
+        weights.iter_mut().for_each(|w| *w /= mean_w);
+        let degenerate = |e: TagError| TagRejection::Degenerate {
             id,
             reason: e.to_string(),
-        })?;
+        };
+        let score = |c: &Isometry3<f64>| weighted_rms(&views, &weights, size, c);
+        let mut scored: Vec<(f64, Isometry3<f64>)> = candidates
+            .iter()
+            .filter_map(|c| score(c).map(|e| (e, *c)))
+            .collect();
+        scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some(&(_, init)) = scored.first() else {
+            return Err(TagRejection::Degenerate {
+                id,
+                reason: "no start pose in front of every camera".into(),
+            });
+        };
+        let (mut pose, mut wrms) =
+            refine_weighted(&views, &weights, size, &init).map_err(degenerate)?;
+        // The other branch: the best start on the other side of the ambiguity, refined.
+        let other = scored
+            .iter()
+            .find(|(_, c)| c.rotation.angle_to(&pose.rotation) > BRANCH_ANGLE)
+            .and_then(|(_, c)| refine_weighted(&views, &weights, size, c).ok())
+            .filter(|(p, _)| p.rotation.angle_to(&pose.rotation) > BRANCH_ANGLE);
+        if let Some((mut alt, mut alt_wrms)) = other {
+            if alt_wrms < wrms {
+                std::mem::swap(&mut pose, &mut alt);
+                std::mem::swap(&mut wrms, &mut alt_wrms);
+            }
+            if alt_wrms < self.config.ambiguity_ratio * wrms.max(1e-9) {
+                let prior = self
+                    .poses
+                    .get(&id)
+                    .filter(|(_, f)| self.frames.saturating_sub(*f) <= PRIOR_FRAMES)
+                    .map(|(p, _)| p.rotation);
+                let pick = prior.and_then(|r| {
+                    let (da, db) = (pose.rotation.angle_to(&r), alt.rotation.angle_to(&r));
+                    if da <= PRIOR_MAX_ANGLE && db >= 2.0 * da {
+                        Some((pose, wrms))
+                    } else if db <= PRIOR_MAX_ANGLE && da >= 2.0 * db {
+                        Some((alt, alt_wrms))
+                    } else {
+                        None
+                    }
+                });
+                match pick {
+                    Some((p, _)) => pose = p,
+                    None => {
+                        let rms = |p: &Isometry3<f64>| {
+                            reprojection_rms(&views, size, p).unwrap_or(f64::NAN)
+                        };
+                        return Err(TagRejection::Ambiguous {
+                            id,
+                            rms_px: rms(&pose),
+                            alternative_rms_px: rms(&alt),
+                            apart_deg: pose.rotation.angle_to(&alt.rotation).to_degrees(),
+                        });
+                    }
+                }
+            }
+        }
+        let rms = reprojection_rms(&views, size, &pose).unwrap_or(f64::NAN);
         if rms.is_nan() || rms > self.config.max_rms_px {
             return Err(TagRejection::Rms {
                 id,
@@ -421,56 +588,17 @@ impl RigTracker {
     }
 }
 
-/// Per camera: each tag's last corners and the frames since it was last seen.
-type LastSeen = BTreeMap<u32, ([Point2<f64>; 4], u32)>;
-
-/// Frames a lost tag is still searched for around its last corners (in a growing region).
-const LOST_FRAMES: u32 = 3;
-
-/// One detection per ID (the largest decision margin): a tag seen twice in one image (two ROIs,
-/// or two printed copies) is kept once.
-fn dedup(mut d: Vec<Detection>) -> Vec<Detection> {
-    d.sort_by(|a, b| {
-        a.id.cmp(&b.id)
-            .then(b.decision_margin.total_cmp(&a.decision_margin))
-    });
-    d.dedup_by_key(|x| x.id);
-    d
-}
-
-fn extent(c: &[Point2<f64>; 4]) -> f64 {
-    let xs = c.iter().map(|p| p.x);
-    let ys = c.iter().map(|p| p.y);
-    let span = |v: &mut dyn Iterator<Item = f64>| {
-        let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
-        hi - lo
-    };
-    span(&mut xs.clone()).max(span(&mut ys.clone()))
-}
-
-fn roi_around(c: &[Point2<f64>; 4], margin: f64, w: u32, h: u32) -> Roi {
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in c {
-        x0 = x0.min(p.x);
-        y0 = y0.min(p.y);
-        x1 = x1.max(p.x);
-        y1 = y1.max(p.y);
+/// The weighted RMS of [`refine_weighted`] at `pose`: `None` when a corner is behind a camera.
+fn weighted_rms(
+    views: &[View<'_>],
+    weights: &[f64],
+    size: f64,
+    pose: &Isometry3<f64>,
+) -> Option<f64> {
+    let mut sum = 0.0;
+    for (v, w) in views.iter().zip(weights) {
+        let e = reprojection_rms(std::slice::from_ref(v), size, pose)?;
+        sum += w * w * e * e;
     }
-    let m = margin * (x1 - x0).max(y1 - y0) + 10.0;
-    let cl = |v: f64, hi: u32| v.clamp(0.0, f64::from(hi)) as u32;
-    let (ax, ay) = (cl(x0 - m, w), cl(y0 - m, h));
-    let (bx, by) = (cl(x1 + m + 1.0, w), cl(y1 + m + 1.0, h));
-    Roi {
-        x: ax,
-        y: ay,
-        width: bx.saturating_sub(ax),
-        height: by.saturating_sub(ay),
-    }
+    Some((sum / views.len() as f64).sqrt())
 }

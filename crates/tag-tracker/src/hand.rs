@@ -246,6 +246,29 @@ pub enum TrackFailure {
         /// The limit, m.
         limit_m: f64,
     },
+    /// Every view of a marker's tag had part of its border covered.
+    #[error("tag {tag} partly covered in every view ({cameras} camera(s))")]
+    Occluded {
+        /// The tag.
+        tag: u32,
+        /// Cameras whose view was partly covered.
+        cameras: usize,
+    },
+    /// Two poses of a marker's tag fit its corners nearly equally well, and no recent pose picks
+    /// one (one camera, steep view): reported rather than guessed.
+    #[error(
+        "tag {tag}: ambiguous pose (RMS {rms_px:.3} vs {alternative_rms_px:.3} px, {apart_deg:.0}° apart)"
+    )]
+    Ambiguous {
+        /// The tag.
+        tag: u32,
+        /// The better pose's RMS, px.
+        rms_px: f64,
+        /// The other pose's RMS, px.
+        alternative_rms_px: f64,
+        /// The rotation between them, degrees.
+        apart_deg: f64,
+    },
     /// No pose followed from a marker's corners.
     #[error("tag {tag}: {reason}")]
     Degenerate {
@@ -298,6 +321,21 @@ impl TrackFailure {
             TagRejection::NoSize { id } => Self::Degenerate {
                 tag: *id,
                 reason: "no size in the rig".into(),
+            },
+            TagRejection::Occluded { id, cameras, .. } => Self::Occluded {
+                tag: *id,
+                cameras: *cameras,
+            },
+            TagRejection::Ambiguous {
+                id,
+                rms_px,
+                alternative_rms_px,
+                apart_deg,
+            } => Self::Ambiguous {
+                tag: *id,
+                rms_px: *rms_px,
+                alternative_rms_px: *alternative_rms_px,
+                apart_deg: *apart_deg,
             },
         }
     }

@@ -14,6 +14,7 @@ mod intrinsics;
 mod pose;
 mod render;
 mod rig;
+mod search;
 mod source;
 #[cfg(feature = "tracker")]
 pub mod synthetic;
@@ -25,10 +26,13 @@ mod v4l2;
 
 pub use calibrate::{Board, BoardTag, CameraCalibration, calibrate_rig};
 pub use camera::CameraModel;
-pub use detect::{Detection, Detector, DetectorConfig, MIN_SEARCH_SIDE, Roi};
+pub use detect::{Detection, Detector, DetectorConfig, MIN_SEARCH_SIDE, Roi, border_score};
 pub use error::{Result, TagError};
 pub use family::TagFamily;
-pub use fuse::{FrameReport, RigFrame, RigTracker, TagEstimate, TagRejection, TrackConfig};
+pub use fuse::{
+    FrameReport, RigFrame, RigTracker, SearchStats, TagEstimate, TagRejection, TrackConfig,
+    corner_sigma_px,
+};
 #[cfg(feature = "tracker")]
 pub use hand::{
     FingerMarker, HandMarkers, HandState, ObjectMarker, TrackFailure, check_jump, hand_state,
@@ -37,8 +41,8 @@ pub use hand::{
 pub use image::{GrayImage, MAX_DIMENSION};
 pub use intrinsics::{parse_intrinsics, read_intrinsics, to_ros_yaml};
 pub use pose::{
-    View, ippe_square, refine, refine_camera, reprojection_rms, single_camera_pose, tag_corners,
-    view_angle,
+    View, ippe_square, refine, refine_camera, refine_weighted, reprojection_rms,
+    single_camera_pose, tag_corners, view_angle,
 };
 pub use render::{PlacedTag, RenderSettings, TagTruth, render, truth};
 pub use rig::{Rig, RigCamera, TagSizes};

@@ -269,19 +269,21 @@ fn perturb(pose: &Isometry3<f64>, d: &Vector6<f64>) -> Isometry3<f64> {
 
 fn residuals(
     views: &[View<'_>],
+    weights: &[f64],
     obj: &[Point3<f64>; 4],
     pose: &Isometry3<f64>,
     out: &mut Vec<f64>,
 ) -> bool {
     out.clear();
-    for v in views {
+    for (i, v) in views.iter().enumerate() {
+        let w = weights.get(i).copied().unwrap_or(1.0);
         let m = v.palm_to_camera * pose;
         for (c, o) in v.corners.iter().zip(obj) {
             let Some(p) = v.camera.project(&(m * o)) else {
                 return false;
             };
-            out.push(p.x - c.x);
-            out.push(p.y - c.y);
+            out.push(w * (p.x - c.x));
+            out.push(w * (p.y - c.y));
         }
     }
     true
@@ -299,14 +301,35 @@ pub fn refine(
     size: f64,
     init: &Isometry3<f64>,
 ) -> Result<(Isometry3<f64>, f64)> {
+    refine_weighted(views, &[], size, init)
+}
+
+/// [`refine`] with view `i`'s residuals multiplied by `weights[i]` (1 where `weights` is
+/// shorter): weighted least squares, the maximum-likelihood pose when view `i`'s corners have
+/// independent errors of standard deviation proportional to `1 / weights[i]`. Returns the pose
+/// and the weighted RMS (equal to the RMS in px for unit weights).
+///
+/// # Errors
+/// As [`refine`]; [`TagError::Degenerate`] for a weight that is not positive and finite.
+pub fn refine_weighted(
+    views: &[View<'_>],
+    weights: &[f64],
+    size: f64,
+    init: &Isometry3<f64>,
+) -> Result<(Isometry3<f64>, f64)> {
     if views.is_empty() {
         return Err(TagError::Degenerate {
             reason: "no view of the tag",
         });
     }
+    if !weights.iter().all(|w| w.is_finite() && *w > 0.0) {
+        return Err(TagError::Degenerate {
+            reason: "a view's weight is not positive and finite",
+        });
+    }
     let obj = tag_corners(size);
     levenberg_marquardt(init, views.len() * 8, |pose, out| {
-        residuals(views, &obj, pose, out)
+        residuals(views, weights, &obj, pose, out)
     })
 }
 
