@@ -60,7 +60,7 @@ pub struct Detection {
     pub corners: [Point2<f64>; 4],
     /// How whole the tag's black border looks: the smallest contrast across the border (the
     /// white quiet zone half a cell outside it less the black border half a cell inside), over
-    /// 16 samples per edge, divided by their median; 1 for a clean tag, near 0 or below where
+    /// 16 samples per edge, divided by the edge's median; 1 for a clean tag, near 0 or below where
     /// something covers part of the border (a finger, the object, the region's or the image's
     /// edge). See [`border_score`].
     pub border: f32,
@@ -72,8 +72,10 @@ const BORDER_SAMPLES: usize = 16;
 /// How whole a tag's border looks in `image` given its corners (pixels, OpenCV's convention,
 /// in [`crate::tag_corners`]' order): over [`BORDER_SAMPLES`] points along each edge (not the
 /// the whole edge, corner to corner) and along each corner's diagonal, the contrast between the point half a cell outside the black
-/// square (the white quiet zone) and half a cell inside (the black border), the smallest
-/// contrast divided by the median. A tag partly covered has samples whose two sides are the
+/// square (the white quiet zone) and half a cell inside (the black border); the score is the
+/// smallest contrast on each edge divided by that edge's median (an edge whose median is below
+/// half the tag's counts as that ratio), and each corner's against its edges', the least of
+/// all. A tag partly covered has samples whose two sides are the
 /// same occluder, so its score falls towards 0 (or below). Samples off the image count as 0
 /// contrast. Returns 0 for corners that give no homography.
 #[must_use]
@@ -133,14 +135,40 @@ pub fn border_score(image: &GrayImage, corners: &[Point2<f64>; 4]) -> f32 {
             _ => 0.0,
         };
     }
-    let min = contrast.iter().copied().fold(f64::INFINITY, f64::min);
-    contrast.sort_by(f64::total_cmp);
-    let median = contrast[contrast.len() / 2];
-    if median > 0.0 {
-        (min / median) as f32
-    } else {
-        0.0
+    // Each edge against its own median: a steep view blurs its foreshortened edges' contrast
+    // alike along the edge, a cover only where it lies. An edge covered for more than half its
+    // length counts by its median against the tag's.
+    let median = |v: &mut [f64]| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut all = contrast;
+    let overall = median(&mut all[..4 * BORDER_SAMPLES]);
+    if overall <= 0.0 {
+        return 0.0;
     }
+    let mut score = f64::INFINITY;
+    let mut edge_median = [0f64; 4];
+    for e in 0..4 {
+        let mut v = [0f64; BORDER_SAMPLES];
+        v.copy_from_slice(&contrast[e * BORDER_SAMPLES..(e + 1) * BORDER_SAMPLES]);
+        let m = median(&mut v);
+        edge_median[e] = m;
+        let min = v[0];
+        score = score.min(if m > 0.5 * overall {
+            min / m
+        } else {
+            m / overall
+        });
+    }
+    // A corner's diagonal against the smaller median of its two edges.
+    for e in 0..4 {
+        let m = edge_median[e]
+            .min(edge_median[(e + 3) % 4])
+            .max(0.5 * overall);
+        score = score.min(contrast[4 * BORDER_SAMPLES + e] / m);
+    }
+    score as f32
 }
 
 /// The homography (h33 = 1, row-major, 8 values) taking the plane points `from` to `to`.

@@ -47,11 +47,19 @@ pub struct TrackConfig {
     /// is found within this many frames of coming back into view (0: never).
     pub sweep_bands: u32,
     /// A view whose tag border scores below this ([`crate::Detection::border`]) is partly covered
-    /// and not used: its corners are biased.
+    /// and not used: its corners are biased. The default 0.5 is measured
+    /// (`examples/view_errors.rs`, 300 poses, seed 11): it drops 13 of 1598 whole views (0.8 %,
+    /// the steepest) and 157 of the 170 decodes of tags with a disc over part of their border;
+    /// of the 13 covered decodes it keeps, 4 give single-view poses more than 20° off, 2 of which
+    /// the ambiguity test below passes too (0.6 keeps 9 and drops 26 whole views, with the same
+    /// 2 past both tests).
     pub min_border: f32,
     /// A pose is ambiguous when the best pose more than 20° away from it (IPPE's other solution,
     /// refined) fits the corners within this factor of its RMS; an ambiguous pose is reported
-    /// only when the tag's pose of the last frames picks one of the two.
+    /// only when the tag's pose of the last 3 frames picks one of the two. The default 2 is
+    /// measured (`examples/view_errors.rs`): every whole single view whose better solution was
+    /// the flipped one (4 of 1598, all at 74–76°) had a ratio below 1.6, and 1 % of the correct
+    /// ones a ratio below 1.99.
     pub ambiguity_ratio: f64,
     /// Weight each view by its expected corner error ([`corner_sigma_px`]) rather than equally.
     pub weight_views: bool,
@@ -69,7 +77,7 @@ impl Default for TrackConfig {
             roi_decimate_above_px: 90.0,
             full_search_every: 0,
             sweep_bands: 3,
-            min_border: 0.6,
+            min_border: 0.5,
             ambiguity_ratio: 2.0,
             weight_views: true,
         }
@@ -539,22 +547,24 @@ impl RigTracker {
                 std::mem::swap(&mut pose, &mut alt);
                 std::mem::swap(&mut wrms, &mut alt_wrms);
             }
-            if alt_wrms < self.config.ambiguity_ratio * wrms.max(1e-9) {
-                let prior = self
-                    .poses
-                    .get(&id)
-                    .filter(|(_, f)| self.frames.saturating_sub(*f) <= PRIOR_FRAMES)
-                    .map(|(p, _)| p.rotation);
-                let pick = prior.and_then(|r| {
-                    let (da, db) = (pose.rotation.angle_to(&r), alt.rotation.angle_to(&r));
-                    if da <= PRIOR_MAX_ANGLE && db >= 2.0 * da {
-                        Some((pose, wrms))
-                    } else if db <= PRIOR_MAX_ANGLE && da >= 2.0 * db {
-                        Some((alt, alt_wrms))
-                    } else {
-                        None
-                    }
-                });
+            // The tag's pose of the last frames, when one of the two is near it and the other
+            // far: a tag does not turn by IPPE's flip between two frames.
+            let prior = self
+                .poses
+                .get(&id)
+                .filter(|(_, f)| self.frames.saturating_sub(*f) <= PRIOR_FRAMES)
+                .map(|(p, _)| p.rotation);
+            let pick = prior.and_then(|r| {
+                let (da, db) = (pose.rotation.angle_to(&r), alt.rotation.angle_to(&r));
+                if da <= PRIOR_MAX_ANGLE && db >= 2.0 * da {
+                    Some((pose, wrms))
+                } else if db <= PRIOR_MAX_ANGLE && da >= 2.0 * db {
+                    Some((alt, alt_wrms))
+                } else {
+                    None
+                }
+            });
+            if pick.is_some() || alt_wrms < self.config.ambiguity_ratio * wrms.max(1e-9) {
                 match pick {
                     Some((p, _)) => pose = p,
                     None => {

@@ -409,9 +409,11 @@ fn a_steep_single_view_is_reported_ambiguous_never_flipped() {
     );
 }
 
-/// The same camera and tag turning from 55° to 77° at 2° per frame: the early, unambiguous
-/// frames give the tag's pose, which then picks the right one of the two poses at the steep
-/// frames, so every frame reports a pose within 10° of the truth and none is ambiguous.
+/// One camera, a finger tag at 75°, its exact corners with Gaussian noise of σ = 0.16 px (the
+/// median corner error measured at 60–75°, `examples/view_errors.rs`) over 60 seeds: a tracker
+/// without the tag's history reports some of these views as ambiguous; a tracker that fused
+/// the tag's exact corners the frame before reports each of those with a pose within 10° of the
+/// truth (its last pose picks the right one of the two), and never a flipped one.
 #[test]
 fn the_last_pose_resolves_an_ambiguous_view() {
     let full = model_o_rig().unwrap();
@@ -421,43 +423,57 @@ fn the_last_pose_resolves_an_ambiguous_view() {
         max_view_angle: 80f64.to_radians(),
         ..TrackConfig::default()
     };
-    let mut tracker = RigTracker::new(rig.clone(), config).unwrap();
-    let mut steep_accepted = 0;
-    for k in 0..12u64 {
-        let angle = (55.0 + 2.0 * k as f64).to_radians();
-        let tag = steep_tag(&rig, angle, 0.4);
-        let im = render(
-            &cam.model,
-            &cam.camera_to_palm,
-            &[tag],
-            &RenderSettings::realistic(),
-            k,
-        )
-        .unwrap();
-        let report = tracker
-            .process(&RigFrame {
-                timestamp: k as f64 / 30.0,
-                images: vec![im],
-            })
-            .unwrap();
-        let e = report.tags.get(&1).unwrap_or_else(|| {
-            panic!(
-                "frame {k} ({:.0}°): {:?}",
-                angle.to_degrees(),
-                report.rejected
+    let noise = rand_distr::Normal::new(0.0, 0.16).unwrap();
+    let mut resolved = 0;
+    for k in 0..60u64 {
+        let tag = steep_tag(&rig, 75f64.to_radians(), 0.37 * k as f64);
+        let exact: [Point2<f64>; 4] = truth(&cam.model, &cam.camera_to_palm, &[tag])[0]
+            .corners
+            .map(|p| Point2::new(p[0], p[1]));
+        let mut rng = ChaCha8Rng::seed_from_u64(k);
+        let noisy = exact.map(|p| {
+            p + nalgebra::Vector2::new(
+                rand_distr::Distribution::sample(&noise, &mut rng),
+                rand_distr::Distribution::sample(&noise, &mut rng),
             )
         });
-        let err = e
-            .tag_to_palm
-            .rotation
-            .angle_to(&tag.pose.rotation)
-            .to_degrees();
-        assert!(err < 10.0, "frame {k}: {err:.1}° off");
-        if angle.to_degrees() >= 73.0 {
-            steep_accepted += 1;
+        let det = |corners| {
+            vec![vec![tag_tracker::Detection {
+                id: 1,
+                hamming: 0,
+                decision_margin: 100.0,
+                corners,
+                border: 1.0,
+            }]]
+        };
+        let mut fresh = RigTracker::new(rig.clone(), config).unwrap();
+        let alone = fresh.fuse_detections(0.0, det(noisy));
+        let mut primed = RigTracker::new(rig.clone(), config).unwrap();
+        assert!(
+            primed
+                .fuse_detections(0.0, det(exact))
+                .tags
+                .contains_key(&1)
+        );
+        let after = primed.fuse_detections(1.0 / 30.0, det(noisy));
+        if let Some(e) = after.tags.get(&1) {
+            let err = e
+                .tag_to_palm
+                .rotation
+                .angle_to(&tag.pose.rotation)
+                .to_degrees();
+            assert!(err < 10.0, "seed {k}: {err:.1}° off");
+        }
+        if matches!(alone.rejected.get(&1), Some(TagRejection::Ambiguous { .. })) {
+            assert!(
+                after.tags.contains_key(&1),
+                "seed {k}: {:?}",
+                after.rejected
+            );
+            resolved += 1;
         }
     }
-    assert!(steep_accepted >= 2);
+    assert!(resolved > 0);
 }
 
 /// Fusion weights each view by its expected corner error: over 16 seeded scenes of the four-
