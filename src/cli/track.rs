@@ -43,6 +43,10 @@ pub struct Args {
     /// Frames per second of the image files (timestamps are k / rate).
     #[arg(long, default_value_t = 30.0)]
     pub rate: f64,
+    /// Also search every camera's whole image every N frames, to find tags never seen since
+    /// the start (0: never; tags seen once and lost are swept for anyway, docs/tracking.md).
+    #[arg(long, default_value_t = 0)]
+    pub full_search_every: u32,
     /// Print one JSON document instead of text.
     #[arg(long)]
     pub json: bool,
@@ -77,9 +81,15 @@ pub struct RenderArgs {
     /// Frames without blur or noise.
     #[arg(long)]
     pub clean: bool,
-    /// The output directory (one sub-directory per camera, truth.json).
+    /// The output directory (one sub-directory per camera, truth.json). It must not hold an
+    /// earlier rendering (a truth.json, or frames in a camera's sub-directory) unless
+    /// `--overwrite` is given.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace an earlier rendering in `--out`: its frame files (`CAMERA/frame_*.png`) and
+    /// truth.json are removed first, so no stale frame is left for `track` to read.
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 /// Arguments of `dexmanip track calibrate-rig`.
@@ -110,6 +120,7 @@ fn tag_err(e: TagError) -> CliError {
         | TagError::ImageSize { .. }
         | TagError::FrameSize { .. }
         | TagError::FrameCount { .. }
+        | TagError::CameraFrames { .. }
         | TagError::Parse { .. }
         | TagError::Field { .. }
         | TagError::Intrinsics { .. }
@@ -150,6 +161,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let config = TrackConfig {
         min_cameras: args.min_cameras,
         max_rms_px: args.max_rms,
+        full_search_every: args.full_search_every,
         ..TrackConfig::default()
     };
     let mut source = ImageDirSource::open(&images, &rig, args.rate).map_err(tag_err)?;
@@ -288,6 +300,9 @@ fn scene_frames(
                 .and_then(Value::as_u64)
                 .ok_or_else(|| bad(format!("{at}.id"), "missing or not an integer"))?
                 as u32;
+            rig.family()
+                .check(id)
+                .map_err(|e| bad(format!("{at}.id"), &e.to_string()))?;
             let size = match t.get("size") {
                 Some(s) => s
                     .as_f64()
@@ -297,6 +312,9 @@ fn scene_frames(
                     .get(id)
                     .ok_or_else(|| bad(format!("{at}.size"), "missing and the rig gives none"))?,
             };
+            if !(size.is_finite() && size > 0.0) {
+                return Err(bad(format!("{at}.size"), "not a positive length"));
+            }
             let pose = t
                 .get("pose")
                 .ok_or_else(|| bad(format!("{at}.pose"), "missing"))?;
@@ -368,13 +386,26 @@ fn render(args: &RenderArgs) -> Result<(), CliError> {
         RenderSettings::realistic()
     });
     let fail = |e: std::io::Error, p: &Path| CliError::Failed(format!("{}: {e}", p.display()));
+    check_render_out(args, &rig)?;
+    // The settings and the first frame's tags are checked by drawing it before anything is
+    // written (every scene tag's ID and size were checked when the scene was read).
+    let mut first = match scenes.first() {
+        Some(tags) => Some(render_rig(&rig, tags, &settings, args.seed, 0).map_err(tag_err)?),
+        None => None,
+    };
+    if args.overwrite {
+        remove_rendering(&args.out, &rig)?;
+    }
     for c in rig.cameras() {
         let d = args.out.join(&c.name);
         std::fs::create_dir_all(&d).map_err(|e| fail(e, &d))?;
     }
     let mut truth_frames = Vec::new();
     for (k, tags) in scenes.iter().enumerate() {
-        let images = render_rig(&rig, tags, &settings, args.seed, k as u64).map_err(tag_err)?;
+        let images = match first.take() {
+            Some(images) => images,
+            None => render_rig(&rig, tags, &settings, args.seed, k as u64).map_err(tag_err)?,
+        };
         let mut cams = serde_json::Map::new();
         for (c, im) in rig.cameras().iter().zip(&images) {
             let p = args.out.join(&c.name).join(format!("frame_{k:06}.png"));
@@ -406,7 +437,94 @@ fn render(args: &RenderArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Whether `file` is a frame file that `track render` writes (`frame_NNNNNN.png`).
+fn is_rendered_frame(file: &Path) -> bool {
+    file.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with("frame_") && n.ends_with(".png"))
+}
+
+/// `--out` of `track render`: a directory (or a path to create), holding no earlier rendering
+/// unless `--overwrite`, and able to take new files.
+fn check_render_out(args: &RenderArgs, rig: &Rig) -> Result<(), CliError> {
+    let out = &args.out;
+    let bad = |reason: String| CliError::BadInput(format!("--out {}: {reason}", out.display()));
+    if out.exists() && !out.is_dir() {
+        return Err(bad("is a file; expected a directory".into()));
+    }
+    if !out.exists() {
+        // Its parent must be a usable directory (created with it otherwise).
+        let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
+        if let Some(p) = parent
+            && p.exists()
+            && !p.is_dir()
+        {
+            return Err(bad(format!("{} is not a directory", p.display())));
+        }
+        return Ok(());
+    }
+    if args.overwrite {
+        return Ok(());
+    }
+    let mut earlier = Vec::new();
+    if out.join("truth.json").exists() {
+        earlier.push("truth.json".to_owned());
+    }
+    for c in rig.cameras() {
+        let d = out.join(&c.name);
+        let n = std::fs::read_dir(&d)
+            .map(|it| {
+                it.filter_map(|e| e.ok())
+                    .filter(|e| is_rendered_frame(&e.path()))
+                    .count()
+            })
+            .unwrap_or(0);
+        if n > 0 {
+            earlier.push(format!("{n} frame(s) in {}/", c.name));
+        }
+    }
+    if earlier.is_empty() {
+        return Ok(());
+    }
+    Err(bad(format!(
+        "holds an earlier rendering ({}); choose an empty directory or pass --overwrite to replace it",
+        earlier.join(", ")
+    )))
+}
+
+/// Removes an earlier rendering from `out` (`--overwrite`): the frame files of the rig's
+/// cameras and truth.json, nothing else.
+fn remove_rendering(out: &Path, rig: &Rig) -> Result<(), CliError> {
+    let fail = |e: std::io::Error, p: &Path| CliError::Failed(format!("{}: {e}", p.display()));
+    let truth = out.join("truth.json");
+    if truth.exists() {
+        std::fs::remove_file(&truth).map_err(|e| fail(e, &truth))?;
+    }
+    for c in rig.cameras() {
+        let d = out.join(&c.name);
+        let Ok(it) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in it.filter_map(|e| e.ok()) {
+            let p = e.path();
+            if is_rendered_frame(&p) {
+                std::fs::remove_file(&p).map_err(|e| fail(e, &p))?;
+            }
+        }
+    }
+    Ok(())
+}
+
 fn calibrate(args: &CalibrateArgs) -> Result<(), CliError> {
+    // Before the fit: the output may not be the rig or the board it reads, and its directory
+    // must take a new file.
+    crate::output::check_outputs(
+        &[
+            ("--rig", args.rig.as_path()),
+            ("--board", args.board.as_path()),
+        ],
+        &[("--out", args.out.as_path())],
+    )?;
     let mut rig = Rig::load(&args.rig).map_err(tag_err)?;
     let board = Board::load(&args.board).map_err(tag_err)?;
     let mut source = ImageDirSource::open(&args.images, &rig, 30.0).map_err(tag_err)?;

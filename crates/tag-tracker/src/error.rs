@@ -58,6 +58,22 @@ pub enum TagError {
         /// The images given.
         found: usize,
     },
+    /// Camera directories of a recording with different numbers of frames.
+    #[error(
+        "camera {camera} has {frames} frame(s) in {dir}, camera {first_camera} has {first_frames}: every camera needs one image per rig frame"
+    )]
+    CameraFrames {
+        /// The camera whose count differs from the first camera's.
+        camera: String,
+        /// Its frames.
+        frames: usize,
+        /// Its directory.
+        dir: PathBuf,
+        /// The rig's first camera.
+        first_camera: String,
+        /// Its frames.
+        first_frames: usize,
+    },
     /// A file that is not valid YAML or JSON.
     #[error("{file}: not valid {format}: {reason}")]
     Parse {

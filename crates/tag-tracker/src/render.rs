@@ -22,8 +22,61 @@ pub struct PlacedTag {
     pub id: u32,
     /// The black square's edge, m.
     pub size: f64,
-    /// Tag frame → palm frame.
+    /// Tag frame → palm frame; in files `{"translation": [x, y, z], "quaternion_wxyz": [w, x,
+    /// y, z]}`, as in scene and rig files (the unlabelled `{"rotation": [x, y, z, w],
+    /// "translation": …}` of older truth files is read too).
+    #[serde(with = "labelled_pose")]
     pub pose: Isometry3<f64>,
+}
+
+/// Poses in files as scene and rig files write them: `{"translation": [x, y, z],
+/// "quaternion_wxyz": [w, x, y, z]}`; reading also takes nalgebra's unlabelled form
+/// `{"rotation": [x, y, z, w], "translation": [x, y, z]}` (truth files written before).
+pub(crate) mod labelled_pose {
+    use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    #[derive(Serialize, Deserialize)]
+    struct Labelled {
+        translation: [f64; 3],
+        #[serde(default)]
+        quaternion_wxyz: Option<[f64; 4]>,
+        /// nalgebra's `[x, y, z, w]`, in older files.
+        #[serde(default, skip_serializing)]
+        rotation: Option<[f64; 4]>,
+    }
+
+    pub(crate) fn serialize<S: Serializer>(p: &Isometry3<f64>, s: S) -> Result<S::Ok, S::Error> {
+        let q = p.rotation.quaternion();
+        let t = p.translation.vector;
+        Labelled {
+            translation: [t.x, t.y, t.z],
+            quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+            rotation: None,
+        }
+        .serialize(s)
+    }
+
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Isometry3<f64>, D::Error> {
+        let l = Labelled::deserialize(d)?;
+        let q = match (l.quaternion_wxyz, l.rotation) {
+            (Some([w, x, y, z]), _) | (None, Some([x, y, z, w])) => Quaternion::new(w, x, y, z),
+            (None, None) => {
+                return Err(serde::de::Error::missing_field("quaternion_wxyz"));
+            }
+        };
+        let n = q.norm();
+        if !(n.is_finite() && n > 0.5 && n < 2.0) || !l.translation.iter().all(|v| v.is_finite()) {
+            return Err(serde::de::Error::custom(
+                "not a pose: a unit quaternion and a finite translation",
+            ));
+        }
+        let [x, y, z] = l.translation;
+        Ok(Isometry3::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_quaternion(q),
+        ))
+    }
 }
 
 /// How frames are drawn: supersampling, grey levels, blur, noise and gain.
@@ -366,7 +419,8 @@ pub struct TagTruth {
     /// Its corners in pixels (OpenCV's convention), in the AprilTag library's order: the upright
     /// tag's bottom-left, bottom-right, top-right, top-left.
     pub corners: [[f64; 2]; 4],
-    /// Tag frame → camera frame.
+    /// Tag frame → camera frame (in files labelled as [`PlacedTag::pose`]).
+    #[serde(with = "labelled_pose")]
     pub tag_to_camera: Isometry3<f64>,
     /// The angle between the tag's normal and the line of sight to its centre, rad.
     pub view_angle: f64,
@@ -410,4 +464,32 @@ pub fn truth(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod file_tests {
+    use super::*;
+
+    #[test]
+    fn poses_are_written_labelled_and_old_unlabelled_ones_read() {
+        let t = PlacedTag {
+            id: 3,
+            size: 0.015,
+            pose: Isometry3::new(Vector3::new(0.01, -0.02, 0.1), Vector3::new(0.3, -0.2, 1.1)),
+        };
+        let v = serde_json::to_value(t).unwrap();
+        let q = t.pose.rotation.quaternion();
+        assert_eq!(
+            v["pose"]["quaternion_wxyz"],
+            serde_json::json!([q.w, q.i, q.j, q.k])
+        );
+        assert!(v["pose"].get("rotation").is_none());
+        assert_eq!(serde_json::from_value::<PlacedTag>(v).unwrap(), t);
+        // nalgebra's own form, as truth.json held it before.
+        let old = serde_json::json!({"id": 3, "size": 0.015, "pose": serde_json::to_value(t.pose).unwrap()});
+        assert!(old["pose"]["rotation"].is_array());
+        let back: PlacedTag = serde_json::from_value(old).unwrap();
+        assert!(back.pose.rotation.angle_to(&t.pose.rotation) < 1e-12);
+        assert!((back.pose.translation.vector - t.pose.translation.vector).norm() < 1e-15);
+    }
 }

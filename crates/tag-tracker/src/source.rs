@@ -54,7 +54,7 @@ impl ImageDirSource {
     /// The frames under `dir` for `rig`'s cameras.
     ///
     /// # Errors
-    /// [`TagError::Io`] for a missing camera directory; [`TagError::FrameCount`] when the
+    /// [`TagError::Io`] for a missing camera directory; [`TagError::CameraFrames`] when the
     /// cameras hold different numbers of frames; [`TagError::Parameter`] for a rate that is not
     /// positive.
     pub fn open(dir: &Path, rig: &Rig, rate_hz: f64) -> Result<Self> {
@@ -77,10 +77,14 @@ impl ImageDirSource {
             files.push(list);
         }
         let n = files[0].len();
-        if let Some(bad) = files.iter().find(|f| f.len() != n) {
-            return Err(TagError::FrameCount {
-                expected: n,
-                found: bad.len(),
+        if let Some(i) = files.iter().position(|f| f.len() != n) {
+            let cams = rig.cameras();
+            return Err(TagError::CameraFrames {
+                camera: cams[i].name.clone(),
+                frames: files[i].len(),
+                dir: dir.join(&cams[i].name),
+                first_camera: cams[0].name.clone(),
+                first_frames: n,
             });
         }
         Ok(Self {
