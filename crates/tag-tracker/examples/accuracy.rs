@@ -6,6 +6,7 @@
 //! cargo run --release -p tag-tracker --example accuracy -- --poses 1000 --seed 1
 //! cargo run --release -p tag-tracker --example accuracy -- --poses 1000 --seed 1 --corner-noise 0.3
 //! cargo run --release -p tag-tracker --example accuracy -- --poses 20 --write frames/   # frames + truth.json for the peers
+//! cargo run --release -p tag-tracker --example accuracy -- --poses 300 --hide 2   # the cost of sweeping for a lost tag
 //! ```
 //!
 //! Each pose is tracked as in steady state: the detector searches around the tags' corners
@@ -54,6 +55,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = arg("--seed").map_or(Ok(1), |s| s.parse())?;
     let write = arg("--write").map(std::path::PathBuf::from);
     let full = args.iter().any(|a| a == "--full-frame");
+    // A tag predicted (so the tracker knows it) but not drawn: every camera lost it, and the
+    // tracker sweeps its images for it; measures what that search costs.
+    let hide: Option<u32> = arg("--hide").map(|s| s.parse()).transpose()?;
     // Extra Gaussian noise on every detected corner, px (a harsher reading of the target's
     // "0.3 px pixel noise" than the image noise alone).
     let corner_noise: f64 = arg("--corner-noise").map_or(Ok(0.0), |s| s.parse())?;
@@ -83,7 +87,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut truth_out = Vec::new();
     for k in 0..poses {
         let scene = random_hand_scene(&markers, &mut rng);
-        let images = render_rig(&rig, &scene.tags, &settings, seed, k as u64)?;
+        let drawn: Vec<_> = scene
+            .tags
+            .iter()
+            .copied()
+            .filter(|t| Some(t.id) != hide)
+            .collect();
+        let images = render_rig(&rig, &drawn, &settings, seed, k as u64)?;
         // Predicted corners: the tags 2 mm away in a random direction.
         tracker.reset();
         let shift = Vector3::new(
@@ -195,5 +205,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         percentile(&mut cpu, 0.95),
         percentile(&mut times, 0.5)
     );
+    println!("searches: {:?}", tracker.search_stats());
     Ok(())
 }

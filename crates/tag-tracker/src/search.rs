@@ -17,6 +17,11 @@ use crate::pose::{tag_corners, view_angle};
 /// after that only where another camera's pose puts it, or by the sweep.
 const LOST_FRAMES: u32 = 3;
 
+/// A detection counts only if the region it was found in holds its corners' bounding box grown
+/// by this many tag widths + 10 px: the white quiet zone (one cell, 1/8 of the black square)
+/// and the pixels the library's edge refinement and the blur reach beyond it.
+const GUARD: f64 = 0.125;
+
 impl RigTracker {
     /// Detects the tags of a rig frame in every camera.
     ///
@@ -176,8 +181,8 @@ impl RigTracker {
     }
 
     /// The detections in `roi` of an image, at the decimation for tags `extent_px` wide, each
-    /// whole: one whose own region of interest (its corners with the configured margin) does not
-    /// fit in `roi` is searched for again in a region grown around it.
+    /// whole: one whose corners with their guard (`GUARD`) do not fit in `roi` is searched for
+    /// again in a region grown around it.
     fn search(&mut self, im: &GrayImage, roi: Roi, extent_px: f64) -> Vec<Detection> {
         let base = self.config.detector.quad_decimate;
         let (w, h) = (im.width(), im.height());
@@ -197,7 +202,7 @@ impl RigTracker {
         let found = self.detector.detect_roi(im, roi);
         let mut out = Vec::with_capacity(found.len());
         for det in found {
-            if contains(&roi, &roi_around(&det.corners, margin, w, h)) {
+            if contains(&roi, &roi_around(&det.corners, GUARD, w, h)) {
                 out.push(det);
                 continue;
             }
@@ -213,7 +218,7 @@ impl RigTracker {
                 .detect_roi(im, grown)
                 .into_iter()
                 .find(|x| x.id == det.id)
-                .filter(|x| contains(&grown, &roi_around(&x.corners, margin, w, h)));
+                .filter(|x| contains(&grown, &roi_around(&x.corners, GUARD, w, h)));
             match again {
                 Some(x) => out.push(x),
                 None => self.stats.clipped_dropped += 1,
