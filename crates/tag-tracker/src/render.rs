@@ -66,7 +66,7 @@ pub(crate) mod labelled_pose {
             }
         };
         let n = q.norm();
-        if !(n.is_finite() && n > 0.5 && n < 2.0) || !l.translation.iter().all(|v| v.is_finite()) {
+        if !(n.is_finite() && n > 0.5 && n < 2.0 && l.translation.iter().all(|v| v.is_finite())) {
             return Err(serde::de::Error::custom(
                 "not a pose: a unit quaternion and a finite translation",
             ));

@@ -26,9 +26,9 @@ impl RigTracker {
     /// Detects the tags of a rig frame in every camera.
     ///
     /// In order: each camera searches around its tags' last corners (a tag lost for up to 3
-    /// frames in a region widening by [`crate::TrackConfig::roi_margin`] per frame), or the
-    /// whole image when the tracker knows no tag yet (or every
-    /// [`crate::TrackConfig::full_search_every`] frames); then a tag seen by some camera but not
+    /// frames in a region widening by [`crate::TrackConfig::roi_margin`] per frame), or its
+    /// whole image when that finds nothing, when the tracker knows no tag yet, or every
+    /// [`crate::TrackConfig::full_search_every`] frames; then a tag seen by some camera but not
     /// by another is searched for in that other camera where its fused pose projects; then a tag
     /// that no camera found, but that was seen since the last reset, is swept for: every camera
     /// searches one of [`crate::TrackConfig::sweep_bands`] horizontal bands of its image, the
@@ -48,18 +48,24 @@ impl RigTracker {
         self.frames += 1;
         self.stats.frames += 1;
         let mut detections: Vec<Vec<Detection>> = Vec::with_capacity(frame.images.len());
+        let mut whole = vec![full_now; frame.images.len()];
         for (ci, im) in frame.images.iter().enumerate() {
-            let found = if full_now {
-                self.stats.full += 1;
-                self.detector.detect(im)
+            let mut found = if full_now {
+                Vec::new()
             } else {
                 self.around_last(ci, im)
             };
+            if found.is_empty() {
+                // Nothing around the last corners (or nothing known): the whole image.
+                self.stats.full += 1;
+                whole[ci] = true;
+                found = self.detector.detect(im);
+            }
             detections.push(dedup(found));
         }
         if self.config.roi && !full_now {
-            self.from_other_cameras(&frame.images, &mut detections);
-            self.sweep(&frame.images, band, &mut detections);
+            self.search_where_others_see(&frame.images, &mut detections);
+            self.sweep(&frame.images, band, &whole, &mut detections);
         }
         for (ci, dets) in detections.iter().enumerate() {
             let tracks = &mut self.tracks[ci];
@@ -100,7 +106,7 @@ impl RigTracker {
 
     /// Tags found by some camera but not by another: searched for in the other where their fused
     /// pose puts them (facing it within the grazing limit, wholly inside its image).
-    fn from_other_cameras(&mut self, images: &[GrayImage], detections: &mut [Vec<Detection>]) {
+    fn search_where_others_see(&mut self, images: &[GrayImage], detections: &mut [Vec<Detection>]) {
         let ids: BTreeSet<u32> = detections.iter().flatten().map(|d| d.id).collect();
         for id in ids {
             if detections.iter().all(|d| d.iter().any(|x| x.id == id)) {
@@ -143,7 +149,13 @@ impl RigTracker {
 
     /// Tags seen since the last reset that no camera found this frame: every camera searches
     /// band `frame mod sweep_bands` of its image.
-    fn sweep(&mut self, images: &[GrayImage], frame: u64, detections: &mut [Vec<Detection>]) {
+    fn sweep(
+        &mut self,
+        images: &[GrayImage],
+        frame: u64,
+        whole: &[bool],
+        detections: &mut [Vec<Detection>],
+    ) {
         let bands = self.config.sweep_bands;
         if bands == 0 {
             return;
@@ -163,6 +175,9 @@ impl RigTracker {
             .fold(0.0, f64::max);
         let k = (frame % u64::from(bands)) as u32;
         for (ci, im) in images.iter().enumerate() {
+            if whole[ci] {
+                continue;
+            }
             let (w, h) = (im.width(), im.height());
             let overlap = (widest * (1.0 + 2.0 * self.config.roi_margin) + 22.0).ceil() as u32;
             let y0 = h * k / bands;

@@ -535,7 +535,7 @@ fn weighted_fusion_beats_the_best_single_camera() {
     let best = single
         .iter_mut()
         .filter(|v| v.len() >= 5)
-        .map(|v| median(v))
+        .map(&median)
         .fold(f64::INFINITY, f64::min);
     let (mf, me) = (median(&mut fused), median(&mut equal));
     println!(
