@@ -55,8 +55,10 @@ pub struct TrackConfig {
     /// 2 past both tests).
     pub min_border: f32,
     /// A pose is ambiguous when the best pose more than 20° away from it (IPPE's other solution,
-    /// refined) fits the corners within this factor of its RMS; an ambiguous pose is reported
-    /// only when the tag's pose of the last 3 frames picks one of the two. The default 2 is
+    /// refined) fits the corners within this factor of its (weighted) RMS; an ambiguous pose is
+    /// reported only when the tag's pose of the last 3 frames picks one of the two (within 15°
+    /// of it, the other at least twice as far), and that pose picks the branch near it even when
+    /// the ratio is passed (a tag does not flip between frames). The default 2 is
     /// measured (`examples/view_errors.rs`): every whole single view whose better solution was
     /// the flipped one (4 of 1598, all at 74–76°) had a ratio below 1.6, and 1 % of the correct
     /// ones a ratio below 1.99.
