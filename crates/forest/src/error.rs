@@ -131,6 +131,15 @@ pub enum ForestError {
         /// What is wrong.
         reason: String,
     },
+    /// The observer asked the fit to stop ([`crate::Observe::interrupted`]): nothing was
+    /// fitted (in a cross-validation, the fold's fit that was running).
+    #[error("interrupted after {trees_done} of {n_trees} trees")]
+    Interrupted {
+        /// The trees of the stopped fit that were fully grown.
+        trees_done: usize,
+        /// The trees the fit was to grow.
+        n_trees: usize,
+    },
     /// Encoding the model failed.
     #[error("model could not be encoded: {message}")]
     Encode {

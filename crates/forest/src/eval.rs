@@ -117,8 +117,11 @@ pub fn cross_validate(
 /// [`cross_validate`], telling `observer` as each fold starts and is scored, and of every fold
 /// forest's fit and trees (see [`Observe`]). The observer does not change the result.
 ///
+/// The observer may stop it ([`Observe::interrupted`], polled between folds and inside each
+/// fold's fit).
+///
 /// # Errors
-/// As [`cross_validate`].
+/// As [`cross_validate`], and [`ForestError::Interrupted`] when the observer stopped it.
 pub fn cross_validate_observed(
     data: &Dataset,
     params: &impl ParamGuard,
@@ -149,6 +152,12 @@ pub fn cross_validate_observed(
         let mut in_test = vec![false; n];
         test.iter().for_each(|&i| in_test[i] = true);
         let train: Vec<usize> = (0..n).filter(|&i| !in_test[i]).collect();
+        if observer.interrupted() {
+            return Err(ForestError::Interrupted {
+                trees_done: 0,
+                n_trees: params.n_trees(),
+            });
+        }
         observer.fold_started(f, k);
         let forest = Forest::fit_observed(&data.select_rows(&train)?, params, observer)?;
         let test_data = data.select_rows(test)?;
@@ -171,7 +180,7 @@ pub fn cross_validate_observed(
 
 /// The out-of-bag R²: each training row predicted by the trees whose bootstrap missed it (summed
 /// in tree order), over the rows some tree missed. `None` when fewer than two rows qualify.
-pub(crate) fn oob_r2(forest: &Forest, in_bag: &[Vec<bool>], data: &Dataset) -> Option<R2> {
+pub(crate) fn oob_r2(forest: &Forest, in_bag: &[Vec<u64>], data: &Dataset) -> Option<R2> {
     let k = forest.n_outputs;
     let rows: Vec<Option<Vec<f64>>> = (0..data.n_rows())
         .into_par_iter()
@@ -180,7 +189,7 @@ pub(crate) fn oob_r2(forest: &Forest, in_bag: &[Vec<bool>], data: &Dataset) -> O
             let mut sum = vec![0.0; k];
             let mut count = 0usize;
             for (t, &root) in forest.roots.iter().enumerate() {
-                if !in_bag[t][i] {
+                if (in_bag[t][i / 64] >> (i % 64)) & 1 == 0 {
                     let v = forest.leaf_row(root, row) * k;
                     sum.iter_mut()
                         .zip(&forest.values[v..v + k])

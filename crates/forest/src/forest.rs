@@ -1,5 +1,7 @@
 //! The fitted forest: training over trees in parallel and assembling the compact layout.
 
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -242,10 +244,11 @@ impl Forest {
     }
 
     /// [`Forest::fit`], telling `observer` when the fit starts and as each tree is grown (from
-    /// the worker threads; see [`Observe`]). The observer does not change the model.
+    /// the worker threads; see [`Observe`]). The observer does not change the model; it may stop
+    /// the fit ([`Observe::interrupted`], polled between trees and between nodes).
     ///
     /// # Errors
-    /// As [`Forest::fit`].
+    /// As [`Forest::fit`], and [`ForestError::Interrupted`] when the observer stopped the fit.
     pub fn fit_observed(
         data: &Dataset,
         params: &impl ParamGuard,
@@ -273,26 +276,49 @@ impl Forest {
             n_draws,
             max_leaf_nodes: params.max_leaf_nodes(),
             min_split_gap: params.min_split_gap(),
+            keep_in_bag: params.oob_score(),
         };
-        let pre = Presorted::new(data.x());
+        let n_trees = params.n_trees();
+        // Once the observer says stop, every worker sees it at its next node without asking the
+        // observer again.
+        let stop = AtomicBool::new(false);
+        let stopped = || {
+            stop.load(Ordering::Relaxed) || {
+                let asked = observer.interrupted();
+                if asked {
+                    stop.store(true, Ordering::Relaxed);
+                }
+                asked
+            }
+        };
+        let done = AtomicUsize::new(0);
+        let interrupted = || ForestError::Interrupted {
+            trees_done: done.load(Ordering::Relaxed),
+            n_trees,
+        };
+        if stopped() {
+            return Err(interrupted());
+        }
+        let pre = Presorted::new(data.x(), &stopped).ok_or_else(interrupted)?;
         let y = data.y().as_slice();
         let k = data.n_outputs();
         let seed = params.seed();
-        let n_trees = params.n_trees();
         observer.fit_started(n_trees);
-        let done = std::sync::atomic::AtomicUsize::new(0);
         let grow_all = || {
             (0..n_trees)
                 .into_par_iter()
                 .map(|t| {
+                    if stopped() {
+                        return None;
+                    }
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
                     rng.set_stream(t as u64);
-                    let tree = grow(&pre, y, k, &settings, &mut rng);
-                    let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    let tree = grow(&pre, y, k, &settings, &mut rng, &stopped)?;
+                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                     observer.tree_finished(d, n_trees);
-                    tree
+                    Some(tree)
                 })
-                .collect::<Vec<GrownTree>>()
+                .collect::<Option<Vec<GrownTree>>>()
         };
         let trees = match params.n_threads() {
             Some(threads) => rayon::ThreadPoolBuilder::new()
@@ -304,7 +330,8 @@ impl Forest {
                 })?
                 .install(grow_all),
             None => grow_all(),
-        };
+        }
+        .ok_or_else(interrupted)?;
         drop(pre);
         let (mut forest, in_bag) = assemble(data, params, trees)?;
         if params.oob_score() {
@@ -481,7 +508,7 @@ fn assemble(
     data: &Dataset,
     params: &ForestValidParams,
     trees: Vec<GrownTree>,
-) -> Result<(Forest, Vec<Vec<bool>>)> {
+) -> Result<(Forest, Vec<Vec<u64>>)> {
     let n_train = data.n_rows();
     let k = data.n_outputs();
     let nf = data.n_features();
@@ -508,7 +535,7 @@ fn assemble(
     let mut roots = Vec::with_capacity(trees.len());
     let mut importance_sum = vec![0.0; nf];
     let mut splitting_trees = 0usize;
-    let mut in_bag = Vec::with_capacity(trees.len());
+    let mut in_bag = Vec::with_capacity(if params.oob_score() { trees.len() } else { 0 });
     for tree in trees {
         // Bounded by the checks above: both offsets fit in 31 bits.
         let node_off = nodes.len() as u32;
@@ -545,7 +572,9 @@ fn assemble(
                 .zip(&imp)
                 .for_each(|(a, b)| *a += b);
         }
-        in_bag.push(tree.in_bag);
+        if params.oob_score() {
+            in_bag.push(tree.in_bag);
+        }
     }
     let mut importances = vec![0.0; nf];
     if splitting_trees > 0 {

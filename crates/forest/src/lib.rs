@@ -19,4 +19,4 @@ pub use eval::{CvReport, R2, cross_validate, cross_validate_observed, r2_score};
 pub use forest::{Forest, MAX_FEATURES};
 pub use io::{FORMAT_VERSION, MAGIC};
 pub use observe::Observe;
-pub use params::{ForestParams, ForestValidParams, MaxFeatures, MaxSamples, ParamGuard};
+pub use params::{ForestParams, ForestValidParams, MAX_TREES, MaxFeatures, MaxSamples, ParamGuard};

@@ -6,6 +6,12 @@
 //! threads, in no particular order: an observer is `Send + Sync` and takes `&self` (count with
 //! an atomic, draw with a thread-safe progress bar). An observer sees the fit; it cannot change
 //! it — the same seed gives the same forest whatever observes it.
+//!
+//! One method lets it stop the fit instead, argmin's `TerminationReason::Interrupt`:
+//! [`Observe::interrupted`] is polled before the work starts, between the presorted columns,
+//! between trees and between the nodes of every tree, so a fit stops within about one node's
+//! work of the observer saying so (milliseconds), and ends with
+//! [`ForestError::Interrupted`](crate::ForestError::Interrupted) — no partial forest.
 
 use crate::eval::R2;
 
@@ -46,6 +52,34 @@ pub trait Observe: Send + Sync {
 
     /// Fold `fold` of `k` is scored: `r2` is its test R².
     fn fold_finished(&self, _fold: usize, _k: usize, _r2: &R2) {}
+
+    /// Whether the fit (or cross-validation) should stop now. Polled from any of the worker
+    /// threads once per tree node, so it must be cheap — an atomic load (a Ctrl-C flag, a
+    /// cancel button); the first `true` ends the fit with
+    /// [`ForestError::Interrupted`](crate::ForestError::Interrupted). Never `true` by default.
+    ///
+    /// # Example
+    /// ```
+    /// use std::sync::atomic::{AtomicBool, Ordering};
+    /// use forest::{Dataset, ForestError, ForestParams, Matrix, Observe};
+    ///
+    /// struct Cancel(AtomicBool);
+    /// impl Observe for Cancel {
+    ///     fn interrupted(&self) -> bool {
+    ///         self.0.load(Ordering::Relaxed)
+    ///     }
+    /// }
+    ///
+    /// let rows: Vec<[f64; 1]> = (0..50).map(|i| [i as f64]).collect();
+    /// let data = Dataset::new(Matrix::from_rows(&rows)?, Matrix::from_rows(&rows)?)?;
+    /// let cancel = Cancel(AtomicBool::new(true)); // pressed before the fit starts
+    /// let err = ForestParams::new().n_trees(7).fit_observed(&data, &cancel).unwrap_err();
+    /// assert_eq!(err, ForestError::Interrupted { trees_done: 0, n_trees: 7 });
+    /// # Ok::<(), forest::ForestError>(())
+    /// ```
+    fn interrupted(&self) -> bool {
+        false
+    }
 }
 
 /// Observes nothing.
@@ -63,5 +97,8 @@ impl<O: Observe + ?Sized> Observe for &O {
     }
     fn fold_finished(&self, fold: usize, k: usize, r2: &R2) {
         (**self).fold_finished(fold, k, r2);
+    }
+    fn interrupted(&self) -> bool {
+        (**self).interrupted()
     }
 }

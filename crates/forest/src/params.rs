@@ -10,6 +10,15 @@ use crate::error::{ForestError, Result};
 use crate::forest::Forest;
 use crate::observe::Observe;
 
+/// The most trees a forest may have: 2¹⁶ = 65 536, 328 times the paper's 200.
+///
+/// Why this bound: a fit keeps about 120 bytes of bookkeeping per tree from the start (8 MB
+/// here, where 2²⁴ trees took 1.9 GB before a single tree was grown), and every query walks every
+/// tree — at 50–100 ns a walk, 2¹⁶ trees take 3–7 ms per query, most of a 100 Hz control period;
+/// more trees only shrink the forest's variance term (as 1/n_trees) far below the R² differences
+/// a forest of hundreds already resolves.
+pub const MAX_TREES: usize = 1 << 16;
+
 /// How many features each node considers, drawn without replacement in a fresh random order.
 ///
 /// As scikit-learn, features found constant in a node do not count, and the search goes on past
@@ -27,6 +36,20 @@ pub enum MaxFeatures {
     Count(usize),
     /// ⌊fraction · n_features⌋, at least 1 (0 < fraction ≤ 1).
     Fraction(f64),
+}
+
+/// The value as a user gives it: a count (`5`), a fraction (`0.5`), `all`, `sqrt` or `log2`
+/// (error messages show it; `Count(5)` is Rust's spelling, not the user's).
+impl std::fmt::Display for MaxFeatures {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MaxFeatures::All => f.write_str("all"),
+            MaxFeatures::Sqrt => f.write_str("sqrt"),
+            MaxFeatures::Log2 => f.write_str("log2"),
+            MaxFeatures::Count(n) => write!(f, "{n}"),
+            MaxFeatures::Fraction(x) => write!(f, "{x:?}"),
+        }
+    }
 }
 
 impl MaxFeatures {
@@ -48,7 +71,7 @@ impl MaxFeatures {
             MaxFeatures::Count(n) => {
                 if n == 0 || n > n_features {
                     return Err(bad(
-                        format!("Count({n})"),
+                        n.to_string(),
                         "a count between 1 and the number of features",
                     ));
                 }
@@ -56,7 +79,7 @@ impl MaxFeatures {
             }
             MaxFeatures::Fraction(f) => {
                 if !(f > 0.0 && f <= 1.0) {
-                    return Err(bad(format!("Fraction({f})"), "a fraction in (0, 1]"));
+                    return Err(bad(format!("{f:?}"), "a fraction in (0, 1]"));
                 }
                 ((f * n_features as f64).floor() as usize).max(1)
             }
@@ -79,6 +102,16 @@ pub enum MaxSamples {
     Fraction(f64),
 }
 
+/// The value as a user gives it: a count (`5000`) or a fraction (`0.25`).
+impl std::fmt::Display for MaxSamples {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MaxSamples::Count(n) => write!(f, "{n}"),
+            MaxSamples::Fraction(x) => write!(f, "{x:?}"),
+        }
+    }
+}
+
 impl MaxSamples {
     /// The number of bootstrap draws for `n_rows` training rows.
     ///
@@ -90,7 +123,7 @@ impl MaxSamples {
         match self {
             MaxSamples::Count(n) if n > n_rows => Err(ForestError::InvalidParameter {
                 name: "max_samples",
-                value: format!("Count({n})"),
+                value: n.to_string(),
                 expected: "a count of at most the number of training rows",
             }),
             MaxSamples::Count(n) => Ok(n),
@@ -102,13 +135,13 @@ impl MaxSamples {
         match self {
             MaxSamples::Count(0) => Err(ForestError::InvalidParameter {
                 name: "max_samples",
-                value: "Count(0)".into(),
+                value: "0".into(),
                 expected: "a count of at least 1",
             }),
             MaxSamples::Fraction(f) if !(f > 0.0 && f <= 1.0) => {
                 Err(ForestError::InvalidParameter {
                     name: "max_samples",
-                    value: format!("Fraction({f})"),
+                    value: format!("{f:?}"),
                     expected: "a fraction in (0, 1]",
                 })
             }
@@ -417,7 +450,7 @@ impl ForestParams {
         Self::new().n_trees(200).max_depth(Some(30))
     }
 
-    /// The number of trees (≥ 1, at most 2²⁴).
+    /// The number of trees (≥ 1, at most [`MAX_TREES`]).
     pub fn n_trees(mut self, n: usize) -> Self {
         self.0.n_trees = n;
         self
@@ -525,15 +558,15 @@ impl ForestParams {
         if p.n_trees == 0 {
             return bad("n_trees", "0".into(), "at least 1 tree");
         }
-        if p.n_trees > (1 << 24) {
-            return bad("n_trees", p.n_trees.to_string(), "at most 2^24 trees");
+        if p.n_trees > MAX_TREES {
+            return bad(
+                "n_trees",
+                p.n_trees.to_string(),
+                "at most 65536 trees (MAX_TREES)",
+            );
         }
         if p.max_depth == Some(0) {
-            return bad(
-                "max_depth",
-                "Some(0)".into(),
-                "None or a depth of at least 1",
-            );
+            return bad("max_depth", "0".into(), "unlimited or a depth of at least 1");
         }
         if p.min_samples_split < 2 {
             return bad(
@@ -546,15 +579,11 @@ impl ForestParams {
             return bad("min_samples_leaf", "0".into(), "at least 1");
         }
         if let MaxFeatures::Count(0) = p.max_features {
-            return bad("max_features", "Count(0)".into(), "a count of at least 1");
+            return bad("max_features", "0".into(), "a count of at least 1");
         }
         if let MaxFeatures::Fraction(f) = p.max_features {
             if !(f > 0.0 && f <= 1.0) {
-                return bad(
-                    "max_features",
-                    format!("Fraction({f})"),
-                    "a fraction in (0, 1]",
-                );
+                return bad("max_features", format!("{f:?}"), "a fraction in (0, 1]");
             }
         }
         if let Some(m) = p.max_samples {
@@ -562,14 +591,14 @@ impl ForestParams {
             if !p.bootstrap {
                 return bad(
                     "max_samples",
-                    format!("{m:?}"),
-                    "None when bootstrap is off (every row is used once)",
+                    m.to_string(),
+                    "unset when bootstrap is off (every row is used once)",
                 );
             }
         }
         if let Some(n) = p.max_leaf_nodes {
             if n < 2 {
-                return bad("max_leaf_nodes", format!("Some({n})"), "None or at least 2");
+                return bad("max_leaf_nodes", n.to_string(), "unlimited or at least 2");
             }
         }
         if p.oob_score && !p.bootstrap {
@@ -587,7 +616,7 @@ impl ForestParams {
             );
         }
         if p.n_threads == Some(0) {
-            return bad("n_threads", "Some(0)".into(), "None or at least 1 thread");
+            return bad("n_threads", "0".into(), "at least 1 thread (or unset: every core)");
         }
         Ok(p)
     }
@@ -624,6 +653,19 @@ mod tests {
     fn every_bad_value_is_named() {
         assert_eq!(name_of(ForestParams::new().n_trees(0)), "n_trees");
         assert_eq!(name_of(ForestParams::new().n_trees(1 << 25)), "n_trees");
+        assert_eq!(
+            ForestParams::new().n_trees(1 << 24).check(),
+            Err(ForestError::InvalidParameter {
+                name: "n_trees",
+                value: "16777216".into(),
+                expected: "at most 65536 trees (MAX_TREES)"
+            })
+        );
+        assert!(ForestParams::new().n_trees(MAX_TREES).check().is_ok());
+        assert_eq!(
+            name_of(ForestParams::new().n_trees(MAX_TREES + 1)),
+            "n_trees"
+        );
         assert_eq!(name_of(ForestParams::new().max_depth(Some(0))), "max_depth");
         assert_eq!(
             name_of(ForestParams::new().min_samples_split(1)),
@@ -676,8 +718,8 @@ mod tests {
                 .check(),
             Err(ForestError::InvalidParameter {
                 name: "max_samples",
-                value: "Count(5)".into(),
-                expected: "None when bootstrap is off (every row is used once)"
+                value: "5".into(),
+                expected: "unset when bootstrap is off (every row is used once)"
             })
         );
         assert_eq!(
@@ -707,7 +749,7 @@ mod tests {
             MaxFeatures::Count(16).resolve(15),
             Err(ForestError::InvalidParameter {
                 name: "max_features",
-                value: "Count(16)".into(),
+                value: "16".into(),
                 expected: "a count between 1 and the number of features"
             })
         );
@@ -727,7 +769,7 @@ mod tests {
             MaxSamples::Count(11).resolve(10),
             Err(ForestError::InvalidParameter {
                 name: "max_samples",
-                value: "Count(11)".into(),
+                value: "11".into(),
                 expected: "a count of at most the number of training rows"
             })
         );

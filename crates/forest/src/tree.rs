@@ -23,11 +23,15 @@ pub(crate) struct Presorted {
 
 impl Presorted {
     /// Presorts the columns of `x`; the caller has checked that `x` fits `f32` and `u32` indices.
-    pub(crate) fn new(x: &Matrix) -> Self {
+    /// `None` when `stop` says so (polled between columns).
+    pub(crate) fn new(x: &Matrix, stop: &dyn Fn() -> bool) -> Option<Self> {
         let (n, nf) = (x.rows(), x.cols());
         let mut sorted = Vec::with_capacity(n * nf);
         let mut col: Vec<Entry> = Vec::with_capacity(n);
         for f in 0..nf {
+            if stop() {
+                return None;
+            }
             col.clear();
             col.extend(x.iter_rows().enumerate().map(|(i, row)| Entry {
                 v: row[f] as f32,
@@ -36,11 +40,11 @@ impl Presorted {
             col.sort_by(|a, b| a.v.total_cmp(&b.v));
             sorted.extend_from_slice(&col);
         }
-        Self {
+        Some(Self {
             n,
             n_features: nf,
             sorted,
-        }
+        })
     }
 }
 
@@ -59,6 +63,8 @@ pub(crate) struct TreeSettings {
     /// Adjacent values closer than this are not split between, and a feature whose range in a
     /// node is within it is constant there (scikit-learn's `FEATURE_THRESHOLD`).
     pub(crate) min_split_gap: f64,
+    /// Whether the tree records which rows it saw (for the out-of-bag score).
+    pub(crate) keep_in_bag: bool,
 }
 
 /// A grown tree in the compact layout with tree-local indices.
@@ -75,8 +81,9 @@ pub(crate) struct GrownTree {
     pub(crate) importance: Vec<f64>,
     /// The root's weighted sample count.
     pub(crate) root_weight: f64,
-    /// Which training rows the tree saw.
-    pub(crate) in_bag: Vec<bool>,
+    /// Which training rows the tree saw, a bit per row (bit `i % 64` of word `i / 64`); empty
+    /// unless `keep_in_bag` (n bits per tree is the most memory a tree's bookkeeping takes).
+    pub(crate) in_bag: Vec<u64>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -389,10 +396,14 @@ impl Builder<'_> {
         (child(t.start, sp.pos, true), child(sp.pos, t.end, false))
     }
 
-    /// Depth first, left subtree before right (scikit-learn's `DepthFirstTreeBuilder`).
-    fn depth_first(&mut self, root: Task, rng: &mut ChaCha8Rng) {
+    /// Depth first, left subtree before right (scikit-learn's `DepthFirstTreeBuilder`); `false`
+    /// when `stop` said so (polled before every node).
+    fn depth_first(&mut self, root: Task, rng: &mut ChaCha8Rng, stop: &dyn Fn() -> bool) -> bool {
         let mut stack = vec![root];
         while let Some(t) = stack.pop() {
+            if stop() {
+                return false;
+            }
             let e = self.evaluate(&t, rng);
             match e.split {
                 Some(sp) => {
@@ -407,13 +418,21 @@ impl Builder<'_> {
                 }
             }
         }
+        true
     }
 
     /// Best first (scikit-learn's `BestFirstTreeBuilder`): every node is evaluated (its split
     /// found) when it is added, left child before right; the frontier node whose split
     /// decreases the weighted impurity most is split next, while the tree has fewer than
-    /// `max_leaves` leaves; the rest become leaves.
-    fn best_first(&mut self, root: Task, max_leaves: usize, rng: &mut ChaCha8Rng) {
+    /// `max_leaves` leaves; the rest become leaves. `false` when `stop` said so (polled before
+    /// every split).
+    fn best_first(
+        &mut self,
+        root: Task,
+        max_leaves: usize,
+        rng: &mut ChaCha8Rng,
+        stop: &dyn Fn() -> bool,
+    ) -> bool {
         let mut frontier = std::collections::BinaryHeap::new();
         let mut seq = 0;
         let mut add =
@@ -433,6 +452,9 @@ impl Builder<'_> {
         add(self, root, &mut frontier);
         let mut splits_left = max_leaves - 1;
         while let Some(r) = frontier.pop() {
+            if stop() {
+                return false;
+            }
             match r.eval.split {
                 Some(sp) if splits_left > 0 => {
                     splits_left -= 1;
@@ -443,17 +465,20 @@ impl Builder<'_> {
                 _ => self.leaf(&r.task, &r.eval, &r.total),
             }
         }
+        true
     }
 }
 
-/// Grows one tree on the presorted features and row-major targets `y` (`n × k`).
+/// Grows one tree on the presorted features and row-major targets `y` (`n × k`); `None` when
+/// `stop` says so (polled before every node).
 pub(crate) fn grow(
     pre: &Presorted,
     y: &[f64],
     k: usize,
     s: &TreeSettings,
     rng: &mut ChaCha8Rng,
-) -> GrownTree {
+    stop: &dyn Fn() -> bool,
+) -> Option<GrownTree> {
     let (n, nf) = (pre.n, pre.n_features);
     let mut counts = vec![0u32; n];
     if s.bootstrap {
@@ -538,18 +563,24 @@ pub(crate) fn grow(
         is_left: false,
         n_constants: 0,
     };
-    match s.max_leaf_nodes {
-        Some(max_leaves) => b.best_first(root, max_leaves, rng),
-        None => b.depth_first(root, rng),
-    }
-    finish(b.bnodes, b.own_values, nf, counts)
+    let grown = match s.max_leaf_nodes {
+        Some(max_leaves) => b.best_first(root, max_leaves, rng, stop),
+        None => b.depth_first(root, rng, stop),
+    };
+    grown.then(|| finish(b.bnodes, b.own_values, nf, &counts, s.keep_in_bag))
 }
 
 /// Converts the build nodes to compact nodes and sums the impurity decreases.
 ///
 /// The compact nodes are in preorder with the heavier child (more training weight, so the one a
 /// query most likely takes) visited first: it is the next node, usually in the same cache line.
-fn finish(bnodes: Vec<BuildNode>, own_values: Vec<f64>, nf: usize, counts: Vec<u32>) -> GrownTree {
+fn finish(
+    bnodes: Vec<BuildNode>,
+    own_values: Vec<f64>,
+    nf: usize,
+    counts: &[u32],
+    keep_in_bag: bool,
+) -> GrownTree {
     let mut compact_index = vec![0u32; bnodes.len()];
     let mut order: Vec<usize> = Vec::with_capacity(bnodes.len() / 2 + 1);
     let mut stack = vec![0usize];
@@ -607,7 +638,18 @@ fn finish(bnodes: Vec<BuildNode>, own_values: Vec<f64>, nf: usize, counts: Vec<u
         own_values,
         importance,
         root_weight: bnodes[0].weight,
-        in_bag: counts.iter().map(|&c| c > 0).collect(),
+        in_bag: if keep_in_bag {
+            counts
+                .chunks(64)
+                .map(|w| {
+                    w.iter()
+                        .enumerate()
+                        .fold(0u64, |b, (i, &c)| b | (u64::from(c > 0) << i))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        },
     }
 }
 

@@ -249,7 +249,7 @@ fn query_errors() {
             .fit(&data),
         Err(ForestError::InvalidParameter {
             name: "max_features",
-            value: "Count(6)".into(),
+            value: "6".into(),
             expected: "a count between 1 and the number of features"
         })
     );

@@ -128,7 +128,7 @@ fn max_samples_draws_fewer_rows_and_smaller_trees() {
             .unwrap_err(),
         ForestError::InvalidParameter {
             name: "max_samples",
-            value: "Count(3001)".into(),
+            value: "3001".into(),
             expected: "a count of at most the number of training rows"
         }
     );
