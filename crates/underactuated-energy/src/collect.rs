@@ -25,6 +25,24 @@ use crate::init::RandomGraspParams;
 use crate::model::HandModel;
 use crate::solver::Solver;
 
+/// The most pairs one collection gathers: 10⁷, 345 times the paper's 29 000.
+///
+/// Why this bound: a pair takes 172 bytes as a dataset (18 features and 3 targets in `f64`, a
+/// `u32` triangle index) and about twice that at the peak of a collection (the per-triangle runs
+/// and the merged dataset, with each step's grasp-frame origin for the coverage figures) — 10⁷
+/// pairs are 1.7 GB of data and about 3.5 GB at the peak, what a workstation can hold beside a
+/// copy for its caller (numpy, a file). `10**9` pairs reached 12 GB before this bound and
+/// `10**12` aborted the process; both are refused before anything is allocated.
+pub const MAX_PAIRS: usize = 10_000_000;
+
+/// The most pairs one triangle's walk gathers: 10⁴ (the paper's collection takes 58).
+///
+/// Why this bound: the coverage figures compare every visited grasp-frame origin of a triangle
+/// with every other (nearest-neighbour distances), n² distances per triangle — 10⁸ at this
+/// bound, a fraction of a second; 10⁷ pairs on one triangle would be 10¹⁴, days. Spread many
+/// pairs over more triangles instead (which the paper's data does).
+pub const MAX_PAIRS_PER_TRIANGLE: usize = 10_000;
+
 /// The parameters of a collection, validated by [`collect`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CollectParams {
@@ -128,6 +146,20 @@ impl CollectParams {
         }
         if u32::try_from(self.triangles).is_err() {
             return bad("triangles", self.triangles as f64, "must fit in u32");
+        }
+        if self.pairs > MAX_PAIRS {
+            return bad(
+                "pairs",
+                self.pairs as f64,
+                "must be at most 10000000 (MAX_PAIRS: 172 bytes a pair, about 3.5 GB at the peak of collecting 10^7)",
+            );
+        }
+        if self.pairs.div_ceil(self.triangles) > MAX_PAIRS_PER_TRIANGLE {
+            return bad(
+                "pairs",
+                self.pairs as f64,
+                "must be at most 10000 per triangle (MAX_PAIRS_PER_TRIANGLE: a triangle's coverage check compares every pair of its steps): use more triangles",
+            );
         }
         let (lo, hi) = self.step;
         if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
