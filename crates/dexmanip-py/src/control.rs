@@ -9,13 +9,16 @@
 //! pose, palm frame. An exception raised inside them ends the run as a typed termination (a hand
 //! fault, a tracker failure after the retries, or — for an exception of class
 //! `dexmanip.control.GraspLost` — a lost grasp) that carries the exception; a return of the wrong
-//! type or shape is a `TypeError`/`ValueError` carried the same way.
+//! type or shape, or a NaN or infinite value, is a `TypeError`/`ValueError` carried the same way.
+//! An exception that is not an `Exception` (`KeyboardInterrupt`, `SystemExit`) is not an
+//! outcome: the run ends at once — nothing more reaches the hand, the tracker is not retried —
+//! and the exception propagates to the caller of `reach` or `run_waypoints`.
 
 use std::sync::Arc;
 
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::Point3;
-use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyReadonlyArray1};
 use pom_control::experiments::{self, Controller, Plant};
 use pom_control::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
 use pom_control::{
@@ -26,11 +29,12 @@ use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{matrix, vector};
+use crate::arrays::{shaped, vector};
 use crate::energy::{rule, to_py, triangle};
 use crate::errors::{failed, value_error};
 use crate::forest::Forest;
 use crate::grasp::{contacts, pose};
+use crate::interrupt::{interruptible, is_fatal};
 
 pyo3::create_exception!(
     _native,
@@ -68,32 +72,43 @@ impl LearnedMap {
     }
 
     /// Trains the paper's map on pairs from `dexmanip.energy.collect` (`features` n × 18,
-    /// `targets` n × 3): a forest of `n_estimators` trees of depth `max_depth`, seeded, that
-    /// honours the requested step (the training pairs' median step is recorded), with the
-    /// interpreter released.
+    /// `targets` n × 3, any array layout): a forest of `n_estimators` trees of depth
+    /// `max_depth`, seeded, that honours the requested step (the training pairs' median step is
+    /// recorded), with the interpreter released; Ctrl-C stops it and raises `KeyboardInterrupt`.
     #[staticmethod]
     #[pyo3(signature = (features, targets, *, n_estimators = 200, max_depth = 30, seed = 0, rule = None))]
     fn train(
         py: Python<'_>,
-        features: PyReadonlyArray2<'_, f64>,
-        targets: PyReadonlyArray2<'_, f64>,
+        features: &Bound<'_, PyAny>,
+        targets: &Bound<'_, PyAny>,
         n_estimators: usize,
         max_depth: usize,
         seed: u64,
         rule: Option<&str>,
     ) -> PyResult<Self> {
         let rule = rule.map(self::rule).transpose()?;
-        let (_, _, f) = matrix(&features)?;
-        let (_, _, t) = matrix(&targets)?;
-        let (f, t) = (f.to_vec(), t.to_vec());
+        let (n, f) = shaped(
+            features,
+            "features",
+            None,
+            grasp_frame::FEATURE_COUNT,
+            "the grasp-frame features of dexmanip.energy.collect",
+        )?;
+        let (nt, t) = shaped(targets, "targets", None, 3, "the actuator steps, rad")?;
+        if n != nt {
+            return Err(value_error(format!(
+                "features has {n} rows but targets has {nt}: one actuator step per feature row"
+            )));
+        }
         let params = forest::ForestParams::paper()
             .n_trees(n_estimators)
             .max_depth(Some(max_depth))
             .seed(seed);
-        let inner = py
-            .detach(move || RustLearnedMap::train(f, t, &params))
-            .map_err(value_error)?
-            .with_rule(rule);
+        let inner = interruptible(py, move |cancel| {
+            RustLearnedMap::train_observed(f, t, &params, cancel)
+        })?
+        .map_err(learned_error)?
+        .with_rule(rule);
         Ok(Self {
             inner: Arc::new(inner),
         })
@@ -103,7 +118,7 @@ impl LearnedMap {
     /// training data, so the step is not normalised: prefer `train`).
     #[staticmethod]
     fn from_forest(forest: &Forest) -> PyResult<Self> {
-        let inner = RustLearnedMap::from_forest(forest.inner.clone()).map_err(value_error)?;
+        let inner = RustLearnedMap::from_forest(forest.inner.clone()).map_err(learned_error)?;
         Ok(Self {
             inner: Arc::new(inner),
         })
@@ -117,6 +132,14 @@ impl LearnedMap {
     /// Writes the map file.
     fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
         self.inner.save(&path).map_err(failed)
+    }
+}
+
+/// A learned map's error: the forest's in Python's words, the rest as their message.
+fn learned_error(e: pom_control::LearnedMapError) -> PyErr {
+    match e {
+        pom_control::LearnedMapError::Forest(e) => crate::errors::forest(e),
+        other => value_error(other),
     }
 }
 
@@ -193,7 +216,7 @@ impl Simulation {
 
     /// Executes an actuator step (rad, within the limits); a lost grasp raises `GraspLost`.
     fn execute(&mut self, step: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
-        self.hand.execute(vector(&step)?).map_err(sim_error)
+        self.hand.execute(&vector(&step)).map_err(sim_error)
     }
 
     /// The contacts (3 × 3) and the POM pose (4 × 4), palm frame.
@@ -234,6 +257,8 @@ fn sim_error(e: SimError) -> PyErr {
 struct PyHand {
     obj: Py<PyAny>,
     limits: Vec<ActuatorLimits>,
+    /// A `KeyboardInterrupt` or `SystemExit` it raised: the run ends, then it is re-raised.
+    fatal: Option<PyErr>,
 }
 
 impl PyHand {
@@ -246,8 +271,19 @@ impl PyHand {
         Ok(Self {
             obj: obj.clone().unbind(),
             limits,
+            fatal: None,
         })
     }
+}
+
+/// Keeps a fatal exception (see [`is_fatal`]) in `slot` as it passes through.
+fn keep_fatal<T>(py: Python<'_>, slot: &mut Option<PyErr>, r: PyResult<T>) -> PyResult<T> {
+    if let Err(e) = &r {
+        if slot.is_none() && is_fatal(py, e) {
+            *slot = Some(e.clone_ref(py));
+        }
+    }
+    r
 }
 
 impl Hand for PyHand {
@@ -257,27 +293,36 @@ impl Hand for PyHand {
     }
     fn read_actuators(&mut self, positions: &mut [f64]) -> Result<(), PyErr> {
         Python::attach(|py| {
-            let v: Vec<f64> = self
-                .obj
-                .bind(py)
-                .call_method0("read_actuators")?
-                .extract()?;
-            if v.len() != positions.len() {
-                return Err(value_error(format!(
-                    "read_actuators returned {} positions for {} actuators",
-                    v.len(),
-                    positions.len()
-                )));
-            }
-            positions.copy_from_slice(&v);
-            Ok(())
+            let read = (|| {
+                let v: Vec<f64> = self
+                    .obj
+                    .bind(py)
+                    .call_method0("read_actuators")?
+                    .extract()?;
+                if v.len() != positions.len() {
+                    return Err(value_error(format!(
+                        "read_actuators returned {} positions for {} actuators",
+                        v.len(),
+                        positions.len()
+                    )));
+                }
+                // A servo that reports NaN has faulted: Alg. 1 must not step from it.
+                if let Some((i, p)) = v.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+                    return Err(value_error(format!(
+                        "read_actuators returned a non-finite position {p} for actuator {i}"
+                    )));
+                }
+                positions.copy_from_slice(&v);
+                Ok(())
+            })();
+            keep_fatal(py, &mut self.fatal, read)
         })
     }
     fn execute(&mut self, step: &[f64]) -> Result<(), PyErr> {
         Python::attach(|py| {
             let a = PyArray1::from_slice(py, step);
-            self.obj.bind(py).call_method1("execute", (a,))?;
-            Ok(())
+            let r = self.obj.bind(py).call_method1("execute", (a,)).map(drop);
+            keep_fatal(py, &mut self.fatal, r)
         })
     }
     fn grasp_lost(error: &PyErr) -> bool {
@@ -289,38 +334,31 @@ impl Hand for PyHand {
 #[derive(Debug)]
 struct PyTracker {
     obj: Py<PyAny>,
+    /// A `KeyboardInterrupt` or `SystemExit` it raised: every retry gets it back without calling
+    /// the tracker again, the run ends, then it is re-raised.
+    fatal: Option<PyErr>,
 }
 
 impl Tracker for PyTracker {
     type Error = PyErr;
     fn observe(&mut self) -> Result<Observation, PyErr> {
         Python::attach(|py| {
-            let seen = self.obj.bind(py).call_method0("observe")?;
-            let (c, m): (Bound<'_, PyAny>, Bound<'_, PyAny>) = seen.extract().map_err(|_| {
-                PyTypeError::new_err("observe() must return (contacts 3 × 3, pom 4 × 4)")
-            })?;
-            let contacts = contacts(&as_f64(py, &c)?)?;
-            let pom = pose(&as_f64(py, &m)?, "pom")?;
-            Ok(Observation { contacts, pom })
+            if let Some(e) = &self.fatal {
+                return Err(e.clone_ref(py));
+            }
+            let seen = (|| {
+                let seen = self.obj.bind(py).call_method0("observe")?;
+                let (c, m): (Bound<'_, PyAny>, Bound<'_, PyAny>) =
+                    seen.extract().map_err(|_| {
+                        PyTypeError::new_err("observe() must return (contacts 3 × 3, pom 4 × 4)")
+                    })?;
+                let contacts = contacts(&crate::arrays::matrix_of(&c, "observe() contacts")?)?;
+                let pom = pose(&crate::arrays::matrix_of(&m, "observe() pom")?, "pom")?;
+                Ok(Observation { contacts, pom })
+            })();
+            keep_fatal(py, &mut self.fatal, seen)
         })
     }
-}
-
-/// `x` as a C-contiguous float64 2-D array (converted by numpy when it is not one).
-fn as_f64<'py>(py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, f64>> {
-    if let Ok(a) = x.extract::<PyReadonlyArray2<'py, f64>>() {
-        if a.as_slice().is_ok() {
-            return Ok(a);
-        }
-    }
-    let kw = PyDict::new(py);
-    kw.set_item("dtype", "float64")?;
-    let arr = py
-        .import("numpy")?
-        .call_method("ascontiguousarray", (x,), Some(&kw))?;
-    arr.extract::<PyReadonlyArray2<'py, f64>>().map_err(|_| {
-        PyTypeError::new_err("observe(): expected 2-D arrays (contacts 3 × 3, pom 4 × 4)")
-    })
 }
 
 /// The hand of a controller: Python's or the simulation's.
@@ -481,6 +519,7 @@ impl PomController {
             }
             Err(_) => AnyTracker::Py(PyTracker {
                 obj: tracker.clone().unbind(),
+                fatal: None,
             }),
         };
         let map = if let Ok(m) = map.cast::<LearnedMap>() {
@@ -511,32 +550,55 @@ impl PomController {
 
     /// Alg. 1 for one goal position (palm frame, m): a record with the final distance `error`
     /// (m), `iterations`, `traveled` (m), `reached`, `termination`, `failure` and `exception`.
+    /// A `KeyboardInterrupt` or `SystemExit` from the hand or tracker ends the run and is
+    /// raised.
     fn reach<'py>(&mut self, py: Python<'py>, goal: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
-        let o = self
-            .inner
-            .reach(&Point3::from(goal), &mut ())
-            .map_err(value_error)?;
-        outcome(py, &o)
+        let o = self.inner.reach(&Point3::from(goal), &mut ());
+        self.raise_fatal()?;
+        outcome(py, &o.map_err(value_error)?)
     }
 
-    /// Runs a waypoint sequence (n × 3) as the paper does; one record per waypoint run.
+    /// Runs a waypoint sequence (n × 3, any array layout) as the paper does; one record per
+    /// waypoint run. A `KeyboardInterrupt` or `SystemExit` from the hand or tracker ends it and
+    /// is raised.
     fn run_waypoints<'py>(
         &mut self,
         py: Python<'py>,
-        waypoints: PyReadonlyArray2<'_, f64>,
+        waypoints: &Bound<'py, PyAny>,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        let (n, k, w) = matrix(&waypoints)?;
-        if k != 3 {
-            return Err(value_error(format!(
-                "waypoints: expected n × 3, got {n} × {k}"
-            )));
-        }
+        let (_, w) = shaped(
+            waypoints,
+            "waypoints",
+            None,
+            3,
+            "one POM position per row, palm frame, m",
+        )?;
         let goals: Vec<Point3<f64>> = w.chunks(3).map(|c| Point3::new(c[0], c[1], c[2])).collect();
-        let outs = self
-            .inner
-            .run_waypoints(&goals, &mut ())
-            .map_err(value_error)?;
-        outs.iter().map(|o| outcome(py, o)).collect()
+        let outs = self.inner.run_waypoints(&goals, &mut ());
+        self.raise_fatal()?;
+        outs.map_err(value_error)?
+            .iter()
+            .map(|o| outcome(py, o))
+            .collect()
+    }
+}
+
+impl PomController {
+    /// The `KeyboardInterrupt` or `SystemExit` a Python hand or tracker raised during the run
+    /// that just ended, as the error to raise (the parts are ready for the next run).
+    fn raise_fatal(&mut self) -> PyResult<()> {
+        let hand = match self.inner.hand_mut() {
+            AnyHand::Py(h) => h.fatal.take(),
+            AnyHand::Sim(_) => None,
+        };
+        let tracker = match self.inner.tracker_mut() {
+            AnyTracker::Py(t) => t.fatal.take(),
+            AnyTracker::Sim(_) => None,
+        };
+        match hand.or(tracker) {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     }
 }
 

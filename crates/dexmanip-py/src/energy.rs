@@ -104,13 +104,13 @@ impl HandModel {
 
     /// The elastic energy at joint angles `q` (Eq. 8), J.
     fn energy(&self, q: PyReadonlyArray1<'_, f64>) -> PyResult<f64> {
-        self.inner.energy(vector(&q)?).map_err(errors::energy)
+        self.inner.energy(&vector(&q)).map_err(errors::energy)
     }
 
     /// The actuation that keeps every tendon taut at joint angles `q`, rad.
     fn actuation_for(&self, q: PyReadonlyArray1<'_, f64>) -> PyResult<[f64; 3]> {
         self.inner
-            .actuation_for(vector(&q)?)
+            .actuation_for(&vector(&q))
             .map_err(errors::energy)
     }
 
@@ -178,7 +178,7 @@ impl Grasp {
             Arc::clone(&model.inner),
             triangle(sides)?,
             actuation,
-            vector(&start)?,
+            &vector(&start),
             settings(rule, friction)?,
             &mut underactuated_energy::Solver::new(),
         )
@@ -194,7 +194,7 @@ impl Grasp {
         py: Python<'py>,
         delta: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<(Self, Bound<'py, PyArray1<f64>>)> {
-        let d = fixed::<3>("delta", vector(&delta)?)?;
+        let d = fixed::<3>("delta", &vector(&delta))?;
         let (next, twist) = self
             .inner
             .step(&d, &mut underactuated_energy::Solver::new())
@@ -210,7 +210,7 @@ impl Grasp {
     /// Whether the step `delta` keeps the grasp valid, and if not why: `(True, None)` or
     /// `(False, "reason")`.
     fn check_step(&self, delta: PyReadonlyArray1<'_, f64>) -> PyResult<(bool, Option<String>)> {
-        let d = fixed::<3>("delta", vector(&delta)?)?;
+        let d = fixed::<3>("delta", &vector(&delta))?;
         Ok(
             match self
                 .inner

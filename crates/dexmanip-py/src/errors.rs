@@ -29,10 +29,32 @@ pub(crate) fn failed(e: impl std::fmt::Display) -> PyErr {
     DexmanipError::new_err(e.to_string())
 }
 
-/// The forest's errors: the ones about the caller's data or file are `ValueError`.
+/// A forest parameter's name as the Python API spells it (scikit-learn's names).
+fn python_name(rust: &str) -> &str {
+    match rust {
+        "n_trees" => "n_estimators",
+        "n_threads" => "n_jobs",
+        "seed" => "random_state",
+        other => other,
+    }
+}
+
+/// The forest's errors: the ones about the caller's data or file are `ValueError`, worded as
+/// scikit-learn words them (its parameter names, no Rust spellings such as `Count(0)`).
 pub(crate) fn forest(e: forest::ForestError) -> PyErr {
     use forest::ForestError as E;
     match e {
+        E::InvalidParameter {
+            name,
+            value,
+            expected,
+        } => value_error(format!(
+            "The '{}' parameter must be {expected}, got {value}.",
+            python_name(name)
+        )),
+        // Raised by a fit that KeyboardInterrupt stopped (`interrupt::interruptible` raises the
+        // interrupt itself; this is the fallback for any other canceller).
+        E::Interrupted { .. } => pyo3::exceptions::PyKeyboardInterrupt::new_err(e.to_string()),
         E::Io { .. } => pyo3::exceptions::PyOSError::new_err(e.to_string()),
         // scikit-learn's words, which its estimator checks look for.
         E::NonFiniteInput { .. } | E::NonFinite { .. } => {

@@ -8,9 +8,11 @@ use pyo3::types::PyBytes;
 
 use crate::arrays::{matrix, to_matrix, to_vector, vector};
 use crate::errors::{self, value_error};
+use crate::interrupt::interruptible;
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Forest>()?;
+    m.add("MAX_TREES", forest::MAX_TREES)?;
     m.add_function(wrap_pyfunction!(synthetic_15x3, m)?)
 }
 
@@ -87,8 +89,9 @@ fn max_samples(v: &Bound<'_, PyAny>) -> PyResult<Option<MaxSamples>> {
 
 #[pymethods]
 impl Forest {
-    /// Fits a forest on `x` (n × p) and `y` (n × k), both C-contiguous float64, with the
-    /// interpreter released. Parameters as scikit-learn's `RandomForestRegressor` (resolved by
+    /// Fits a forest on `x` (n × p) and `y` (n × k), float64 in any layout, with the
+    /// interpreter released; Ctrl-C stops the fit within milliseconds and raises
+    /// `KeyboardInterrupt`. Parameters as scikit-learn's `RandomForestRegressor` (resolved by
     /// the Python wrapper: integer `min_samples_*`, a seed, a thread count).
     #[staticmethod]
     #[pyo3(signature = (x, y, *, n_estimators, max_depth, min_samples_split, min_samples_leaf, max_features, bootstrap, max_samples, max_leaf_nodes, seed, n_threads))]
@@ -121,41 +124,40 @@ impl Forest {
             .n_threads(n_threads)
             .check()
             .map_err(errors::forest)?;
-        let (n, p, xs) = matrix(&x)?;
-        let (ny, k, ys) = matrix(&y)?;
+        let (n, p, xs) = matrix(&x);
+        let (ny, k, ys) = matrix(&y);
         if n != ny {
             return Err(value_error(format!(
                 "x has {n} rows but y has {ny}: one target row per sample"
             )));
         }
-        let (xs, ys) = (xs.to_vec(), ys.to_vec());
-        let inner = py
-            .detach(move || {
-                let data = Dataset::new(Matrix::new(n, p, xs)?, Matrix::new(n, k, ys)?)?;
-                params.fit(&data)
-            })
-            .map_err(errors::forest)?;
+        let (xs, ys) = (xs.into_owned(), ys.into_owned());
+        let inner = interruptible(py, move |cancel| {
+            let data = Dataset::new(Matrix::new(n, p, xs)?, Matrix::new(n, k, ys)?)?;
+            params.fit_observed(&data, cancel)
+        })?
+        .map_err(errors::forest)?;
         Ok(Self { inner })
     }
 
-    /// Predicts every row of `x` (C-contiguous float64, n × p): an n × k array. Rows in
+    /// Predicts every row of `x` (float64 in any layout, n × p): an n × k array. Rows in
     /// parallel for large batches, with the interpreter released.
     fn predict<'py>(
         &self,
         py: Python<'py>,
         x: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let (n, p, xs) = matrix(&x)?;
+        let (n, p, xs) = matrix(&x);
         let k = self.inner.n_outputs();
         if n == 1 {
             // One row: no copy, no thread, no release of the interpreter (that costs more).
             let mut out = vec![0.0; k];
             self.inner
-                .predict_into(xs, &mut out)
+                .predict_into(&xs, &mut out)
                 .map_err(errors::forest)?;
             return to_matrix(py, out, 1, k);
         }
-        let xm = Matrix::new(n, p, xs.to_vec()).map_err(errors::forest)?;
+        let xm = Matrix::new(n, p, xs.into_owned()).map_err(errors::forest)?;
         let inner = &self.inner;
         let y = py
             .detach(|| {
@@ -175,18 +177,19 @@ impl Forest {
         row: PyReadonlyArray1<'_, f64>,
         mut out: numpy::PyReadwriteArray1<'_, f64>,
     ) -> PyResult<()> {
-        let row = vector(&row)?;
+        let row = vector(&row);
         let out = out
             .as_slice_mut()
-            .map_err(|_| value_error("out: expected a C-contiguous float64 array"))?;
-        self.inner.predict_into(row, out).map_err(errors::forest)
+            .map_err(|_| value_error("out: expected a contiguous float64 array"))?;
+        self.inner.predict_into(&row, out).map_err(errors::forest)
     }
 
     /// The native cost of one `predict_into` of `row`, s: the median of `n` calls, each timed in
     /// Rust (for the benchmark of the binding's overhead, whose Python side is a median of
     /// single calls too; not an API to build on).
     fn _native_predict_seconds(&self, row: PyReadonlyArray1<'_, f64>, n: usize) -> PyResult<f64> {
-        let row = vector(&row)?;
+        let row = vector(&row);
+        let row = &row[..];
         let mut out = vec![0.0; self.inner.n_outputs()];
         let mut times = Vec::with_capacity(n.max(1));
         for _ in 0..n.max(1) {

@@ -21,7 +21,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 
 /// Three contacts from a 3 × 3 array (one contact per row).
 pub(crate) fn contacts(a: &PyReadonlyArray2<'_, f64>) -> PyResult<[Point3<f64>; 3]> {
-    let (rows, cols, data) = matrix(a)?;
+    let (rows, cols, data) = matrix(a);
     if (rows, cols) != (3, 3) {
         return Err(value_error(format!(
             "contacts: expected a 3 × 3 array (one contact per row), got {rows} × {cols}"
@@ -32,7 +32,7 @@ pub(crate) fn contacts(a: &PyReadonlyArray2<'_, f64>) -> PyResult<[Point3<f64>; 
 
 /// A pose from a 4 × 4 homogeneous matrix whose rotation is orthonormal (to 1e-9) and proper.
 pub(crate) fn pose(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Isometry3<f64>> {
-    let (rows, cols, m) = matrix(a)?;
+    let (rows, cols, m) = matrix(a);
     if (rows, cols) != (4, 4) {
         return Err(value_error(format!(
             "{what}: expected a 4 × 4 homogeneous matrix, got {rows} × {cols}"

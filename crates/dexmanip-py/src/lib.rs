@@ -10,6 +10,7 @@ mod energy;
 mod errors;
 mod forest;
 mod grasp;
+mod interrupt;
 
 /// The native module.
 #[pymodule]
