@@ -348,7 +348,6 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     if let Err(e) = params.check_ref() {
         return Err(CliError::BadInput(e.to_string()));
     }
-    let bad = |e: pom_control::LearnedMapError| CliError::BadInput(e.to_string());
     if args.cv > 0 {
         let features = pairs.feature_matrix().to_vec();
         let targets = pairs.target_matrix().to_vec();
@@ -357,11 +356,12 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
             args.cv * args.trees,
             &format!("{}-fold CV", args.cv),
         );
+        let watch = super::forest::Stoppable::new(&bar)?;
         let cv = LearnedMap::cross_validate_observed(
-            features, targets, &params, args.cv, args.seed, &bar,
+            features, targets, &params, args.cv, args.seed, &watch,
         );
         bar.finish();
-        let cv = cv.map_err(bad)?;
+        let cv = cv.map_err(super::forest::learned_error)?;
         println!(
             "{}-fold cross-validated R²: {:.4} (paper: 0.965)",
             args.cv, cv.mean.mean
@@ -369,9 +369,11 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     }
     let start = std::time::Instant::now();
     let bar = TreeBar::new(args.quiet, args.trees, "fit");
-    let map = LearnedMap::train_on_pairs_observed(&pairs, &params, &bar);
+    let watch = super::forest::Stoppable::new(&bar)?;
+    let map = LearnedMap::train_on_pairs_observed(&pairs, &params, &watch);
     bar.finish();
-    let mut map = map.map_err(bad)?;
+    let mut map = map.map_err(super::forest::learned_error)?;
+    watch.check()?;
     let forest = map.forest();
     println!(
         "forest: {} trees, {} leaves, {:.1} MiB in memory, fitted in {:.2} s",

@@ -11,7 +11,10 @@
 //! - `dexmanip forest info model.bin` prints the model's shape, parameters and importances.
 //!
 //! A missing column, a non-numeric or non-finite cell or a ragged row is bad input (exit code 2)
-//! with a message naming the file, the row (1-based, and its line) and the column.
+//! with a message naming the file, the row (1-based, and its line) and the column; so is a count
+//! past the forest's bounds (`--trees` above `forest::MAX_TREES`). SIGINT or SIGTERM during a
+//! fit or its cross-validation stops it within milliseconds (the fit polls the flag at every
+//! tree node): exit code 130, and no model file is written.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -317,7 +320,68 @@ fn split_names(list: &str) -> Vec<String> {
 }
 
 fn bad(e: forest::ForestError) -> CliError {
-    CliError::BadInput(e.to_string())
+    match e {
+        forest::ForestError::Interrupted { .. } => {
+            CliError::Interrupted(format!("{e}: stopped by a signal, no model written"))
+        }
+        e => CliError::BadInput(e.to_string()),
+    }
+}
+
+/// A learned map's error for the command line: a fit stopped by a signal is an interruption
+/// (exit code 130), anything else bad input.
+pub(crate) fn learned_error(e: pom_control::LearnedMapError) -> CliError {
+    match e {
+        pom_control::LearnedMapError::Forest(e) => bad(e),
+        e => CliError::BadInput(e.to_string()),
+    }
+}
+
+/// A fit's observer on the command line: the progress bar, and SIGINT or SIGTERM to stop (the
+/// handlers are installed when it is made, so a signal before the fit starts stops it too).
+pub(crate) struct Stoppable<'a> {
+    bar: &'a TreeBar,
+    stop: crate::run::StopFlag,
+}
+
+impl<'a> Stoppable<'a> {
+    /// Watches a fit with `bar`, stopping it on SIGINT or SIGTERM from now on.
+    ///
+    /// # Errors
+    /// [`CliError::Failed`] when the signal handlers cannot be installed.
+    pub(crate) fn new(bar: &'a TreeBar) -> Result<Self, CliError> {
+        let stop = crate::run::StopFlag::on_signals()
+            .map_err(|e| CliError::Failed(format!("cannot install the SIGINT handler: {e}")))?;
+        Ok(Self { bar, stop })
+    }
+
+    /// [`CliError::Interrupted`] if a signal came (after the fit, before its model is written).
+    pub(crate) fn check(&self) -> Result<(), CliError> {
+        if self.stop.requested() {
+            return Err(CliError::Interrupted(
+                "stopped by a signal, no model written".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl forest::Observe for Stoppable<'_> {
+    fn fit_started(&self, n_trees: usize) {
+        self.bar.fit_started(n_trees);
+    }
+    fn tree_finished(&self, done: usize, n_trees: usize) {
+        self.bar.tree_finished(done, n_trees);
+    }
+    fn fold_started(&self, fold: usize, k: usize) {
+        self.bar.fold_started(fold, k);
+    }
+    fn fold_finished(&self, fold: usize, k: usize, r2: &forest::R2) {
+        self.bar.fold_finished(fold, k, r2);
+    }
+    fn interrupted(&self) -> bool {
+        self.stop.requested()
+    }
 }
 
 fn fit(a: &FitArgs) -> Result<(), CliError> {
@@ -385,7 +449,7 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     if let Some(k) = a.cv {
         let t = Instant::now();
         let bar = TreeBar::new(a.quiet, k * params.n_trees(), &format!("{k}-fold CV"));
-        let report = cross_validate_observed(&data, &params, k, a.seed, &bar);
+        let report = cross_validate_observed(&data, &params, k, a.seed, &Stoppable::new(&bar)?);
         bar.finish();
         let report = report.map_err(bad)?;
         println!(
@@ -409,9 +473,11 @@ fn fit(a: &FitArgs) -> Result<(), CliError> {
     }
     let t = Instant::now();
     let bar = TreeBar::new(a.quiet, params.n_trees(), "fit");
-    let model = params.fit_observed(&data, &bar);
+    let watch = Stoppable::new(&bar)?;
+    let model = params.fit_observed(&data, &watch);
     bar.finish();
     let model = model.map_err(bad)?;
+    watch.check()?;
     println!(
         "fitted {} trees ({}) in {:.2} s: {} leaves, {:.1} MiB in memory",
         model.n_trees(),
