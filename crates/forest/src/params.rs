@@ -566,7 +566,11 @@ impl ForestParams {
             );
         }
         if p.max_depth == Some(0) {
-            return bad("max_depth", "0".into(), "unlimited or a depth of at least 1");
+            return bad(
+                "max_depth",
+                "0".into(),
+                "unlimited or a depth of at least 1",
+            );
         }
         if p.min_samples_split < 2 {
             return bad(
@@ -616,7 +620,11 @@ impl ForestParams {
             );
         }
         if p.n_threads == Some(0) {
-            return bad("n_threads", "0".into(), "at least 1 thread (or unset: every core)");
+            return bad(
+                "n_threads",
+                "0".into(),
+                "at least 1 thread (or unset: every core)",
+            );
         }
         Ok(p)
     }

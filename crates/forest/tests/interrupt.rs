@@ -101,7 +101,10 @@ fn the_observer_stops_a_tree_between_its_nodes() {
         .max_leaf_nodes(Some(10_000))
         .fit_observed(&data, &stop)
         .unwrap_err();
-    assert!(matches!(err, ForestError::Interrupted { trees_done: 0, .. }));
+    assert!(matches!(
+        err,
+        ForestError::Interrupted { trees_done: 0, .. }
+    ));
 }
 
 #[test]
