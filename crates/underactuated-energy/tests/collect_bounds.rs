@@ -25,7 +25,7 @@ fn absurd_pair_counts_are_refused_before_anything_is_collected() {
                 reason,
             } => {
                 assert_eq!(name, "pairs");
-                assert_eq!(value, pairs as f64);
+                assert_eq!(value.to_bits(), (pairs as f64).to_bits());
                 assert!(reason.contains("MAX_PAIRS"), "{reason}");
             }
             other => panic!("expected InvalidParameter, got {other:?}"),
