@@ -567,7 +567,7 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
             .map_or(String::new(), |t| format!(" ({})", t.join(",")))
     );
     println!(
-        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {:?}, bootstrap {}, max_samples {}, max_leaf_nodes {}, min_split_gap {:e}, seed {}",
+        "  {} trees, max_depth {}, min_samples_split {}, min_samples_leaf {}, max_features {}, bootstrap {}, max_samples {}, max_leaf_nodes {}, min_split_gap {:e}, seed {}",
         model.n_trees(),
         p.max_depth()
             .map_or("unlimited".to_string(), |d| d.to_string()),
@@ -576,7 +576,7 @@ fn info(a: &InfoArgs) -> Result<(), CliError> {
         p.max_features(),
         p.bootstrap(),
         p.max_samples()
-            .map_or("all rows".to_owned(), |m| format!("{m:?}")),
+            .map_or("all rows".to_owned(), |m| m.to_string()),
         p.max_leaf_nodes()
             .map_or("unlimited".to_owned(), |n| n.to_string()),
         p.min_split_gap(),
