@@ -14,7 +14,8 @@ use crate::observe::Observe;
 ///
 /// Why this bound: a fit keeps about 120 bytes of bookkeeping per tree from the start (8 MB
 /// here, where 2²⁴ trees took 1.9 GB before a single tree was grown), and every query walks every
-/// tree — at 50–100 ns a walk, 2¹⁶ trees take 3–7 ms per query, most of a 100 Hz control period;
+/// tree — at about 30 ns a walk (the paper's 200 trees answer one row in 6.4 µs,
+/// `docs/python.md`), 2¹⁶ trees take about 2 ms per query, a fifth of a 100 Hz control period;
 /// more trees only shrink the forest's variance term (as 1/n_trees) far below the R² differences
 /// a forest of hundreds already resolves.
 pub const MAX_TREES: usize = 1 << 16;
