@@ -8,6 +8,8 @@ import numpy.typing as npt
 
 __version__: str
 
+MAX_TREES: int
+
 class DexmanipError(Exception): ...
 class GraspLost(Exception): ...
 
@@ -108,8 +110,8 @@ def collect(
 class LearnedMap:
     @staticmethod
     def train(
-        features: F64,
-        targets: F64,
+        features: npt.ArrayLike,
+        targets: npt.ArrayLike,
         *,
         n_estimators: int = ...,
         max_depth: int = ...,
@@ -152,7 +154,7 @@ class PomController:
         tracker_retries: int = ...,
     ) -> None: ...
     def reach(self, goal: Sequence[float]) -> dict[str, Any]: ...
-    def run_waypoints(self, waypoints: F64) -> list[dict[str, Any]]: ...
+    def run_waypoints(self, waypoints: npt.ArrayLike) -> list[dict[str, Any]]: ...
 
 def table_one(
     map: Union[LearnedMap, str], *, rule: str = ..., waypoints: int = ..., seed: int = ..., reachable: bool = ...
