@@ -89,7 +89,7 @@ def test_a_fit_stops_within_a_second_of_ctrl_c(which):
     try:
         # Generous time to start on a loaded machine; the latency is measured from the signal.
         assert child.stdout.readline().strip() == "fitting"
-        time.sleep(1.5)  # well inside the native fit
+        time.sleep(3.0)  # well inside the native fit (the issue: "SIGINT 3 s into a long fit")
         sent = time.monotonic()
         child.send_signal(signal.SIGINT)
         # A fit that ignores the signal would run for hours: 60 s is a failure, not a wait.
