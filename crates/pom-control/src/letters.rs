@@ -19,6 +19,37 @@ pub const PAPER_LETTERS: [(char, usize, f64); 5] = [
 /// square boxes of that height (a unit stroke box 1 wide and 1 tall).
 pub const LETTER_HEIGHT: f64 = 0.0093;
 
+/// The handwriting object (Sec. V-B): T = {7.5, 8.0, 7.8} cm, m.
+pub const WRITING_OBJECT: [f64; 3] = [0.075, 0.080, 0.078];
+/// POM height for the handwriting task, m.
+pub const WRITING_POM_HEIGHT: f64 = 0.075;
+
+/// One part of the letter C of Sec. V-C: the object's triangle and the POM's height above the
+/// grasp frame while that part is written.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ContactChange {
+    /// T, m.
+    pub sides: [f64; 3],
+    /// The POM's height above the grasp frame, m.
+    pub pom_height: f64,
+}
+
+/// The contact changes of Sec. V-C, one per part of the letter C.
+pub const CONTACT_CHANGES: [ContactChange; 3] = [
+    ContactChange {
+        sides: [0.075, 0.080, 0.078],
+        pom_height: 0.075,
+    },
+    ContactChange {
+        sides: [0.069, 0.067, 0.074],
+        pom_height: 0.063,
+    },
+    ContactChange {
+        sides: [0.059, 0.059, 0.063],
+        pom_height: 0.052,
+    },
+];
+
 /// Strokes in a unit box (u right, v up), in writing order; the POM visits each point in turn.
 fn unit_strokes(c: char) -> Option<&'static [(f64, f64)]> {
     Some(match c {

@@ -30,7 +30,7 @@ pub use map::TransitionMap;
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,
 };
-pub use outcome::{Failure, Outcome, Termination};
+pub use outcome::{Failure, Outcome, Termination, TerminationKind};
 pub use planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 pub use tracker::{Observation, Tracker};
 pub use waypoints::random_waypoints;

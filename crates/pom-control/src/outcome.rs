@@ -139,16 +139,23 @@ impl Termination {
     /// `hand fault`, `map failure`, `interrupted`, `unreachable` or `planner failure`.
     #[must_use]
     pub fn label(&self) -> &'static str {
+        self.kind().label()
+    }
+
+    /// The termination's kind, without the error it keeps: what a log records and a reader
+    /// matches on.
+    #[must_use]
+    pub fn kind(&self) -> TerminationKind {
         match self {
-            Self::Reached => "reached",
-            Self::IterationLimit => "iteration limit",
-            Self::GraspLost(_) => "grasp lost",
-            Self::TrackerFailure(_) => "tracker failure",
-            Self::HandFault(_) => "hand fault",
-            Self::MapFailure(_) => "map failure",
-            Self::Interrupted => "interrupted",
-            Self::Unreachable { .. } => "unreachable",
-            Self::PlannerFailure(_) => "planner failure",
+            Self::Reached => TerminationKind::Reached,
+            Self::IterationLimit => TerminationKind::IterationLimit,
+            Self::GraspLost(_) => TerminationKind::GraspLost,
+            Self::TrackerFailure(_) => TerminationKind::TrackerFailure,
+            Self::HandFault(_) => TerminationKind::HandFault,
+            Self::MapFailure(_) => TerminationKind::MapFailure,
+            Self::Interrupted => TerminationKind::Interrupted,
+            Self::Unreachable { .. } => TerminationKind::Unreachable,
+            Self::PlannerFailure(_) => TerminationKind::PlannerFailure,
         }
     }
 
@@ -174,10 +181,7 @@ impl Termination {
     /// iteration left it). Not after an interruption or any failure.
     #[must_use]
     pub fn may_continue(&self) -> bool {
-        matches!(
-            self,
-            Self::Reached | Self::IterationLimit | Self::Unreachable { .. }
-        )
+        self.kind().may_continue()
     }
 }
 
@@ -209,6 +213,88 @@ impl Outcome {
     #[must_use]
     pub fn reached(&self) -> bool {
         self.termination == Termination::Reached
+    }
+}
+
+/// The kind of a [`Termination`], without the error it keeps ([`Termination::kind`]). It
+/// serialises as its [`label`](TerminationKind::label) (`"reached"`, `"iteration limit"`, …), so
+/// a log holds the same words the labels have always been.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
+pub enum TerminationKind {
+    /// [`Termination::Reached`].
+    #[serde(rename = "reached")]
+    Reached,
+    /// [`Termination::IterationLimit`].
+    #[serde(rename = "iteration limit")]
+    IterationLimit,
+    /// [`Termination::GraspLost`].
+    #[serde(rename = "grasp lost")]
+    GraspLost,
+    /// [`Termination::TrackerFailure`].
+    #[serde(rename = "tracker failure")]
+    TrackerFailure,
+    /// [`Termination::HandFault`].
+    #[serde(rename = "hand fault")]
+    HandFault,
+    /// [`Termination::MapFailure`].
+    #[serde(rename = "map failure")]
+    MapFailure,
+    /// [`Termination::Interrupted`].
+    #[serde(rename = "interrupted")]
+    Interrupted,
+    /// [`Termination::Unreachable`].
+    #[serde(rename = "unreachable")]
+    Unreachable,
+    /// [`Termination::PlannerFailure`].
+    #[serde(rename = "planner failure")]
+    PlannerFailure,
+}
+
+impl TerminationKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [Self; 9] = [
+        Self::Reached,
+        Self::IterationLimit,
+        Self::GraspLost,
+        Self::TrackerFailure,
+        Self::HandFault,
+        Self::MapFailure,
+        Self::Interrupted,
+        Self::Unreachable,
+        Self::PlannerFailure,
+    ];
+
+    /// The short, stable label ([`Termination::label`]).
+    #[must_use]
+    pub fn label(self) -> &'static str {
+        match self {
+            Self::Reached => "reached",
+            Self::IterationLimit => "iteration limit",
+            Self::GraspLost => "grasp lost",
+            Self::TrackerFailure => "tracker failure",
+            Self::HandFault => "hand fault",
+            Self::MapFailure => "map failure",
+            Self::Interrupted => "interrupted",
+            Self::Unreachable => "unreachable",
+            Self::PlannerFailure => "planner failure",
+        }
+    }
+
+    /// Whether a waypoint sequence may go on after a termination of this kind
+    /// ([`Termination::may_continue`]).
+    #[must_use]
+    pub fn may_continue(self) -> bool {
+        matches!(
+            self,
+            Self::Reached | Self::IterationLimit | Self::Unreachable
+        )
+    }
+}
+
+impl std::fmt::Display for TerminationKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.label())
     }
 }
 
@@ -279,5 +365,31 @@ mod tests {
         assert!(u.failure().and_then(Failure::downcast_ref::<Bus>).is_some());
         let p = Termination::PlannerFailure(Failure::new(Bus(std::io::Error::other("qp"))));
         assert_eq!((p.label(), p.may_continue()), ("planner failure", false));
+    }
+    #[test]
+    fn a_kind_serialises_as_its_label_and_reads_back() {
+        for k in TerminationKind::ALL {
+            let json = serde_json::to_string(&k).unwrap();
+            assert_eq!(json, format!("\"{}\"", k.label()));
+            assert_eq!(serde_json::from_str::<TerminationKind>(&json).unwrap(), k);
+        }
+        let f = Failure::new(Bus(std::io::Error::other("x")));
+        let all = [
+            Termination::Reached,
+            Termination::IterationLimit,
+            Termination::GraspLost(f.clone()),
+            Termination::TrackerFailure(f.clone()),
+            Termination::HandFault(f.clone()),
+            Termination::MapFailure(f.clone()),
+            Termination::Interrupted,
+            Termination::Unreachable { reason: f.clone() },
+            Termination::PlannerFailure(f),
+        ];
+        for (t, k) in all.iter().zip(TerminationKind::ALL) {
+            assert_eq!(t.kind(), k);
+            assert_eq!(t.label(), k.label());
+            assert_eq!(t.may_continue(), k.may_continue());
+        }
+        assert!(serde_json::from_str::<TerminationKind>("\"tracker\"").is_err());
     }
 }

@@ -5,6 +5,10 @@
 use grasp_frame::{ContactTriangle, GraspError};
 use serde::{Deserialize, Serialize};
 
+// The writing task's object and contact changes are Alg. 1's core (a runner on a real hand uses
+// them without the simulation); the experiments name them here as before.
+pub use crate::letters::{CONTACT_CHANGES, ContactChange, WRITING_OBJECT, WRITING_POM_HEIGHT};
+
 /// A contact triangle from its sides (T = {|p1p2|, |p2p3|, |p3p1|}), m.
 ///
 /// # Errors
@@ -84,11 +88,6 @@ pub const TABLE_ONE: [PaperObject; 5] = [
     },
 ];
 
-/// The handwriting object (Sec. V-B): T = {7.5, 8.0, 7.8} cm, m.
-pub const WRITING_OBJECT: [f64; 3] = [0.075, 0.080, 0.078];
-/// POM height for the handwriting task, m.
-pub const WRITING_POM_HEIGHT: f64 = 0.075;
-
 /// One row of the paper's letter table under Fig. 5 (the physical hand).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PaperLetter {
@@ -135,32 +134,6 @@ pub const PAPER_LETTERS: [PaperLetter; 5] = [
     paper_letter('C', 4, 9.3, 1.91, 2.13, 0.85, 0.32),
     paper_letter('D', 5, 28.9, 3.68, 4.72, 1.6, 0.38),
     paper_letter('E', 7, 20.6, 2.85, 3.10, 1.5, 0.2),
-];
-
-/// One part of the letter C of Sec. V-C: the object's triangle and the POM's height above the
-/// grasp frame while that part is written.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ContactChange {
-    /// T, m.
-    pub sides: [f64; 3],
-    /// The POM's height above the grasp frame, m.
-    pub pom_height: f64,
-}
-
-/// The contact changes of Sec. V-C, one per part of the letter C.
-pub const CONTACT_CHANGES: [ContactChange; 3] = [
-    ContactChange {
-        sides: [0.075, 0.080, 0.078],
-        pom_height: 0.075,
-    },
-    ContactChange {
-        sides: [0.069, 0.067, 0.074],
-        pom_height: 0.063,
-    },
-    ContactChange {
-        sides: [0.059, 0.059, 0.063],
-        pom_height: 0.052,
-    },
 ];
 
 #[cfg(test)]
