@@ -11,8 +11,10 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use dexmanip::run::log::{
-    End, Event, Goal, Header, Iteration, LogWriter, Record, TaskInfo, WaypointEnd,
+    End, EndKind, Event, Goal, Header, Iteration, LogWriter, Record, RunEvent, TaskInfo,
+    WaypointEnd,
 };
+use pom_control::TerminationKind;
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_dexmanip")
@@ -277,8 +279,7 @@ fn goals_event() -> Record {
         .collect();
     Record::Event(Event {
         t: 0.0,
-        what: "goals".into(),
-        detail: serde_json::to_value(&goals).unwrap(),
+        event: RunEvent::Goals(goals),
     })
 }
 
@@ -312,7 +313,7 @@ fn waypoint_end(t: f64, goal: usize) -> Record {
         error: Some(0.0005),
         iterations: 2,
         traveled: 0.001,
-        termination: "reached".into(),
+        termination: TerminationKind::Reached,
         message: "reached".into(),
     })
 }
@@ -431,8 +432,13 @@ fn a_log_without_iterations_is_refused_and_nothing_is_written() {
     let log = dir.path().join("dry.jsonl");
     let mut w = LogWriter::create(&log).unwrap();
     w.write(&Record::Header(header())).unwrap();
-    w.write(&Record::End(End::early(0.5, "dry run".into(), "completed")))
-        .unwrap();
+    w.write(&Record::End(End::early(
+        0.5,
+        "dry run".into(),
+        EndKind::Completed,
+        None,
+    )))
+    .unwrap();
     drop(w);
     let json = dir.path().join("r.json");
     let plots = dir.path().join("plots");

@@ -11,10 +11,23 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use dexmanip::run::twin::{Twin, TwinCamera, TwinSettings};
-use dexmanip::run::{End, RunLog, RunSettings, Runner, StopFlag, Task};
+use dexmanip::run::{
+    End, EndKind, FormedGrasp, RunEvent, RunLog, RunSettings, Runner, StopFlag, Task,
+};
 use pom_control::LearnedMap;
+use pom_control::TerminationKind;
 use pom_control::experiments::Plant;
 use underactuated_energy::ValidityRule;
+
+/// The goals a log lists (its `goals` event).
+fn goals_of(log: &RunLog) -> Vec<dexmanip::run::Goal> {
+    log.events()
+        .find_map(|e| match &e.event {
+            RunEvent::Goals(g) => Some(g.clone()),
+            _ => None,
+        })
+        .unwrap()
+}
 
 fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_dexmanip")
@@ -87,16 +100,16 @@ fn the_twin_writes_the_c_and_the_report_reads_the_log() {
     let (out, log) = run_cli(dir.path(), &["write", "C", "--camera", "ideal"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let end = end_of(&log);
-    assert_eq!(end.kind, "completed");
+    assert_eq!(end.kind, EndKind::Completed);
     assert_eq!((end.reached, end.attempted), (4, 4));
     assert!(end.released && end.torque_off);
     let parsed = RunLog::read(&log).unwrap();
-    let what: Vec<&str> = parsed.events().map(|e| e.what.as_str()).collect();
+    let what: Vec<&str> = parsed.events().map(|e| e.event.what()).collect();
     assert_eq!(what, ["startup", "homed", "grasp_formed", "goals"]);
     // Every command sent is inside the hand's limits, and every iteration has a POM.
     let limits = &parsed.header.hand["limits"];
     for it in parsed.iterations() {
-        if let (Some(a), Some(s)) = (it.a, it.a_dot_sent) {
+        if let (Some(a), Some(s)) = (&it.a, &it.a_dot_sent) {
             for k in 0..3 {
                 let l = &limits[k];
                 assert!(s[k].abs() <= l["max_step"].as_f64().unwrap() + 1e-12);
@@ -141,7 +154,11 @@ fn a_dry_run_forms_the_grasp_and_stops() {
     assert!(out.status.success(), "{}", stderr(&out));
     let parsed = RunLog::read(&log).unwrap();
     assert_eq!(parsed.iterations().count(), 0, "nothing but forming");
-    assert!(parsed.events().any(|e| e.what == "grasp_formed"));
+    assert!(
+        parsed
+            .events()
+            .any(|e| matches!(e.event, RunEvent::GraspFormed(_)))
+    );
     let end = parsed.end().unwrap();
     assert_eq!(end.reason, "dry run");
     assert!(end.torque_off);
@@ -170,7 +187,7 @@ fn a_grasp_of_another_object_is_refused_and_released() {
     );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let end = end_of(&log);
-    assert_eq!(end.kind, "grasp");
+    assert_eq!(end.kind, EndKind::Grasp);
     assert!(end.reason.contains("60.0, 60.0, 60.0 mm"), "{}", end.reason);
     assert!(end.torque_off && end.released, "{end:?}");
     assert_eq!(RunLog::read(&log).unwrap().iterations().count(), 0);
@@ -187,7 +204,7 @@ fn the_contact_change_c_reaches_every_waypoint() {
     assert_eq!(
         parsed
             .events()
-            .filter(|e| e.what == "contact_changed")
+            .filter(|e| matches!(e.event, RunEvent::ContactChanged { .. }))
             .count(),
         2
     );
@@ -230,7 +247,8 @@ fn bus_faults_never_make_a_wrong_command() {
         tracker: serde_json::Value::Null,
         settings: serde_json::Value::Null,
     };
-    let runner = Runner::start(&mut log, header, RunSettings::default(), StopFlag::new()).unwrap();
+    let settings = RunSettings::default().check().unwrap();
+    let runner = Runner::start(&mut log, header, settings, StopFlag::new()).unwrap();
     // The twin's transport, as `dexmanip run --hand twin` opens it: the emulator's time, a 2 ms
     // adapter latency.
     let config = model_o::SerialConfig::new(57_600).latency(Duration::from_millis(2));
@@ -244,9 +262,16 @@ fn bus_faults_never_make_a_wrong_command() {
     let mut operator = twin.operator();
     let end = runner
         .run(&mut hand, &mut tracker, &map, &task, &mut operator)
-        .unwrap();
+        .unwrap()
+        .end;
     assert!(
-        ["completed", "hand", "tracker", "grasp lost"].contains(&end.kind.as_str()),
+        [
+            EndKind::Completed,
+            EndKind::Hand,
+            EndKind::Tracker,
+            EndKind::GraspLost
+        ]
+        .contains(&end.kind),
         "{end:?}"
     );
     let injected = twin.fault_counts().total();
@@ -279,7 +304,7 @@ fn a_missing_servo_is_named_and_nothing_moves() {
         "a configuration refusal is bad input"
     );
     let end = end_of(&log);
-    assert_eq!(end.kind, "refused");
+    assert_eq!(end.kind, EndKind::Refused);
     assert!(end.reason.contains('3'), "{}", end.reason);
     assert!(String::from_utf8_lossy(&out.stdout).contains("nothing moved"));
     assert_eq!(RunLog::read(&log).unwrap().iterations().count(), 0);
@@ -297,7 +322,7 @@ fn a_wrong_model_and_disagreeing_limits_refuse_to_start() {
         let (out, log) = run_cli(dir.path(), &all);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let end = end_of(&log);
-        assert_eq!(end.kind, "refused", "{args:?}");
+        assert_eq!(end.kind, EndKind::Refused, "{args:?}");
         assert!(
             end.reason.to_lowercase().contains(word),
             "{args:?}: {}",
@@ -414,7 +439,7 @@ fn cameras_that_never_see_the_tags_end_the_forming_with_a_reason() {
     );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let end = end_of(&log);
-    assert_eq!(end.kind, "grasp");
+    assert_eq!(end.kind, EndKind::Grasp);
     assert!(
         end.reason.contains("not seen") || end.reason.contains("did not see"),
         "{}",
@@ -439,7 +464,7 @@ fn the_port_vanishing_mid_run_ends_the_run_with_a_valid_log() {
     );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let end = end_of(&log);
-    assert_eq!(end.kind, "hand", "{end:?}");
+    assert_eq!(end.kind, EndKind::Hand, "{end:?}");
     assert!(
         !end.torque_off,
         "the servos cannot be reached: the log says so"
@@ -501,7 +526,7 @@ fn sigint_mid_run_stops_safely() {
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
     let end = end_of(&log);
-    assert_eq!(end.kind, "interrupted");
+    assert_eq!(end.kind, EndKind::Interrupted);
     assert!(end.torque_off, "{end:?}");
     assert!(end.iterations >= 3);
     // The goal the signal cut short says so, not "tracker failure: stop requested".
@@ -510,7 +535,7 @@ fn sigint_mid_run_stops_safely() {
         .waypoint_ends()
         .last()
         .expect("the cut goal is logged");
-    assert_eq!(last.termination, "interrupted", "{last:?}");
+    assert_eq!(last.termination, TerminationKind::Interrupted, "{last:?}");
     assert!(
         parsed
             .waypoint_ends()
@@ -531,7 +556,7 @@ fn sigint_during_start_up_stops_safely() {
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
     let parsed = RunLog::read(&log).unwrap();
     let end = parsed.end().unwrap();
-    assert_eq!(end.kind, "interrupted", "{end:?}");
+    assert_eq!(end.kind, EndKind::Interrupted, "{end:?}");
     assert_eq!(parsed.iterations().count(), 0, "no goal was started");
 }
 
@@ -545,13 +570,13 @@ fn waypoint_files_and_random_goals_run_on_the_twin() {
     );
     assert!(out.status.success(), "{}", stderr(&out));
     let parsed = RunLog::read(&log).unwrap();
-    let formed = parsed.events().find(|e| e.what == "grasp_formed").unwrap();
-    let pom: Vec<f64> = formed.detail["pom"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let pom = parsed
+        .events()
+        .find_map(|e| match &e.event {
+            RunEvent::GraspFormed(FormedGrasp { pom, .. }) => Some(*pom),
+            _ => None,
+        })
+        .unwrap();
     let csv = dir.path().join("goals.csv");
     std::fs::write(
         &csv,
@@ -574,11 +599,8 @@ fn waypoint_files_and_random_goals_run_on_the_twin() {
     let end = end_of(&log);
     assert_eq!((end.reached, end.attempted), (2, 2), "{end:?}");
     let goals = RunLog::read(&log).unwrap();
-    let listed = goals.events().find(|e| e.what == "goals").unwrap();
-    assert_eq!(
-        listed.detail[1]["position"][1].as_f64(),
-        Some(pom[1] + 0.002)
-    );
+    let listed = goals_of(&goals);
+    assert_eq!(listed[1].position[1].to_bits(), (pom[1] + 0.002).to_bits());
 
     let sub = dir.path().join("r");
     std::fs::create_dir(&sub).unwrap();
@@ -598,14 +620,8 @@ fn waypoint_files_and_random_goals_run_on_the_twin() {
     let end = end_of(&log);
     assert_eq!(end.attempted, 3, "{end:?}");
     let parsed = RunLog::read(&log).unwrap();
-    let listed = parsed.events().find(|e| e.what == "goals").unwrap();
-    for g in listed.detail.as_array().unwrap() {
-        let p: Vec<f64> = g["position"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
+    for g in goals_of(&parsed) {
+        let p = g.position;
         let d =
             ((p[0] - pom[0]).powi(2) + (p[1] - pom[1]).powi(2) + (p[2] - pom[2]).powi(2)).sqrt();
         assert!(d <= 0.003 + 1e-4, "a random goal {d} m from the start POM");
@@ -640,12 +656,12 @@ fn a_lossy_bus_still_ends_released_with_torque_off() {
             stderr(&out)
         );
         assert!(
-            ["completed", "hand"].contains(&end.kind.as_str()),
+            [EndKind::Completed, EndKind::Hand].contains(&end.kind),
             "seed {seed}: {end:?}"
         );
         assert_eq!(
             out.status.success(),
-            end.kind == "completed",
+            end.kind == EndKind::Completed,
             "seed {seed}: {end:?}"
         );
     }

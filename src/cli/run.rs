@@ -4,19 +4,21 @@
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use model_o::{
-    Bus, Calibration, ModelOParams, PositionLimits, SerialConfig, SerialTransport, Transport,
-};
+use model_o::{Calibration, SerialConfig, SerialTransport, Transport};
 use pom_control::experiments::Plant;
 use pom_control::{ActuatorLimits, LearnedMap};
 use serde_json::json;
 
 use super::CliError;
-use crate::run::log::{Header, LogWriter, TaskInfo};
 use crate::run::twin::{Twin, TwinCamera, TwinSettings};
-use crate::run::{Operator, RunError, RunSettings, Runner, StopFlag, Task};
+use crate::run::{
+    CheckedSettings, EndKind, Header, LogWriter, Operator, OperatorError, RunError, RunEvent,
+    RunSettings, RunSummary, Runner, StopFlag, Task, TaskInfo,
+};
 
+mod hand;
 mod units;
+use hand::{calibration_json, limits_json, start_hand};
 use units::metres;
 /// Arguments of `dexmanip run`.
 #[derive(Debug, clap::Args)]
@@ -255,7 +257,7 @@ fn bad(e: impl std::fmt::Display) -> CliError {
 struct Keyboard;
 
 impl Operator for Keyboard {
-    fn contact_change(&mut self, k: usize, stop: &StopFlag) -> Result<(), RunError> {
+    fn contact_change(&mut self, k: usize, stop: &StopFlag) -> Result<(), OperatorError> {
         eprintln!(
             "contact change {}: push the object down in the grasp, then press Enter",
             k + 1
@@ -267,18 +269,21 @@ impl Operator for Keyboard {
         });
         loop {
             if stop.requested() {
-                return Err(RunError::Interrupted("waiting for the operator"));
+                return Err(OperatorError::Interrupted);
             }
             match rx.recv_timeout(std::time::Duration::from_millis(50)) {
                 Ok(Ok(n)) if n > 0 => return Ok(()),
                 Ok(_) => {
-                    return Err(RunError::Operator(
-                        "standard input closed before the change was confirmed".into(),
-                    ));
+                    return Err(OperatorError::failed(std::io::Error::new(
+                        std::io::ErrorKind::UnexpectedEof,
+                        "standard input closed before the change was confirmed",
+                    )));
                 }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
                 Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(RunError::Operator("standard input failed".into()));
+                    return Err(OperatorError::failed(std::io::Error::other(
+                        "standard input failed",
+                    )));
                 }
             }
         }
@@ -350,7 +355,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         object: common.object,
         ..RunSettings::default()
     };
-    settings.validate().map_err(bad)?;
+    let settings = settings.check().map_err(bad)?;
     if let Some(ms) = common.latency_ms
         && ms > 1000
     {
@@ -468,7 +473,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 struct Prepared<'a> {
     task: &'a Task,
     common: &'a Common,
-    settings: RunSettings,
+    settings: CheckedSettings,
     calibration: Calibration,
     map: &'a LearnedMap,
     stop: &'a StopFlag,
@@ -662,7 +667,7 @@ fn execute<T: crate::run::RunTracker>(
     wiring: Wiring<'_>,
     tracker: &mut T,
     operator: &mut dyn Operator,
-) -> Result<crate::run::End, CliError> {
+) -> Result<RunSummary, CliError> {
     let (task, common, map, stop) = (p.task, p.common, p.map, p.stop);
     let settings = p.settings.clone();
     let (calibration, port, limits) = (p.calibration, wiring.port, wiring.limits);
@@ -688,110 +693,13 @@ fn execute<T: crate::run::RunTracker>(
     };
     match start_hand(port, open, calibration, limits, currents, abduction, stop) {
         Ok((mut hand, statuses)) => {
-            runner.event("startup", statuses).map_err(failed)?;
+            runner.event(RunEvent::Startup(statuses)).map_err(failed)?;
             runner
                 .run(&mut hand, tracker, map, task, operator)
                 .map_err(failed)
         }
-        Err(e) => runner.abandon(&e).map_err(failed),
+        Err(e) => runner.abandon(e).map_err(failed),
     }
-}
-
-/// Opens the bus, checks the servos and starts the hand; the statuses as the log's start-up
-/// event.
-fn start_hand<T: Transport>(
-    port: &str,
-    open: impl FnOnce() -> model_o::Result<T>,
-    calibration: Calibration,
-    limits: [ActuatorLimits; 3],
-    currents: [f64; 2],
-    abduction: f64,
-    stop: &StopFlag,
-) -> Result<(model_o::ModelOHand<T>, serde_json::Value), RunError> {
-    let [form_current, run_current] = currents;
-    let interrupted = || RunError::Interrupted("during start-up");
-    let transport = open().map_err(|e| {
-        if stop.requested() {
-            interrupted()
-        } else {
-            RunError::Hand(format!("cannot open {port}: {e}"))
-        }
-    })?;
-    if stop.requested() {
-        return Err(interrupted());
-    }
-    let bus = Bus::new(transport);
-    let hand = ModelOParams::new()
-        .calibration(calibration)
-        .limits(limits)
-        .position_limits(PositionLimits::Check)
-        .current_based(form_current)
-        .abduction(abduction)
-        .connect(bus)
-        .map_err(|e| {
-            use model_o::Error as E;
-            if stop.requested() {
-                return interrupted();
-            }
-            let message = format!("{port}: {e}");
-            match e {
-                E::NoServos { .. }
-                | E::MissingServos { .. }
-                | E::WrongModel { .. }
-                | E::PositionLimits { .. }
-                | E::GoalCurrent { .. }
-                | E::InvalidConfig { .. } => RunError::Refused(message),
-                _ => RunError::Hand(format!("start-up on {message}")),
-            }
-        })?;
-    let detail = json!(
-        hand.startup_status()
-            .iter()
-            .map(
-                |s| json!({"id": s.id, "model": s.model, "firmware": s.firmware,
-            "temperature_c": s.temperature, "temperature_limit_c": s.temperature_limit,
-            "voltage_v": s.voltage, "voltage_range_v": [s.min_voltage, s.max_voltage],
-            "position_limits_ticks": [s.min_position, s.max_position],
-            "current_limit_a": s.current_limit, "hardware_error": s.hardware_error})
-            )
-            .collect::<Vec<_>>()
-    );
-    if stop.requested() {
-        let mut hand = hand;
-        let _ = hand.shutdown();
-        return Err(interrupted());
-    }
-    // The run current is set after the grasp is formed: check it against the servos' Current
-    // Limit now, before anything moves.
-    let over = hand.startup_status()[..3]
-        .iter()
-        .find(|s| run_current > s.current_limit)
-        .map(|s| (s.id, s.current_limit));
-    if let Some((id, limit)) = over {
-        let mut hand = hand;
-        let _ = hand.shutdown();
-        return Err(RunError::Refused(format!(
-            "{port}: --run-current {run_current} A is above servo {id}'s Current Limit {limit:.3} A"
-        )));
-    }
-    Ok((hand, detail))
-}
-
-fn calibration_json(c: &Calibration) -> serde_json::Value {
-    json!(
-        c.servos
-            .iter()
-            .map(|s| json!({"id": s.id, "zero": s.zero, "direction": s.direction}))
-            .collect::<Vec<_>>()
-    )
-}
-
-fn limits_json(l: &[ActuatorLimits]) -> serde_json::Value {
-    json!(
-        l.iter()
-            .map(|l| json!({"min": l.min(), "max": l.max(), "max_step": l.max_step()}))
-            .collect::<Vec<_>>()
-    )
 }
 
 fn header(
@@ -825,42 +733,31 @@ fn header(
 }
 
 /// Prints how the run ended and maps it to the exit status.
-fn finish(end: &crate::run::End, log: &Path) -> Result<(), CliError> {
-    if end.kind == "refused" {
+fn finish(summary: &RunSummary, log: &Path) -> Result<(), CliError> {
+    let end = &summary.end;
+    if end.kind == EndKind::Refused {
         println!("{}: nothing moved; log {}", end.reason, log.display());
         return Err(CliError::BadInput(end.reason.clone()));
     }
-    if end.reason == "dry run"
-        && let Ok(parsed) = crate::run::RunLog::read(log)
-        && let Some(formed) = parsed.events().find(|e| e.what == "grasp_formed")
-    {
-        let d = &formed.detail;
-        let mm = |v: &serde_json::Value| -> String {
-            v.as_array()
-                .map(|a| {
-                    a.iter()
-                        .filter_map(serde_json::Value::as_f64)
-                        .map(|x| format!("{:.1}", x * 1e3))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                })
-                .unwrap_or_default()
+    if let (true, Some(g)) = (end.reason == "dry run", &summary.grasp) {
+        let mm = |v: &[f64]| -> String {
+            v.iter()
+                .map(|x| format!("{:.1}", x * 1e3))
+                .collect::<Vec<_>>()
+                .join(", ")
         };
         println!(
             "grasp formed: contact triangle T sides {} mm",
-            mm(&d["triangle"])
+            mm(&g.triangle)
         );
-        println!("POM at ({}) mm, palm frame", mm(&d["pom"]));
-        let x = d["x"].as_array().cloned().unwrap_or_default();
-        if x.len() == 6 {
-            println!(
-                "grasp frame X at ({}) mm, rotation vector ({:.4}, {:.4}, {:.4}) rad",
-                mm(&serde_json::Value::Array(x[..3].to_vec())),
-                x[3].as_f64().unwrap_or(f64::NAN),
-                x[4].as_f64().unwrap_or(f64::NAN),
-                x[5].as_f64().unwrap_or(f64::NAN)
-            );
-        }
+        println!("POM at ({}) mm, palm frame", mm(&g.pom));
+        println!(
+            "grasp frame X at ({}) mm, rotation vector ({:.4}, {:.4}, {:.4}) rad",
+            mm(&g.x[..3]),
+            g.x[3],
+            g.x[4],
+            g.x[5]
+        );
     }
     println!(
         "{}: {} of {} goals reached, {} iterations ({} late), released: {}, torque off: {}; log {}",
@@ -873,9 +770,9 @@ fn finish(end: &crate::run::End, log: &Path) -> Result<(), CliError> {
         end.torque_off,
         log.display()
     );
-    match end.kind.as_str() {
+    match end.kind {
         // A run whose safe stop failed did not end well, however its goals went.
-        "completed" if !(end.released && end.torque_off) => Err(CliError::Failed(format!(
+        EndKind::Completed if !end.safe_completion() => Err(CliError::Failed(format!(
             "the run completed but the safe stop did not: released {}, torque off {}{} (log {})",
             end.released,
             end.torque_off,
@@ -885,8 +782,8 @@ fn finish(end: &crate::run::End, log: &Path) -> Result<(), CliError> {
                 .collect::<String>(),
             log.display()
         ))),
-        "completed" => Ok(()),
-        "interrupted" => Err(CliError::Interrupted(end.reason.clone())),
+        EndKind::Completed => Ok(()),
+        EndKind::Interrupted => Err(CliError::Interrupted(end.reason.clone())),
         _ => Err(CliError::Failed(format!(
             "the run ended early: {} (log {})",
             end.reason,

@@ -37,16 +37,16 @@ use nalgebra::Point3;
 use pom_control::experiments::{
     CONTACT_CHANGES, ExperimentError, Plant, grasp_near, start_grasp, triangle,
 };
-use pom_control::sim::{SharedSim, SimSetup, SimTracker};
+use pom_control::sim::{SharedSim, SimError, SimSetup, SimTracker};
 use pom_control::{ActuatorLimits, Observation, Tracker};
 use tag_tracker::synthetic::model_o_rig;
 use tag_tracker::{
     FrameSource, HandMarkers, RenderSettings, Rig, RigFrame, RigTracker, SyntheticSource,
     TrackConfig, TrackFailure, VisionTracker,
 };
-use underactuated_energy::Solver;
+use underactuated_energy::{EnergyError, Solver};
 
-use super::{Operator, RunError, RunTracker, StopFlag};
+use super::{Operator, OperatorError, RunTracker, StopFlag};
 
 /// The spring each tendon servo meets once its finger touches the object, A per tick: a 0.15 A
 /// forming current stalls the servo 5 ticks (0.008 rad) past the touch.
@@ -112,13 +112,26 @@ impl Default for TwinSettings {
     }
 }
 
-/// Why the twin could not be built, or what its cameras report.
+/// Why the twin could not be built, or what its cameras report. Every variant keeps the error
+/// of the part that failed as its own type.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TwinError {
     /// The plant could not grasp the task's object.
     #[error("the twin's plant: {0}")]
-    Plant(String),
+    Plant(#[from] ExperimentError),
+    /// The object's sides are no triangle.
+    #[error("the twin's object: {0}")]
+    Object(#[from] grasp_frame::GraspError),
+    /// The simulation refused its grasp or POM.
+    #[error("the twin's simulation: {0}")]
+    Sim(#[from] SimError),
+    /// The plant's actuator ranges are no limits.
+    #[error("the twin's limits: {0}")]
+    Limits(#[from] pom_control::ControlError),
+    /// A contact change the paper's letter C does not have.
+    #[error("no contact change {0}: the letter C has {changes}", changes = CONTACT_CHANGES.len() - 1)]
+    NoContactChange(usize),
     /// The pseudo-terminal could not be opened.
     #[error("the twin's bus: {0}")]
     Bus(#[from] model_o::Error),
@@ -135,18 +148,13 @@ pub enum TwinError {
         /// The angles at which the fingers touch the object, rad.
         touch: [f64; 3],
     },
-    /// The plant lost the object: the cameras see it fall.
+    /// The plant lost the object: the cameras see it fall (the energy model's reason, every
+    /// observation after).
     #[error("the object fell: {0}")]
-    Dropped(String),
+    Dropped(EnergyError),
     /// The rendered cameras failed.
     #[error(transparent)]
     Camera(#[from] TrackFailure),
-}
-
-impl From<ExperimentError> for TwinError {
-    fn from(e: ExperimentError) -> Self {
-        Self::Plant(e.to_string())
-    }
 }
 
 /// The twin's plant and bus.
@@ -160,7 +168,7 @@ struct World {
     /// Plant actuation − servo angle, rad (changes at a contact change).
     offset: [f64; 3],
     solver: Solver,
-    lost: Option<String>,
+    lost: Option<EnergyError>,
     faults: Option<(Faults, u64)>,
     vanish_after: Option<f64>,
     vanish_at: Option<Instant>,
@@ -256,8 +264,8 @@ impl World {
             match sim.grasp.step(&step, &mut self.solver) {
                 Ok((next, _)) => sim.grasp = next,
                 Err(e) => {
-                    self.lost = Some(e.to_string());
-                    return Err(TwinError::Dropped(e.to_string()));
+                    self.lost = Some(e.clone());
+                    return Err(TwinError::Dropped(e));
                 }
             }
         }
@@ -271,16 +279,15 @@ impl World {
     fn change(&mut self, k: usize) -> Result<(), TwinError> {
         let change = CONTACT_CHANGES
             .get(k + 1)
-            .ok_or_else(|| TwinError::Plant(format!("no contact change {k}")))?;
+            .ok_or(TwinError::NoContactChange(k))?;
         let here = Point3::from(self.sim.borrow().pom_pose().translation.vector);
         let grasp = grasp_near(
             &self.plant,
-            &triangle(change.sides).map_err(|e| TwinError::Plant(e.to_string()))?,
+            &triangle(change.sides)?,
             change.pom_height,
             &here,
         )?;
-        let pom = SimSetup::pom_above(&grasp, change.pom_height)
-            .map_err(|e| TwinError::Plant(e.to_string()))?;
+        let pom = SimSetup::pom_above(&grasp, change.pom_height)?;
         let a = self.servo_angles()?;
         let new = grasp.actuation();
         let mut sim = self.sim.borrow_mut();
@@ -316,18 +323,15 @@ impl Twin {
         calibration: Calibration,
         settings: &TwinSettings,
     ) -> Result<Self, TwinError> {
-        let object = triangle(sides).map_err(|e| TwinError::Plant(e.to_string()))?;
+        let object = triangle(sides)?;
         let grasp = start_grasp(plant, &object)?;
-        let setup =
-            SimSetup::new(grasp, pom_height).map_err(|e| TwinError::Plant(e.to_string()))?;
+        let setup = SimSetup::new(grasp, pom_height)?;
         let touch = setup.sim.borrow().grasp.actuation();
         let ranges = setup.sim.borrow().grasp.actuator_limits();
-        let mut limits =
-            [ActuatorLimits::new(0.0, 1.0, 1.0).map_err(|e| TwinError::Plant(e.to_string()))?; 3];
+        let mut limits = [ActuatorLimits::new(0.0, 1.0, 1.0)?; 3];
         for (l, (min, max)) in limits.iter_mut().zip(ranges) {
             // The open hand (actuator 0) must be inside the range: the tendons start there.
-            *l = ActuatorLimits::new(min.min(0.0), max, setup.max_step)
-                .map_err(|e| TwinError::Plant(e.to_string()))?;
+            *l = ActuatorLimits::new(min.min(0.0), max, setup.max_step)?;
         }
         let mut emulator = Emulator::new(&settings.ids);
         for s in calibration.servos {
@@ -402,9 +406,7 @@ impl Twin {
         let sim = self.world.borrow().sim.clone();
         let render_time = Rc::new(Cell::new(Duration::ZERO));
         let camera = match camera {
-            TwinCamera::Ideal => Camera::Ideal(Box::new(
-                SimTracker::new(sim, 0.0, 0.0, 0).map_err(|e| TwinError::Plant(e.to_string()))?,
-            )),
+            TwinCamera::Ideal => Camera::Ideal(Box::new(SimTracker::new(sim, 0.0, 0.0, 0)?)),
             TwinCamera::Rendered { seed } => {
                 let markers = self.markers;
                 let rig = match &self.rig {
@@ -523,7 +525,7 @@ impl Tracker for TwinTracker {
         let plant_time = t0.elapsed();
         self.render_time.set(Duration::ZERO);
         let seen = synced.and_then(|()| match &mut self.camera {
-            Camera::Ideal(t) => t.observe().map_err(|e| TwinError::Plant(e.to_string())),
+            Camera::Ideal(t) => t.observe().map_err(TwinError::Sim),
             Camera::Rendered(t) => t.observe().map_err(TwinError::Camera),
         });
         self.sim = match self.camera {
@@ -560,13 +562,13 @@ pub struct TwinOperator {
 }
 
 impl Operator for TwinOperator {
-    fn contact_change(&mut self, k: usize, stop: &StopFlag) -> Result<(), RunError> {
+    fn contact_change(&mut self, k: usize, stop: &StopFlag) -> Result<(), OperatorError> {
         if stop.requested() {
-            return Err(RunError::Interrupted("at a contact change"));
+            return Err(OperatorError::Interrupted);
         }
         self.world
             .borrow_mut()
             .change(k)
-            .map_err(|e| RunError::Operator(e.to_string()))
+            .map_err(OperatorError::failed)
     }
 }

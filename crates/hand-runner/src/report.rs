@@ -8,7 +8,9 @@ use std::path::{Path, PathBuf};
 use pom_control::experiments::LetterResult;
 use serde::Serialize;
 
-use super::log::{Goal, Iteration, LogDamage, LogError, RunLog};
+use pom_control::TerminationKind;
+
+use crate::log::{Goal, Iteration, LogDamage, LogError, RunEvent, RunLog};
 
 /// What a log says of a run, in SI units.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -93,16 +95,12 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 fn goals(log: &RunLog) -> Vec<Goal> {
     let mut goals: Vec<Goal> = Vec::new();
     for e in log.events() {
-        match e.what.as_str() {
-            "goals" => {
-                goals = serde_json::from_value(e.detail.clone()).unwrap_or_default();
-            }
-            "contact_changed" => {
-                let moved: Vec<Goal> =
-                    serde_json::from_value(e.detail["goals"].clone()).unwrap_or_default();
+        match &e.event {
+            RunEvent::Goals(g) => goals.clone_from(g),
+            RunEvent::ContactChanged { goals: moved, .. } => {
                 let from = goals.len().saturating_sub(moved.len());
                 for (g, m) in goals[from..].iter_mut().zip(moved) {
-                    *g = m;
+                    g.clone_from(m);
                 }
             }
             _ => {}
@@ -206,7 +204,10 @@ impl RunReport {
                 traveled,
                 error_mean: mean,
                 error_sd: sd,
-                reached: done.len() == idx.len() && done.iter().all(|w| w.termination == "reached"),
+                reached: done.len() == idx.len()
+                    && done
+                        .iter()
+                        .all(|w| w.termination == TerminationKind::Reached),
                 target_xy: targets.iter().map(|p| [p[0], p[1]]).collect(),
                 path_xy: iters.iter().map(|it| [it.pom[0], it.pom[1]]).collect(),
                 path_breaks,

@@ -1,23 +1,45 @@
-//! The Model O (`model_o::ModelOHand`, over any transport) as the runner's hand, and
-//! tag-tracker's `VisionTracker` as its tracker.
+//! The Model O (`model_o::ModelOHand`, over any transport) as the runner's hand (feature
+//! `model-o`).
 
 use std::time::Duration;
 
 use model_o::{ModelOHand, Transport};
-use tag_tracker::{FrameSource, VisionTracker};
 
-use super::{Release, RunHand, RunTracker};
+use crate::{Release, RunHand};
 
 impl<T: Transport> RunHand for ModelOHand<T> {
-    fn tendon_currents(&mut self) -> Result<[f64; 3], model_o::Error> {
-        self.present_currents()
+    fn tendon_currents(&mut self, amperes: &mut [f64]) -> Result<(), model_o::Error> {
+        let currents = self.present_currents()?;
+        if amperes.len() != currents.len() {
+            return Err(model_o::Error::InvalidConfig {
+                name: "tendon currents asked",
+                value: amperes.len().to_string(),
+                reason: "the Model O has 3 tendons",
+            });
+        }
+        amperes.copy_from_slice(&currents);
+        Ok(())
     }
 
     fn set_goal_current(&mut self, amperes: f64) -> Result<(), model_o::Error> {
         ModelOHand::set_goal_current(self, amperes)
     }
 
-    fn release(&mut self, pose: [f64; 3], timeout: Duration) -> Release {
+    fn release(&mut self, pose: &[f64], timeout: Duration) -> Release {
+        let Ok(pose) = <[f64; 3]>::try_from(pose) else {
+            let mut errors = vec![format!(
+                "a release pose of {} angles for the Model O's 3 tendons: holding where they are",
+                pose.len()
+            )];
+            let off = self
+                .shutdown()
+                .map_err(|e| errors.push(format!("torque off: {e}")));
+            return Release {
+                reached: false,
+                torque_off: off.is_ok(),
+                errors,
+            };
+        };
         // `ModelOHand::release` switches torque off on every path once it has sent anything;
         // before that (a bad pose, a hand already shut down) it sends nothing, and torque is
         // switched off here.
@@ -55,14 +77,5 @@ impl<T: Transport> RunHand for ModelOHand<T> {
                 }
             }
         }
-    }
-}
-
-impl<S: FrameSource> RunTracker for VisionTracker<S> {
-    fn quality(&self) -> Option<Vec<f64>> {
-        self.last_state().map(|s| s.rms_px.to_vec())
-    }
-    fn regrasped(&mut self) {
-        self.reset();
     }
 }

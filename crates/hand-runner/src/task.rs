@@ -4,11 +4,11 @@
 use std::path::Path;
 
 use nalgebra::{Point3, Vector3};
-use pom_control::experiments::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT};
 use pom_control::letters::Letter;
+use pom_control::letters::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT};
 use pom_control::random_waypoints;
 
-use super::log::Goal;
+use crate::log::Goal;
 
 /// A run's task.
 #[derive(Debug, Clone, PartialEq)]
@@ -162,7 +162,7 @@ impl Task {
     /// # Errors
     /// [`TaskError::File`] naming the line (0: the file itself), [`TaskError::Empty`].
     pub fn waypoint_file(path: &Path) -> Result<Self, TaskError> {
-        use super::log::{LineEnd, read_line_bounded};
+        use crate::log::{LineEnd, read_line_bounded};
         use std::io::{BufReader, Read};
         let name = path.display().to_string();
         let file_error = |line, reason: String| TaskError::File {
