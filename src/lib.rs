@@ -8,5 +8,6 @@ pub mod cli;
 pub mod demo;
 pub mod output;
 pub mod peers;
+pub mod plot;
 pub mod run;
 pub mod vision;

@@ -950,7 +950,7 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
             .map_err(|e| bad(format!("cannot create {}: {e}", dir.display())))?;
-        crate::demo::plots::draw_letters(&r.segments, dir, "letters")
+        crate::plot::draw_letters(&r.segments, dir, "letters")
             .map_err(|e| CliError::Failed(e.to_string()))?;
     }
     if let Some(j) = &args.json {

@@ -267,7 +267,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     print_report(&report);
     if let Some(path) = &args.plot {
-        crate::demo::draw_workspace(&set, &waypoints, &inside, params.radius, path)
+        crate::plot::draw_workspace(&set, &waypoints, &inside, params.radius, path)
             .map_err(|e| CliError::Failed(e.to_string()))?;
     }
     if let Some(path) = &args.json {

@@ -57,5 +57,61 @@ pub enum DemoError {
     },
 }
 
+impl From<crate::plot::PlotError> for DemoError {
+    /// A figure that cannot be drawn or encoded is [`DemoError::Plot`], a file that cannot be
+    /// written [`DemoError::Io`], with the same text.
+    fn from(e: crate::plot::PlotError) -> Self {
+        use crate::plot::PlotError;
+        match e {
+            PlotError::Io { path, source } => DemoError::Io {
+                path,
+                reason: source.to_string(),
+            },
+            PlotError::Draw { name, reason } => DemoError::Plot { name, reason },
+            PlotError::Encode { name, source } => DemoError::Plot {
+                name,
+                reason: source.to_string(),
+            },
+            PlotError::Font => DemoError::Plot {
+                name: "font".into(),
+                reason: "the embedded DejaVu Sans cannot be parsed".into(),
+            },
+        }
+    }
+}
+
 /// `Result` with [`DemoError`].
 pub type Result<T> = std::result::Result<T, DemoError>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::PlotError;
+
+    #[test]
+    fn plot_errors_keep_their_text_and_kind() {
+        let draw = PlotError::Draw {
+            name: "table_one_paper".into(),
+            reason: "no ink".into(),
+        };
+        let text = draw.to_string();
+        let e = DemoError::from(draw);
+        assert!(
+            matches!(&e, DemoError::Plot { name, reason } if name == "table_one_paper" && reason == "no ink")
+        );
+        assert_eq!(e.to_string(), text);
+        let io = PlotError::Io {
+            path: "plots/a.png".into(),
+            source: std::io::Error::other("disk full"),
+        };
+        let text = io.to_string();
+        let e = DemoError::from(io);
+        assert!(
+            matches!(&e, DemoError::Io { path, reason } if path.as_os_str() == "plots/a.png" && reason == "disk full")
+        );
+        assert_eq!(e.to_string(), text);
+        let font = DemoError::from(PlotError::Font);
+        assert!(matches!(&font, DemoError::Plot { name, .. } if name == "font"));
+        assert_eq!(font.to_string(), PlotError::Font.to_string());
+    }
+}

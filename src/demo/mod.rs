@@ -21,7 +21,7 @@ mod error;
 mod files;
 mod params;
 mod pipeline;
-pub mod plots;
+mod plots;
 mod report;
 mod results;
 
@@ -31,7 +31,7 @@ pub use params::DemoParams;
 pub use pipeline::{
     ALPHABET, DemoObserver, FILES, LETTERS, RULE_FILES, WORD, files, run, write_results,
 };
-pub use plots::{FIGURES, draw_all, draw_workspace, figure_stem, register_font};
+pub use plots::{FIGURES, draw_all, figure_stem};
 pub use report::{num, render, table_cell};
 pub use results::{
     DemoResults, Letters, PAPER_R2, RandomRun, RuleRun, StageTime, TableOne, VisionLetters,

@@ -147,7 +147,7 @@ pub fn run(
 ) -> Result<DemoResults> {
     params.validate()?;
     prepare_out_dir(out)?;
-    plots::register_font()?;
+    crate::plot::register_font()?;
     let mut stages = Stages {
         observer,
         times: Vec::new(),
