@@ -42,7 +42,7 @@ pub struct Args {
     /// The validity rule of every step (default: the model file's `rule`, else `paper`):
     /// `paper` (Eq. 9 as written: force closure when the
     /// grasp is formed, no joint stops) or `physical` (joint stops, force checks every step).
-    #[arg(long, value_parser = super::control::parse_rule)]
+    #[arg(long, value_parser = super::args::parse_rule)]
     pub rule: Option<underactuated_energy::ValidityRule>,
     /// No progress bar.
     #[arg(long)]

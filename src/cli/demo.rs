@@ -40,7 +40,7 @@ pub struct Args {
     #[arg(long)]
     pub vision: Option<String>,
     /// Run one validity rule only (`paper` or `physical`); both by default.
-    #[arg(long, value_parser = super::control::parse_rule)]
+    #[arg(long, value_parser = super::args::parse_rule)]
     pub rule: Option<underactuated_energy::ValidityRule>,
     /// No progress bars (stage times are still printed).
     #[arg(long)]

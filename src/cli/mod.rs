@@ -1,4 +1,15 @@
-//! The `dexmanip` command line: one module per subcommand.
+//! The `dexmanip` command line: one module per subcommand (`collect`, `train`, `eval`, `write`,
+//! `workspace`, `run`, …), and the parts several of them share:
+//!
+//! | module | what it holds |
+//! |---|---|
+//! | [`experiment`] | [`MapArgs`](experiment::MapArgs), the options of every simulated experiment (`eval …`, `write`): the map, the plant's rule and friction, speed and landing, `--json` |
+//! | [`map`] | which map closes the loop ([`ControllerChoice`](map::ControllerChoice)), loading `--map`, what the JSON says of the map beside the plant |
+//! | `tables` | the printed Table I and letter table (`eval`, `write`, `report`) |
+//! | `args` | value parsers shared by flags (`--rule`) |
+//! | `limits` | bounds on counts, checked before allocating |
+//! | `progress` | the progress bars |
+//! | [`out`] | what a closed or full stdout does |
 //!
 //! Every subcommand returns `Result<(), CliError>`; [`main`] prints the error and maps it to the
 //! exit code: 2 for bad input (as clap does for bad usage), 1 for a failure while running.
@@ -30,18 +41,25 @@ macro_rules! eprintln {
 
 pub mod out;
 
+mod args;
 mod limits;
 mod progress;
+mod tables;
+
+pub mod experiment;
+pub mod map;
 
 pub mod collect;
-pub mod control;
 pub mod demo;
+pub mod eval;
 pub mod forest;
 pub mod grasp;
 pub mod run;
 pub mod servo;
 pub mod track;
+pub mod train;
 pub mod workspace;
+pub mod write;
 
 /// Learning dexterous in-hand manipulation for underactuated hands (Morgan et al.).
 #[derive(Debug, Parser)]
@@ -62,12 +80,12 @@ pub enum Command {
     /// Collect action-reaction pairs from the energy model (Sec. IV-B).
     Collect(collect::Args),
     /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²).
-    Train(control::TrainArgs),
+    Train(train::TrainArgs),
     /// The paper's experiments in simulation: table1, robustness, contact-change.
     #[command(subcommand)]
-    Eval(control::EvalCommand),
+    Eval(eval::EvalCommand),
     /// Write capital letters with the POM (the handwriting task, Sec. V-B).
-    Write(control::WriteArgs),
+    Write(write::WriteArgs),
     /// The grasp frame, contact triangle and virtual radius of three contact points.
     Grasp(grasp::Args),
     /// Random-forest regression on CSV files: fit, predict, info.
@@ -133,9 +151,9 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Collect(args) => collect::run(&args),
-        Command::Train(args) => control::train(&args),
-        Command::Eval(cmd) => control::eval(&cmd),
-        Command::Write(args) => control::write(&args),
+        Command::Train(args) => train::train(&args),
+        Command::Eval(cmd) => eval::eval(&cmd),
+        Command::Write(args) => write::write(&args),
         Command::Grasp(args) => grasp::run(&args),
         Command::Servo(args) => servo::run(&args),
         Command::Workspace(args) => workspace::run(&args),

@@ -216,7 +216,7 @@ pub struct Common {
     pub twin_object: Option<[f64; 3]>,
     /// The twin's physics: the energy model's validity rule (`paper` or `physical`); default: the
     /// rule the map's pairs were collected under, as the demo pairs each map with its plant.
-    #[arg(long, value_parser = super::control::parse_rule)]
+    #[arg(long, value_parser = super::args::parse_rule)]
     pub twin_rule: Option<underactuated_energy::ValidityRule>,
     /// The twin's bus faults once the grasp is formed: `all=P`, or
     /// `drop=P,crc=P,garbage=P,partial=P,delay=P,echo=P,overload=P` (as `dexmanip servo emulate`).
@@ -930,7 +930,7 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
             .as_deref()
             .unwrap_or("no end record (the run was killed)")
     );
-    super::control::print_letters(&r.segments);
+    super::tables::print_letters(&r.segments);
     if !r.not_started.is_empty() {
         println!("not started: {}", r.not_started.join(", "));
     }

@@ -10,7 +10,8 @@ use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
-use super::control::{ControllerChoice, load_learned, parse_rule};
+use super::args::parse_rule;
+use super::map::{ControllerChoice, load_learned};
 
 /// Arguments of `dexmanip workspace`.
 #[derive(Debug, clap::Args)]
@@ -57,7 +58,7 @@ pub struct WorkspaceReport {
     /// The rule's name and parts.
     pub rule: ValidityRule,
     /// With `--controller`: the plant's and the map's rule and hand, and whether they differ.
-    pub(crate) run: Option<super::control::RunInfo>,
+    pub(crate) run: Option<super::map::RunInfo>,
     /// T, m.
     pub sides: [f64; 3],
     /// The Table I object, 0 for a triangle given by its sides.
@@ -167,7 +168,7 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let run = args
         .controller
-        .map(|_| super::control::run_info(&learned, args.rule));
+        .map(|_| super::map::run_info(&learned, args.rule));
     let plant = experiments::Plant::with_rule(args.rule);
     let params = TableOneParams {
         waypoints: args.waypoints,

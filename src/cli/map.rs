@@ -1,0 +1,100 @@
+//! Which map closes the loop: the learned map of `--map` or the energy model's exact map, and
+//! what every experiment's JSON says of it beside the plant (rule and hand, mismatches warned).
+
+use std::path::PathBuf;
+
+use pom_control::LearnedMap;
+use pom_control::experiments::{Controller, Plant};
+use serde::Serialize;
+use underactuated_energy::ValidityRule;
+
+use super::CliError;
+
+/// Which map closes the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerChoice {
+    /// The learned forest (`--map`).
+    Learned,
+    /// The energy model's exact map (an oracle upper bound).
+    Model,
+}
+
+/// The learned map of `--map` for `--controller learned` (`None` for the model map).
+pub(crate) fn load_learned(
+    controller: ControllerChoice,
+    map: &Option<PathBuf>,
+) -> Result<Option<LearnedMap>, CliError> {
+    match (controller, map) {
+        (ControllerChoice::Model, _) => Ok(None),
+        (ControllerChoice::Learned, Some(path)) => LearnedMap::load(path).map(Some).map_err(|e| {
+            CliError::BadInput(format!("cannot load the map {}: {e}", path.display()))
+        }),
+        (ControllerChoice::Learned, None) => Err(CliError::BadInput(
+            "--controller learned needs --map map.bin (from `dexmanip train`)".into(),
+        )),
+    }
+}
+
+/// The experiments' [`Controller`] for a loaded map (`None`: the model map).
+pub(crate) fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
+    map.as_ref().map_or(Controller::Model, Controller::Learned)
+}
+
+/// What every experiment's JSON says of its run: the plant's rule and the map's.
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct RunInfo {
+    /// The simulated plant's validity rule.
+    pub(crate) plant_rule: ValidityRule,
+    /// `learned` or `model`.
+    pub(crate) controller: &'static str,
+    /// The rule the learned map's pairs were collected under (`None`: the model map, or a map
+    /// file that does not record it).
+    pub(crate) map_rule: Option<ValidityRule>,
+    /// The hand the learned map was trained on, when recorded.
+    pub(crate) map_hand: Option<String>,
+    /// True when the map was trained under another rule than the plant's.
+    pub(crate) rule_mismatch: bool,
+    /// The simulated plant's hand.
+    pub(crate) plant_hand: String,
+    /// True when the map was trained on another hand than the plant's.
+    pub(crate) hand_mismatch: bool,
+}
+
+/// The run's [`RunInfo`]; warns loudly on stderr when the map's rule is not the plant's.
+pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> RunInfo {
+    let info = map.as_ref().map(|m| m.info().clone()).unwrap_or_default();
+    let rule_mismatch = info.rule.is_some_and(|r| r != plant_rule);
+    // `eval` and `write` simulate the built-in Model O.
+    let plant_hand = Plant::nominal().model.spec().name.clone();
+    let hand_mismatch = info.hand.as_ref().is_some_and(|h| *h != plant_hand);
+    if hand_mismatch {
+        eprintln!(
+            "warning: the map was trained on pairs of the hand {:?}, but the plant is the \
+             built-in {plant_hand}: its figures say nothing of either hand",
+            info.hand.as_deref().unwrap_or_default()
+        );
+    }
+    if rule_mismatch {
+        eprintln!(
+            "warning: the map was trained on pairs collected under the {} rule, but the plant \
+             runs under the {} rule: its figures are not those of either rule",
+            info.rule.map_or("unknown", |r| r.name()),
+            plant_rule.name()
+        );
+    } else if map.is_some() && info.rule.is_none() {
+        eprintln!(
+            "warning: the map file does not record the rule its pairs were collected under \
+             (a map from before rules were recorded); the plant runs under the {} rule",
+            plant_rule.name()
+        );
+    }
+    RunInfo {
+        plant_rule,
+        controller: if map.is_some() { "learned" } else { "model" },
+        map_rule: info.rule,
+        map_hand: info.hand,
+        rule_mismatch,
+        plant_hand,
+        hand_mismatch,
+    }
+}
