@@ -15,10 +15,9 @@ use pom_control::experiments::{
     WritingParams,
 };
 use pom_control::sim::SharedSim;
+use tag_tracker::render::{PlacedTag, RenderSettings};
 use tag_tracker::synthetic::{hand_tags, model_o_rig};
-use tag_tracker::{
-    HandMarkers, PlacedTag, RenderSettings, RigTracker, SyntheticSource, TrackConfig, VisionTracker,
-};
+use tag_tracker::{HandMarkers, RigTracker, SyntheticSource, TrackConfig, VisionTracker};
 
 /// Why a vision-in-the-loop run could not be set up.
 #[derive(Debug, thiserror::Error)]

@@ -191,6 +191,7 @@ fn truth_json_labels_its_rotations_as_scene_and_rig_files_do() {
         );
     }
     // The labelled file reads back as the library's type.
-    let tags: Vec<tag_tracker::PlacedTag> = serde_json::from_value(f["tags"].clone()).unwrap();
+    let tags: Vec<tag_tracker::render::PlacedTag> =
+        serde_json::from_value(f["tags"].clone()).unwrap();
     assert_eq!(tags.len(), 4);
 }

@@ -8,11 +8,10 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
+use tag_tracker::pose::{ippe_square, single_camera_pose};
+use tag_tracker::render::{RenderSettings, render_rig};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
-use tag_tracker::{
-    CameraModel, Detector, DetectorConfig, HandMarkers, RenderSettings, TagFamily, ippe_square,
-    render_rig, single_camera_pose,
-};
+use tag_tracker::{CameraModel, Detector, DetectorConfig, HandMarkers, TagFamily};
 
 fn rig() -> tag_tracker::Rig {
     model_o_rig().unwrap()
@@ -104,7 +103,7 @@ fn compare_corners(module: &str) -> CornerComparison {
             let scene = random_hand_scene(&markers, &mut rng);
             rig.cameras()
                 .iter()
-                .map(|c| tag_tracker::truth(&c.model, &c.camera_to_palm, &scene.tags))
+                .map(|c| tag_tracker::render::truth(&c.model, &c.camera_to_palm, &scene.tags))
                 .collect::<Vec<_>>()
         })
         .collect();

@@ -5,10 +5,9 @@ use grasp_frame::ContactTriangle;
 use pom_control::Tracker;
 use pom_control::experiments::{Plant, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp};
 use pom_control::sim::SimSetup;
+use tag_tracker::render::RenderSettings;
 use tag_tracker::synthetic::model_o_rig;
-use tag_tracker::{
-    HandMarkers, RenderSettings, RigTracker, SyntheticSource, TrackConfig, VisionTracker,
-};
+use tag_tracker::{HandMarkers, RigTracker, SyntheticSource, TrackConfig, VisionTracker};
 
 #[test]
 fn the_cameras_see_the_simulated_grasp() {

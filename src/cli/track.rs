@@ -8,10 +8,11 @@ use nalgebra::Isometry3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
+use tag_tracker::render::{PlacedTag, RenderSettings, render_rig, truth};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    Board, Detector, FrameSource, HandMarkers, ImageDirSource, PlacedTag, RenderSettings, Rig,
-    RigFrame, RigTracker, TagError, TrackConfig, calibrate_rig, hand_state, render_rig, truth,
+    Board, Detector, FrameSource, HandMarkers, ImageDirSource, Rig, RigFrame, RigTracker, TagError,
+    TrackConfig, calibrate_rig, hand_state,
 };
 
 use super::CliError;

@@ -39,10 +39,11 @@ use pom_control::experiments::{
 };
 use pom_control::sim::{SharedSim, SimSetup, SimTracker};
 use pom_control::{ActuatorLimits, Observation, Tracker};
+use tag_tracker::render::RenderSettings;
 use tag_tracker::synthetic::model_o_rig;
 use tag_tracker::{
-    FrameSource, HandMarkers, RenderSettings, Rig, RigFrame, RigTracker, SyntheticSource,
-    TrackConfig, TrackFailure, VisionTracker,
+    FrameSource, HandMarkers, Rig, RigFrame, RigTracker, SyntheticSource, TrackConfig,
+    TrackFailure, VisionTracker,
 };
 use underactuated_energy::Solver;
 

@@ -10,10 +10,10 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Translation3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::render::{PlacedTag, RenderSettings, render_rig};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    Detector, DetectorConfig, HandMarkers, PlacedTag, RenderSettings, RigFrame, RigTracker,
-    TagFamily, TrackConfig, hand_state, render_rig,
+    Detector, DetectorConfig, HandMarkers, RigFrame, RigTracker, TagFamily, TrackConfig, hand_state,
 };
 
 fn bench(c: &mut Criterion) {

@@ -19,10 +19,9 @@ use std::time::Instant;
 use nalgebra::{Point2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::render::{RenderSettings, render_rig, truth};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
-use tag_tracker::{
-    HandMarkers, RenderSettings, RigFrame, RigTracker, TrackConfig, hand_state, render_rig, truth,
-};
+use tag_tracker::{HandMarkers, RigFrame, RigTracker, TrackConfig, hand_state};
 
 /// This thread's CPU time, ms: the time on one core, whatever the machine's load.
 fn thread_cpu_ms() -> f64 {

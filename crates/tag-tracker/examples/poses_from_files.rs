@@ -6,10 +6,10 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::render::{RenderSettings, render_rig};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
 use tag_tracker::{
-    FrameSource, HandMarkers, ImageDirSource, RenderSettings, Rig, RigTracker, TrackConfig,
-    hand_state, render_rig,
+    FrameSource, HandMarkers, ImageDirSource, Rig, RigTracker, TrackConfig, hand_state,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -15,11 +15,11 @@
 use nalgebra::{Isometry3, Point2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::detect::Roi;
+use tag_tracker::pose::{View, ippe_square, refine};
+use tag_tracker::render::{RenderSettings, render_rig, truth};
 use tag_tracker::synthetic::{model_o_rig, random_hand_scene};
-use tag_tracker::{
-    Detector, HandMarkers, RenderSettings, Roi, TagFamily, View, ippe_square, refine, render_rig,
-    truth,
-};
+use tag_tracker::{Detector, HandMarkers, TagFamily};
 
 fn quantile(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);

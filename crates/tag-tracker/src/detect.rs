@@ -1,5 +1,9 @@
 //! AprilTag detection through the AprilRobotics library (3.4.5, built from source and linked
 //! statically by `apriltag-sys`).
+//!
+//! [`Detector`], [`DetectorConfig`] and [`Detection`] are also at the crate's root; this module
+//! adds what a caller searching its own regions needs: [`Roi`] for [`Detector::detect_roi`],
+//! [`MIN_SEARCH_SIDE`], and [`border_score`], the measure of a partly covered tag.
 
 use std::ptr::NonNull;
 
@@ -55,7 +59,7 @@ pub struct Detection {
     /// The library's decision margin (the mean difference of the bits from the threshold).
     pub decision_margin: f32,
     /// The corners in pixels, OpenCV's convention (the library's coordinates less ½ px), in
-    /// [`crate::tag_corners`]' order: the upright tag's bottom-left, bottom-right, top-right,
+    /// [`crate::pose::tag_corners`]' order: the upright tag's bottom-left, bottom-right, top-right,
     /// top-left.
     pub corners: [Point2<f64>; 4],
     /// How whole the tag's black border looks: the smallest contrast across the border (the
@@ -70,7 +74,7 @@ pub struct Detection {
 const BORDER_SAMPLES: usize = 16;
 
 /// How whole a tag's border looks in `image` given its corners (pixels, OpenCV's convention,
-/// in [`crate::tag_corners`]' order).
+/// in [`crate::pose::tag_corners`]' order).
 ///
 /// At 16 points along each edge (corner to corner) and along each corner's diagonal, the
 /// contrast between the point half a cell outside the black square (the white quiet zone) and

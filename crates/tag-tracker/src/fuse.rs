@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 use crate::detect::{Detection, Detector, DetectorConfig};
 use crate::error::{Result, TagError};
 use crate::image::GrayImage;
-use crate::pose::{View, ippe_square, refine_weighted, reprojection_rms, view_angle};
+use crate::pose::{
+    View, corner_sigma_px, ippe_square, refine_weighted, reprojection_rms, view_angle,
+};
 use crate::rig::Rig;
 
 /// The images of one rig frame, taken together: one per camera in the rig's order, and one
@@ -118,35 +120,6 @@ impl TrackConfig {
         }
         Ok(())
     }
-}
-
-/// The expected error of a detected corner, px, from the size of the tag's cells in the image:
-/// `q` = its shortest edge / 8 (a cell of the black square along the most foreshortened edge).
-///
-/// Measured on rendered frames (`examples/view_errors.rs`, 300 poses, seed 11: blur 0.6 px,
-/// noise 2 grey levels): the median corner error is 0.02 px for cells of 4 px or more
-/// (0.019 px at 4–6 px, 0.025 px for the 30 mm tag's 6–20 px), 0.058 px at 3–4 px and 0.22 px
-/// at 2–3 px; this interpolates those medians (log-linearly, at the bins' centres) and holds
-/// the ends. Steep views of small tags are the small cells: 0.019 px below 45°, 0.16 px at
-/// 60–75° for the 15 mm finger tags.
-#[must_use]
-pub fn corner_sigma_px(corners: &[Point2<f64>; 4]) -> f64 {
-    const TABLE: [(f64, f64); 4] = [(2.0, 0.25), (2.5, 0.22), (3.5, 0.058), (5.0, 0.02)];
-    let q = (0..4)
-        .map(|i| (corners[(i + 1) % 4] - corners[i]).norm())
-        .fold(f64::INFINITY, f64::min)
-        / 8.0;
-    if !q.is_finite() || q <= TABLE[0].0 {
-        return TABLE[0].1;
-    }
-    for w in TABLE.windows(2) {
-        let ((q0, s0), (q1, s1)) = (w[0], w[1]);
-        if q <= q1 {
-            let t = (q - q0) / (q1 - q0);
-            return (s0.ln() * (1.0 - t) + s1.ln() * t).exp();
-        }
-    }
-    TABLE[TABLE.len() - 1].1
 }
 
 /// A tag's pose in the palm frame, fused over the cameras that see it.

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use grasp_frame::{ContactTriangle, GraspFrame};
-use nalgebra::{Isometry3, Point3, Translation3};
+use nalgebra::{Isometry3, Point3};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
@@ -384,7 +384,7 @@ pub fn hand_state(
 ///
 /// # Errors
 /// [`TrackFailure::Jump`] naming the first point that moved too far.
-pub fn check_jump(
+pub(crate) fn check_jump(
     last: &HandState,
     new: &HandState,
     limit_m: f64,
@@ -409,18 +409,6 @@ pub fn check_jump(
         });
     }
     Ok(())
-}
-
-/// A tag's pose with a finger marker's contact: where to place the tag so that its contact is at
-/// `contact` with the tag's axes `rotation` (used by the simulation to put tags on links).
-#[must_use]
-pub fn tag_pose_for_contact(
-    marker: &FingerMarker,
-    contact: &Point3<f64>,
-    rotation: nalgebra::UnitQuaternion<f64>,
-) -> Isometry3<f64> {
-    let offset = rotation * marker.contact_in_tag.coords;
-    Isometry3::from_parts(Translation3::from(contact.coords - offset), rotation)
 }
 
 #[cfg(test)]

@@ -1,11 +1,11 @@
-//! Grey images and their files: PNG, PGM (binary and ASCII) and JPEG in; PNG and PGM out.
+//! Grey images and their files: PNG (feature `png`), PGM (binary and ASCII) and JPEG in; PNG
+//! (feature `png`) and PGM out.
 
 use std::path::Path;
 
 use crate::error::{Result, TagError, io_err};
 
-/// The largest width or height accepted from a file, px (a 16k frame; a larger header is garbage).
-pub const MAX_DIMENSION: u32 = 16_384;
+const MAX_DIMENSION: u32 = GrayImage::MAX_DIMENSION;
 
 /// An 8-bit grey image, row-major, `width × height` bytes, no padding.
 ///
@@ -25,6 +25,10 @@ impl std::fmt::Debug for GrayImage {
 }
 
 impl GrayImage {
+    /// The largest width or height of an image, px (a 16k frame; a larger header in a file is
+    /// garbage).
+    pub const MAX_DIMENSION: u32 = 16_384;
+
     /// An image from its pixels.
     ///
     /// # Errors
@@ -90,18 +94,19 @@ impl GrayImage {
             .then(|| self.data[y as usize * self.width as usize + x as usize])
     }
 
-    /// Decodes PNG (any colour type and depth, turned to 8-bit luma), PGM (P5 with maxval ≤ 65535,
-    /// P2) or baseline/progressive JPEG, recognised by their first bytes.
+    /// Decodes PNG (any colour type and depth, turned to 8-bit luma; feature `png`), PGM (P5
+    /// with maxval ≤ 65535, P2) or baseline/progressive JPEG, recognised by their first bytes.
     ///
     /// # Errors
     /// [`TagError::Image`] for bytes that are none of these or do not decode (truncated,
-    /// corrupted); [`TagError::ImageSize`] for a zero or too large size.
+    /// corrupted), and for PNG bytes when the feature `png` is off; [`TagError::ImageSize`] for a
+    /// zero or too large size.
     pub fn decode(bytes: &[u8], what: &str) -> Result<Self> {
         let err = |reason: String| TagError::Image {
             what: what.to_owned(),
             reason,
         };
-        if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        if bytes.starts_with(PNG_MAGIC) {
             decode_png(bytes).map_err(err)
         } else if bytes.starts_with(&[0xFF, 0xD8]) {
             decode_jpeg(bytes).map_err(err)
@@ -123,7 +128,8 @@ impl GrayImage {
         Self::decode(&bytes, &path.display().to_string())
     }
 
-    /// The image as an 8-bit grey PNG.
+    /// The image as an 8-bit grey PNG (feature `png`).
+    #[cfg(feature = "png")]
     #[must_use]
     pub fn to_png(&self) -> Vec<u8> {
         let mut out = Vec::new();
@@ -150,7 +156,8 @@ impl GrayImage {
     /// Writes the image as PNG, or PGM when the path ends in `.pgm`.
     ///
     /// # Errors
-    /// [`TagError::Io`].
+    /// [`TagError::Io`]; [`TagError::Image`] for a path that does not end in `.pgm` when the
+    /// feature `png` is off.
     pub fn save(&self, path: &Path) -> Result<()> {
         let bytes = if path
             .extension()
@@ -158,11 +165,30 @@ impl GrayImage {
         {
             self.to_pgm()
         } else {
-            self.to_png()
+            self.encode_png(path)?
         };
         std::fs::write(path, bytes).map_err(io_err(path))
     }
+
+    #[cfg(feature = "png")]
+    #[allow(clippy::unnecessary_wraps)] // the same signature as without the feature
+    fn encode_png(&self, _path: &Path) -> Result<Vec<u8>> {
+        Ok(self.to_png())
+    }
+
+    #[cfg(not(feature = "png"))]
+    fn encode_png(&self, path: &Path) -> Result<Vec<u8>> {
+        Err(TagError::Image {
+            what: path.display().to_string(),
+            reason: NO_PNG.into(),
+        })
+    }
 }
+
+const PNG_MAGIC: &[u8] = b"\x89PNG\r\n\x1a\n";
+
+#[cfg(not(feature = "png"))]
+const NO_PNG: &str = "PNG files need tag-tracker's feature `png` (this build has none); PGM and JPEG read without it";
 
 type Decoded = std::result::Result<GrayImage, String>;
 
@@ -170,11 +196,18 @@ fn checked(width: u32, height: u32, data: Vec<u8>) -> Decoded {
     GrayImage::new(width, height, data).map_err(|e| e.to_string())
 }
 
+#[cfg(feature = "png")]
 fn luma(r: u8, g: u8, b: u8) -> u8 {
     // ITU-R BT.601, as OpenCV's cvtColor and the usual decoders.
     ((299 * u32::from(r) + 587 * u32::from(g) + 114 * u32::from(b) + 500) / 1000) as u8
 }
 
+#[cfg(not(feature = "png"))]
+fn decode_png(_bytes: &[u8]) -> Decoded {
+    Err(NO_PNG.into())
+}
+
+#[cfg(feature = "png")]
 fn decode_png(bytes: &[u8]) -> Decoded {
     let mut dec =
         png::Decoder::new_with_limits(std::io::Cursor::new(bytes), png::Limits { bytes: 1 << 28 });
@@ -315,10 +348,37 @@ mod tests {
     }
 
     #[test]
-    fn png_and_pgm_round_trip() {
+    fn pgm_round_trips() {
         let im = sample();
-        assert_eq!(GrayImage::decode(&im.to_png(), "png").unwrap(), im);
         assert_eq!(GrayImage::decode(&im.to_pgm(), "pgm").unwrap(), im);
+    }
+
+    #[cfg(feature = "png")]
+    #[test]
+    fn png_round_trips_and_truncated_png_is_a_typed_error() {
+        let im = sample();
+        let png = im.to_png();
+        assert_eq!(GrayImage::decode(&png, "png").unwrap(), im);
+        assert!(matches!(
+            GrayImage::decode(&png[..png.len() / 2], "t"),
+            Err(TagError::Image { .. })
+        ));
+    }
+
+    #[cfg(not(feature = "png"))]
+    #[test]
+    fn png_without_the_feature_is_a_typed_error_naming_it() {
+        let e = GrayImage::decode(b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR", "f.png").unwrap_err();
+        assert!(
+            matches!(&e, TagError::Image { what, reason } if what == "f.png" && reason.contains("`png`")),
+            "{e}"
+        );
+        let dir = std::env::temp_dir().join(format!("tag-tracker-no-png-{}", std::process::id()));
+        let e = sample().save(&dir.join("x.png")).unwrap_err();
+        assert!(
+            matches!(&e, TagError::Image { reason, .. } if reason.contains("`png`")),
+            "{e}"
+        );
     }
 
     #[test]
@@ -335,11 +395,6 @@ mod tests {
         ));
         assert!(matches!(
             GrayImage::decode(b"hello", "g"),
-            Err(TagError::Image { .. })
-        ));
-        let png = sample().to_png();
-        assert!(matches!(
-            GrayImage::decode(&png[..png.len() / 2], "t"),
             Err(TagError::Image { .. })
         ));
         let pgm = sample().to_pgm();

@@ -8,30 +8,51 @@ use crate::camera::CameraModel;
 use crate::doc::{self, Node};
 use crate::error::Result;
 
-/// Reads a camera's intrinsics from a ROS `camera_info` YAML file (`image_width`,
-/// `image_height`, `camera_matrix.data`, `distortion_model: plumb_bob`,
-/// `distortion_coefficients.data`) or an OpenCV calibration file (`%YAML:1.0`, `image_width`,
-/// `image_height`, `camera_matrix: !!opencv-matrix`, `distortion_coefficients: !!opencv-matrix`),
-/// or the same fields as JSON.
-///
-/// # Errors
-/// [`crate::TagError::Io`] or [`crate::TagError::Parse`] for an unreadable file,
-/// [`crate::TagError::Field`] naming a missing or wrong-typed field (a skewed camera matrix, a
-/// distortion model other than plumb bob), [`crate::TagError::Intrinsics`] for a non-positive
-/// focal length.
-pub fn read_intrinsics(path: &Path) -> Result<CameraModel> {
-    let v = doc::load(path)?;
-    intrinsics_from_value(&path.display().to_string(), &v)
-}
+impl CameraModel {
+    /// Reads a camera's intrinsics from a ROS `camera_info` YAML file (`image_width`,
+    /// `image_height`, `camera_matrix.data`, `distortion_model: plumb_bob`,
+    /// `distortion_coefficients.data`) or an OpenCV calibration file (`%YAML:1.0`, `image_width`,
+    /// `image_height`, `camera_matrix: !!opencv-matrix`, `distortion_coefficients:
+    /// !!opencv-matrix`), or the same fields as JSON.
+    ///
+    /// # Errors
+    /// [`crate::TagError::Io`] or [`crate::TagError::Parse`] for an unreadable file,
+    /// [`crate::TagError::Field`] naming a missing or wrong-typed field (a skewed camera matrix, a
+    /// distortion model other than plumb bob), [`crate::TagError::Intrinsics`] for a non-positive
+    /// focal length.
+    pub fn load(path: &Path) -> Result<Self> {
+        let v = doc::load(path)?;
+        intrinsics_from_value(&path.display().to_string(), &v)
+    }
 
-/// As [`read_intrinsics`], from the file's text (`file` names it in errors; a `.json` name or a
-/// leading `{` reads JSON).
-///
-/// # Errors
-/// As [`read_intrinsics`].
-pub fn parse_intrinsics(text: &str, file: &str) -> Result<CameraModel> {
-    let v = doc::parse(text, file)?;
-    intrinsics_from_value(file, &v)
+    /// As [`CameraModel::load`], from the file's text (`file` names it in errors; a `.json` name
+    /// or a leading `{` reads JSON).
+    ///
+    /// # Errors
+    /// As [`CameraModel::load`].
+    pub fn parse(text: &str, file: &str) -> Result<Self> {
+        let v = doc::parse(text, file)?;
+        intrinsics_from_value(file, &v)
+    }
+
+    /// The intrinsics as a ROS `camera_info` YAML document for the camera `name` (monocular:
+    /// rectification I, projection `[K | 0]`); [`CameraModel::parse`] reads it back.
+    #[must_use]
+    pub fn to_ros_yaml(&self, name: &str) -> String {
+        let [fx, fy] = self.focal();
+        let [cx, cy] = self.principal();
+        let v = json!({
+            "image_width": self.width(),
+            "image_height": self.height(),
+            "camera_name": name,
+            "camera_matrix": {"rows": 3, "cols": 3, "data": [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]},
+            "distortion_model": "plumb_bob",
+            "distortion_coefficients": {"rows": 1, "cols": 5, "data": self.distortion()},
+            "rectification_matrix": {"rows": 3, "cols": 3, "data": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]},
+            "projection_matrix": {"rows": 3, "cols": 4, "data": [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]},
+        });
+        doc::to_yaml(&v)
+    }
 }
 
 fn first<'a>(n: &Node<'a>, keys: &[&str]) -> Result<Node<'a>> {
@@ -94,25 +115,6 @@ pub(crate) fn from_node(root: &Node<'_>) -> Result<CameraModel> {
     CameraModel::new(width, height, [k[0], k[4]], [k[2], k[5]], dist)
 }
 
-/// A camera's intrinsics as a ROS `camera_info` YAML document (monocular: rectification I,
-/// projection `[K | 0]`).
-#[must_use]
-pub fn to_ros_yaml(camera: &CameraModel, name: &str) -> String {
-    let [fx, fy] = camera.focal();
-    let [cx, cy] = camera.principal();
-    let v = json!({
-        "image_width": camera.width(),
-        "image_height": camera.height(),
-        "camera_name": name,
-        "camera_matrix": {"rows": 3, "cols": 3, "data": [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]},
-        "distortion_model": "plumb_bob",
-        "distortion_coefficients": {"rows": 1, "cols": 5, "data": camera.distortion()},
-        "rectification_matrix": {"rows": 3, "cols": 3, "data": [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]},
-        "projection_matrix": {"rows": 3, "cols": 4, "data": [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0]},
-    });
-    doc::to_yaml(&v)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -161,8 +163,8 @@ avg_reprojection_error: 2.1e-01
 
     #[test]
     fn ros_and_opencv_files_agree() {
-        let a = parse_intrinsics(ROS, "ros.yaml").unwrap();
-        let b = parse_intrinsics(OPENCV, "cv.yaml").unwrap();
+        let a = CameraModel::parse(ROS, "ros.yaml").unwrap();
+        let b = CameraModel::parse(OPENCV, "cv.yaml").unwrap();
         assert_eq!(a.width(), 1280);
         assert!((a.focal()[0] - 905.1).abs() < 1e-12 && (a.focal()[1] - 903.4).abs() < 1e-12);
         assert!(
@@ -177,25 +179,25 @@ avg_reprojection_error: 2.1e-01
 
     #[test]
     fn written_ros_yaml_reads_back() {
-        let a = parse_intrinsics(ROS, "ros.yaml").unwrap();
-        let b = parse_intrinsics(&to_ros_yaml(&a, "cam0"), "w.yaml").unwrap();
+        let a = CameraModel::parse(ROS, "ros.yaml").unwrap();
+        let b = CameraModel::parse(&a.to_ros_yaml("cam0"), "w.yaml").unwrap();
         assert_eq!(a, b);
     }
 
     #[test]
     fn errors_name_the_field() {
-        let e = parse_intrinsics(&ROS.replace("image_width: 1280\n", ""), "r.yaml").unwrap_err();
+        let e = CameraModel::parse(&ROS.replace("image_width: 1280\n", ""), "r.yaml").unwrap_err();
         assert!(
             matches!(&e, TagError::Field { field, .. } if field == "image_width"),
             "{e}"
         );
-        let e = parse_intrinsics(&ROS.replace("[905.1, 0, 641.2", "[905.1, 0, x"), "r.yaml")
+        let e = CameraModel::parse(&ROS.replace("[905.1, 0, 641.2", "[905.1, 0, x"), "r.yaml")
             .unwrap_err();
         assert!(
             matches!(&e, TagError::Field { field, .. } if field == "camera_matrix.data[2]"),
             "{e}"
         );
-        let e = parse_intrinsics(
+        let e = CameraModel::parse(
             &ROS.replace("[905.1, 0, 641.2", "[-905.1, 0, 641.2"),
             "r.yaml",
         )
@@ -210,12 +212,12 @@ avg_reprojection_error: 2.1e-01
             ),
             "{e}"
         );
-        let e = parse_intrinsics(&ROS.replace("plumb_bob", "equidistant"), "r.yaml").unwrap_err();
+        let e = CameraModel::parse(&ROS.replace("plumb_bob", "equidistant"), "r.yaml").unwrap_err();
         assert!(
             matches!(&e, TagError::Field { field, .. } if field == "distortion_model"),
             "{e}"
         );
-        let e = parse_intrinsics("image_width: [1\n", "r.yaml").unwrap_err();
+        let e = CameraModel::parse("image_width: [1\n", "r.yaml").unwrap_err();
         assert!(matches!(e, TagError::Parse { format: "YAML", .. }), "{e}");
     }
 }

@@ -1,5 +1,13 @@
 //! Tag poses from corners: IPPE for squares (Collins & Bartoli, 2014), then Levenberg–Marquardt on
 //! the reprojection error over every camera that sees the tag.
+//!
+//! [`RigTracker`](crate::RigTracker) runs these for every tag of a rig frame; they are public for
+//! a caller with corners of its own: one camera's pose ([`single_camera_pose`], or
+//! [`ippe_square`]'s two solutions then [`refine`]), a pose over several views
+//! ([`refine_weighted`], weighted by [`corner_sigma_px`]), a camera's pose from known points
+//! ([`refine_camera`]), and the measures the tracker's rules use ([`reprojection_rms`],
+//! [`view_angle`]). Frames: a tag's corners are [`tag_corners`] in the tag frame; poses are
+//! tag → camera for one camera, tag → palm over a rig.
 
 use nalgebra::{
     Isometry3, Matrix2, Matrix3, Matrix6, Point2, Point3, SMatrix, SVector, Translation3,
@@ -480,6 +488,35 @@ pub fn view_angle(tag_to_camera: &Isometry3<f64>) -> f64 {
         return std::f64::consts::FRAC_PI_2;
     }
     (-n.dot(&to_tag) / norm).clamp(-1.0, 1.0).acos()
+}
+
+/// The expected error of a detected corner, px, from the size of the tag's cells in the image:
+/// `q` = its shortest edge / 8 (a cell of the black square along the most foreshortened edge).
+///
+/// Measured on rendered frames (`examples/view_errors.rs`, 300 poses, seed 11: blur 0.6 px,
+/// noise 2 grey levels): the median corner error is 0.02 px for cells of 4 px or more
+/// (0.019 px at 4–6 px, 0.025 px for the 30 mm tag's 6–20 px), 0.058 px at 3–4 px and 0.22 px
+/// at 2–3 px; this interpolates those medians (log-linearly, at the bins' centres) and holds
+/// the ends. Steep views of small tags are the small cells: 0.019 px below 45°, 0.16 px at
+/// 60–75° for the 15 mm finger tags.
+#[must_use]
+pub fn corner_sigma_px(corners: &[Point2<f64>; 4]) -> f64 {
+    const TABLE: [(f64, f64); 4] = [(2.0, 0.25), (2.5, 0.22), (3.5, 0.058), (5.0, 0.02)];
+    let q = (0..4)
+        .map(|i| (corners[(i + 1) % 4] - corners[i]).norm())
+        .fold(f64::INFINITY, f64::min)
+        / 8.0;
+    if !q.is_finite() || q <= TABLE[0].0 {
+        return TABLE[0].1;
+    }
+    for w in TABLE.windows(2) {
+        let ((q0, s0), (q1, s1)) = (w[0], w[1]);
+        if q <= q1 {
+            let t = (q - q0) / (q1 - q0);
+            return (s0.ln() * (1.0 - t) + s1.ln() * t).exp();
+        }
+    }
+    TABLE[TABLE.len() - 1].1
 }
 
 #[cfg(test)]

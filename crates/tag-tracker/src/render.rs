@@ -1,5 +1,10 @@
-//! The synthetic renderer: tags drawn into a calibrated camera by exact inverse mapping, with
-//! anti-aliasing, blur, noise and gain, and the ground truth of what it drew.
+//! The synthetic renderer (feature `render`): tags drawn into a calibrated camera by exact inverse
+//! mapping, with anti-aliasing, blur, noise and gain ([`render`], a whole rig with
+//! [`render_rig`]), the ground truth of what it drew ([`truth`]), and [`SyntheticSource`], the
+//! renderer as a frame source.
+//!
+//! Every frame's noise comes from a seed, so the same seed gives the same bytes; a rig frame's
+//! cameras draw from [`frame_seed`]'s mix of the run's seed, the frame and the camera.
 
 use nalgebra::{Isometry3, Point2, Point3, Vector2, Vector3};
 use rand::SeedableRng;
@@ -10,8 +15,11 @@ use serde::{Deserialize, Serialize};
 use crate::camera::CameraModel;
 use crate::error::{Result, TagError};
 use crate::family::TagFamily;
+use crate::fuse::RigFrame;
 use crate::image::GrayImage;
 use crate::pose::tag_corners;
+use crate::rig::Rig;
+use crate::source::FrameSource;
 
 /// A tag in the scene: its ID, size (the black square's edge, m) and pose in the world (palm)
 /// frame. The tag frame has its origin at the tag's centre, x to the right and y up on the
@@ -464,6 +472,96 @@ pub fn truth(
         }
     }
     out
+}
+
+/// The synthetic renderer as a frame source: each frame draws the tags that `scene` returns for
+/// the frame's index (None ends the source) into every camera of the rig.
+pub struct SyntheticSource<F> {
+    rig: Rig,
+    settings: RenderSettings,
+    seed: u64,
+    scene: F,
+    frame: u64,
+    rate_hz: f64,
+}
+
+impl<F> std::fmt::Debug for SyntheticSource<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SyntheticSource")
+            .field("frame", &self.frame)
+            .field("seed", &self.seed)
+            .finish()
+    }
+}
+
+impl<F: FnMut(u64) -> Option<Vec<PlacedTag>>> SyntheticSource<F> {
+    /// A source rendering `scene(k)` at frame k with `settings`; camera c of frame k draws its
+    /// noise from a seed mixed from `seed`, k and c.
+    pub fn new(rig: Rig, settings: RenderSettings, seed: u64, rate_hz: f64, scene: F) -> Self {
+        Self {
+            rig,
+            settings,
+            seed,
+            scene,
+            frame: 0,
+            rate_hz,
+        }
+    }
+
+    /// The rig.
+    #[must_use]
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+}
+
+/// The seed of camera `camera` in frame `frame` of a run seeded `seed` (SplitMix64 mixing).
+#[must_use]
+pub fn frame_seed(seed: u64, frame: u64, camera: usize) -> u64 {
+    let mut z = seed
+        ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (camera as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Renders one rig frame of `tags`.
+///
+/// # Errors
+/// As [`render`].
+pub fn render_rig(
+    rig: &Rig,
+    tags: &[PlacedTag],
+    settings: &RenderSettings,
+    seed: u64,
+    frame: u64,
+) -> Result<Vec<GrayImage>> {
+    rig.cameras()
+        .iter()
+        .enumerate()
+        .map(|(ci, c)| {
+            render(
+                &c.model,
+                &c.camera_to_palm,
+                tags,
+                settings,
+                frame_seed(seed, frame, ci),
+            )
+        })
+        .collect()
+}
+
+impl<F: FnMut(u64) -> Option<Vec<PlacedTag>>> FrameSource for SyntheticSource<F> {
+    fn next_frame(&mut self) -> Result<Option<RigFrame>> {
+        let Some(tags) = (self.scene)(self.frame) else {
+            return Ok(None);
+        };
+        let images = render_rig(&self.rig, &tags, &self.settings, self.seed, self.frame)?;
+        let timestamp = self.frame as f64 / self.rate_hz;
+        self.frame += 1;
+        Ok(Some(RigFrame { timestamp, images }))
+    }
 }
 
 #[cfg(test)]

@@ -183,7 +183,7 @@ impl Rig {
             let intr = c.key("intrinsics")?;
             let (model, intrinsics_file) = if let Ok(p) = intr.str() {
                 let full = dir.join(p);
-                (intrinsics::read_intrinsics(&full)?, Some(PathBuf::from(p)))
+                (CameraModel::load(&full)?, Some(PathBuf::from(p)))
             } else if intr.v.is_object() {
                 (intrinsics::from_node(&intr)?, None)
             } else {

@@ -1,13 +1,11 @@
-//! Frame sources: where rig frames come from (image files, a synthetic renderer, V4L2 cameras).
+//! Frame sources: where rig frames come from. Image files here; the synthetic renderer's
+//! `SyntheticSource` in `render` (feature `render`), V4L2 cameras in `v4l2` (feature `v4l2`).
 
 use std::path::{Path, PathBuf};
-
-use nalgebra::Isometry3;
 
 use crate::error::{Result, TagError, io_err};
 use crate::fuse::RigFrame;
 use crate::image::GrayImage;
-use crate::render::{PlacedTag, RenderSettings, render};
 use crate::rig::Rig;
 
 /// Something that yields rig frames, one image per camera taken together.
@@ -124,153 +122,4 @@ impl FrameSource for ImageDirSource {
             images,
         }))
     }
-}
-
-/// The synthetic renderer as a frame source: each frame draws the tags that `scene` returns for
-/// the frame's index (None ends the source) into every camera of the rig.
-pub struct SyntheticSource<F> {
-    rig: Rig,
-    settings: RenderSettings,
-    seed: u64,
-    scene: F,
-    frame: u64,
-    rate_hz: f64,
-}
-
-impl<F> std::fmt::Debug for SyntheticSource<F> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SyntheticSource")
-            .field("frame", &self.frame)
-            .field("seed", &self.seed)
-            .finish()
-    }
-}
-
-impl<F: FnMut(u64) -> Option<Vec<PlacedTag>>> SyntheticSource<F> {
-    /// A source rendering `scene(k)` at frame k with `settings`; camera c of frame k draws its
-    /// noise from a seed mixed from `seed`, k and c.
-    pub fn new(rig: Rig, settings: RenderSettings, seed: u64, rate_hz: f64, scene: F) -> Self {
-        Self {
-            rig,
-            settings,
-            seed,
-            scene,
-            frame: 0,
-            rate_hz,
-        }
-    }
-
-    /// The rig.
-    #[must_use]
-    pub fn rig(&self) -> &Rig {
-        &self.rig
-    }
-}
-
-/// The seed of camera `camera` in frame `frame` of a run seeded `seed` (SplitMix64 mixing).
-#[must_use]
-pub fn frame_seed(seed: u64, frame: u64, camera: usize) -> u64 {
-    let mut z = seed
-        ^ frame.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        ^ (camera as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// Renders one rig frame of `tags`.
-///
-/// # Errors
-/// As [`render`].
-pub fn render_rig(
-    rig: &Rig,
-    tags: &[PlacedTag],
-    settings: &RenderSettings,
-    seed: u64,
-    frame: u64,
-) -> Result<Vec<GrayImage>> {
-    rig.cameras()
-        .iter()
-        .enumerate()
-        .map(|(ci, c)| {
-            render(
-                &c.model,
-                &c.camera_to_palm,
-                tags,
-                settings,
-                frame_seed(seed, frame, ci),
-            )
-        })
-        .collect()
-}
-
-impl<F: FnMut(u64) -> Option<Vec<PlacedTag>>> FrameSource for SyntheticSource<F> {
-    fn next_frame(&mut self) -> Result<Option<RigFrame>> {
-        let Some(tags) = (self.scene)(self.frame) else {
-            return Ok(None);
-        };
-        let images = render_rig(&self.rig, &tags, &self.settings, self.seed, self.frame)?;
-        let timestamp = self.frame as f64 / self.rate_hz;
-        self.frame += 1;
-        Ok(Some(RigFrame { timestamp, images }))
-    }
-}
-
-/// The four-camera rig of the paper's Fig. 6 as simulated here: cameras of `width × height` px
-/// with focal length `focal` px and mild distortion, `height_m` above the palm at the corners of
-/// a square of half-side `offset_m`, each looking at the point `target_z` above the palm centre.
-///
-/// # Errors
-/// As [`crate::CameraModel::new`].
-pub fn overhead_rig(
-    width: u32,
-    height: u32,
-    focal: f64,
-    height_m: f64,
-    offset_m: f64,
-    target_z: f64,
-    tags: crate::TagSizes,
-) -> Result<Rig> {
-    let mut cams = Vec::new();
-    let dist = [
-        [-0.08, 0.03, 0.0004, -0.0003, -0.004],
-        [-0.06, 0.02, -0.0002, 0.0005, 0.0],
-        [-0.1, 0.05, 0.0003, 0.0002, -0.01],
-        [-0.07, 0.025, -0.0004, -0.0001, 0.0],
-    ];
-    for (i, (sx, sy)) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
-        .into_iter()
-        .enumerate()
-    {
-        let model = crate::CameraModel::new(
-            width,
-            height,
-            [focal, focal * 1.002],
-            [
-                f64::from(width) / 2.0 - 0.5 + 3.0 * sx,
-                f64::from(height) / 2.0 - 0.5 - 2.0 * sy,
-            ],
-            dist[i],
-        )?;
-        let eye = nalgebra::Point3::new(sx * offset_m, sy * offset_m, height_m);
-        let target = nalgebra::Point3::new(0.0, 0.0, target_z);
-        // The camera looks along +z at the target; its y axis points down the image, as near
-        // palm −y as the view allows.
-        let z = (target - eye).normalize();
-        let up_hint = nalgebra::Vector3::new(0.0, -1.0, 0.0);
-        let x = up_hint.cross(&z).normalize();
-        let y = z.cross(&x);
-        let r = nalgebra::Rotation3::from_basis_unchecked(&[x, y, z]);
-        let camera_to_palm = Isometry3::from_parts(
-            eye.coords.into(),
-            nalgebra::UnitQuaternion::from_rotation_matrix(&r),
-        );
-        cams.push(crate::RigCamera {
-            name: format!("cam{i}"),
-            model,
-            camera_to_palm,
-            intrinsics_file: None,
-        });
-    }
-    Rig::new(cams, tags)
 }

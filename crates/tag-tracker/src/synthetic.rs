@@ -1,5 +1,6 @@
-//! Synthetic hand scenes for tests, benches and the demo: the Model O's finger tags on distal
-//! links around an object whose tag is the POM, at random poses of the Table I workspace.
+//! Synthetic hand scenes for tests, benches and the demo (features `render` and `tracker`): the
+//! Model O's finger tags on distal links around an object whose tag is the POM, at random poses
+//! of the Table I workspace, and the simulated overhead rigs that film them.
 
 use grasp_frame::GraspFrame;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -7,11 +8,68 @@ use rand::Rng;
 
 use std::collections::BTreeMap;
 
+use crate::camera::CameraModel;
 use crate::error::Result;
-use crate::hand::{HandMarkers, tag_pose_for_contact};
+use crate::hand::{FingerMarker, HandMarkers};
 use crate::render::PlacedTag;
-use crate::rig::{Rig, TagSizes};
-use crate::source::overhead_rig;
+use crate::rig::{Rig, RigCamera, TagSizes};
+
+/// The four-camera rig of the paper's Fig. 6 as simulated here: cameras of `width × height` px
+/// with focal length `focal` px and mild distortion, `height_m` above the palm at the corners of
+/// a square of half-side `offset_m`, each looking at the point `target_z` above the palm centre.
+///
+/// # Errors
+/// As [`CameraModel::new`].
+pub fn overhead_rig(
+    width: u32,
+    height: u32,
+    focal: f64,
+    height_m: f64,
+    offset_m: f64,
+    target_z: f64,
+    tags: TagSizes,
+) -> Result<Rig> {
+    let mut cams = Vec::new();
+    let dist = [
+        [-0.08, 0.03, 0.0004, -0.0003, -0.004],
+        [-0.06, 0.02, -0.0002, 0.0005, 0.0],
+        [-0.1, 0.05, 0.0003, 0.0002, -0.01],
+        [-0.07, 0.025, -0.0004, -0.0001, 0.0],
+    ];
+    for (i, (sx, sy)) in [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let model = CameraModel::new(
+            width,
+            height,
+            [focal, focal * 1.002],
+            [
+                f64::from(width) / 2.0 - 0.5 + 3.0 * sx,
+                f64::from(height) / 2.0 - 0.5 - 2.0 * sy,
+            ],
+            dist[i],
+        )?;
+        let eye = Point3::new(sx * offset_m, sy * offset_m, height_m);
+        let target = Point3::new(0.0, 0.0, target_z);
+        // The camera looks along +z at the target; its y axis points down the image, as near
+        // palm −y as the view allows.
+        let z = (target - eye).normalize();
+        let up_hint = Vector3::new(0.0, -1.0, 0.0);
+        let x = up_hint.cross(&z).normalize();
+        let y = z.cross(&x);
+        let r = Rotation3::from_basis_unchecked(&[x, y, z]);
+        let camera_to_palm =
+            Isometry3::from_parts(eye.coords.into(), UnitQuaternion::from_rotation_matrix(&r));
+        cams.push(RigCamera {
+            name: format!("cam{i}"),
+            model,
+            camera_to_palm,
+            intrinsics_file: None,
+        });
+    }
+    Rig::new(cams, tags)
+}
 
 /// A synthetic hand-object state and the tags that show it.
 #[derive(Debug, Clone, PartialEq)]
@@ -167,4 +225,15 @@ pub fn hand_tags(
         pose: pom * obj.pom_in_tag.inverse(),
     });
     tags
+}
+
+/// A tag's pose with a finger marker's contact: where to place the tag so that its contact is at
+/// `contact` with the tag's axes `rotation` (used by the simulation to put tags on links).
+fn tag_pose_for_contact(
+    marker: &FingerMarker,
+    contact: &Point3<f64>,
+    rotation: UnitQuaternion<f64>,
+) -> Isometry3<f64> {
+    let offset = rotation * marker.contact_in_tag.coords;
+    Isometry3::from_parts(Translation3::from(contact.coords - offset), rotation)
 }

@@ -5,10 +5,8 @@ use std::path::Path;
 
 use nalgebra::Point2;
 use proptest::prelude::*;
-use tag_tracker::{
-    CameraModel, Detector, DetectorConfig, GrayImage, HandMarkers, Rig, TagFamily, ippe_square,
-    parse_intrinsics, single_camera_pose,
-};
+use tag_tracker::pose::{ippe_square, single_camera_pose};
+use tag_tracker::{CameraModel, Detector, DetectorConfig, GrayImage, HandMarkers, Rig, TagFamily};
 
 fn camera() -> CameraModel {
     CameraModel::new(
@@ -63,7 +61,7 @@ proptest! {
     #[test]
     fn random_text_reads_or_fails_typed(text in "[ -~\n]{0,300}") {
         let _ = Rig::parse(&text, "r.yaml", Path::new("."));
-        let _ = parse_intrinsics(&text, "i.yaml");
+        let _ = CameraModel::parse(&text, "i.yaml");
         let _ = HandMarkers::parse(&text, "m.yaml");
     }
 }

@@ -3,9 +3,10 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, Vector3};
+use tag_tracker::render::{PlacedTag, RenderSettings, render_rig};
+use tag_tracker::synthetic::overhead_rig;
 use tag_tracker::{
-    Board, BoardTag, Detector, DetectorConfig, PlacedTag, RenderSettings, RigFrame, TagFamily,
-    TagSizes, calibrate_rig, overhead_rig, render_rig,
+    Board, BoardTag, Detector, DetectorConfig, RigFrame, TagFamily, TagSizes, calibrate_rig,
 };
 
 #[test]

@@ -2,9 +2,8 @@
 //! corners where the ground truth puts them.
 
 use nalgebra::{Isometry3, Vector3};
-use tag_tracker::{
-    CameraModel, Detector, DetectorConfig, PlacedTag, RenderSettings, TagFamily, render, truth,
-};
+use tag_tracker::render::{PlacedTag, RenderSettings, render, truth};
+use tag_tracker::{CameraModel, Detector, DetectorConfig, TagFamily};
 
 fn camera() -> CameraModel {
     CameraModel::new(

@@ -5,11 +5,12 @@
 use nalgebra::{Isometry3, Point2, Translation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::pose::single_camera_pose;
+use tag_tracker::render::{PlacedTag, RenderSettings, render, render_rig, truth};
 use tag_tracker::synthetic::{HandScene, model_o_rig, random_hand_scene};
 use tag_tracker::{
-    Detector, DetectorConfig, GrayImage, HandMarkers, PlacedTag, RenderSettings, Rig, RigFrame,
-    RigTracker, TagFamily, TagRejection, TrackConfig, render, render_rig, single_camera_pose,
-    truth,
+    Detector, DetectorConfig, GrayImage, HandMarkers, Rig, RigFrame, RigTracker, TagFamily,
+    TagRejection, TrackConfig,
 };
 
 fn scene(seed: u64) -> HandScene {
@@ -101,7 +102,7 @@ fn a_tag_hidden_from_one_camera_is_found_again_where_the_other_cameras_put_it() 
                     .copied()
                     .filter(|t| !(hide && ci == cam && t.id == 3))
                     .collect();
-                let seed = tag_tracker::frame_seed(5, k, ci);
+                let seed = tag_tracker::render::frame_seed(5, k, ci);
                 render(&c.model, &c.camera_to_palm, &shown, &settings, seed).unwrap()
             })
             .collect();
@@ -190,7 +191,7 @@ fn a_decode_clipped_by_its_region_is_never_accepted() {
             let shift = 0.3 * ext + 10.0 + cut;
             let predicted = exact.map(|p| p + nalgebra::Vector2::new(shift, 0.0));
             let left = (x0 + cut).max(0.0) as u32;
-            let roi = tag_tracker::Roi {
+            let roi = tag_tracker::detect::Roi {
                 x: left,
                 y: (y0 - 0.3 * ext - 10.0).max(0.0) as u32,
                 width: (x1 + shift + 0.3 * ext + 11.0) as u32 - left,

@@ -5,10 +5,11 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use pom_control::Tracker;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use tag_tracker::render::{PlacedTag, RenderSettings};
 use tag_tracker::synthetic::{HandScene, model_o_rig, random_hand_scene};
 use tag_tracker::{
-    GrayImage, HandMarkers, PlacedTag, RenderSettings, RigFrame, RigTracker, SyntheticSource,
-    TagError, TrackConfig, TrackFailure, VisionTracker,
+    GrayImage, HandMarkers, RigFrame, RigTracker, SyntheticSource, TagError, TrackConfig,
+    TrackFailure, VisionTracker,
 };
 
 fn rig() -> tag_tracker::Rig {

@@ -8,7 +8,8 @@ use std::time::Instant;
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tag_tracker::{CameraModel, Detector, DetectorConfig, PlacedTag, RenderSettings, TagFamily, render, truth};
+use tag_tracker::render::{PlacedTag, RenderSettings, render, truth};
+use tag_tracker::{CameraModel, Detector, DetectorConfig, TagFamily};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
