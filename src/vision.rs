@@ -11,7 +11,7 @@
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use pom_control::LearnedMap;
 use pom_control::experiments::{
-    self, Controller, ExperimentError, LetterResult, Plant, WRITING_OBJECT, WRITING_POM_HEIGHT,
+    self, ExperimentError, LetterResult, MapKind, Plant, WRITING_OBJECT, WRITING_POM_HEIGHT,
     WritingParams,
 };
 use pom_control::sim::SharedSim;
@@ -98,7 +98,7 @@ pub fn write_text_vision_observed(
     let rig = model_o_rig()?;
     let object =
         experiments::triangle(WRITING_OBJECT).map_err(|e| VisionError::Sim(e.to_string()))?;
-    let map = learned.map_or(Controller::Model, Controller::Learned);
+    let map = learned.map_or(MapKind::Exact, MapKind::Learned);
     let mut out = Vec::new();
     for (k, c) in text.chars().filter(|c| !c.is_whitespace()).enumerate() {
         let tracker = |sim: &SharedSim| -> Result<_, tag_tracker::TagError> {

@@ -4,7 +4,7 @@
 use grasp_frame::ContactTriangle;
 use pom_control::Tracker;
 use pom_control::experiments::{Plant, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp};
-use pom_control::sim::SimSetup;
+use pom_control::sim::Simulation;
 use tag_tracker::synthetic::model_o_rig;
 use tag_tracker::{
     HandMarkers, RenderSettings, RigTracker, SyntheticSource, TrackConfig, VisionTracker,
@@ -21,7 +21,7 @@ fn the_cameras_see_the_simulated_grasp() {
         &ContactTriangle::from_sides(sides[0], sides[1], sides[2]).unwrap(),
     )
     .unwrap();
-    let setup = SimSetup::new(start, WRITING_POM_HEIGHT).unwrap();
+    let setup = Simulation::new(start, WRITING_POM_HEIGHT).unwrap();
     let sim = setup.sim.clone();
     let source = SyntheticSource::new(
         rig.clone(),

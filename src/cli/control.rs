@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use forest::ForestParams;
 use pom_control::experiments::{
-    self, Controller, LetterResult, Plant, TABLE_ONE, TableOneParams, WritingParams,
+    self, LetterResult, MapKind, Plant, TABLE_ONE, TableOneParams, WritingParams,
 };
 use pom_control::{ControllerParams, LearnedMap};
 use serde::Serialize;
@@ -288,8 +288,8 @@ pub(crate) fn load_learned(
     }
 }
 
-fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
-    map.as_ref().map_or(Controller::Model, Controller::Learned)
+fn controller(map: &Option<LearnedMap>) -> MapKind<'_> {
+    map.as_ref().map_or(MapKind::Exact, MapKind::Learned)
 }
 
 fn write_json(path: &Option<PathBuf>, value: &impl Serialize) -> Result<(), CliError> {

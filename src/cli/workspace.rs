@@ -213,10 +213,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let (completed_300, missed_inside) = match args.controller {
         None => (None, None),
         Some(_) => {
-            let map = learned.as_ref().map_or(
-                experiments::Controller::Model,
-                experiments::Controller::Learned,
-            );
+            let map = learned
+                .as_ref()
+                .map_or(experiments::MapKind::Exact, experiments::MapKind::Learned);
             let control = params
                 .control
                 .tolerance(params.tolerance)

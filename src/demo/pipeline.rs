@@ -6,8 +6,8 @@ use std::time::Instant;
 use forest::ForestParams;
 use nalgebra::Point3;
 use pom_control::experiments::{
-    self, Controller, LetterResult, PAPER_LETTERS, Plant, TABLE_ONE, TableOneParams,
-    WRITING_OBJECT, WRITING_POM_HEIGHT, WritingParams,
+    self, LetterResult, MapKind, PAPER_LETTERS, Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT,
+    WRITING_POM_HEIGHT, WritingParams,
 };
 use pom_control::{ControlObserver, LearnedMap, Outcome};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
@@ -274,7 +274,7 @@ fn rule_run<O: DemoObserver>(
             // The objects run in parallel; the bar moves when all are done.
             let mut rows = experiments::table_one_maps(
                 &plant,
-                &[Controller::Learned(&map), Controller::Model],
+                &[MapKind::Learned(&map), MapKind::Exact],
                 &table,
                 &|_| {},
             )?;
@@ -288,13 +288,13 @@ fn rule_run<O: DemoObserver>(
         stages,
         &format!("{name}: letters, learned map"),
         &plant,
-        Controller::Learned(&map),
+        MapKind::Learned(&map),
     )?;
     let model = letters_stage(
         stages,
         &format!("{name}: letters, model map"),
         &plant,
-        Controller::Model,
+        MapKind::Exact,
     )?;
     let vision = if vision.is_empty() {
         None
@@ -397,7 +397,7 @@ fn letters_stage<O: DemoObserver>(
     stages: &mut Stages<'_, O>,
     name: &str,
     plant: &Plant,
-    c: Controller<'_>,
+    c: MapKind<'_>,
 ) -> Result<Written> {
     let writing = WritingParams::default();
     let object =
@@ -493,7 +493,7 @@ fn random_waypoint_run(
         &setup,
         &start,
         plant,
-        Controller::Learned(map),
+        MapKind::Learned(map),
         goals,
         control,
         &mut paths,

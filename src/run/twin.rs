@@ -37,7 +37,7 @@ use nalgebra::Point3;
 use pom_control::experiments::{
     CONTACT_CHANGES, ExperimentError, Plant, grasp_near, start_grasp, triangle,
 };
-use pom_control::sim::{SharedSim, SimSetup, SimTracker};
+use pom_control::sim::{SharedSim, SimTracker, Simulation};
 use pom_control::{ActuatorLimits, Observation, Tracker};
 use tag_tracker::synthetic::model_o_rig;
 use tag_tracker::{
@@ -279,7 +279,7 @@ impl World {
             change.pom_height,
             &here,
         )?;
-        let pom = SimSetup::pom_above(&grasp, change.pom_height)
+        let pom = Simulation::pom_above(&grasp, change.pom_height)
             .map_err(|e| TwinError::Plant(e.to_string()))?;
         let a = self.servo_angles()?;
         let new = grasp.actuation();
@@ -319,7 +319,7 @@ impl Twin {
         let object = triangle(sides).map_err(|e| TwinError::Plant(e.to_string()))?;
         let grasp = start_grasp(plant, &object)?;
         let setup =
-            SimSetup::new(grasp, pom_height).map_err(|e| TwinError::Plant(e.to_string()))?;
+            Simulation::new(grasp, pom_height).map_err(|e| TwinError::Plant(e.to_string()))?;
         let touch = setup.sim.borrow().grasp.actuation();
         let ranges = setup.sim.borrow().grasp.actuator_limits();
         let mut limits =
@@ -388,7 +388,7 @@ impl Twin {
     }
 
     /// The tendons' limits of the twin's plant, rad (the energy model's ranges, opened down to 0,
-    /// with the servo cap of `SimSetup` as the step).
+    /// with the servo cap of `Simulation` as the step).
     #[must_use]
     pub fn limits(&self) -> [ActuatorLimits; 3] {
         self.limits

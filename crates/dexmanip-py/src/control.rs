@@ -16,14 +16,15 @@
 
 use std::sync::Arc;
 
-use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::Point3;
 use numpy::{PyArray1, PyReadonlyArray1};
-use pom_control::experiments::{self, Controller, Plant};
-use pom_control::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+use pom_control::experiments::{self, MapKind};
+use pom_control::sim::{
+    ExactMap as RustExactMap, Plant, SimError, SimHand, SimTracker, Simulation as RustSimulation,
+};
 use pom_control::{
-    ActuatorLimits, ControllerParams, Hand, LearnedMap as RustLearnedMap, Observation, Outcome,
-    PomController as RustController, Tracker, TransitionMap,
+    ActuatorLimits, ControllerParams, Hand, LearnedMap as RustLearnedMap, LearnedOrExact,
+    Observation, Outcome, PomController as RustController, Tracker,
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -51,6 +52,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PomController>()?;
     m.add_function(wrap_pyfunction!(table_one, m)?)?;
     m.add_function(wrap_pyfunction!(write_text, m)?)?;
+    m.add_function(wrap_pyfunction!(rust_defaults, m)?)?;
     Ok(())
 }
 
@@ -75,15 +77,17 @@ impl LearnedMap {
     /// `targets` n × 3, any array layout): a forest of `n_estimators` trees of depth
     /// `max_depth`, seeded, that honours the requested step (the training pairs' median step is
     /// recorded), with the interpreter released; Ctrl-C stops it and raises `KeyboardInterrupt`.
+    /// `None` is the Rust default, the paper's forest (`forest::ForestParams::paper()`: 200
+    /// trees of depth 30, seed 0).
     #[staticmethod]
-    #[pyo3(signature = (features, targets, *, n_estimators = 200, max_depth = 30, seed = 0, rule = None))]
+    #[pyo3(signature = (features, targets, *, n_estimators = None, max_depth = None, seed = None, rule = None))]
     fn train(
         py: Python<'_>,
         features: &Bound<'_, PyAny>,
         targets: &Bound<'_, PyAny>,
-        n_estimators: usize,
-        max_depth: usize,
-        seed: u64,
+        n_estimators: Option<usize>,
+        max_depth: Option<usize>,
+        seed: Option<u64>,
         rule: Option<&str>,
     ) -> PyResult<Self> {
         let rule = rule.map(self::rule).transpose()?;
@@ -100,10 +104,16 @@ impl LearnedMap {
                 "features has {n} rows but targets has {nt}: one actuator step per feature row"
             )));
         }
-        let params = forest::ForestParams::paper()
-            .n_trees(n_estimators)
-            .max_depth(Some(max_depth))
-            .seed(seed);
+        let mut params = forest::ForestParams::paper();
+        if let Some(n) = n_estimators {
+            params = params.n_trees(n);
+        }
+        if let Some(d) = max_depth {
+            params = params.max_depth(Some(d));
+        }
+        if let Some(s) = seed {
+            params = params.seed(s);
+        }
         let inner = interruptible(py, move |cancel| {
             RustLearnedMap::train_observed(f, t, &params, cancel)
         })?
@@ -148,7 +158,8 @@ fn learned_error(e: pom_control::LearnedMapError) -> PyErr {
 /// drive it from Python through `read_actuators`, `execute` and `observe`.
 #[pyclass(module = "dexmanip._native", unsendable)]
 pub(crate) struct Simulation {
-    setup: SimSetup,
+    setup: RustSimulation,
+    pom_height: f64,
     start: underactuated_energy::Grasp,
     hand: SimHand,
     tracker: SimTracker,
@@ -158,24 +169,33 @@ pub(crate) struct Simulation {
 impl Simulation {
     /// The plant holding an object of triangle `sides` (m) at its start grasp (the valid grasp
     /// with the widest friction margin near the nominal pose), the POM `pom_height` m above the
-    /// grasp frame, under validity rule `rule`.
+    /// grasp frame (`None`: Table I's 5 cm, the Rust default `TableOneParams::pom_height`),
+    /// under validity rule `rule`.
     #[new]
-    #[pyo3(signature = (sides, pom_height = 0.05, *, rule = "paper"))]
-    fn new(py: Python<'_>, sides: [f64; 3], pom_height: f64, rule: &str) -> PyResult<Self> {
+    #[pyo3(signature = (sides, pom_height = None, *, rule = "paper"))]
+    fn new(py: Python<'_>, sides: [f64; 3], pom_height: Option<f64>, rule: &str) -> PyResult<Self> {
+        let pom_height = pom_height.unwrap_or(experiments::TableOneParams::default().pom_height);
         let plant = Plant::with_rule(self::rule(rule)?);
         let t = triangle(sides)?;
         let start = py
             .detach(|| experiments::start_grasp(&plant, &t))
             .map_err(failed)?;
-        let setup = SimSetup::new(start.clone(), pom_height).map_err(failed)?;
+        let setup = RustSimulation::new(start.clone(), pom_height).map_err(failed)?;
         let hand = SimHand::new(setup.sim.clone(), setup.max_step).map_err(failed)?;
         let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0).map_err(failed)?;
         Ok(Self {
             setup,
+            pom_height,
             start,
             hand,
             tracker,
         })
+    }
+
+    /// The POM's height above the grasp frame, m.
+    #[getter]
+    fn pom_height(&self) -> f64 {
+        self.pom_height
     }
 
     /// The start POM position, palm frame, m.
@@ -368,15 +388,13 @@ enum AnyHand {
     Sim(Box<SimHand>),
 }
 
-/// A hand's error: the Python exception or the simulation's error.
+/// A hand's or tracker's error: the Python exception or the simulation's error.
 #[derive(Debug, thiserror::Error)]
 enum AnyError {
     #[error("{0}")]
     Py(PyErr),
     #[error(transparent)]
     Sim(#[from] SimError),
-    #[error(transparent)]
-    Learned(#[from] pom_control::LearnedMapError),
 }
 
 impl Hand for AnyHand {
@@ -403,7 +421,6 @@ impl Hand for AnyHand {
         match error {
             AnyError::Py(e) => PyHand::grasp_lost(e),
             AnyError::Sim(e) => SimHand::grasp_lost(e),
-            AnyError::Learned(_) => false,
         }
     }
 }
@@ -426,30 +443,7 @@ impl Tracker for AnyTracker {
 }
 
 /// The map of a controller: learned, or the simulation's exact map.
-#[derive(Debug)]
-enum AnyMap {
-    Learned(Arc<RustLearnedMap>),
-    Model(Box<ModelMap>),
-}
-
-impl TransitionMap for AnyMap {
-    type Error = AnyError;
-    fn actuators(&self) -> usize {
-        3
-    }
-    fn actuation(
-        &self,
-        x: &GraspFrame,
-        s: &Twist,
-        t: &ContactTriangle,
-        out: &mut [f64],
-    ) -> Result<(), AnyError> {
-        match self {
-            Self::Learned(m) => Ok(m.actuation(x, s, t, out)?),
-            Self::Model(m) => Ok(m.actuation(x, s, t, out)?),
-        }
-    }
-}
+type AnyMap = LearnedOrExact<Arc<RustLearnedMap>>;
 
 /// Alg. 1: drives the POM to goals through a map, commanding a hand and observing a tracker.
 #[pyclass(module = "dexmanip._native", unsendable)]
@@ -481,22 +475,24 @@ fn outcome<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<'py, PyDict>> {
 #[pymethods]
 impl PomController {
     /// A controller. `hand`: a Python hand or a `Simulation`; `tracker`: a Python tracker or a
-    /// `Simulation`; `map`: a `LearnedMap` or `"model"` (the simulation's exact map, which needs
-    /// a `Simulation` as hand or tracker). The keyword arguments are Alg. 1's parameters.
+    /// `Simulation`; `map`: a `LearnedMap`, an `ExactMap` or `"model"` (the simulation's exact
+    /// map, which needs a `Simulation` as hand or tracker). The keyword arguments are Alg. 1's
+    /// parameters (`pom_control::ControllerParams`); `None` is the Rust default
+    /// (`rust_defaults()["PomController"]`).
     #[new]
-    #[pyo3(signature = (hand, tracker, map, *, tolerance = 1e-3, max_iterations = 300, speed = 1e-3, slow_radius = 5e-3, min_fraction = 0.2, land = true, tracker_retries = 3))]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         hand: &Bound<'_, PyAny>,
         tracker: &Bound<'_, PyAny>,
         map: &Bound<'_, PyAny>,
-        tolerance: f64,
-        max_iterations: usize,
-        speed: f64,
-        slow_radius: f64,
-        min_fraction: f64,
-        land: bool,
-        tracker_retries: usize,
+        tolerance: Option<f64>,
+        max_iterations: Option<usize>,
+        speed: Option<f64>,
+        slow_radius: Option<f64>,
+        min_fraction: Option<f64>,
+        land: Option<bool>,
+        tracker_retries: Option<usize>,
     ) -> PyResult<Self> {
         let mut shared = None;
         let hand = match hand.cast::<Simulation>() {
@@ -522,30 +518,37 @@ impl PomController {
                 fatal: None,
             }),
         };
-        let map = if let Ok(m) = map.cast::<LearnedMap>() {
-            AnyMap::Learned(Arc::clone(&m.get().inner))
+        let map: AnyMap = if let Ok(m) = map.cast::<LearnedMap>() {
+            LearnedOrExact::Learned(Arc::clone(&m.get().inner))
         } else if let Ok(m) = map.cast::<ExactMap>() {
-            AnyMap::Model(Box::new(ModelMap::new(m.borrow().sim.clone())))
+            LearnedOrExact::Exact(Box::new(RustExactMap::new(m.borrow().sim.clone())))
         } else if map.extract::<String>().is_ok_and(|s| s == "model") {
             let sim = shared.ok_or_else(|| {
                 value_error("map \"model\" is the simulation's exact map: pass a Simulation as the hand or the tracker")
             })?;
-            AnyMap::Model(Box::new(ModelMap::new(sim)))
+            LearnedOrExact::Exact(Box::new(RustExactMap::new(sim)))
         } else {
             return Err(PyTypeError::new_err(
                 "map: expected a LearnedMap, an ExactMap or \"model\"",
             ));
         };
-        let params = ControllerParams::new()
-            .tolerance(tolerance)
-            .max_iterations(max_iterations)
-            .speed(speed)
-            .slow_radius(slow_radius)
-            .min_fraction(min_fraction)
-            .land(land)
-            .tracker_retries(tracker_retries);
+        let d = ControllerParams::default();
+        let params = d
+            .tolerance(tolerance.unwrap_or(d.tolerance))
+            .max_iterations(max_iterations.unwrap_or(d.max_iterations))
+            .speed(speed.unwrap_or(d.speed))
+            .slow_radius(slow_radius.unwrap_or(d.slow_radius))
+            .min_fraction(min_fraction.unwrap_or(d.min_fraction))
+            .land(land.unwrap_or(d.land))
+            .tracker_retries(tracker_retries.unwrap_or(d.tracker_retries));
         let inner = RustController::new(hand, tracker, map, params).map_err(value_error)?;
         Ok(Self { inner })
+    }
+
+    /// Alg. 1's parameters as the controller uses them (`pom_control::ControllerParams`, SI).
+    #[getter]
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, self.inner.params())
     }
 
     /// Alg. 1 for one goal position (palm frame, m): a record with the final distance `error`
@@ -602,16 +605,13 @@ impl PomController {
     }
 }
 
-/// The map of an experiment: a `LearnedMap` or `"model"`.
-fn controller<'a>(
-    map: &'a Bound<'_, PyAny>,
-    keep: &'a mut Option<Arc<RustLearnedMap>>,
-) -> PyResult<bool> {
+/// The map of an experiment: a `LearnedMap` (`Some`) or `"model"` (`None`, the plant's exact
+/// map).
+fn learned_or_model(map: &Bound<'_, PyAny>) -> PyResult<Option<Arc<RustLearnedMap>>> {
     if let Ok(m) = map.cast::<LearnedMap>() {
-        *keep = Some(Arc::clone(&m.get().inner));
-        Ok(true)
+        Ok(Some(Arc::clone(&m.get().inner)))
     } else if map.extract::<String>().is_ok_and(|s| s == "model") {
-        Ok(false)
+        Ok(None)
     } else {
         Err(PyTypeError::new_err(
             "map: expected a LearnedMap or \"model\"",
@@ -619,35 +619,39 @@ fn controller<'a>(
     }
 }
 
+/// The choice of map of an experiment.
+fn map_kind(learned: Option<&Arc<RustLearnedMap>>) -> MapKind<'_> {
+    learned.map_or(MapKind::Exact, |m| MapKind::Learned(m))
+}
+
 /// Table I (Sec. V-A) with `map` under `rule`: one record per object, as `dexmanip eval table1
-/// --json` writes them (SI units), with the interpreter released.
+/// --json` writes them (SI units), with the interpreter released. `None` is the Rust default
+/// (`pom_control::experiments::TableOneParams::default()`: 500 waypoints, seed 1, the reachable
+/// bound computed).
 #[pyfunction]
-#[pyo3(signature = (map, *, rule = "paper", waypoints = 500, seed = 1, reachable = false))]
+#[pyo3(signature = (map, *, rule = "paper", waypoints = None, seed = None, reachable = None))]
 fn table_one<'py>(
     py: Python<'py>,
     map: &Bound<'py, PyAny>,
     rule: &str,
-    waypoints: usize,
-    seed: u64,
-    reachable: bool,
+    waypoints: Option<usize>,
+    seed: Option<u64>,
+    reachable: Option<bool>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let mut keep = None;
-    let learned = controller(map, &mut keep)?;
+    let learned = learned_or_model(map)?;
     let plant = Plant::with_rule(self::rule(rule)?);
+    let d = experiments::TableOneParams::default();
     let params = experiments::TableOneParams {
-        waypoints,
-        seed,
-        reachable: reachable.then(pom_control::workspace::WorkspaceParams::default),
-        ..experiments::TableOneParams::default()
+        waypoints: waypoints.unwrap_or(d.waypoints),
+        seed: seed.unwrap_or(d.seed),
+        reachable: match reachable {
+            None => d.reachable,
+            Some(r) => r.then(pom_control::workspace::WorkspaceParams::default),
+        },
+        ..d
     };
     let rows = py
-        .detach(|| {
-            let c = match (&keep, learned) {
-                (Some(m), true) => Controller::Learned(m),
-                _ => Controller::Model,
-            };
-            experiments::table_one(&plant, c, &params)
-        })
+        .detach(|| experiments::table_one(&plant, map_kind(learned.as_ref()), &params))
         .map_err(failed)?;
     to_py(py, &rows)
 }
@@ -668,24 +672,48 @@ fn write_text<'py>(
     {
         return Err(value_error(format!("cannot write {c:?}: letters are A–Z")));
     }
-    let mut keep = None;
-    let learned = controller(map, &mut keep)?;
+    let learned = learned_or_model(map)?;
     let plant = Plant::with_rule(self::rule(rule)?);
     let text = text.to_owned();
     let letters = py
         .detach(|| {
-            let c = match (&keep, learned) {
-                (Some(m), true) => Controller::Learned(m),
-                _ => Controller::Model,
-            };
             experiments::write_text(
                 &text,
                 &plant,
-                c,
+                map_kind(learned.as_ref()),
                 &experiments::WritingParams::default(),
                 &mut (),
             )
         })
         .map_err(failed)?;
     to_py(py, &letters)
+}
+
+/// The Rust defaults behind every `None` keyword argument of `dexmanip.control`, by the callable
+/// that takes them: `PomController` (`pom_control::ControllerParams::default()`), `Simulation`
+/// (`pom_height`), `LearnedMap.train` (`forest::ForestParams::paper()`) and `table_one`
+/// (`pom_control::experiments::TableOneParams::default()`).
+#[pyfunction]
+fn rust_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+    let forest = forest::ForestParams::paper()
+        .check()
+        .map_err(crate::errors::forest)?;
+    let table = experiments::TableOneParams::default();
+    to_py(
+        py,
+        &serde_json::json!({
+            "PomController": ControllerParams::default(),
+            "Simulation": { "pom_height": table.pom_height },
+            "LearnedMap.train": {
+                "n_estimators": forest.n_trees(),
+                "max_depth": forest.max_depth(),
+                "seed": forest.seed(),
+            },
+            "table_one": {
+                "waypoints": table.waypoints,
+                "seed": table.seed,
+                "reachable": table.reachable.is_some(),
+            },
+        }),
+    )
 }

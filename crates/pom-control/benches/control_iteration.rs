@@ -8,7 +8,7 @@ use std::sync::Arc;
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use forest::ForestParams;
 use grasp_frame::{ContactTriangle, GraspFrame};
-use pom_control::sim::{SimHand, SimSetup, SimTracker};
+use pom_control::sim::{SimHand, SimTracker, Simulation};
 use pom_control::{ControllerParams, Hand, LearnedMap, Tracker, TransitionMap};
 use underactuated_energy::{CollectParams, Grasp, GraspSettings, HandModel, collect};
 
@@ -24,7 +24,7 @@ fn iteration(c: &mut Criterion) {
     let t = ContactTriangle::from_sides(0.073, 0.052, 0.073).expect("Table I object 4");
     let start =
         Grasp::for_triangle(Arc::new(model), &t, GraspSettings::default()).expect("graspable");
-    let setup = SimSetup::new(start.clone(), 0.05).expect("sim");
+    let setup = Simulation::new(start.clone(), 0.05).expect("sim");
     let mut hand = SimHand::new(setup.sim.clone(), setup.max_step).expect("limits");
     let mut tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 1).expect("tracker");
     let params = ControllerParams::new();

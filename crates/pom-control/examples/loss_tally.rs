@@ -16,7 +16,7 @@ use pom_control::experiments::{
     Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp, triangle,
 };
 use pom_control::letters::Letter;
-use pom_control::sim::{ModelMap, SimError, SimSetup, SimTracker};
+use pom_control::sim::{ExactMap, SimError, SimTracker, Simulation};
 use pom_control::{PomController, Termination, random_waypoints};
 use underactuated_energy::EnergyError;
 use underactuated_energy::peer::failure_name;
@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = object.sides.map(|v| v * 100.0);
         let tri = object.triangle()?;
         let start = start_grasp(&plant, &tri)?;
-        let setup = SimSetup::new(start.clone(), params.pom_height)?;
+        let setup = Simulation::new(start.clone(), params.pom_height)?;
         let wps = random_waypoints(
             &setup.start,
             params.radius,
@@ -102,7 +102,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         let hand = pom_control::sim::SimHand::new(setup.sim.clone(), setup.max_step)?;
         let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
-        let map = ModelMap::new(setup.sim.clone());
+        let map = ExactMap::new(setup.sim.clone());
         let cp = params
             .control
             .tolerance(params.tolerance)
@@ -146,7 +146,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for ch in ['A', 'B', 'C', 'D', 'E'] {
         let tri = triangle(WRITING_OBJECT)?;
         let start = start_grasp(&plant, &tri)?;
-        let setup = SimSetup::new(start, WRITING_POM_HEIGHT)?;
+        let setup = Simulation::new(start, WRITING_POM_HEIGHT)?;
         let letter = Letter::new(ch).ok_or("letter")?;
         if std::env::var("ONLY").is_ok_and(|v| !v.contains(ch)) {
             continue;
@@ -154,7 +154,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let wps = letter.waypoints_at(&setup.start);
         let hand = pom_control::sim::SimHand::new(setup.sim.clone(), setup.max_step)?;
         let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
-        let map = ModelMap::new(setup.sim.clone());
+        let map = ExactMap::new(setup.sim.clone());
         let cp = pom_control::ControllerParams::new()
             .tolerance(2e-3)
             .max_iterations(300)

@@ -42,6 +42,29 @@ pub enum ControlError {
         /// z, m.
         z: f64,
     },
+    /// A letter scored with more waypoint runs than waypoints
+    /// ([`score_letter`](crate::score::score_letter)).
+    #[error("{runs} waypoint runs for {waypoints} waypoints: at most one run per waypoint")]
+    TooManyRuns {
+        /// The letter's waypoints.
+        waypoints: usize,
+        /// The runs given.
+        runs: usize,
+    },
+    /// A waypoint to score has a NaN or infinite coordinate.
+    #[error("waypoint {index} has a non-finite coordinate")]
+    NonFiniteWaypoint {
+        /// Its index.
+        index: usize,
+    },
+    /// A recorded POM position has a NaN or infinite coordinate.
+    #[error("position {point} of waypoint run {run} has a non-finite coordinate")]
+    NonFinitePath {
+        /// The run's index (its waypoint's).
+        run: usize,
+        /// The position's index in the run's path.
+        point: usize,
+    },
 }
 
 /// `Result` with [`ControlError`].

@@ -9,6 +9,7 @@ mod map;
 mod observe;
 mod outcome;
 mod planner;
+pub mod score;
 mod tracker;
 pub mod waypoints;
 
@@ -16,6 +17,8 @@ pub mod waypoints;
 pub mod experiments;
 #[cfg(feature = "learned")]
 mod learned;
+#[cfg(all(feature = "learned", feature = "sim"))]
+mod learned_or_exact;
 #[cfg(feature = "sim")]
 pub mod sim;
 #[cfg(feature = "sim")]
@@ -26,6 +29,8 @@ pub use error::{ControlError, Result};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
+#[cfg(all(feature = "learned", feature = "sim"))]
+pub use learned_or_exact::{LearnedOrExact, LearnedOrExactError};
 pub use map::TransitionMap;
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,

@@ -1,18 +1,64 @@
-//! The simulated hand and tracker on the energy model, and the energy model's exact map.
+//! The simulated hand and tracker on the energy model, and the energy model's exact map: a
+//! [`Plant`] (the hand model and its settings) holds an object in a [`Simulation`], whose
+//! [`SimHand`], [`SimTracker`] and [`ExactMap`] share its state.
 
 use std::cell::RefCell;
 use std::rc::Rc;
+use std::sync::Arc;
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use underactuated_energy::{EnergyError, Grasp, Solver};
+use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel, Solver, ValidityRule};
 
 use crate::hand::{ActuatorLimits, Hand};
 use crate::map::TransitionMap;
 use crate::tracker::{Observation, Tracker};
+
+/// The simulated plant and its tracker: the hand model a simulation runs (which may differ from
+/// the model a map learned), its solver and validity settings, and the simulated tracker's noise.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// The plant's hand model (may differ from the model the map learned).
+    pub model: Arc<HandModel>,
+    /// Tracker noise, standard deviation per coordinate, m.
+    pub noise: f64,
+    /// Tracker seed.
+    pub seed: u64,
+    /// The plant's solver options and validity thresholds (friction coefficient μ among them).
+    pub settings: GraspSettings,
+}
+
+impl Plant {
+    /// The nominal Model O with the energy model's default settings (the `physical` rule), a
+    /// perfect tracker.
+    #[must_use]
+    pub fn nominal() -> Self {
+        Self {
+            model: Arc::new(HandModel::model_o()),
+            noise: 0.0,
+            seed: 0,
+            settings: GraspSettings::default(),
+        }
+    }
+
+    /// The nominal Model O under validity rule `rule`, a perfect tracker.
+    #[must_use]
+    pub fn with_rule(rule: ValidityRule) -> Self {
+        Self {
+            settings: GraspSettings::with_rule(rule),
+            ..Self::nominal()
+        }
+    }
+
+    /// The plant's validity rule.
+    #[must_use]
+    pub fn rule(&self) -> ValidityRule {
+        self.settings.rule
+    }
+}
 
 /// The largest POM displacement one iteration may cause at the start grasp, m: the servo speed
 /// cap. The paper observed 0.5–1.4 mm per iteration at 30 Hz (Sec. V-B); a cap of 1.5 mm for a
@@ -20,7 +66,7 @@ use crate::tracker::{Observation, Tracker};
 /// of 100 and 300 iterations mean 3.3 s and 10 s of a real hand.
 pub const POM_STEP_CAP: f64 = 1.5e-3;
 
-/// The state shared by a [`SimHand`], its [`SimTracker`] and a [`ModelMap`]: the plant's grasp and
+/// The state shared by a [`SimHand`], its [`SimTracker`] and an [`ExactMap`]: the plant's grasp and
 /// the POM's fixed transform from the grasp frame.
 #[derive(Debug, Clone)]
 pub struct SimState {
@@ -241,12 +287,12 @@ impl Tracker for SimTracker {
 /// equilibrium (implicit function theorem) and Δp the POM displacement the requested grasp-frame
 /// step causes. It knows the plant exactly, so it bounds what any learned map can do.
 #[derive(Debug)]
-pub struct ModelMap {
+pub struct ExactMap {
     sim: SharedSim,
     solver: RefCell<Solver>,
 }
 
-impl ModelMap {
+impl ExactMap {
     /// The exact map of the plant in `sim`.
     #[must_use]
     pub fn new(sim: SharedSim) -> Self {
@@ -257,7 +303,7 @@ impl ModelMap {
     }
 }
 
-impl TransitionMap for ModelMap {
+impl TransitionMap for ExactMap {
     type Error = SimError;
 
     fn actuators(&self) -> usize {
@@ -296,7 +342,7 @@ impl TransitionMap for ModelMap {
 /// pose, the POM `pom_height` above the grasp frame along the palm's z with the grasp frame's
 /// rotation (Sec. V-A), and the hand, tracker and exact map over it.
 #[derive(Debug, Clone)]
-pub struct SimSetup {
+pub struct Simulation {
     /// The shared state.
     pub sim: SharedSim,
     /// The start POM position, palm frame.
@@ -305,7 +351,7 @@ pub struct SimSetup {
     pub max_step: f64,
 }
 
-impl SimSetup {
+impl Simulation {
     /// Builds the simulation of `grasp` with the POM `pom_height` above its grasp frame.
     ///
     /// # Errors
@@ -338,3 +384,11 @@ impl SimSetup {
         self.sim.borrow_mut().grasp = grasp;
     }
 }
+
+/// The old name of [`ExactMap`].
+#[deprecated(note = "renamed `ExactMap`, the name the Python package uses")]
+pub type ModelMap = ExactMap;
+
+/// The old name of [`Simulation`].
+#[deprecated(note = "renamed `Simulation`, the name the Python package uses")]
+pub type SimSetup = Simulation;

@@ -5,9 +5,7 @@
 use forest::ForestParams;
 use grasp_frame::{ContactTriangle, Twist};
 use nalgebra::Vector3;
-use pom_control::experiments::{
-    Controller, Plant, TableOneParams, step_honouring, table_one_setup,
-};
+use pom_control::experiments::{MapKind, Plant, TableOneParams, step_honouring, table_one_setup};
 use pom_control::workspace::{WorkspaceParams, reachable_set};
 use pom_control::{LearnedMap, LearnedMapError, TransitionMap};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
@@ -100,7 +98,7 @@ fn the_learned_map_honours_small_requests_and_the_raw_forest_does_not() {
     let map = small_map(ValidityRule::paper());
     let plant = Plant::with_rule(ValidityRule::paper());
     let run = |m: &LearnedMap, request| {
-        step_honouring(&plant, Controller::Learned(m), request, 4, 8, true).expect("runs")
+        step_honouring(&plant, MapKind::Learned(m), request, 4, 8, true).expect("runs")
     };
     let honoured = run(&map, 1e-4);
     assert!(honoured.samples > 50, "{honoured:?}");
@@ -108,7 +106,7 @@ fn the_learned_map_honours_small_requests_and_the_raw_forest_does_not() {
     let raw = run(&map.clone().normalise_steps(false), 1e-4);
     assert!(raw.median_ratio > 2.0, "{raw:?}");
     // The exact map honours it too.
-    let exact = step_honouring(&plant, Controller::Model, 1e-4, 4, 8, true).expect("runs");
+    let exact = step_honouring(&plant, MapKind::Exact, 1e-4, 4, 8, true).expect("runs");
     assert!((0.9..=1.1).contains(&exact.median_ratio), "{exact:?}");
 }
 

@@ -13,7 +13,7 @@ use std::sync::Arc;
 
 use grasp_frame::ContactTriangle;
 use nalgebra::Point3;
-use pom_control::sim::{ModelMap, SimHand, SimSetup, SimTracker};
+use pom_control::sim::{ExactMap, SimHand, SimTracker, Simulation};
 use pom_control::{
     ControlObserver, ControllerParams, GoalMode, Outcome, PomController, random_waypoints,
 };
@@ -62,10 +62,10 @@ fn run(params: ControllerParams, seed: u64) -> String {
     // the end rather than lost at the first stop.
     let settings = GraspSettings::with_rule(ValidityRule::paper());
     let g = Grasp::for_triangle(Arc::new(HandModel::model_o()), &t, settings).expect("graspable");
-    let s = SimSetup::new(g, 0.05).expect("sim");
+    let s = Simulation::new(g, 0.05).expect("sim");
     let hand = SimHand::new(s.sim.clone(), s.max_step).expect("limits");
     let tracker = SimTracker::new(s.sim.clone(), 2e-4, 0.1, seed).expect("tracker");
-    let mut c = PomController::new(hand, tracker, ModelMap::new(s.sim.clone()), params)
+    let mut c = PomController::new(hand, tracker, ExactMap::new(s.sim.clone()), params)
         .expect("valid controller");
     let waypoints = random_waypoints(&s.start, 0.015, 6, seed);
     let mut bits = Bits::default();

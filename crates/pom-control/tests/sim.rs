@@ -5,9 +5,9 @@ use std::sync::Arc;
 
 use grasp_frame::ContactTriangle;
 use nalgebra::Vector3;
-use pom_control::experiments::{Controller, Plant, TABLE_ONE, TableOneParams, table_one_object};
-use pom_control::sim::{ModelMap, SimHand, SimTracker};
-use pom_control::sim::{POM_STEP_CAP, SimSetup};
+use pom_control::experiments::{MapKind, Plant, TABLE_ONE, TableOneParams, table_one_object};
+use pom_control::sim::{ExactMap, SimHand, SimTracker};
+use pom_control::sim::{POM_STEP_CAP, Simulation};
 use pom_control::{
     ControllerParams, Hand, PathRecorder, PomController, Termination, random_waypoints,
 };
@@ -15,7 +15,7 @@ use underactuated_energy::{Grasp, GraspSettings, HandModel};
 
 const FRICTION: f64 = 2.0;
 
-fn setup(sides_cm: [f64; 3]) -> (Grasp, SimSetup) {
+fn setup(sides_cm: [f64; 3]) -> (Grasp, Simulation) {
     let t = ContactTriangle::from_sides(
         sides_cm[0] / 100.0,
         sides_cm[1] / 100.0,
@@ -27,7 +27,7 @@ fn setup(sides_cm: [f64; 3]) -> (Grasp, SimSetup) {
         ..GraspSettings::default()
     };
     let g = Grasp::for_triangle(Arc::new(HandModel::model_o()), &t, settings).expect("graspable");
-    let s = SimSetup::new(g.clone(), 0.05).expect("sim");
+    let s = Simulation::new(g.clone(), 0.05).expect("sim");
     (g, s)
 }
 
@@ -40,7 +40,7 @@ fn the_exact_map_reaches_nearby_waypoints_at_the_papers_step_sizes() {
     let mut c = PomController::new(
         hand,
         tracker,
-        ModelMap::new(s.sim.clone()),
+        ExactMap::new(s.sim.clone()),
         ControllerParams::new(),
     )
     .expect("valid");
@@ -67,8 +67,8 @@ fn table_one_protocol_on_a_few_waypoints() {
         waypoints: 6,
         ..TableOneParams::default()
     };
-    let row = table_one_object(&TABLE_ONE[3], &Plant::nominal(), Controller::Model, &params)
-        .expect("runs");
+    let row =
+        table_one_object(&TABLE_ONE[3], &Plant::nominal(), MapKind::Exact, &params).expect("runs");
     assert_eq!(row.object, 4);
     assert!(row.completed_300 >= row.completed_100);
     assert!(row.completed_300 <= 6);
@@ -102,7 +102,7 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
         &object,
         0.075,
         &plant,
-        Controller::Model,
+        MapKind::Exact,
         &WritingParams::default(),
         &mut path,
     )
@@ -130,7 +130,7 @@ fn the_writing_object_gets_a_valid_start_grasp_and_letters_report_the_papers_col
             &object,
             0.075,
             &plant,
-            Controller::Model,
+            MapKind::Exact,
             &WritingParams::default(),
             &mut ()
         ),
@@ -159,7 +159,7 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
     let cm = |s: [f64; 3]| ContactTriangle::from_sides(s[0], s[1], s[2]);
     let (s0, h0) = (CONTACT_CHANGES[0].sides, CONTACT_CHANGES[0].pom_height);
     let g0 = start_grasp(&plant, &cm(s0).expect("valid")).expect("graspable");
-    let here = SimSetup::pom_above(&g0, h0)
+    let here = Simulation::pom_above(&g0, h0)
         .expect("finite")
         .pom_position(&g0.frame());
     let (s1, h1) = (CONTACT_CHANGES[1].sides, CONTACT_CHANGES[1].pom_height);
@@ -167,7 +167,7 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
     let near = grasp_near(&plant, &t1, h1, &here).expect("graspable");
     let fresh = start_grasp(&plant, &t1).expect("graspable");
     let xy = |g: &Grasp, h: f64| {
-        (SimSetup::pom_above(g, h)
+        (Simulation::pom_above(g, h)
             .expect("finite")
             .pom_position(&g.frame())
             - here)
@@ -176,13 +176,8 @@ fn contact_changes_regrasp_near_the_pom_and_write_on() {
     };
     assert!(near.validity().is_valid());
     assert!(xy(&near, h1) <= xy(&fresh, h1) + 1e-12);
-    let r = contact_change_c(
-        &plant,
-        Controller::Model,
-        &WritingParams::default(),
-        &mut (),
-    )
-    .expect("runs");
+    let r =
+        contact_change_c(&plant, MapKind::Exact, &WritingParams::default(), &mut ()).expect("runs");
     assert_eq!(r.waypoints, 4);
     assert!(r.reached, "{r:?}");
 }

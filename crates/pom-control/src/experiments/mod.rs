@@ -8,16 +8,14 @@
 //! the ones that drive Alg. 1 take a [`ControlObserver`](crate::ControlObserver) (`&mut ()` for
 //! none). Every length is in metres.
 
-use std::sync::Arc;
-
-use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use grasp_frame::ContactTriangle;
 use nalgebra::Point3;
-use underactuated_energy::{EnergyError, Grasp, GraspSettings, HandModel, ValidityRule};
+use underactuated_energy::{EnergyError, Grasp};
 
 use crate::controller::{ControllerParams, PomController};
 use crate::learned::{LearnedMap, LearnedMapError};
-use crate::map::TransitionMap;
-use crate::sim::{ModelMap, SimError, SimHand, SimSetup, SimTracker};
+use crate::learned_or_exact::LearnedOrExact;
+use crate::sim::{ExactMap, SimError, SimHand, SimTracker, Simulation};
 use crate::tracker::Tracker;
 use crate::workspace::WorkspaceError;
 
@@ -28,6 +26,8 @@ pub mod steps;
 pub mod table_one;
 pub mod writing;
 
+/// [`Plant`] lives with the simulation; it is re-exported here, where it was.
+pub use crate::sim::Plant;
 pub use paper::{
     CONTACT_CHANGES, ContactChange, PAPER_LETTERS, PaperLetter, PaperObject, TABLE_ONE,
     WRITING_OBJECT, WRITING_POM_HEIGHT, triangle,
@@ -80,98 +80,29 @@ impl From<WorkspaceError> for ExperimentError {
     }
 }
 
-/// Which map closes the loop.
+/// Which map closes the loop — a choice of map, made before the simulation it may need exists
+/// (the exact map is the simulated plant's, built for each run as a [`LearnedOrExact::Exact`]).
+/// The command line's `--controller learned|model` chooses it.
 #[derive(Debug, Clone, Copy)]
-pub enum Controller<'a> {
+pub enum MapKind<'a> {
     /// The learned forest map (the paper's).
     Learned(&'a LearnedMap),
     /// The energy model's exact map of the plant (an oracle upper bound).
-    Model,
+    Exact,
 }
 
-/// The map used in a run: learned or exact.
-#[derive(Debug)]
-pub(crate) enum RunMap<'a> {
-    Learned(&'a LearnedMap),
-    Model(Box<ModelMap>),
-}
+/// The old name of [`MapKind`] (its variant `Model` is now [`MapKind::Exact`]).
+#[deprecated(note = "renamed `MapKind`: it is a choice of map, not a controller")]
+pub type Controller<'a> = MapKind<'a>;
 
-#[derive(Debug, thiserror::Error)]
-pub(crate) enum RunMapError {
-    #[error(transparent)]
-    Learned(#[from] LearnedMapError),
-    #[error(transparent)]
-    Model(#[from] SimError),
-}
-
-impl TransitionMap for RunMap<'_> {
-    type Error = RunMapError;
-    fn actuators(&self) -> usize {
-        3
-    }
-    fn actuation(
-        &self,
-        x: &GraspFrame,
-        s: &Twist,
-        t: &ContactTriangle,
-        out: &mut [f64],
-    ) -> Result<(), RunMapError> {
-        match self {
-            RunMap::Learned(m) => Ok(m.actuation(x, s, t, out)?),
-            RunMap::Model(m) => Ok(m.actuation(x, s, t, out)?),
-        }
-    }
-}
-
-/// The plant and tracker a run uses.
-#[derive(Debug, Clone)]
-pub struct Plant {
-    /// The plant's hand model (may differ from the model the map learned).
-    pub model: Arc<HandModel>,
-    /// Tracker noise, standard deviation per coordinate, m.
-    pub noise: f64,
-    /// Tracker seed.
-    pub seed: u64,
-    /// The plant's solver options and validity thresholds (friction coefficient μ among them).
-    pub settings: GraspSettings,
-}
-
-impl Plant {
-    /// The nominal Model O with the energy model's default settings (the `physical` rule), a
-    /// perfect tracker.
-    #[must_use]
-    pub fn nominal() -> Self {
-        Self {
-            model: Arc::new(HandModel::model_o()),
-            noise: 0.0,
-            seed: 0,
-            settings: GraspSettings::default(),
-        }
-    }
-
-    /// The nominal Model O under validity rule `rule`, a perfect tracker.
-    #[must_use]
-    pub fn with_rule(rule: ValidityRule) -> Self {
-        Self {
-            settings: GraspSettings::with_rule(rule),
-            ..Self::nominal()
-        }
-    }
-
-    /// The plant's validity rule.
-    #[must_use]
-    pub fn rule(&self) -> ValidityRule {
-        self.settings.rule
-    }
-}
-
-pub(crate) type SimController<'a, T = SimTracker> = PomController<SimHand, T, RunMap<'a>>;
+pub(crate) type SimController<'a, T = SimTracker> =
+    PomController<SimHand, T, LearnedOrExact<&'a LearnedMap>>;
 
 /// The plant's simulated hand, `map` and the plant's ideal tracker (its noise and seed).
 pub(crate) fn controller<'a>(
-    setup: &SimSetup,
+    setup: &Simulation,
     plant: &Plant,
-    map: Controller<'a>,
+    map: MapKind<'a>,
     params: ControllerParams,
 ) -> Result<SimController<'a>, ExperimentError> {
     let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
@@ -180,15 +111,15 @@ pub(crate) fn controller<'a>(
 
 /// The plant's simulated hand and `map` with the caller's `tracker`.
 pub(crate) fn controller_with<'a, T: Tracker>(
-    setup: &SimSetup,
-    map: Controller<'a>,
+    setup: &Simulation,
+    map: MapKind<'a>,
     params: ControllerParams,
     tracker: T,
 ) -> Result<SimController<'a, T>, ExperimentError> {
     let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
     let map = match map {
-        Controller::Learned(m) => RunMap::Learned(m),
-        Controller::Model => RunMap::Model(Box::new(ModelMap::new(setup.sim.clone()))),
+        MapKind::Learned(m) => LearnedOrExact::Learned(m),
+        MapKind::Exact => LearnedOrExact::Exact(Box::new(ExactMap::new(setup.sim.clone()))),
     };
     Ok(PomController::new(hand, tracker, map, params)?)
 }
@@ -220,7 +151,7 @@ pub fn grasp_near(
     pom_height: f64,
     target: &Point3<f64>,
 ) -> Result<Grasp, ExperimentError> {
-    let distance = |g: &Grasp| match SimSetup::pom_above(g, pom_height) {
+    let distance = |g: &Grasp| match Simulation::pom_above(g, pom_height) {
         Ok(t) => (t.pom_position(&g.frame()) - target).xy().norm(),
         Err(_) => f64::INFINITY,
     };

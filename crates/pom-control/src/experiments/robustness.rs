@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::TABLE_ONE;
 use super::table_one::{TableOneParams, table_one_run, table_one_setup};
-use super::{Controller, ExperimentError, Plant};
+use super::{ExperimentError, MapKind, Plant};
 
 /// One plant of the robustness experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,7 +92,7 @@ pub fn robustness_plants(base: &Plant, seed: u64) -> Result<Vec<(String, Plant)>
 /// As [`robustness_plants`].
 pub fn robustness(
     base: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &TableOneParams,
 ) -> Result<Vec<RobustnessRow>, ExperimentError> {
     let mut rows = Vec::new();

@@ -8,7 +8,7 @@ use underactuated_energy::{GraspSettings, HandModel, ValidityRule};
 
 use super::paper::TABLE_ONE;
 use super::table_one::{TABLE_ONE_SPEED, TableOneParams, TableOneRow, table_one_maps};
-use super::{Controller, ExperimentError, Plant};
+use super::{ExperimentError, MapKind, Plant};
 use crate::controller::ControllerParams;
 use crate::learned::LearnedMap;
 
@@ -187,7 +187,7 @@ pub fn sensitivity_row(
     };
     let rows = table_one_maps(
         &plant,
-        &[Controller::Learned(&map), Controller::Model],
+        &[MapKind::Learned(&map), MapKind::Exact],
         &params,
         &|_| {},
     )?;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::TABLE_ONE;
 use super::table_one::{TableOneParams, table_one_setup};
-use super::{Controller, ExperimentError, Plant, controller};
+use super::{ExperimentError, MapKind, Plant, controller};
 use crate::controller::ControllerParams;
 use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
@@ -61,7 +61,7 @@ impl ControlObserver for StepWatch {
 /// [`ExperimentError`] for a bad request or a plant that cannot grasp an object.
 pub fn step_honouring(
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     request: f64,
     waypoints: usize,
     iterations: usize,

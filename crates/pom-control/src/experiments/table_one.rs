@@ -8,11 +8,11 @@ use serde::{Deserialize, Serialize};
 use underactuated_energy::Grasp;
 
 use super::paper::{PaperObject, TABLE_ONE};
-use super::{Controller, ExperimentError, Plant, controller, start_grasp};
+use super::{ExperimentError, MapKind, Plant, controller, start_grasp};
 use crate::controller::ControllerParams;
 use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
-use crate::sim::SimSetup;
+use crate::sim::Simulation;
 use crate::waypoints::random_waypoints;
 use crate::workspace::{WorkspaceParams, reachable_set};
 
@@ -116,9 +116,9 @@ pub fn table_one_setup(
     object: usize,
     plant: &Plant,
     params: &TableOneParams,
-) -> Result<(Grasp, SimSetup, Vec<Point3<f64>>), ExperimentError> {
+) -> Result<(Grasp, Simulation, Vec<Point3<f64>>), ExperimentError> {
     let start = start_grasp(plant, triangle)?;
-    let setup = SimSetup::new(start.clone(), params.pom_height)?;
+    let setup = Simulation::new(start.clone(), params.pom_height)?;
     let seed = params.seed + object as u64;
     let waypoints = random_waypoints(&setup.start, params.radius, params.waypoints, seed);
     Ok((start, setup, waypoints))
@@ -131,10 +131,10 @@ pub fn table_one_setup(
 /// # Errors
 /// [`ExperimentError`] for bad controller parameters or a non-finite waypoint.
 pub fn table_one_run(
-    setup: &SimSetup,
+    setup: &Simulation,
     start: &Grasp,
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     waypoints: &[Point3<f64>],
     control: ControllerParams,
     observer: &mut impl ControlObserver,
@@ -172,7 +172,7 @@ pub fn table_one_run(
 /// # Errors
 /// [`ExperimentError`] for bad workspace parameters.
 pub fn table_one_reachable(
-    setup: &SimSetup,
+    setup: &Simulation,
     start: &Grasp,
     waypoints: &[Point3<f64>],
     params: &TableOneParams,
@@ -209,7 +209,7 @@ pub fn table_one_reachable(
 pub fn table_one_object(
     object: &PaperObject,
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &TableOneParams,
 ) -> Result<TableOneRow, ExperimentError> {
     let mut rows = object_rows(object, plant, &[map], params)?;
@@ -221,7 +221,7 @@ pub fn table_one_object(
 fn object_rows(
     object: &PaperObject,
     plant: &Plant,
-    maps: &[Controller<'_>],
+    maps: &[MapKind<'_>],
     params: &TableOneParams,
 ) -> Result<Vec<TableOneRow>, ExperimentError> {
     let triangle = object.triangle()?;
@@ -288,7 +288,7 @@ fn object_rows(
 /// As [`table_one_object`].
 pub fn table_one(
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &TableOneParams,
 ) -> Result<Vec<TableOneRow>, ExperimentError> {
     let mut per_map = table_one_maps(plant, &[map], params, &|_| {})?;
@@ -304,7 +304,7 @@ pub fn table_one(
 /// As [`table_one_object`].
 pub fn table_one_maps(
     plant: &Plant,
-    maps: &[Controller<'_>],
+    maps: &[MapKind<'_>],
     params: &TableOneParams,
     done: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Vec<TableOneRow>>, ExperimentError> {

@@ -7,34 +7,39 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT, triangle};
 use super::{
-    Controller, ExperimentError, Plant, SimController, controller, controller_with, grasp_near,
+    ExperimentError, MapKind, Plant, SimController, controller, controller_with, grasp_near,
     start_grasp,
 };
 use crate::controller::ControllerParams;
 use crate::letters::Letter;
-use crate::observe::{ControlObserver, PathRecorder};
+use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
+use crate::score::{LetterScore, WaypointRecorder, iterations_time, score_letter};
 use crate::sim::SharedSim;
-use crate::sim::SimSetup;
+use crate::sim::Simulation;
 use crate::tracker::Tracker;
 use crate::workspace::{ReachableSet, WorkspaceParams, reachable_set};
 
-/// One written letter, as the table under Fig. 5. Lengths in metres.
+/// One written letter, as the table under Fig. 5: its [`LetterScore`] (the
+/// [`score`](crate::score) module defines each figure) and what a plot of it needs. Lengths in
+/// metres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LetterResult {
     /// The letter.
     pub letter: char,
     /// Its waypoints.
     pub waypoints: usize,
-    /// Time: iterations at 30 Hz, s.
+    /// Time, s: a simulation's iterations at 30 Hz ([`iterations_time`]), a hand's wall-clock
+    /// time.
     pub time: f64,
-    /// Point-to-point length of the waypoints, m.
+    /// Point-to-point length of the waypoints in the palm's x–y plane, m.
     pub ptp: f64,
     /// Distance the POM travelled from the first waypoint on, m.
     pub traveled: f64,
-    /// Final distance to each waypoint, mean, m.
+    /// Final distance to each waypoint, mean, m (over the waypoints whose run saw the POM; 0
+    /// when none did).
     pub error_mean: f64,
-    /// Its standard deviation, m.
+    /// Its population standard deviation, m.
     pub error_sd: f64,
     /// Whether every waypoint was reached.
     pub reached: bool,
@@ -58,6 +63,35 @@ pub struct LetterResult {
 }
 
 impl LetterResult {
+    /// The row of `letter` from its `score`, its `waypoints` and the POM's `path` (palm frame),
+    /// with no path breaks, contact changes or reachable bound.
+    #[must_use]
+    pub fn from_score(
+        letter: char,
+        score: &LetterScore,
+        waypoints: &[Point3<f64>],
+        path: &[Point3<f64>],
+    ) -> Self {
+        let error = score
+            .error
+            .unwrap_or(crate::score::ErrorSpread { mean: 0.0, sd: 0.0 });
+        Self {
+            letter,
+            waypoints: score.waypoints,
+            time: score.time.as_secs_f64(),
+            ptp: score.ptp,
+            traveled: score.traveled,
+            error_mean: error.mean,
+            error_sd: error.sd,
+            reached: score.all_reached(),
+            target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
+            path_xy: path.iter().map(|p| [p.x, p.y]).collect(),
+            path_breaks: Vec::new(),
+            changes: Vec::new(),
+            reachable: None,
+        }
+    }
+
     /// Sets [`LetterResult::reachable`] from `set`, the reachable set of the letter's start grasp
     /// (its waypoints lie in the palm-parallel plane through the set's start POM).
     pub fn count_reachable(&mut self, set: &ReachableSet, tolerance: f64) {
@@ -82,7 +116,7 @@ pub fn writing_reachable_set(
     params: &WorkspaceParams,
 ) -> Result<ReachableSet, ExperimentError> {
     let start = start_grasp(plant, &triangle(WRITING_OBJECT)?)?;
-    let setup = SimSetup::new(start.clone(), WRITING_POM_HEIGHT)?;
+    let setup = Simulation::new(start.clone(), WRITING_POM_HEIGHT)?;
     let pom = setup.sim.borrow().pom;
     reachable_set(
         &start,
@@ -117,25 +151,20 @@ impl Default for WritingParams {
     }
 }
 
-#[derive(Debug, Default)]
-struct LetterWatch {
-    path: PathRecorder,
-    iterations: usize,
-}
-
 /// The letter's own record and the caller's observer, both told everything.
-struct Tee<'a, O>(&'a mut LetterWatch, &'a mut O);
+struct Tee<'a, O>(&'a mut WaypointRecorder, &'a mut O);
 
 impl<O: ControlObserver> ControlObserver for Tee<'_, O> {
     fn on_pom(&mut self, i: usize, pom: &Point3<f64>, e: f64) {
-        self.0.path.on_pom(i, pom, e);
+        self.0.on_pom(i, pom, e);
         self.1.on_pom(i, pom, e);
     }
     fn on_command(&mut self, i: usize, s: &[f64]) {
-        self.0.iterations += 1;
+        self.0.on_command(i, s);
         self.1.on_command(i, s);
     }
     fn on_outcome(&mut self, goal: &Point3<f64>, o: &Outcome) {
+        self.0.on_outcome(goal, o);
         self.1.on_outcome(goal, o);
     }
 }
@@ -151,15 +180,15 @@ pub fn write_letter(
     object: &ContactTriangle,
     pom_height: f64,
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &WritingParams,
     observer: &mut impl ControlObserver,
 ) -> Result<LetterResult, ExperimentError> {
     let (letter, _setup, waypoints, mut c) =
         prepare_letter(c, object, pom_height, plant, map, params)?;
-    let mut watch = LetterWatch::default();
-    let outcomes = c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
-    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+    let mut watch = WaypointRecorder::default();
+    c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
+    letter_result(&letter, &waypoints, &watch)
 }
 
 /// [`write_letter`] with a tracker of the caller's over the simulation: `tracker` is given the
@@ -175,7 +204,7 @@ pub fn write_letter_tracked<T, E>(
     object: &ContactTriangle,
     pom_height: f64,
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &WritingParams,
     tracker: impl FnOnce(&SharedSim) -> Result<T, E>,
     observer: &mut impl ControlObserver,
@@ -187,9 +216,9 @@ where
     let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
     let tracker = tracker(&setup.sim).map_err(|e| ExperimentError::Tracker(Box::new(e)))?;
     let mut c = controller_with(&setup, map, letter_params(params), tracker)?;
-    let mut watch = LetterWatch::default();
-    let outcomes = c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
-    Ok(letter_result(&letter, &waypoints, &outcomes, &watch))
+    let mut watch = WaypointRecorder::default();
+    c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
+    letter_result(&letter, &waypoints, &watch)
 }
 
 /// The letter, its fresh simulation and its waypoints.
@@ -198,10 +227,10 @@ fn prepare_setup(
     object: &ContactTriangle,
     pom_height: f64,
     plant: &Plant,
-) -> Result<(Letter, SimSetup, Vec<Point3<f64>>), ExperimentError> {
+) -> Result<(Letter, Simulation, Vec<Point3<f64>>), ExperimentError> {
     let letter = Letter::new(c).ok_or(ExperimentError::NoLetter(c))?;
     let start = start_grasp(plant, object)?;
-    let setup = SimSetup::new(start, pom_height)?;
+    let setup = Simulation::new(start, pom_height)?;
     let waypoints = letter.waypoints_at(&setup.start);
     Ok((letter, setup, waypoints))
 }
@@ -215,7 +244,7 @@ fn letter_params(params: &WritingParams) -> ControllerParams {
 }
 
 /// The letter, the simulation, its waypoints and the controller of one writing run.
-type LetterRun<'a> = (Letter, SimSetup, Vec<Point3<f64>>, SimController<'a>);
+type LetterRun<'a> = (Letter, Simulation, Vec<Point3<f64>>, SimController<'a>);
 
 /// The simulation, waypoints and controller for writing letter `c` with an object of triangle
 /// `object` and POM height `pom_height`, from a fresh start grasp.
@@ -224,7 +253,7 @@ fn prepare_letter<'a>(
     object: &ContactTriangle,
     pom_height: f64,
     plant: &Plant,
-    map: Controller<'a>,
+    map: MapKind<'a>,
     params: &WritingParams,
 ) -> Result<LetterRun<'a>, ExperimentError> {
     let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
@@ -232,35 +261,20 @@ fn prepare_letter<'a>(
     Ok((letter, setup, waypoints, controller))
 }
 
-/// The row of the letter table for a run: errors are the final ε at each waypoint; the distance
-/// travelled counts from the first waypoint on.
+/// The row of the letter table for a run ([`score_letter`]), timed by its commands at 30 Hz.
 fn letter_result(
     letter: &Letter,
     waypoints: &[Point3<f64>],
-    outcomes: &[Outcome],
-    watch: &LetterWatch,
-) -> LetterResult {
-    let errors: Vec<f64> = outcomes.iter().map(|o| o.error).collect();
-    let n = errors.len().max(1) as f64;
-    let mean = errors.iter().sum::<f64>() / n;
-    let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
-    // `+ 0.0` turns the empty sum's −0.0 into 0.0.
-    let traveled = outcomes.iter().skip(1).map(|o| o.traveled).sum::<f64>() + 0.0;
-    LetterResult {
-        letter: letter.letter,
-        waypoints: waypoints.len(),
-        time: watch.iterations as f64 / 30.0,
-        ptp: letter.ptp_length(),
-        traveled,
-        error_mean: mean,
-        error_sd: sd,
-        reached: outcomes.len() == waypoints.len() && outcomes.iter().all(Outcome::reached),
-        target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
-        path_xy: watch.path.path.iter().map(|p| [p.x, p.y]).collect(),
-        path_breaks: Vec::new(),
-        changes: Vec::new(),
-        reachable: None,
-    }
+    watch: &WaypointRecorder,
+) -> Result<LetterResult, ExperimentError> {
+    let time = iterations_time(watch.commands());
+    let score = score_letter(waypoints, &watch.runs(), time)?;
+    Ok(LetterResult::from_score(
+        letter.letter,
+        &score,
+        waypoints,
+        watch.path(),
+    ))
 }
 
 /// Writes each letter of `text` (whitespace skipped) with the handwriting object (Sec. V-B).
@@ -270,7 +284,7 @@ fn letter_result(
 pub fn write_text(
     text: &str,
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &WritingParams,
     observer: &mut impl ControlObserver,
 ) -> Result<Vec<LetterResult>, ExperimentError> {
@@ -293,7 +307,7 @@ pub fn write_text(
 /// Setup errors.
 pub fn contact_change_c(
     plant: &Plant,
-    map: Controller<'_>,
+    map: MapKind<'_>,
     params: &WritingParams,
     observer: &mut impl ControlObserver,
 ) -> Result<LetterResult, ExperimentError> {
@@ -306,20 +320,19 @@ pub fn contact_change_c(
         map,
         params,
     )?;
-    let mut watch = LetterWatch::default();
-    let mut outcomes = Vec::new();
+    let mut watch = WaypointRecorder::default();
     let mut waypoints = waypoints;
     let (mut breaks, mut changes) = (Vec::new(), Vec::new());
     for i in 0..waypoints.len() {
         // Waypoints 1–2 are the top stroke, 2–3 the long edge, 3–4 the bottom stroke.
         if i >= 2 {
-            breaks.push(watch.path.path.len());
+            breaks.push(watch.path().len());
             changes.push(i - 1);
             let change = CONTACT_CHANGES[(i - 1).min(2)];
             let here = Point3::from(setup.sim.borrow().pom_pose().translation.vector);
             let h = change.pom_height;
             let grasp = grasp_near(plant, &triangle(change.sides)?, h, &here)?;
-            let pom = SimSetup::pom_above(&grasp, h)?;
+            let pom = Simulation::pom_above(&grasp, h)?;
             let mut s = setup.sim.borrow_mut();
             s.grasp = grasp;
             s.pom = pom;
@@ -330,9 +343,9 @@ pub fn contact_change_c(
                 w.z = z;
             }
         }
-        outcomes.push(c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?);
+        c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?;
     }
-    let mut result = letter_result(&letter, &waypoints, &outcomes, &watch);
+    let mut result = letter_result(&letter, &waypoints, &watch)?;
     result.path_breaks = breaks;
     result.changes = changes;
     Ok(result)
