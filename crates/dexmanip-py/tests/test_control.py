@@ -115,7 +115,7 @@ def test_bad_construction_and_goals_are_value_errors():
 
 
 def test_the_experiments_return_the_command_lines_records():
-    rows = control.table_one("model", waypoints=2, seed=1)
+    rows = control.table_one("model", waypoints=2, seed=1, reachable=False)
     assert len(rows) == 5 and rows[0]["object"] == 1
     assert {"sides", "radius", "completed_100", "traveled_100", "completed_300"} <= set(rows[0])
     assert rows[0]["sides"] == pytest.approx([0.091, 0.061, 0.091])

@@ -113,10 +113,10 @@ class LearnedMap:
         features: npt.ArrayLike,
         targets: npt.ArrayLike,
         *,
-        n_estimators: int = ...,
-        max_depth: int = ...,
-        seed: int = ...,
-        rule: Optional[str] = ...,
+        n_estimators: Optional[int] = None,
+        max_depth: Optional[int] = None,
+        seed: Optional[int] = None,
+        rule: Optional[str] = None,
     ) -> "LearnedMap": ...
     @staticmethod
     def load(path: Union[str, PathLike[str]]) -> "LearnedMap": ...
@@ -126,9 +126,13 @@ class LearnedMap:
     def save(self, path: Union[str, PathLike[str]]) -> None: ...
 
 class Simulation:
-    def __init__(self, sides: Sequence[float], pom_height: float = ..., *, rule: str = ...) -> None: ...
+    def __init__(
+        self, sides: Sequence[float], pom_height: Optional[float] = None, *, rule: str = ...
+    ) -> None: ...
     @property
     def start_pom(self) -> Tuple[float, float, float]: ...
+    @property
+    def pom_height(self) -> float: ...
     def reset(self) -> None: ...
     def limits(self) -> list[Tuple[float, float, float]]: ...
     def read_actuators(self) -> Tuple[float, float, float]: ...
@@ -145,18 +149,26 @@ class PomController:
         tracker: Any,
         map: Union[LearnedMap, ExactMap, str],
         *,
-        tolerance: float = ...,
-        max_iterations: int = ...,
-        speed: float = ...,
-        slow_radius: float = ...,
-        min_fraction: float = ...,
-        land: bool = ...,
-        tracker_retries: int = ...,
+        tolerance: Optional[float] = None,
+        max_iterations: Optional[int] = None,
+        speed: Optional[float] = None,
+        slow_radius: Optional[float] = None,
+        min_fraction: Optional[float] = None,
+        land: Optional[bool] = None,
+        tracker_retries: Optional[int] = None,
     ) -> None: ...
+    @property
+    def params(self) -> dict[str, Any]: ...
     def reach(self, goal: Sequence[float]) -> dict[str, Any]: ...
     def run_waypoints(self, waypoints: npt.ArrayLike) -> list[dict[str, Any]]: ...
 
 def table_one(
-    map: Union[LearnedMap, str], *, rule: str = ..., waypoints: int = ..., seed: int = ..., reachable: bool = ...
+    map: Union[LearnedMap, str],
+    *,
+    rule: str = ...,
+    waypoints: Optional[int] = None,
+    seed: Optional[int] = None,
+    reachable: Optional[bool] = None,
 ) -> list[dict[str, Any]]: ...
 def write_text(text: str, map: Union[LearnedMap, str], *, rule: str = ...) -> list[dict[str, Any]]: ...
+def rust_defaults() -> dict[str, dict[str, Any]]: ...

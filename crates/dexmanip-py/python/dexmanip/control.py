@@ -16,6 +16,10 @@ costs) with the map ``sim.exact_map()`` or a :class:`LearnedMap`.
 
 ``table_one(map)`` and ``write_text(text, map)`` run the paper's experiments and return the same
 records as ``dexmanip eval table1 --json`` and ``dexmanip write --json`` (SI units).
+
+A keyword argument left at ``None`` takes the Rust default (``pom_control::ControllerParams``,
+``TableOneParams``, the paper's forest), so Python and the command line run the same algorithm;
+``rust_defaults()`` lists them.
 """
 
 import numpy as np
@@ -26,6 +30,7 @@ from ._native import (
     LearnedMap,
     PomController,
     Simulation,
+    rust_defaults,
     table_one,
     write_text,
 )
@@ -38,6 +43,7 @@ __all__ = [
     "Simulation",
     "SimulatedHand",
     "SimulatedTracker",
+    "rust_defaults",
     "table_one",
     "write_text",
 ]
