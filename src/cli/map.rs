@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use pom_control::LearnedMap;
-use pom_control::experiments::{Controller, Plant};
+use pom_control::experiments::{MapKind, Plant};
 use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
@@ -36,8 +36,8 @@ pub(crate) fn load_learned(
 }
 
 /// The experiments' [`Controller`] for a loaded map (`None`: the model map).
-pub(crate) fn controller(map: &Option<LearnedMap>) -> Controller<'_> {
-    map.as_ref().map_or(Controller::Model, Controller::Learned)
+pub(crate) fn controller(map: &Option<LearnedMap>) -> MapKind<'_> {
+    map.as_ref().map_or(MapKind::Exact, MapKind::Learned)
 }
 
 /// What every experiment's JSON says of its run: the plant's rule and the map's.

@@ -37,7 +37,7 @@ use nalgebra::Point3;
 use pom_control::experiments::{
     CONTACT_CHANGES, ExperimentError, Plant, grasp_near, start_grasp, triangle,
 };
-use pom_control::sim::{SharedSim, SimError, SimSetup, SimTracker};
+use pom_control::sim::{SharedSim, SimError, SimTracker, Simulation};
 use pom_control::{ActuatorLimits, Observation, Tracker};
 use tag_tracker::render::RenderSettings;
 use tag_tracker::synthetic::model_o_rig;
@@ -288,7 +288,7 @@ impl World {
             change.pom_height,
             &here,
         )?;
-        let pom = SimSetup::pom_above(&grasp, change.pom_height)?;
+        let pom = Simulation::pom_above(&grasp, change.pom_height)?;
         let a = self.servo_angles()?;
         let new = grasp.actuation();
         let mut sim = self.sim.borrow_mut();
@@ -326,7 +326,7 @@ impl Twin {
     ) -> Result<Self, TwinError> {
         let object = triangle(sides)?;
         let grasp = start_grasp(plant, &object)?;
-        let setup = SimSetup::new(grasp, pom_height)?;
+        let setup = Simulation::new(grasp, pom_height)?;
         let touch = setup.sim.borrow().grasp.actuation();
         let ranges = setup.sim.borrow().grasp.actuator_limits();
         let mut limits = [ActuatorLimits::new(0.0, 1.0, 1.0)?; 3];
@@ -393,7 +393,7 @@ impl Twin {
     }
 
     /// The tendons' limits of the twin's plant, rad (the energy model's ranges, opened down to 0,
-    /// with the servo cap of `SimSetup` as the step).
+    /// with the servo cap of `Simulation` as the step).
     #[must_use]
     pub fn limits(&self) -> [ActuatorLimits; 3] {
         self.limits
