@@ -4,8 +4,10 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
-use pom_control::experiments::LetterResult;
+use nalgebra::Point3;
+use pom_control::score::{LetterResult, WaypointRun, score_letter};
 use serde::Serialize;
 
 use pom_control::TerminationKind;
@@ -154,66 +156,68 @@ impl RunReport {
             let idx: Vec<usize> = (0..goals.len())
                 .filter(|&i| goals[i].segment == name)
                 .collect();
-            let targets: Vec<[f64; 3]> = idx.iter().map(|&i| goals[i].position).collect();
-            // In the writing plane (palm x–y), as the letters are judged from above: a contact
-            // change moves the later waypoints to the POM's new height, which is no stroke.
-            let ptp = targets
-                .windows(2)
-                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-                .sum();
+            let targets: Vec<Point3<f64>> = idx
+                .iter()
+                .map(|&i| Point3::from(goals[i].position))
+                .collect();
             let done: Vec<_> = idx.iter().filter_map(|i| ends.get(i)).collect();
             if done.is_empty() {
                 // Never started (the run ended before): no row.
                 not_started.push(name.clone());
                 continue;
             }
-            let errors: Vec<f64> = done
+            // Each ended goal's POMs in log order, its iteration 0 included (goals run in order,
+            // so concatenating them per goal keeps the log's order), from one pass over the log.
+            let paths: Vec<Vec<Point3<f64>>> = idx
                 .iter()
-                .map(|w| w.error.unwrap_or(f64::INFINITY))
+                .filter(|i| ends.contains_key(i))
+                .map(|&i| {
+                    by_goal
+                        .get(i)
+                        .into_iter()
+                        .flatten()
+                        .map(|it| Point3::from(it.pom))
+                        .collect()
+                })
                 .collect();
-            let n = errors.len().max(1) as f64;
-            let mean = errors.iter().sum::<f64>() / n;
-            let sd = (errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n).sqrt();
-            let traveled = done.iter().skip(1).map(|w| w.traveled).sum::<f64>() + 0.0;
-            // The goals' iterations in log order (goals run in order, so concatenating them per
-            // goal keeps it), from one pass over the log.
+            let runs: Vec<WaypointRun<'_>> = paths
+                .iter()
+                .zip(&done)
+                .map(|(path, w)| WaypointRun {
+                    path,
+                    reached: w.termination == TerminationKind::Reached,
+                })
+                .collect();
             let iters: Vec<&Iteration> = idx
                 .iter()
                 .flat_map(|&i| by_goal.get(i).into_iter().flatten().copied())
                 .collect();
             // Wall time less the twin's simulation time (zero on a physical hand): what the
-            // letter took at the loop's rate.
+            // letter took at the loop's rate (`pom_control::score`).
             let sim: f64 = iters.iter().map(|it| it.sim_s).sum();
             let time = match (iters.first(), done.last()) {
                 (Some(a), Some(b)) => (b.t - a.t - sim).max(0.0),
                 _ => 0.0,
             };
-            let mut path_breaks = Vec::new();
-            let mut changes = Vec::new();
+            let time = Duration::try_from_secs_f64(time).unwrap_or(Duration::ZERO);
+            let path: Vec<Point3<f64>> = paths.iter().flatten().copied().collect();
+            let letter = name.chars().next().unwrap_or('?');
+            // A log's points are finite (ε is computed from them) and its goals no fewer than
+            // their ends; a log edited by hand that breaks either gives no row rather than a
+            // wrong one.
+            let Ok(score) = score_letter(&targets, &runs, time) else {
+                not_started.push(name.clone());
+                continue;
+            };
+            let mut row = LetterResult::from_score(letter, &score, &targets, &path);
             for (k, &i) in idx.iter().enumerate() {
                 if goals[i].change_before {
-                    changes.push(k.saturating_sub(1));
-                    path_breaks.push(iters.iter().filter(|it| it.goal < i).count());
+                    row.changes.push(k.saturating_sub(1));
+                    row.path_breaks
+                        .push(iters.iter().filter(|it| it.goal < i).count());
                 }
             }
-            segments.push(LetterResult {
-                letter: name.chars().next().unwrap_or('?'),
-                waypoints: idx.len(),
-                time,
-                ptp,
-                traveled,
-                error_mean: mean,
-                error_sd: sd,
-                reached: done.len() == idx.len()
-                    && done
-                        .iter()
-                        .all(|w| w.termination == TerminationKind::Reached),
-                target_xy: targets.iter().map(|p| [p[0], p[1]]).collect(),
-                path_xy: iters.iter().map(|it| [it.pom[0], it.pom[1]]).collect(),
-                path_breaks,
-                changes,
-                reachable: None,
-            });
+            segments.push(row);
         }
         let stepped: Vec<_> = log.iterations().filter(|i| i.i > 0).collect();
         let late = stepped.iter().filter(|i| i.late).count();

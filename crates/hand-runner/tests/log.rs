@@ -164,6 +164,7 @@ fn the_report_scores_letters_and_leaves_returns_out() {
             Record::Iteration(iteration(0.1, 0, 0, [0.0, 0.0, 0.1], false)),
             Record::Iteration(iteration(0.2, 0, 1, [0.001, 0.0, 0.1], true)),
             we(0, Some(0.001), 0.001, TerminationKind::Reached),
+            Record::Iteration(iteration(0.25, 1, 0, [0.0, 0.0, 0.1], false)),
             Record::Iteration(iteration(0.3, 1, 1, [0.003, 0.004, 0.1], false)),
             we(1, Some(0.003), 0.005, TerminationKind::Reached),
             Record::Iteration(iteration(0.4, 2, 1, [0.0, 0.0, 0.1], false)),
@@ -178,14 +179,15 @@ fn the_report_scores_letters_and_leaves_returns_out() {
     assert_eq!(a.waypoints, 2);
     assert!(a.reached);
     assert!((a.ptp - 0.005).abs() < 1e-15);
-    assert!((a.error_mean - 0.002).abs() < 1e-15);
-    assert!((a.error_sd - 0.001).abs() < 1e-15);
+    // The final POM of each goal against its waypoint (pom_control::score): 1 mm, then 0.
+    assert!((a.error_mean - 0.0005).abs() < 1e-15);
+    assert!((a.error_sd - 0.0005).abs() < 1e-15);
     assert!(
         (a.traveled - 0.005).abs() < 1e-15,
         "from the first waypoint on"
     );
     assert!((a.time - (1.5 - 0.1)).abs() < 1e-12);
-    assert_eq!(a.path_xy.len(), 3);
+    assert_eq!(a.path_xy.len(), 4);
     assert_eq!(r.loop_figures.iterations, 3);
     assert_eq!(r.loop_figures.late, 1);
     assert!((r.loop_figures.overhead_median_s - 0.001).abs() < 1e-12);

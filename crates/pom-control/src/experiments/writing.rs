@@ -14,84 +14,14 @@ use crate::controller::ControllerParams;
 use crate::letters::Letter;
 use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
-use crate::score::{LetterScore, WaypointRecorder, iterations_time, score_letter};
+pub use crate::score::LetterResult;
+use crate::score::{WaypointRecorder, iterations_time, score_letter};
 use crate::sim::SharedSim;
 use crate::sim::Simulation;
 use crate::tracker::Tracker;
 use crate::workspace::{ReachableSet, WorkspaceParams, reachable_set};
 
-/// One written letter, as the table under Fig. 5: its [`LetterScore`] (the
-/// [`score`](crate::score) module defines each figure) and what a plot of it needs. Lengths in
-/// metres.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LetterResult {
-    /// The letter.
-    pub letter: char,
-    /// Its waypoints.
-    pub waypoints: usize,
-    /// Time, s: a simulation's iterations at 30 Hz ([`iterations_time`]), a hand's wall-clock
-    /// time.
-    pub time: f64,
-    /// Point-to-point length of the waypoints in the palm's x–y plane, m.
-    pub ptp: f64,
-    /// Distance the POM travelled from the first waypoint on, m.
-    pub traveled: f64,
-    /// Final distance to each waypoint, mean, m (over the waypoints whose run saw the POM; 0
-    /// when none did).
-    pub error_mean: f64,
-    /// Its population standard deviation, m.
-    pub error_sd: f64,
-    /// Whether every waypoint was reached.
-    pub reached: bool,
-    /// The waypoints in the writing plane (palm x, y), m.
-    pub target_xy: Vec<[f64; 2]>,
-    /// The POM path in the writing plane (palm x, y), m.
-    pub path_xy: Vec<[f64; 2]>,
-    /// Indices into `path_xy` where the path jumps because the object was re-grasped (Fig. 7A):
-    /// the path is the pieces between them, and the jump is no stroke.
-    #[serde(default)]
-    pub path_breaks: Vec<usize>,
-    /// Indices into the waypoints at which the contacts changed (the POM had just reached that
-    /// waypoint when the object was pushed down).
-    #[serde(default)]
-    pub changes: Vec<usize>,
-    /// The reachable bound: waypoints within d of a POM the start grasp reaches by valid steps
-    /// ([`LetterResult::count_reachable`]; `None` when not computed, and for a letter written
-    /// across contact changes, whose grasps differ).
-    #[serde(default)]
-    pub reachable: Option<usize>,
-}
-
 impl LetterResult {
-    /// The row of `letter` from its `score`, its `waypoints` and the POM's `path` (palm frame),
-    /// with no path breaks, contact changes or reachable bound.
-    #[must_use]
-    pub fn from_score(
-        letter: char,
-        score: &LetterScore,
-        waypoints: &[Point3<f64>],
-        path: &[Point3<f64>],
-    ) -> Self {
-        let error = score
-            .error
-            .unwrap_or(crate::score::ErrorSpread { mean: 0.0, sd: 0.0 });
-        Self {
-            letter,
-            waypoints: score.waypoints,
-            time: score.time.as_secs_f64(),
-            ptp: score.ptp,
-            traveled: score.traveled,
-            error_mean: error.mean,
-            error_sd: error.sd,
-            reached: score.all_reached(),
-            target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
-            path_xy: path.iter().map(|p| [p.x, p.y]).collect(),
-            path_breaks: Vec::new(),
-            changes: Vec::new(),
-            reachable: None,
-        }
-    }
-
     /// Sets [`LetterResult::reachable`] from `set`, the reachable set of the letter's start grasp
     /// (its waypoints lie in the palm-parallel plane through the set's start POM).
     pub fn count_reachable(&mut self, set: &ReachableSet, tolerance: f64) {
