@@ -5,6 +5,7 @@ mod calibration;
 pub mod control_table;
 pub mod crc;
 mod decoder;
+#[cfg(feature = "emulator")]
 pub mod emulator;
 mod error;
 pub mod fast;

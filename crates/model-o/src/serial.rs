@@ -80,6 +80,7 @@ impl SerialConfig {
     }
 
     /// Whether echo suppression is on.
+    #[cfg(feature = "emulator")]
     pub(crate) fn echoes(&self) -> bool {
         self.echo
     }
@@ -98,7 +99,7 @@ impl SerialConfig {
 /// from the baud rate and the reply length ([`Transport::reply_timeout`]).
 ///
 /// Opening a pseudo-terminal works with `serialport` 4.10 (checked by this crate's tests, which
-/// open the slave side of a pty made by [`PtyEmulator`](crate::emulator::PtyEmulator)): the baud
+/// open the slave side of a pty made by `emulator::PtyEmulator`, feature `emulator`): the baud
 /// rate is set with the termios ioctls a pty accepts, and exclusive access is taken with
 /// `TIOCEXCL`, which a pty also supports.
 #[derive(Debug)]

@@ -149,7 +149,7 @@ impl ServoStatus {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "emulator"))]
 mod tests {
     use super::*;
     use crate::emulator::{Emulator, MemoryTransport};

@@ -7,8 +7,8 @@ use crate::Result;
 /// Moves bytes to and from a Dynamixel bus.
 ///
 /// Implementations: [`SerialTransport`](crate::SerialTransport) (a USB or on-board UART, or a
-/// pseudo-terminal) and [`MemoryTransport`](crate::emulator::MemoryTransport) (the emulator in
-/// memory). The [`Bus`](crate::Bus) drives one transaction at a time: `send` the instruction,
+/// pseudo-terminal) and `emulator::MemoryTransport` (the emulator in memory, feature
+/// `emulator`). The [`Bus`](crate::Bus) drives one transaction at a time: `send` the instruction,
 /// then `receive` until the reply is decoded or the deadline passes.
 pub trait Transport {
     /// Discards any input still pending (stale or late replies), then writes `packet` whole, in
