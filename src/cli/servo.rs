@@ -184,9 +184,9 @@ fn open(port: &PortArgs) -> Result<Bus<SerialTransport>, CliError> {
     SerialTransport::open(&port.port, config)
         .map(Bus::new)
         .map_err(|e| match e {
-            model_o::Error::Io { ref message, .. }
-                if message.contains("Not a typewriter")
-                    || message.contains("Inappropriate ioctl") =>
+            model_o::Error::Device { ref source, .. }
+                if source.to_string().contains("Not a typewriter")
+                    || source.to_string().contains("Inappropriate ioctl") =>
             {
                 CliError::BadInput(format!(
                     "--port {} is a character device but not a terminal (serial port); expected a serial device such as /dev/ttyUSB0, or the path `dexmanip servo emulate` printed",

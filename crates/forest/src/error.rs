@@ -1,5 +1,9 @@
 //! The crate's one error type.
 
+use std::path::PathBuf;
+
+use checked_file::SharedIoError;
+
 /// Why a forest operation refused its input or could not complete.
 ///
 /// Every variant carries the values involved, so a caller can report them or recover.
@@ -106,14 +110,13 @@ pub enum ForestError {
         message: String,
     },
     /// Reading or writing a model file failed.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file.
-        path: String,
-        /// The I/O error's kind.
-        kind: std::io::ErrorKind,
-        /// The I/O error's message.
-        message: String,
+        path: PathBuf,
+        /// The I/O error (`source()` is the `std::io::Error` itself; shared so the error stays
+        /// `Clone`).
+        source: SharedIoError,
     },
     /// A model file that is not a sound container: bad magic, unsupported version, truncated,
     /// trailing bytes, impossible lengths or a checksum mismatch.

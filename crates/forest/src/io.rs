@@ -89,7 +89,7 @@ impl Forest {
     /// [`ForestError::Io`] if the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        checked_file::write_atomically(path, &self.to_bytes()?).map_err(|e| io_error(path, &e))
+        checked_file::write_atomically(path, &self.to_bytes()?).map_err(io_error(path))
     }
 
     /// Reads a model file.
@@ -98,7 +98,7 @@ impl Forest {
     /// [`ForestError::Io`] if the file cannot be read, else as [`Forest::from_bytes`].
     pub fn load(path: impl AsRef<Path>) -> Result<Forest> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+        let bytes = std::fs::read(path).map_err(io_error(path))?;
         Self::from_bytes(&bytes)
     }
 
@@ -161,11 +161,11 @@ impl Forest {
     }
 }
 
-fn io_error(path: &Path, e: &std::io::Error) -> ForestError {
-    ForestError::Io {
-        path: path.display().to_string(),
-        kind: e.kind(),
-        message: e.to_string(),
+/// The error of a file operation on `path`.
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ForestError + '_ {
+    move |source| ForestError::Io {
+        path: path.to_path_buf(),
+        source: source.into(),
     }
 }
 
@@ -222,4 +222,29 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Forest> {
         Forest::try_from(ForestFields::try_from(fields)?)?,
         (features as usize, outputs as usize),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error as _;
+
+    use super::*;
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_the_path_with_the_io_error_as_source() {
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        let path = dir.path().join("none.bin");
+        let err = Forest::load(&path).expect_err("there is no file");
+        assert!(matches!(&err, ForestError::Io { path: p, .. } if *p == path));
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}: ", path.display())),
+            "{err}"
+        );
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    }
 }

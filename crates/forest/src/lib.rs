@@ -13,6 +13,7 @@ mod predict;
 pub mod synthetic;
 mod tree;
 
+pub use checked_file::SharedIoError;
 pub use data::{Dataset, Matrix};
 pub use error::{ForestError, Result};
 pub use eval::{CvReport, R2, cross_validate, cross_validate_observed, r2_score};

@@ -288,10 +288,7 @@ fn model_file_round_trip() {
     let missing = dir.path().join("none.bin");
     assert!(matches!(
         Forest::load(&missing),
-        Err(ForestError::Io {
-            kind: std::io::ErrorKind::NotFound,
-            ..
-        })
+        Err(ForestError::Io { ref source, .. }) if source.kind() == std::io::ErrorKind::NotFound
     ));
 }
 

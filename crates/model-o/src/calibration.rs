@@ -123,7 +123,10 @@ impl Calibration {
     /// # Errors
     /// [`Error::Io`] when the file cannot be read, and the errors of [`parse`](Self::parse).
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(&e))?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source: source.into(),
+        })?;
         Self::parse(&text)
     }
 
@@ -195,5 +198,27 @@ mod tests {
                 reason: "expected `id zero direction`"
             })
         );
+    }
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_the_path_with_the_io_error_as_source() {
+        use std::error::Error as _;
+        let path = std::env::temp_dir()
+            .join(format!("model-o-no-such-dir-{}", std::process::id()))
+            .join("calibration.txt");
+        let err = Calibration::from_file(&path).expect_err("there is no file");
+        assert!(matches!(&err, Error::Io { path: p, .. } if *p == path));
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}: ", path.display())),
+            "{err}"
+        );
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+        // Still Clone and PartialEq: equal by kind and message.
+        assert_eq!(err.clone(), err);
     }
 }

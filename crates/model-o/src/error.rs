@@ -1,12 +1,18 @@
 //! The crate's one error type.
 
+use std::path::PathBuf;
+
+use checked_file::SharedIoError;
+
 use crate::status::StatusError;
 
 /// Everything that can go wrong talking to Dynamixel servos, from a bad byte to a refused goal.
 ///
-/// Every variant carries the values involved, so a caller can report them or recover. Transport
-/// failures carry the [`std::io::ErrorKind`] and message rather than the `io::Error` itself, so the
-/// type stays `Clone + PartialEq` and tests can assert errors exactly.
+/// Every variant carries the values involved, so a caller can report them or recover. I/O
+/// failures keep the `std::io::Error` whole as their [`source`](std::error::Error::source)
+/// (`kind()`, `raw_os_error()`), shared in a [`SharedIoError`] so that the type stays
+/// `Clone + PartialEq` (two are equal when kind and message are) and tests can assert errors
+/// exactly.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
@@ -98,13 +104,34 @@ pub enum Error {
         /// Its error byte, typed.
         error: StatusError,
     },
-    /// The transport (serial port, pseudo-terminal) failed.
-    #[error("transport: {message} ({kind:?})")]
+    /// A file (a calibration) could not be read.
+    #[error("{path}: {source}")]
     Io {
-        /// The I/O error's kind.
-        kind: std::io::ErrorKind,
-        /// Its message.
-        message: String,
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: SharedIoError,
+    },
+    /// The transport's device (a serial port, a pseudo-terminal) failed: it could not be opened
+    /// or configured, or a read or write failed.
+    #[error("{device}: {source}")]
+    Device {
+        /// The device: its path (`/dev/ttyUSB0`), or what it is when it has none.
+        device: String,
+        /// The I/O error (a `serialport` error as the `io::Error` it converts to).
+        source: SharedIoError,
+    },
+    /// The serial port went away while in use: a USB adapter unplugged, a pseudo-terminal whose
+    /// emulator stopped (the poll reported a hang-up, or a read or write failed with EIO, ENXIO,
+    /// ENODEV or a broken pipe).
+    #[error(
+        "serial port {device} is gone (unplugged, or the emulator serving it stopped): {source}"
+    )]
+    PortGone {
+        /// The port's path.
+        device: String,
+        /// The I/O error that said so.
+        source: SharedIoError,
     },
     /// A value outside the range of a control-table item; nothing was sent.
     #[error("{item} = {value} is outside {min}..={max}")]
@@ -294,13 +321,21 @@ pub enum Error {
 }
 
 impl Error {
-    /// Wraps an I/O error.
+    /// A failure of the transport's `device` ([`Error::Device`]): an `io::Error`, or a
+    /// `serialport::Error` (converted to the `io::Error` of its kind and description).
     #[must_use]
-    pub fn io(err: &std::io::Error) -> Self {
-        Error::Io {
-            kind: err.kind(),
-            message: err.to_string(),
+    pub fn device(device: impl Into<String>, source: impl Into<std::io::Error>) -> Self {
+        Error::Device {
+            device: device.into(),
+            source: SharedIoError::from(source.into()),
         }
+    }
+
+    /// Whether the transport's device failed ([`Error::Device`], [`Error::PortGone`]): nothing a
+    /// retry on the same bus cures, as opposed to a lost or corrupt reply.
+    #[must_use]
+    pub fn is_device_failure(&self) -> bool {
+        matches!(self, Error::Device { .. } | Error::PortGone { .. })
     }
 
     /// Whether the error is a communication failure (timeout, corrupt or unexpected reply)
@@ -319,27 +354,6 @@ impl Error {
                 | Error::Malformed { .. }
                 | Error::Unattributed { .. }
         )
-    }
-}
-
-impl From<std::io::Error> for Error {
-    fn from(err: std::io::Error) -> Self {
-        Error::io(&err)
-    }
-}
-
-impl From<serialport::Error> for Error {
-    fn from(err: serialport::Error) -> Self {
-        let kind = match err.kind {
-            serialport::ErrorKind::NoDevice => std::io::ErrorKind::NotFound,
-            serialport::ErrorKind::InvalidInput => std::io::ErrorKind::InvalidInput,
-            serialport::ErrorKind::Io(kind) => kind,
-            _ => std::io::ErrorKind::Other,
-        };
-        Error::Io {
-            kind,
-            message: err.description,
-        }
     }
 }
 

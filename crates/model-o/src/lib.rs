@@ -21,6 +21,7 @@ mod transport;
 
 pub use bus::{Bus, BusStats, PingInfo, Scan};
 pub use calibration::{Calibration, ServoCalibration};
+pub use checked_file::SharedIoError;
 pub use decoder::Decoder;
 pub use error::{Error, Result};
 #[cfg(feature = "hand")]

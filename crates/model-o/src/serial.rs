@@ -115,7 +115,7 @@ impl SerialTransport {
     /// Opens `path` (8N1, no flow control).
     ///
     /// # Errors
-    /// [`Error::Io`] when the port cannot be opened or configured;
+    /// [`Error::Device`] when the port cannot be opened or configured;
     /// [`Error::InvalidConfig`] for a zero baud rate.
     pub fn open(path: &str, config: SerialConfig) -> Result<Self> {
         if config.baud == 0 {
@@ -136,7 +136,8 @@ impl SerialTransport {
             .stop_bits(serialport::StopBits::One)
             .flow_control(serialport::FlowControl::None)
             .timeout(Duration::from_millis(1))
-            .open_native()?;
+            .open_native()
+            .map_err(|e| Error::device(path, e))?;
         Ok(Self {
             port,
             path: path.to_owned(),
@@ -157,36 +158,21 @@ impl SerialTransport {
         self.low_latency_set
     }
 
-    /// A device error, saying so plainly when the port has gone away (a USB adapter unplugged,
-    /// a pseudo-terminal whose master closed): poll reports a hang-up or the read fails with
-    /// EIO/ENXIO/ENODEV.
-    fn device_error(&self, e: &std::io::Error) -> Error {
-        if matches!(e.raw_os_error(), Some(5 | 6 | 19)) {
-            return self.gone(e.kind(), &e.to_string());
-        }
-        self.gone_or(Error::io(e))
-    }
-
-    /// `err`, or — when it is the kind a vanished port gives — a message saying so.
-    fn gone_or(&self, err: Error) -> Error {
-        match &err {
-            Error::Io { kind, message }
-                if *kind == std::io::ErrorKind::BrokenPipe
-                    || (*kind == std::io::ErrorKind::Other && message.contains("I/O error")) =>
-            {
-                self.gone(*kind, message)
-            }
-            _ => err,
-        }
-    }
-
-    fn gone(&self, kind: std::io::ErrorKind, message: &str) -> Error {
-        Error::Io {
-            kind,
-            message: format!(
-                "serial port {} is gone (unplugged, or the emulator serving it stopped): {message}",
-                self.path
-            ),
+    /// A device error ([`Error::Device`]), or [`Error::PortGone`] when the port has gone away
+    /// (a USB adapter unplugged, a pseudo-terminal whose master closed): poll reports a hang-up,
+    /// a read or write fails with EIO/ENXIO/ENODEV or a broken pipe. `e` is an `io::Error` or a
+    /// `serialport::Error` (which keeps the kind and message only: then a hang-up is a broken
+    /// pipe, or kind `Other` saying "I/O error").
+    fn device_error(&self, e: impl Into<std::io::Error>) -> Error {
+        let e: std::io::Error = e.into();
+        let gone = matches!(e.raw_os_error(), Some(5 | 6 | 19))
+            || e.kind() == std::io::ErrorKind::BrokenPipe
+            || (e.kind() == std::io::ErrorKind::Other && e.to_string().contains("I/O error"));
+        let (device, source) = (self.path.clone(), e.into());
+        if gone {
+            Error::PortGone { device, source }
+        } else {
+            Error::Device { device, source }
         }
     }
 
@@ -197,7 +183,7 @@ impl SerialTransport {
         }
         self.port
             .set_timeout(deadline - now)
-            .map_err(|e| self.gone_or(e.into()))?;
+            .map_err(|e| self.device_error(e))?;
         match self.port.read(buf) {
             Ok(n) => Ok(n),
             Err(e)
@@ -209,7 +195,7 @@ impl SerialTransport {
                 Ok(0)
             }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
-            Err(e) => Err(self.device_error(&e)),
+            Err(e) => Err(self.device_error(e)),
         }
     }
 }
@@ -218,16 +204,16 @@ impl Transport for SerialTransport {
     fn send(&mut self, packet: &[u8]) -> Result<()> {
         self.port
             .clear(ClearBuffer::Input)
-            .map_err(|e| self.gone_or(e.into()))?;
-        let mut written = self.port.write(packet).map_err(|e| self.device_error(&e))?;
+            .map_err(|e| self.device_error(e))?;
+        let mut written = self.port.write(packet).map_err(|e| self.device_error(e))?;
         // A tty accepts a whole small packet at once; finish a partial write all the same.
         while written < packet.len() {
             written += self
                 .port
                 .write(&packet[written..])
-                .map_err(|e| self.device_error(&e))?;
+                .map_err(|e| self.device_error(e))?;
         }
-        self.port.flush().map_err(|e| self.device_error(&e))?;
+        self.port.flush().map_err(|e| self.device_error(e))?;
         if self.config.echo {
             let deadline = Instant::now() + self.reply_timeout(packet.len());
             let mut echo = std::mem::take(&mut self.echo_buf);

@@ -15,7 +15,7 @@ pub trait Transport {
     /// one write.
     ///
     /// # Errors
-    /// [`Error::Io`](crate::Error::Io) when the device fails.
+    /// [`Error::Device`](crate::Error::Device) (or [`Error::PortGone`](crate::Error::PortGone)) when the device fails.
     fn send(&mut self, packet: &[u8]) -> Result<()>;
 
     /// Reads the bytes that arrive before `deadline` into `buf`, returning as soon as at least one
@@ -23,7 +23,7 @@ pub trait Transport {
     /// where every reply is already there, returns `Ok(0)` at once when it has nothing more).
     ///
     /// # Errors
-    /// [`Error::Io`](crate::Error::Io) when the device fails.
+    /// [`Error::Device`](crate::Error::Device) (or [`Error::PortGone`](crate::Error::PortGone)) when the device fails.
     fn receive(&mut self, buf: &mut [u8], deadline: Instant) -> Result<usize>;
 
     /// How long to wait for a reply of `reply_bytes` bytes after a send: the reply's time on the

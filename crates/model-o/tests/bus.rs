@@ -448,7 +448,7 @@ fn reply_length_mismatch_is_typed() {
 }
 
 #[test]
-fn opening_a_missing_port_is_an_io_error() {
+fn opening_a_missing_port_is_a_device_error() {
     let err = model_o::SerialTransport::open(
         "/dev/does-not-exist",
         model_o::SerialConfig::new(1_000_000),
@@ -456,13 +456,20 @@ fn opening_a_missing_port_is_an_io_error() {
     .unwrap_err();
     assert!(
         matches!(
-            err,
-            Error::Io {
-                kind: std::io::ErrorKind::NotFound,
-                ..
-            }
+            &err,
+            Error::Device { device, source }
+                if device == "/dev/does-not-exist" && source.kind() == std::io::ErrorKind::NotFound
         ),
         "{err:?}"
+    );
+    let io = std::error::Error::source(&err).and_then(|s| s.downcast_ref::<std::io::Error>());
+    assert_eq!(
+        io.map(std::io::Error::kind),
+        Some(std::io::ErrorKind::NotFound)
+    );
+    assert!(
+        err.to_string().starts_with("/dev/does-not-exist: "),
+        "{err}"
     );
     assert_eq!(
         model_o::SerialTransport::open("/dev/null", model_o::SerialConfig::new(0)).unwrap_err(),

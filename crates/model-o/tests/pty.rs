@@ -103,11 +103,12 @@ fn a_port_that_goes_away_says_so() {
     assert_eq!(bus.ping(1).unwrap().id, 1);
     drop(pty);
     let err = bus.ping(1).unwrap_err();
-    let Error::Io { message, .. } = &err else {
-        panic!("{err:?}");
-    };
     assert!(
-        message.starts_with(&format!(
+        matches!(&err, Error::PortGone { device, .. } if *device == path),
+        "{err:?}"
+    );
+    assert!(
+        err.to_string().starts_with(&format!(
             "serial port {path} is gone (unplugged, or the emulator serving it stopped)"
         )),
         "{err}"
@@ -170,7 +171,7 @@ fn a_hand_whose_emulator_vanishes_mid_run_fails_promptly() {
 
     pty.vanish();
     assert!(!pty.is_running());
-    let gone = |e: &Error| matches!(e, Error::Io { message, .. } if message.contains("is gone"));
+    let gone = |e: &Error| matches!(e, Error::PortGone { .. });
     let t = Instant::now();
     let mut b = [f64::NAN; 3];
     let err = hand.read_actuators(&mut b).unwrap_err();

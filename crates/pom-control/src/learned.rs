@@ -26,7 +26,7 @@
 //! bare forest file (before maps had a header) loads with an empty [`MapInfo`]: no rule or hand
 //! recorded and no step normalisation.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use forest::{Dataset, Forest, ForestParams, Matrix};
 use grasp_frame::{ContactTriangle, FEATURE_COUNT, FEATURE_NAMES, GraspFrame, Twist, features};
@@ -62,12 +62,12 @@ pub enum LearnedMapError {
         message: String,
     },
     /// The map file could not be read or written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file.
-        path: String,
-        /// The operating system's message.
-        message: String,
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
     },
     /// The training rows and targets do not line up.
     #[error("{rows} feature rows but {targets} target rows")]
@@ -378,9 +378,11 @@ impl LearnedMap {
     /// [`LearnedMapError::Io`] when the file cannot be written.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), LearnedMapError> {
         let path = path.as_ref();
-        checked_file::write_atomically(path, &self.to_bytes()?).map_err(|e| LearnedMapError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
+        checked_file::write_atomically(path, &self.to_bytes()?).map_err(|source| {
+            LearnedMapError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
         })
     }
 
@@ -390,9 +392,9 @@ impl LearnedMap {
     /// [`LearnedMapError::Io`] when the file cannot be read, else as [`LearnedMap::from_bytes`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self, LearnedMapError> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| LearnedMapError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
+        let bytes = std::fs::read(path).map_err(|source| LearnedMapError::Io {
+            path: path.to_path_buf(),
+            source,
         })?;
         Self::from_bytes(&bytes)
     }
@@ -442,5 +444,31 @@ impl TransitionMap for LearnedMap {
                 .predict_into(&features::encode(grasp, step, triangle), out)?,
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod io_tests {
+    use std::error::Error as _;
+
+    use super::*;
+
+    #[test]
+    fn a_missing_map_file_is_an_io_error_naming_the_path_with_the_io_error_as_source() {
+        let path = std::env::temp_dir()
+            .join(format!("dexmanip-no-such-dir-{}", std::process::id()))
+            .join("map.bin");
+        let err = LearnedMap::load(&path).expect_err("there is no file");
+        assert!(matches!(&err, LearnedMapError::Io { path: p, .. } if *p == path));
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}: ", path.display())),
+            "{err}"
+        );
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
     }
 }

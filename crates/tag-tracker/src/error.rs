@@ -172,3 +172,28 @@ pub(crate) fn io_err(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) ->
     let path = path.into();
     move |source| TagError::Io { path, source }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error as _;
+
+    use super::*;
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_the_path_with_the_io_error_as_source() {
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        let path = dir.path().join("none.png");
+        let err = crate::GrayImage::open(&path).expect_err("there is no file");
+        assert!(matches!(&err, TagError::Io { path: p, .. } if *p == path));
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}: ", path.display())),
+            "{err}"
+        );
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    }
+}

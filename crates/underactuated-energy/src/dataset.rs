@@ -223,7 +223,7 @@ impl Pairs {
     /// # Errors
     /// [`EnergyError::Io`].
     pub fn save(&self, path: &Path) -> Result<()> {
-        checked_file::write_atomically(path, &self.to_bytes()).map_err(|e| io_error(path, &e))
+        checked_file::write_atomically(path, &self.to_bytes()).map_err(io_error(path))
     }
 
     /// Reads a dataset file.
@@ -231,7 +231,7 @@ impl Pairs {
     /// # Errors
     /// [`EnergyError::Io`] and the errors of [`Pairs::from_bytes`].
     pub fn load(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+        let bytes = std::fs::read(path).map_err(io_error(path))?;
         Self::from_bytes(&bytes)
     }
 
@@ -239,12 +239,11 @@ impl Pairs {
     /// `triangle`), SI units (m, rad), one row per pair.
     ///
     /// # Errors
-    /// [`EnergyError::Io`].
+    /// [`EnergyError::Csv`].
     pub fn write_csv<W: Write>(&self, writer: W) -> Result<()> {
         let mut w = csv::Writer::from_writer(writer);
-        let err = |e: csv::Error| EnergyError::Io {
-            path: "<csv>".into(),
-            message: e.to_string(),
+        let err = |e: csv::Error| EnergyError::Csv {
+            source: csv_io(e).into(),
         };
         let mut header: Vec<&str> = FEATURE_NAMES.to_vec();
         header.extend(TARGET_NAMES);
@@ -262,10 +261,7 @@ impl Pairs {
             record.push(self.triangles[i].to_string());
             w.write_record(&record).map_err(err)?;
         }
-        w.flush().map_err(|e| EnergyError::Io {
-            path: "<csv>".into(),
-            message: e.to_string(),
-        })
+        w.flush().map_err(|e| EnergyError::Csv { source: e.into() })
     }
 
     /// Writes CSV to a file (see [`Pairs::write_csv`]).
@@ -276,17 +272,17 @@ impl Pairs {
         checked_file::save_atomically(
             path,
             |tmp| {
-                let file = std::fs::File::create(tmp).map_err(|e| io_error(path, &e))?;
+                let file = std::fs::File::create(tmp).map_err(io_error(path))?;
                 self.write_csv(std::io::BufWriter::new(file))
                     .map_err(|e| match e {
-                        EnergyError::Io { message, .. } => EnergyError::Io {
-                            path: path.display().to_string(),
-                            message,
+                        EnergyError::Csv { source } => EnergyError::Io {
+                            path: path.to_path_buf(),
+                            source,
                         },
                         other => other,
                     })
             },
-            |e| io_error(path, &e),
+            io_error(path),
         )
     }
 }
@@ -370,10 +366,24 @@ fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> 
     Ok(data)
 }
 
-fn io_error(path: &Path, e: &std::io::Error) -> EnergyError {
-    EnergyError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
+/// The error of a file operation on `path`.
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> EnergyError + '_ {
+    move |source| EnergyError::Io {
+        path: path.to_path_buf(),
+        source: source.into(),
+    }
+}
+
+/// csv's error as an `io::Error`: the writer's own when it is one, else csv's error inside one of
+/// kind `Other` (its `get_ref()` is the `csv::Error`).
+fn csv_io(e: csv::Error) -> std::io::Error {
+    if !e.is_io_error() {
+        return std::io::Error::other(e);
+    }
+    match e.into_kind() {
+        csv::ErrorKind::Io(io) => io,
+        // `is_io_error` holds for `ErrorKind::Io` alone; kept total all the same.
+        kind => std::io::Error::other(format!("{kind:?}")),
     }
 }
 
@@ -541,6 +551,46 @@ mod tests {
             sample().save(&dir.path().join("no/such/dir.bin")),
             Err(EnergyError::Io { .. })
         ));
+    }
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_the_path_with_the_io_error_as_source() {
+        use std::error::Error as _;
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        let path = dir.path().join("none.bin");
+        let err = Pairs::load(&path).expect_err("there is no file");
+        assert!(matches!(&err, EnergyError::Io { path: p, .. } if *p == path));
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}: ", path.display())),
+            "{err}"
+        );
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+    }
+
+    #[test]
+    fn a_failing_writer_is_a_csv_error_with_its_io_error_as_source() {
+        use std::error::Error as _;
+        struct Full;
+        impl Write for Full {
+            fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+                Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "full"))
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let err = sample().write_csv(Full).expect_err("the writer fails");
+        let io = err
+            .source()
+            .and_then(|s| s.downcast_ref::<std::io::Error>())
+            .expect("the source is the std::io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::StorageFull);
+        assert!(matches!(err, EnergyError::Csv { .. }), "{err}");
     }
 
     #[test]

@@ -1,5 +1,8 @@
 //! The crate's one error type.
 
+use std::path::PathBuf;
+
+use checked_file::SharedIoError;
 use grasp_frame::GraspError;
 
 use crate::validity::Invalidity;
@@ -187,13 +190,21 @@ pub enum EnergyError {
         /// What is wrong.
         message: String,
     },
-    /// An I/O error (reading or writing a file).
-    #[error("{path}: {message}")]
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
     Io {
         /// The file.
-        path: String,
-        /// The operating system's message.
-        message: String,
+        path: PathBuf,
+        /// The I/O error (`source()` is the `std::io::Error` itself; shared so the error stays
+        /// `Clone`).
+        source: SharedIoError,
+    },
+    /// Writing CSV to the caller's writer failed ([`Pairs::write_csv`](crate::Pairs::write_csv);
+    /// to a file, [`Pairs::to_csv`](crate::Pairs::to_csv) reports [`EnergyError::Io`] instead).
+    #[error("writing CSV: {source}")]
+    Csv {
+        /// The writer's I/O error, or csv's own error inside an `io::Error` of kind `Other`.
+        source: SharedIoError,
     },
 }
 

@@ -19,6 +19,7 @@ mod solver;
 mod transition;
 pub mod validity;
 
+pub use checked_file::SharedIoError;
 pub use collect::{CollectParams, CollectReport, Coverage, Observer, collect};
 pub use dataset::{Pairs, Provenance, TARGET_NAMES};
 pub use error::{EnergyError, GraspRejections, Result};

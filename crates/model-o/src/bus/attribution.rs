@@ -96,7 +96,7 @@ impl<T: Transport> Bus<T> {
                 self.synced(id);
                 Ok(true)
             }
-            Err(e @ Error::Io { .. }) => Err(e),
+            Err(e) if e.is_device_failure() => Err(e),
             Err(_) => {
                 let l = &mut self.late[usize::from(id)];
                 if wait.noisy {

@@ -29,7 +29,7 @@ impl<T: Transport> Bus<T> {
     /// (sized for all 253 IDs).
     ///
     /// # Errors
-    /// [`Error::Io`] from the transport.
+    /// [`Error::Device`] (or [`Error::PortGone`]) from the transport.
     pub fn broadcast_ping(&mut self) -> Result<Vec<PingInfo>> {
         self.scan().map(|s| s.found)
     }
@@ -38,7 +38,7 @@ impl<T: Transport> Bus<T> {
     /// not be read (bad CRC, cut short), so a caller can say that servos may be missing.
     ///
     /// # Errors
-    /// [`Error::Io`] from the transport.
+    /// [`Error::Device`] (or [`Error::PortGone`]) from the transport.
     pub fn scan(&mut self) -> Result<Scan> {
         self.send(BROADCAST_ID, &Instruction::Ping)?;
         let timeout = self.transport.reply_timeout(253 * wire_len(4));

@@ -53,7 +53,7 @@ impl<T: Transport> Bus<T> {
     ///
     /// # Errors
     /// The outer error: the request is malformed ([`Error::Malformed`], [`Error::InvalidId`]:
-    /// nothing is sent and `on_reply` is not called) or the transport failed ([`Error::Io`]:
+    /// nothing is sent and `on_reply` is not called) or the transport failed ([`Error::Device`], [`Error::PortGone`]:
     /// `on_reply` may have been called for some servos).
     pub fn sync_read_cb<F>(
         &mut self,

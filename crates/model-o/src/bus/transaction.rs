@@ -194,7 +194,7 @@ impl<T: Transport> Bus<T> {
             }
             Err(e) => {
                 self.unsynced(reply_id, data_len);
-                if !matches!(e, Error::Io { .. }) {
+                if !e.is_device_failure() {
                     // Drain now, so a late reply is not left for the next request (or process).
                     self.fence(reply_id)?;
                 }

@@ -64,14 +64,20 @@ impl PtyEmulator {
     /// Opens a pseudo-terminal and starts serving `emulator` on it.
     ///
     /// # Errors
-    /// [`Error::Io`] when no pseudo-terminal can be opened.
+    /// [`Error::Device`] when no pseudo-terminal can be opened or its serving thread cannot be
+    /// started.
     pub fn spawn(emulator: Emulator) -> Result<Self> {
-        let (mut master, slave) = TTYPort::pair()?;
-        let path = slave.name().ok_or_else(|| Error::Io {
-            kind: std::io::ErrorKind::NotFound,
-            message: "pseudo-terminal has no slave name".into(),
+        let (mut master, slave) =
+            TTYPort::pair().map_err(|e| Error::device("a new pseudo-terminal", e))?;
+        let path = slave.name().ok_or_else(|| {
+            Error::device(
+                "a new pseudo-terminal",
+                std::io::Error::new(std::io::ErrorKind::NotFound, "it has no slave name"),
+            )
         })?;
-        master.set_timeout(Duration::from_millis(2))?;
+        master
+            .set_timeout(Duration::from_millis(2))
+            .map_err(|e| Error::device(path.as_str(), e))?;
         let stop = Arc::new(AtomicBool::new(false));
         let shared = Arc::new(Mutex::new(emulator));
         let progress = SharedProgress::default();
@@ -83,7 +89,7 @@ impl PtyEmulator {
         let handle = std::thread::Builder::new()
             .name("dxl-emulator".into())
             .spawn(move || serve(&mut master, slave, &stop2, &shared2, &progress2))
-            .map_err(|e| Error::io(&e))?;
+            .map_err(|e| Error::device(path.as_str(), e))?;
         Ok(Self {
             path,
             stop,
