@@ -144,10 +144,11 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
     match cmd {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
-            let info = run_info(&learned, map.rule);
+            let plant = map.plant(&learned)?;
+            let info = run_info(&learned, &plant, map.plant.as_deref());
             let params = table.params(map)?;
-            let rows = experiments::table_one(&map.plant()?, controller(&learned), &params)
-                .map_err(failed)?;
+            let rows =
+                experiments::table_one(&plant, controller(&learned), &params).map_err(failed)?;
             print_table_one(&rows);
             write_json(
                 &map.json,
@@ -159,10 +160,11 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::Robustness { map, table } => {
             let learned = load_map(map)?;
-            let info = run_info(&learned, map.rule);
+            let plant = map.plant(&learned)?;
+            let info = run_info(&learned, &plant, map.plant.as_deref());
             let params = table.params(map)?;
-            let rows = experiments::robustness(&map.plant()?, controller(&learned), &params)
-                .map_err(failed)?;
+            let rows =
+                experiments::robustness(&plant, controller(&learned), &params).map_err(failed)?;
             println!("| plant | completed in 300 iter. | % | drop (pp) |");
             println!("|---|---|---|---|");
             for r in &rows {
@@ -182,13 +184,13 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         EvalCommand::Sensitivity(args) => sensitivity(args),
         EvalCommand::Steps { map, steps } => {
             let learned = load_map(map)?.map(|m| m.normalise_steps(!steps.raw));
-            let info = run_info(&learned, map.rule);
+            let plant = map.plant(&learned)?;
+            let info = run_info(&learned, &plant, map.plant.as_deref());
             if steps.waypoints == 0 || steps.iterations == 0 || steps.requests_mm.is_empty() {
                 return Err(CliError::BadInput(
                     "--waypoints, --iterations and --requests-mm need at least one each".into(),
                 ));
             }
-            let plant = map.plant()?;
             println!(
                 "| requested (mm) | median achieved / requested | 10th–90th percentile | iterations | without the servo cap: median | 10th–90th |"
             );
@@ -232,9 +234,9 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
-            let info = run_info(&learned, map.rule);
+            let plant = map.plant(&learned)?;
+            let info = run_info(&learned, &plant, map.plant.as_deref());
             let params = map.writing_params()?;
-            let plant = map.plant()?;
             // Fig. 7A: the contacts change while the letter is written; Fig. 7B–D: the large,
             // medium and small objects, each with the POM 7.5 cm above the grasp frame.
             let mut cases = vec![ContactCase {

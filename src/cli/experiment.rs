@@ -4,13 +4,14 @@
 use std::path::{Path, PathBuf};
 
 use pom_control::experiments::{Plant, WritingParams};
-use pom_control::{ControllerParams, LearnedMap};
+use pom_control::{ControllerParams, LearnedMap, TransitionMap};
 use serde::Serialize;
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
 use super::args::parse_rule;
 use super::map::{ControllerChoice, load_learned};
+use super::plant::with_plant_file;
 use crate::output::{check_outputs, write_atomically};
 
 /// Options shared by the experiments.
@@ -39,6 +40,11 @@ pub struct MapArgs {
     /// grasp is formed, no joint stops) or `physical` (joint stops, force checks every step).
     #[arg(long, default_value = "paper", value_parser = parse_rule)]
     pub rule: ValidityRule,
+    /// The simulated plant's hand: a hand model file (JSON, docs/model.md §1) instead of the
+    /// map's own model, the built-in Model O — a map run on a hand built otherwise than the one
+    /// it was trained on. `--rule` and `--friction` apply to it (its file's `rule` does not).
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
 }
 
 impl MapArgs {
@@ -51,9 +57,16 @@ impl MapArgs {
         })
     }
 
-    /// The simulated plant: the built-in Model O under `--rule`, with `--friction`.
-    pub(crate) fn plant(&self) -> Result<Plant, CliError> {
-        let mut plant = Plant::with_rule(self.rule);
+    /// The simulated plant: the hand of `--plant` (else the built-in Model O) under `--rule`,
+    /// with `--friction`, for `map` (`None`: the model map).
+    pub(crate) fn plant(&self, map: &Option<LearnedMap>) -> Result<Plant, CliError> {
+        let actuators = map.as_ref().map_or(3, TransitionMap::actuators);
+        let mut plant = with_plant_file(
+            Plant::with_rule(self.rule),
+            "--plant",
+            self.plant.as_deref(),
+            actuators,
+        )?;
         if let Some(mu) = self.friction {
             if !(mu.is_finite() && mu > 0.0) {
                 return Err(CliError::BadInput(format!(
@@ -87,9 +100,10 @@ pub(crate) fn write_json(path: &Option<PathBuf>, value: &impl Serialize) -> Resu
     Ok(write_atomically(path, text.as_bytes())?)
 }
 
-/// Checks `--json` against `--map` and its directory, before any work.
+/// Checks `--json` against `--map`, `--plant` and its directory, before any work.
 pub(crate) fn check_json(args: &MapArgs) -> Result<(), CliError> {
-    let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    let mut inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    inputs.extend(args.plant.iter().map(|p| ("--plant", p.as_path())));
     let outputs: Vec<(&str, &Path)> = args.json.iter().map(|j| ("--json", j.as_path())).collect();
     Ok(check_outputs(&inputs, &outputs)?)
 }

@@ -1,7 +1,7 @@
 //! Which map closes the loop: the learned map of `--map` or the energy model's exact map, and
 //! what every experiment's JSON says of it beside the plant (rule and hand, mismatches warned).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use pom_control::LearnedMap;
 use pom_control::experiments::{MapKind, Plant};
@@ -54,20 +54,36 @@ pub(crate) struct RunInfo {
     pub(crate) map_hand: Option<String>,
     /// True when the map was trained under another rule than the plant's.
     pub(crate) rule_mismatch: bool,
-    /// The simulated plant's hand.
+    /// The simulated plant's hand (its model's name).
     pub(crate) plant_hand: String,
+    /// The hand model file the plant was read from (`--plant`; omitted: the built-in Model O,
+    /// the map's own model).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) plant_file: Option<String>,
     /// True when the map was trained on another hand than the plant's.
     pub(crate) hand_mismatch: bool,
 }
 
-/// The run's [`RunInfo`]; warns loudly on stderr when the map's rule is not the plant's.
-pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> RunInfo {
+/// The run's [`RunInfo`] for `plant` (read from `plant_file`, `None`: the built-in Model O);
+/// warns loudly on stderr when the map's rule or hand is not the plant's.
+pub(crate) fn run_info(
+    map: &Option<LearnedMap>,
+    plant: &Plant,
+    plant_file: Option<&Path>,
+) -> RunInfo {
+    let plant_rule = plant.rule();
     let info = map.as_ref().map(|m| m.info().clone()).unwrap_or_default();
     let rule_mismatch = info.rule.is_some_and(|r| r != plant_rule);
-    // `eval` and `write` simulate the built-in Model O.
-    let plant_hand = Plant::nominal().model.spec().name.clone();
+    let plant_hand = plant.model.spec().name.clone();
     let hand_mismatch = info.hand.as_ref().is_some_and(|h| *h != plant_hand);
-    if hand_mismatch {
+    if let (true, Some(file)) = (hand_mismatch, plant_file) {
+        eprintln!(
+            "note: the map was trained on pairs of the hand {:?}; the plant is {plant_hand:?} \
+             from {}: the run tests the map on a hand it was not trained on",
+            info.hand.as_deref().unwrap_or_default(),
+            file.display()
+        );
+    } else if hand_mismatch {
         eprintln!(
             "warning: the map was trained on pairs of the hand {:?}, but the plant is the \
              built-in {plant_hand}: its figures say nothing of either hand",
@@ -95,6 +111,7 @@ pub(crate) fn run_info(map: &Option<LearnedMap>, plant_rule: ValidityRule) -> Ru
         map_hand: info.hand,
         rule_mismatch,
         plant_hand,
+        plant_file: plant_file.map(|p| p.display().to_string()),
         hand_mismatch,
     }
 }

@@ -7,6 +7,7 @@
 //! | [`map`] | which map closes the loop ([`ControllerChoice`](map::ControllerChoice)), loading `--map`, what the JSON says of the map beside the plant |
 //! | `tables` | the printed Table I and letter table (`eval`, `write`, `report`) |
 //! | `args` | value parsers shared by flags (`--rule`) |
+//! | `plant` | a hand model file as the simulated plant (`--plant`, `--twin-hand`) |
 //! | `limits` | bounds on counts, checked before allocating |
 //! | `progress` | the progress bars |
 //! | [`out`] | what a closed or full stdout does |
@@ -43,6 +44,7 @@ pub mod out;
 
 mod args;
 mod limits;
+mod plant;
 mod progress;
 mod tables;
 

@@ -6,7 +6,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use model_o::{Calibration, SerialConfig, SerialTransport, Transport};
 use pom_control::experiments::Plant;
-use pom_control::{ActuatorLimits, LearnedMap};
+use pom_control::{ActuatorLimits, LearnedMap, TransitionMap};
 use serde_json::json;
 
 use super::CliError;
@@ -220,6 +220,11 @@ pub struct Common {
     /// rule the map's pairs were collected under, as the demo pairs each map with its plant.
     #[arg(long, value_parser = super::args::parse_rule)]
     pub twin_rule: Option<underactuated_energy::ValidityRule>,
+    /// The twin's plant: a hand model file (JSON, docs/model.md §1) instead of the built-in
+    /// Model O (the map's own model) — the map run on a hand built otherwise than the one it was
+    /// trained on. `--twin-rule` (or the map's rule) applies to it; its file's `rule` does not.
+    #[arg(long)]
+    pub twin_hand: Option<PathBuf>,
     /// The twin's bus faults once the grasp is formed: `all=P`, or
     /// `drop=P,crc=P,garbage=P,partial=P,delay=P,echo=P,overload=P` (as `dexmanip servo emulate`).
     #[arg(long)]
@@ -381,6 +386,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(rule) => Plant::with_rule(rule),
         None => Plant::nominal(),
     };
+    let plant = super::plant::with_plant_file(
+        plant,
+        "--twin-hand",
+        common.twin_hand.as_deref(),
+        map.actuators(),
+    )?;
     if let (Some(twin), Some(trained)) = (common.twin_rule, map.info().rule)
         && twin != trained
     {
@@ -397,10 +408,19 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     if let Some(h) = &map.info().hand
         && *h != hand_name
     {
-        return Err(bad(format!(
-            "the map {} was trained on the hand {h:?}, not the {hand_name}",
-            common.map.display()
-        )));
+        // A plant file is a deliberate transfer test; the built-in Model O is a mistake.
+        let Some(file) = &common.twin_hand else {
+            return Err(bad(format!(
+                "the map {} was trained on the hand {h:?}, not the {hand_name}",
+                common.map.display()
+            )));
+        };
+        eprintln!(
+            "note: the map {} was trained on the hand {h:?}; the twin's plant is {hand_name:?} \
+             from {}: the run tests the map on a hand it was not trained on",
+            common.map.display(),
+            file.display()
+        );
     }
     let (task_sides, task_height) = task.object();
     let sides = common.object.unwrap_or(task_sides);
@@ -445,10 +465,14 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             )));
         }
     }
-    crate::output::check_outputs(
-        &[("--map", common.map.as_path())],
-        &[("--log", common.log.as_path())],
-    )?;
+    let mut inputs = vec![("--map", common.map.as_path())];
+    inputs.extend(
+        common
+            .twin_hand
+            .iter()
+            .map(|p| ("--twin-hand", p.as_path())),
+    );
+    crate::output::check_outputs(&inputs, &[("--log", common.log.as_path())])?;
     if common.log.exists() {
         return Err(bad(format!(
             "{} exists already: a run log is never overwritten",
@@ -551,6 +575,8 @@ fn run_twin(
         "calibration": calibration_json(&calibration), "limits": limits_json(&twin.limits()),
         "faults": common.twin_faults, "fault_seed": common.twin_fault_seed.unwrap_or(0),
         "rule": plant.rule().name(),
+        "map_hand": p.map.info().hand, "plant_hand": plant.model.spec().name,
+        "plant_file": common.twin_hand.as_ref().map(|f| f.display().to_string()),
         "vanish_after_s": common.twin_vanish_after});
     let tracker_json = json!({"kind": match camera {
             TwinCamera::Ideal => "twin ideal",
@@ -585,6 +611,7 @@ fn run_physical(
         .ok_or_else(|| bad("--port /dev/ttyUSB0 is needed for a physical hand (or --hand twin)"))?;
     if common.twin_faults.is_some()
         || common.twin_rule.is_some()
+        || common.twin_hand.is_some()
         || common.twin_fault_seed.is_some()
         || common.twin_object.is_some()
         || common.pom_height.is_some()

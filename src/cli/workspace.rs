@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use grasp_frame::ContactTriangle;
+use pom_control::TransitionMap;
 use pom_control::experiments::{self, TABLE_ONE, TableOneParams};
 use pom_control::workspace::{WorkspaceParams, reachable_set};
 use serde::Serialize;
@@ -44,6 +45,10 @@ pub struct Args {
     /// The learned map, with `--controller learned`.
     #[arg(long)]
     pub map: Option<PathBuf>,
+    /// The plant's hand: a hand model file (JSON, docs/model.md §1) instead of the built-in
+    /// Model O (the map's own model); `--rule` applies to it (its file's `rule` does not).
+    #[arg(long)]
+    pub plant: Option<PathBuf>,
     /// Write the result as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -59,6 +64,11 @@ pub struct WorkspaceReport {
     pub rule: ValidityRule,
     /// With `--controller`: the plant's and the map's rule and hand, and whether they differ.
     pub(crate) run: Option<super::map::RunInfo>,
+    /// The plant's hand (its model's name).
+    pub plant_hand: String,
+    /// The hand model file of `--plant` (omitted: the built-in Model O).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant_file: Option<String>,
     /// T, m.
     pub sides: [f64; 3],
     /// The Table I object, 0 for a triangle given by its sides.
@@ -123,14 +133,15 @@ fn check_spacing_mm(mm: f64) -> Result<(), CliError> {
 /// Runs `dexmanip workspace`.
 ///
 /// # Errors
-/// [`CliError::BadInput`] for a bad object, triangle, step or map, or a grasp that cannot be
+/// [`CliError::BadInput`] for a bad object, triangle, step, map or `--plant`, or a grasp that cannot be
 /// formed; [`CliError::Failed`] when a run or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
     if args.sides.is_some() {
         super::out::deprecated("--sides", "--sides-cm", "the same value, in cm");
     }
     check_spacing_mm(args.spacing_mm)?;
-    let inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    let mut inputs: Vec<(&str, &Path)> = args.map.iter().map(|m| ("--map", m.as_path())).collect();
+    inputs.extend(args.plant.iter().map(|p| ("--plant", p.as_path())));
     let mut outputs: Vec<(&str, &Path)> =
         args.json.iter().map(|j| ("--json", j.as_path())).collect();
     outputs.extend(args.plot.iter().map(|p| ("--plot", p.as_path())));
@@ -166,31 +177,36 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         Some(c) => load_learned(c, &args.map)?,
         None => None,
     };
+    let plant = super::plant::with_plant_file(
+        experiments::Plant::with_rule(args.rule),
+        "--plant",
+        args.plant.as_deref(),
+        learned.as_ref().map_or(3, TransitionMap::actuators),
+    )?;
+    let plant_hand = plant.model.spec().name.clone();
     let run = args
         .controller
-        .map(|_| super::map::run_info(&learned, args.rule));
-    let plant = experiments::Plant::with_rule(args.rule);
+        .map(|_| super::map::run_info(&learned, &plant, args.plant.as_deref()));
     let params = TableOneParams {
         waypoints: args.waypoints,
         seed: args.seed,
         ..TableOneParams::default()
     };
-    let (start, setup, waypoints) = experiments::table_one_setup(
-        &triangle, object, &plant, &params,
-    )
-    .map_err(|e| {
-        // Sides under 1 cm are far smaller than anything the Model O holds: most likely
-        // metres given where centimetres are asked for.
-        let hint = if object == 0 && sides_cm.iter().all(|s| *s < 1.0) {
-            " (--sides-cm is in centimetres: the writing object is 7.5,8,7.8)"
-        } else {
-            ""
-        };
-        CliError::BadInput(format!(
-            "the Model O cannot form a grasp of T = {sides_cm:?} cm under the {} rule: {e}{hint}",
-            args.rule.name()
-        ))
-    })?;
+    let (start, setup, waypoints) =
+        experiments::table_one_setup(&triangle, object, &plant, &params).map_err(|e| {
+            // Sides under 1 cm are far smaller than anything the Model O holds: most likely
+            // metres given where centimetres are asked for.
+            let hint = if object == 0 && sides_cm.iter().all(|s| *s < 1.0) {
+                " (--sides-cm is in centimetres: the writing object is 7.5,8,7.8)"
+            } else {
+                ""
+            };
+            CliError::BadInput(format!(
+                "the {plant_hand} cannot form a grasp of T = {sides_cm:?} cm under the {} rule: \
+             {e}{hint}",
+                args.rule.name()
+            ))
+        })?;
     let pom = setup.sim.borrow().pom;
     let clock = Instant::now();
     let set = reachable_set(
@@ -244,6 +260,8 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     let report = WorkspaceReport {
         rule: args.rule,
         run,
+        plant_hand,
+        plant_file: args.plant.as_ref().map(|p| p.display().to_string()),
         sides: triangle.sides(),
         object,
         spacing: args.spacing_mm / 1000.0,

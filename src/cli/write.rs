@@ -44,7 +44,7 @@ struct LettersJson {
 /// Runs `dexmanip write`.
 ///
 /// # Errors
-/// [`CliError::BadInput`] for a character outside A–Z or a missing map.
+/// [`CliError::BadInput`] for a character outside A–Z, a missing map or a bad `--plant`.
 pub fn write(args: &WriteArgs) -> Result<(), CliError> {
     if args.text.trim().is_empty() {
         return Err(CliError::BadInput(
@@ -62,20 +62,17 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
     }
     check_json(&args.map)?;
     let learned = load_map(&args.map)?;
-    let info = run_info(&learned, args.map.rule);
+    let plant = args.map.plant(&learned)?;
+    let info = run_info(&learned, &plant, args.map.plant.as_deref());
     let params = args.map.writing_params()?;
     let letters = match args.tracker {
-        TrackerChoice::Ideal => experiments::write_text(
-            &args.text,
-            &args.map.plant()?,
-            controller(&learned),
-            &params,
-            &mut (),
-        )
-        .map_err(|e| CliError::Failed(e.to_string()))?,
+        TrackerChoice::Ideal => {
+            experiments::write_text(&args.text, &plant, controller(&learned), &params, &mut ())
+                .map_err(|e| CliError::Failed(e.to_string()))?
+        }
         TrackerChoice::Vision => crate::vision::write_text_vision(
             &args.text,
-            &args.map.plant()?,
+            &plant,
             learned.as_ref(),
             &params,
             args.seed,
