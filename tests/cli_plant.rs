@@ -165,7 +165,13 @@ fn table1_and_workspace_run_on_the_plant_file() {
         if let Some(p) = plant {
             args.extend(["--plant", s(p)]);
         }
-        common::ok(&args);
+        let out = dexmanip(&args);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        // The plant is printed when it is not the built-in Model O.
+        assert_eq!(
+            text(&out.stdout).contains(&format!("plant: {MISMATCHED}")),
+            plant.is_some()
+        );
         read_json(&json)
     };
     let nominal = workspace("w_nominal.json", None);

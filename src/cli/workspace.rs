@@ -133,8 +133,8 @@ fn check_spacing_mm(mm: f64) -> Result<(), CliError> {
 /// Runs `dexmanip workspace`.
 ///
 /// # Errors
-/// [`CliError::BadInput`] for a bad object, triangle, step, map or `--plant`, or a grasp that cannot be
-/// formed; [`CliError::Failed`] when a run or a write fails.
+/// [`CliError::BadInput`] for a bad object, triangle, step, map or `--plant`, or a grasp that
+/// cannot be formed; [`CliError::Failed`] when a run or a write fails.
 pub fn run(args: &Args) -> Result<(), CliError> {
     if args.sides.is_some() {
         super::out::deprecated("--sides", "--sides-cm", "the same value, in cm");
@@ -299,6 +299,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
 
 fn print_report(r: &WorkspaceReport) {
     println!("rule: {}", r.rule);
+    if let Some(file) = &r.plant_file {
+        println!("plant: {} ({file})", r.plant_hand);
+    }
     println!(
         "T: {:.1}, {:.1}, {:.1} cm (object {})",
         r.sides[0] * 100.0,
