@@ -36,9 +36,10 @@ pub fn robustness_plants(base: &Plant, seed: u64) -> Result<Vec<(String, Plant)>
         let model = Arc::new(nominal.scaled(scale)?);
         Ok((
             name.to_owned(),
+            // The base plant's rule, friction and tracker: only the model is scaled.
             Plant {
                 model,
-                ..Plant::nominal()
+                ..base.clone()
             },
         ))
     };
@@ -78,7 +79,7 @@ pub fn robustness_plants(base: &Plant, seed: u64) -> Result<Vec<(String, Plant)>
             Plant {
                 noise: 3e-4,
                 seed,
-                ..Plant::nominal()
+                ..base.clone()
             },
         ),
     ])
@@ -126,4 +127,40 @@ pub fn robustness(
         });
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use underactuated_energy::ValidityRule;
+
+    #[test]
+    fn every_variant_keeps_the_base_plants_rule_and_differs_only_where_it_says() {
+        let base = Plant::with_rule(ValidityRule::paper());
+        assert_ne!(
+            base.settings,
+            Plant::nominal().settings,
+            "a base unlike the default"
+        );
+        let plants = robustness_plants(&base, 7).unwrap();
+        assert_eq!(plants.len(), 6);
+        for (name, p) in &plants {
+            assert_eq!(
+                p.settings, base.settings,
+                "{name}: the base's rule and friction"
+            );
+        }
+        // The tracker-noise variant is the base's model with noise; the scaled ones keep the
+        // base's perfect tracker.
+        let (_, noisy) = plants.last().unwrap();
+        assert!(Arc::ptr_eq(&noisy.model, &base.model));
+        assert!((noisy.noise - 3e-4).abs() < 1e-18 && noisy.seed == 7);
+        for (name, p) in &plants[1..5] {
+            assert!(
+                !Arc::ptr_eq(&p.model, &base.model),
+                "{name}: a scaled model"
+            );
+            assert!(p.noise.abs() < 1e-18, "{name}");
+        }
+    }
 }
