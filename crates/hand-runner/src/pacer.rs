@@ -24,6 +24,9 @@ pub(crate) struct Pacer {
     late: bool,
     pub(crate) late_count: usize,
     pub(crate) iterations: usize,
+    /// The tracking time (less simulation) of the last observation: it is spent after that
+    /// observation's frame, so it is part of the *next* iteration's work.
+    last_track: Duration,
 }
 
 impl Pacer {
@@ -38,6 +41,7 @@ impl Pacer {
             late: false,
             late_count: 0,
             iterations: 0,
+            last_track: Duration::ZERO,
         }
     }
 
@@ -117,6 +121,10 @@ impl<H, T: RunTracker, M> Observe<H, T, M> for GoalObserver<'_> {
         let p = &mut *self.pacer;
         p.add_sim(sim);
         let first = it.index == 0;
+        // Iteration i's work runs from frame i − 1 to frame i: the tracking of observation
+        // i − 1 (done after its frame), then the planner and the bus of step i. This
+        // observation's own tracking counts in the next record.
+        let track = std::mem::replace(&mut p.last_track, it.timings.tracker.saturating_sub(sim));
         let c = it.command.as_ref();
         let record = Iteration {
             t: p.t(),
@@ -139,11 +147,7 @@ impl<H, T: RunTracker, M> Observe<H, T, M> for GoalObserver<'_> {
             } else {
                 it.timings.hand.as_secs_f64()
             },
-            track_s: if first {
-                0.0
-            } else {
-                it.timings.tracker.saturating_sub(sim).as_secs_f64()
-            },
+            track_s: if first { 0.0 } else { track.as_secs_f64() },
             map_s: if first {
                 0.0
             } else {

@@ -25,9 +25,8 @@ pub use read::{LogDamage, MAX_LOG_LINE, RunLog};
 pub use write::LogWriter;
 
 /// The log format this code writes: 2. Version 1 (before the runner was its own crate) is read
-/// too; its records are the same, but its `track_s` is the tracking time of the observation
-/// *before* the iteration's (the one that began it), and its `a`, `a_dot_*` always hold three
-/// values. See `docs/run-log.md`.
+/// too; its records are the same, but its `a`, `a_dot_*` always hold three values and its `end`
+/// has no `phase`. See `docs/run-log.md`.
 pub const LOG_VERSION: u32 = 2;
 
 /// The log versions this code reads.
@@ -137,7 +136,7 @@ pub struct Iteration {
     /// Of `work_s`, the time in the hand's calls (the bus), s.
     pub bus_s: f64,
     /// Of `work_s`, the time in the tracker (detection and poses; not the twin's rendering), s:
-    /// the observation that ends this iteration (from version 2).
+    /// that of the observation which began the iteration (the last one's, done after its frame).
     pub track_s: f64,
     /// Of `work_s`, the time in the planner (Alg. 1's map query), s.
     pub map_s: f64,
