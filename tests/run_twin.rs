@@ -247,7 +247,12 @@ fn bus_faults_never_make_a_wrong_command() {
         tracker: serde_json::Value::Null,
         settings: serde_json::Value::Null,
     };
-    let settings = RunSettings::default().check().unwrap();
+    let settings = RunSettings {
+        form_timeout: dexmanip::run::twin::TWIN_FORM_TIMEOUT,
+        ..RunSettings::default()
+    }
+    .check()
+    .unwrap();
     let runner = Runner::start(&mut log, header, settings, StopFlag::new()).unwrap();
     // The twin's transport, as `dexmanip run --hand twin` opens it: the emulator's time, a 2 ms
     // adapter latency.

@@ -358,6 +358,11 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         triangle_tolerance: common.triangle_tolerance,
         dry_run: common.dry_run,
         object: common.object,
+        form_timeout: if common.hand == HandChoice::Twin {
+            crate::run::twin::TWIN_FORM_TIMEOUT
+        } else {
+            RunSettings::default().form_timeout
+        },
         ..RunSettings::default()
     };
     let settings = settings.check().map_err(bad)?;

@@ -58,6 +58,13 @@ pub const TWIN_STIFFNESS: f64 = 0.03;
 /// so that a held tendon reads as in contact).
 pub const TWIN_HOLD_CURRENT: f64 = 0.12;
 
+/// The time the twin allows for homing and for forming the grasp, each (a real hand's default is
+/// 10 s). The twin shares the machine with everything else: each forming period is three bus
+/// transactions with the emulator's thread, and on a 2-core machine under two busy loops forming
+/// was measured to run past 10 s (2026-12-20: two of three tendons in contact at 10.5 s), where
+/// it takes about 2 s on a quiet one.
+pub const TWIN_FORM_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// The twin's largest plant sub-step, rad.
 const SUB_STEP: f64 = 0.01;
 
