@@ -3,6 +3,7 @@
 
 mod controller;
 mod error;
+mod feasibility;
 mod hand;
 pub mod letters;
 mod map;
@@ -26,6 +27,7 @@ pub mod workspace;
 
 pub use controller::{ControllerParams, GoalMode, PomController};
 pub use error::{ControlError, Result};
+pub use feasibility::Feasibility;
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
