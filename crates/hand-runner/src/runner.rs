@@ -6,7 +6,8 @@ use std::time::Instant;
 use grasp_frame::ContactTriangle;
 use nalgebra::Point3;
 use pom_control::{
-    Failure, Observation, Outcome, PomController, Termination, Tracker, TransitionMap,
+    Failure, Greedy, Observation, Outcome, Planner, PomController, Termination, Tracker,
+    TransitionMap,
 };
 
 use crate::error::{GraspError, OperatorError, Phase, RunError};
@@ -128,10 +129,28 @@ impl<'a> Runner<'a> {
     /// [`RunError::Log`] only when even the end record cannot be written; every other failure is
     /// the end record's reason.
     pub fn run<H: RunHand, T: RunTracker, M: TransitionMap>(
+        self,
+        hand: &mut H,
+        tracker: &mut T,
+        map: &M,
+        task: &Task,
+        operator: &mut dyn Operator,
+    ) -> Result<RunSummary, RunError> {
+        self.run_planned(hand, tracker, map, &mut Greedy, task, operator)
+    }
+
+    /// [`Runner::run`] choosing each step with `planner` instead of greedy Alg. 1 (an
+    /// [`Mpc`](pom_control::Mpc) over the map's feasibility model, say). A goal the planner gives
+    /// up ([`Termination::Unreachable`]) keeps the grasp: the run goes on to the next goal.
+    ///
+    /// # Errors
+    /// As [`Runner::run`].
+    pub fn run_planned<H: RunHand, T: RunTracker, M: TransitionMap, P: for<'m> Planner<&'m M>>(
         mut self,
         hand: &mut H,
         tracker: &mut T,
         map: &M,
+        planner: &mut P,
         task: &Task,
         operator: &mut dyn Operator,
     ) -> Result<RunSummary, RunError> {
@@ -140,7 +159,7 @@ impl<'a> Runner<'a> {
         let mut grasp = None;
         let n = hand.limits().len();
         let result = self.drive(
-            hand, tracker, map, task, operator, &mut pacer, &mut tally, &mut grasp,
+            hand, tracker, map, planner, task, operator, &mut pacer, &mut tally, &mut grasp,
         );
         // The safe stop, whatever happened: no new goal; release pose; torque off. A release
         // pose of the wrong length was refused before anything moved; here the open hand stands
@@ -177,11 +196,12 @@ impl<'a> Runner<'a> {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn drive<H: RunHand, T: RunTracker, M: TransitionMap>(
+    fn drive<H: RunHand, T: RunTracker, M: TransitionMap, P: for<'m> Planner<&'m M>>(
         &mut self,
         hand: &mut H,
         tracker: &mut T,
         map: &M,
+        planner: &mut P,
         task: &Task,
         operator: &mut dyn Operator,
         pacer: &mut Pacer,
@@ -224,7 +244,8 @@ impl<'a> Runner<'a> {
         self.event(RunEvent::Goals(goals.clone()))?;
         let mut controller =
             PomController::new(&mut *hand, &mut *tracker, map, self.settings.control)
-                .map_err(|source| RunError::Control { goal: 0, source })?;
+                .map_err(|source| RunError::Control { goal: 0, source })?
+                .with_planner(planner);
         let mut changes = 0;
         for gi in 0..goals.len() {
             self.check_stop(Phase::Loop)?;

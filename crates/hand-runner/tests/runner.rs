@@ -105,6 +105,55 @@ fn a_hand_of_four_tendons_runs_and_poses_of_another_length_are_refused() {
     );
 }
 
+/// Greedy, except that it gives up its `skip`-th goal (counting from 1) at once.
+struct SkipOne {
+    skip: usize,
+    goals: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("no way on to goal {0}")]
+struct NoWay(usize);
+
+impl<M: pom_control::TransitionMap> pom_control::Planner<M> for SkipOne {
+    type Error = std::convert::Infallible;
+    fn begin(&mut self, _goal: &nalgebra::Point3<f64>) {
+        self.goals += 1;
+    }
+    fn plan(
+        &mut self,
+        map: &M,
+        input: &pom_control::PlanInput<'_>,
+        step: &mut [f64],
+    ) -> Result<pom_control::Plan, pom_control::PlanError<M::Error, Self::Error>> {
+        if self.goals == self.skip {
+            return Ok(pom_control::Plan::Unreachable {
+                reason: pom_control::Failure::new(NoWay(self.goals)),
+            });
+        }
+        pom_control::Greedy.plan(map, input, step)
+    }
+}
+
+#[test]
+fn a_goal_the_planner_gives_up_keeps_the_grasp_and_the_run_goes_on() {
+    let w = world(3);
+    let mut planner = SkipOne { skip: 2, goals: 0 };
+    let (s, log) = run_planned(&w, fast(), &letter_c(), StopFlag::new(), &mut planner);
+    let end = &s.end;
+    assert_eq!(end.kind, EndKind::Completed, "{end:?}");
+    assert_eq!((end.reached, end.attempted), (3, 4));
+    let kinds: Vec<TerminationKind> = log.waypoint_ends().map(|w| w.termination).collect();
+    assert_eq!(kinds[1], TerminationKind::Unreachable, "{kinds:?}");
+    assert!(
+        kinds
+            .iter()
+            .enumerate()
+            .all(|(i, k)| i == 1 || *k == TerminationKind::Reached)
+    );
+    assert!(planner.goals >= 4, "every goal was tried");
+}
+
 #[test]
 fn a_hand_that_faults_mid_goal_ends_the_run_keeping_its_error() {
     let w = world(3);

@@ -298,6 +298,17 @@ pub fn run(
     task: &Task,
     stop: StopFlag,
 ) -> (RunSummary, hand_runner::RunLog) {
+    run_planned(world, settings, task, stop, &mut pom_control::Greedy)
+}
+
+/// [`run`] with `planner` choosing the steps.
+pub fn run_planned<P: for<'m> pom_control::Planner<&'m DoubleMap>>(
+    world: &Shared,
+    settings: RunSettings,
+    task: &Task,
+    stop: StopFlag,
+    planner: &mut P,
+) -> (RunSummary, hand_runner::RunLog) {
     let n = world.borrow().a.len();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("run.jsonl");
@@ -311,10 +322,11 @@ pub fn run(
         world: Rc::clone(world),
     };
     let summary = runner
-        .run(
+        .run_planned(
             &mut hand,
             &mut tracker,
             &DoubleMap { n },
+            planner,
             task,
             &mut operator,
         )
