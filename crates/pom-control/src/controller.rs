@@ -461,9 +461,31 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                         break;
                     }
                 };
+                // The positions the step will be clamped from (read before planning, so that a
+                // planner can judge the step that will be sent).
+                let t0 = Instant::now();
+                let read = self.hand.read_actuators(&mut self.positions);
+                timings.hand = t0.elapsed();
+                if let Err(e) = read {
+                    termination = hand_failure::<H>(e);
+                    break;
+                }
+                // A hand whose limits changed length since `new` could leave a step unclamped:
+                // nothing is sent, and the run ends as the hand's fault.
+                let n = self.step.len();
+                if self.hand.limits().len() != n {
+                    termination =
+                        Termination::HandFault(Failure::new(ControlError::ActuatorCount {
+                            expected: n,
+                            found: self.hand.limits().len(),
+                        }));
+                    break;
+                }
                 // 7: Ẋ ← carVel(X, X_g); 8: ȧ ← h(X, Ẋ, T) — the planner's choice (Greedy's
                 // is exactly these two lines).
                 let input = PlanInput {
+                    positions: &self.positions,
+                    limits: self.hand.limits(),
                     iteration: i,
                     observation: &seen,
                     triangle: &triangle,
@@ -493,24 +515,6 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                     }
                 };
                 // 9: Hand.execute(ȧ), clamped to the hand's limits
-                let t0 = Instant::now();
-                let read = self.hand.read_actuators(&mut self.positions);
-                timings.hand = t0.elapsed();
-                if let Err(e) = read {
-                    termination = hand_failure::<H>(e);
-                    break;
-                }
-                // A hand whose limits changed length since `new` could leave a step unclamped:
-                // nothing is sent, and the run ends as the hand's fault.
-                let n = self.step.len();
-                if self.hand.limits().len() != n {
-                    termination =
-                        Termination::HandFault(Failure::new(ControlError::ActuatorCount {
-                            expected: n,
-                            found: self.hand.limits().len(),
-                        }));
-                    break;
-                }
                 for (((s, r), p), l) in self
                     .step
                     .iter_mut()

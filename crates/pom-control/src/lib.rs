@@ -3,6 +3,8 @@
 
 mod controller;
 mod error;
+#[cfg(feature = "sim")]
+mod exact_feasibility;
 mod feasibility;
 mod hand;
 pub mod letters;

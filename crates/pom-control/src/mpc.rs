@@ -46,6 +46,7 @@ use serde::{Deserialize, Serialize};
 use crate::controller::ControllerParams;
 use crate::error::ControlError;
 use crate::feasibility::Feasibility;
+use crate::hand::ActuatorLimits;
 use crate::map::TransitionMap;
 use crate::outcome::Failure;
 use crate::planner::{Plan, PlanError, PlanInput, Planner};
@@ -246,6 +247,8 @@ pub struct Mpc<F> {
     candidate: Vec<f64>,
     rollout: Vec<f64>,
     chosen: Vec<f64>,
+    judged: Vec<f64>,
+    at: Vec<f64>,
 }
 
 impl<F: Feasibility> Mpc<F> {
@@ -266,6 +269,8 @@ impl<F: Feasibility> Mpc<F> {
             candidate: vec![0.0; n],
             rollout: vec![0.0; n],
             chosen: vec![0.0; n],
+            judged: vec![0.0; n],
+            at: vec![0.0; n],
         })
     }
 
@@ -304,8 +309,29 @@ impl<F: Feasibility> Mpc<F> {
         Ok(if s.is_nan() { 0.0 } else { s.clamp(0.0, 1.0) })
     }
 
+    /// The survival of `step` (in `self.judged` on return: clamped as the executor will clamp
+    /// it, from the predicted positions `self.at`), and the positions after it.
+    fn judge(
+        &mut self,
+        grasp: &GraspFrame,
+        triangle: &ContactTriangle,
+        limits: &[ActuatorLimits],
+        step: &[f64],
+    ) -> Result<f64, MpcError> {
+        for (((j, &r), p), l) in self.judged.iter_mut().zip(step).zip(&self.at).zip(limits) {
+            *j = l.clamp_step(*p, r);
+        }
+        let judged = std::mem::take(&mut self.judged);
+        let s = self.survival(grasp, triangle, &judged);
+        for (p, j) in self.at.iter_mut().zip(&judged) {
+            *p += j;
+        }
+        self.judged = judged;
+        s
+    }
+
     /// Rolls one candidate first move out over the horizon: towards `first` (palm frame), or
-    /// greedy's own `carVel` for `None`. Its ȧ is left in `self.candidate`.
+    /// greedy's own `carVel` for `None`. Its ȧ (before clamping) is left in `self.candidate`.
     fn roll<M: TransitionMap>(
         &mut self,
         map: &M,
@@ -326,8 +352,9 @@ impl<F: Feasibility> Mpc<F> {
         };
         map.actuation(&grasp, &reference, input.triangle, &mut self.candidate)
             .map_err(PlanError::Map)?;
+        self.at.copy_from_slice(input.positions);
         let candidate = std::mem::take(&mut self.candidate);
-        let s0 = self.survival(&grasp, input.triangle, &candidate);
+        let s0 = self.judge(&grasp, input.triangle, input.limits, &candidate);
         self.candidate = candidate;
         let s0 = s0.map_err(PlanError::Planner)?;
         let mut risk = -s0.max(1e-6).ln();
@@ -344,7 +371,7 @@ impl<F: Feasibility> Mpc<F> {
                     map.actuation(&grasp, &twist, input.triangle, &mut self.rollout)
                         .map_err(PlanError::Map)?;
                     let step = std::mem::take(&mut self.rollout);
-                    let s = self.survival(&grasp, input.triangle, &step);
+                    let s = self.judge(&grasp, input.triangle, input.limits, &step);
                     self.rollout = step;
                     let s = s.map_err(PlanError::Planner)?;
                     if s < self.params.min_survival {
@@ -394,7 +421,10 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for Mpc<F> {
         step: &mut [f64],
     ) -> Result<Plan, PlanError<M::Error, MpcError>> {
         let n = map.actuators();
-        if self.feasibility.actuators() != n {
+        if self.feasibility.actuators() != n
+            || input.positions.len() != n
+            || input.limits.len() != n
+        {
             return Err(PlanError::Planner(MpcError::Actuators {
                 map: n,
                 feasibility: self.feasibility.actuators(),

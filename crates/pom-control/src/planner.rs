@@ -7,6 +7,7 @@ use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::Point3;
 
 use crate::controller::ControllerParams;
+use crate::hand::ActuatorLimits;
 use crate::map::TransitionMap;
 use crate::outcome::Failure;
 use crate::tracker::Observation;
@@ -36,6 +37,11 @@ pub struct PlanInput<'a> {
     pub distance: f64,
     /// The controller's parameters (`carVel`'s speed and slowing, the threshold d).
     pub params: &'a ControllerParams,
+    /// The hand's actuator positions, rad, read this iteration before planning.
+    pub positions: &'a [f64],
+    /// The hand's limits: the executor clamps the planned step to them
+    /// ([`ActuatorLimits::clamp_step`] from `positions`) before sending it.
+    pub limits: &'a [ActuatorLimits],
 }
 
 /// What a [`Planner`] decided.

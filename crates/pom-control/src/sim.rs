@@ -17,6 +17,7 @@ use crate::hand::{ActuatorLimits, Hand};
 use crate::map::TransitionMap;
 use crate::tracker::{Observation, Tracker};
 
+pub use crate::exact_feasibility::ExactFeasibility;
 /// The simulated plant and its tracker: the hand model a simulation runs (which may differ from
 /// the model a map learned), its solver and validity settings, and the simulated tracker's noise.
 #[derive(Debug, Clone)]

@@ -1,0 +1,81 @@
+//! Greedy Alg. 1 and `Mpc` over an oracle feasibility model, letters A–E under a rule, the exact
+//! map: how far a planner that never takes a step the energy model rejects gets (diagnosis).
+//!
+//! The oracle judges a step from the plant's present state exactly (it steps the plant's grasp
+//! in the energy model); a rollout's later moves, from predicted states, it calls safe.
+//!
+//! `cargo run --release -p pom-control --example mpc_oracle` (`RULE=paper|physical`, default
+//! physical; `H=<horizon>`, `MIN=<min survival>`, `ONLY=<letters>`)
+
+use pom_control::experiments::{Plant, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp, triangle};
+use pom_control::letters::Letter;
+use pom_control::sim::{ExactFeasibility, ExactMap, SimHand, SimTracker, Simulation};
+use pom_control::{ControllerParams, Mpc, MpcParams, PomController, Termination};
+use underactuated_energy::ValidityRule;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let rule = match std::env::var("RULE").as_deref() {
+        Ok("paper") => ValidityRule::paper(),
+        _ => ValidityRule::physical(),
+    };
+    let h: usize = std::env::var("H")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(4);
+    let min: f64 = std::env::var("MIN")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.5);
+    let plant = Plant::with_rule(rule);
+    let params = ControllerParams::new().tolerance(2e-3).max_iterations(300);
+    for planner in ["greedy", "mpc"] {
+        let (mut reached, mut total, mut err) = (0, 0, 0.0);
+        for ch in "ABCDE".chars() {
+            if std::env::var("ONLY").is_ok_and(|v| !v.contains(ch)) {
+                continue;
+            }
+            let tri = triangle(WRITING_OBJECT)?;
+            let setup = Simulation::new(start_grasp(&plant, &tri)?, WRITING_POM_HEIGHT)?;
+            let wps = Letter::new(ch).ok_or("letter")?.waypoints_at(&setup.start);
+            let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+            let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
+            let map = ExactMap::new(setup.sim.clone());
+            let c = PomController::new(hand, tracker, map, params)?;
+            let t0 = std::time::Instant::now();
+            let outs = if planner == "greedy" {
+                let mut c = c;
+                c.run_waypoints(&wps, &mut ())?
+            } else {
+                let oracle = ExactFeasibility::new(setup.sim.clone());
+                let p = MpcParams::new().horizon(h).min_survival(min);
+                let mut c = c.with_planner(Mpc::new(oracle, p)?);
+                c.run_waypoints(&wps, &mut ())?
+            };
+            let r = outs.iter().filter(|o| o.reached()).count();
+            reached += r;
+            total += wps.len();
+            err += outs
+                .iter()
+                .filter(|o| o.reached())
+                .map(|o| o.error)
+                .sum::<f64>();
+            let ends: Vec<&str> = outs.iter().map(|o| o.termination.label()).collect();
+            let its: usize = outs.iter().map(|o| o.iterations).sum();
+            println!(
+                "{planner} {ch}: {r}/{} reached, {} run, {its} it, {:.2} s; {:?}",
+                wps.len(),
+                outs.len(),
+                t0.elapsed().as_secs_f64(),
+                ends
+            );
+            if let Some(Termination::GraspLost(f)) = outs.last().map(|o| &o.termination) {
+                println!("   lost: {f}");
+            }
+        }
+        println!(
+            "{planner}: {reached}/{total} reached, mean error {:.2} mm",
+            1e3 * err / reached.max(1) as f64
+        );
+    }
+    Ok(())
+}
