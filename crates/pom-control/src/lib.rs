@@ -37,7 +37,7 @@ pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 #[cfg(all(feature = "learned", feature = "sim"))]
 pub use learned_or_exact::{LearnedOrExact, LearnedOrExactError};
 pub use map::TransitionMap;
-pub use mpc::{Mpc, MpcError, MpcGiveUp, MpcParams};
+pub use mpc::{GreedyOrMpc, Mpc, MpcError, MpcGiveUp, MpcParams};
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,
 };

@@ -27,7 +27,9 @@
 //! # When it gives up
 //!
 //! - no candidate is safe: [`Plan::Unreachable`] with [`MpcGiveUp::NoSafeStep`] (the best s seen);
-//! - ε has not improved on its best by `min_progress` for `patience` iterations:
+//! - ε has not come down on its best by `min_progress` of the POM motion asked for since, for
+//!   `patience` iterations (a POM sliding along the edge of the reachable set, mostly across the
+//!   way to its goal, makes no progress):
 //!   [`Plan::Unreachable`] with [`MpcGiveUp::NoProgress`].
 //!
 //! Both keep the grasp, so a letter goes on to its next waypoint.
@@ -75,10 +77,11 @@ pub struct MpcParams {
     pub min_survival: f64,
     /// The cost of risk, m per unit of −ln s (≥ 0, finite; default 1 mm).
     pub risk_weight: f64,
-    /// Iterations without `min_progress` of improvement on the best ε before the goal is given up
-    /// (≥ 1; default 25).
+    /// Iterations without progress before the goal is given up (≥ 1; default 10).
     pub patience: usize,
-    /// The improvement on the best ε that counts as progress, m (≥ 0, finite; default 0.1 mm).
+    /// What counts as progress: ε coming down on its best by this share of the POM motion asked
+    /// for since that best (`carVel`'s step lengths), in [0, 1) (default 0.5). A POM sliding along
+    /// the edge of what the hand can reach, mostly across the way to the goal, makes none.
     pub min_progress: f64,
     /// The seed of the random parts (each goal reseeds from it and the goal's count).
     pub seed: u64,
@@ -91,8 +94,8 @@ impl Default for MpcParams {
             samples: 0,
             min_survival: 0.9,
             risk_weight: 1e-3,
-            patience: 25,
-            min_progress: 1e-4,
+            patience: 10,
+            min_progress: 0.5,
             seed: 0,
         }
     }
@@ -140,7 +143,7 @@ impl MpcParams {
         self
     }
 
-    /// Sets the improvement that counts as progress, m.
+    /// Sets the share of the motion asked for that must come off ε.
     #[must_use]
     pub fn min_progress(mut self, m: f64) -> Self {
         self.min_progress = m;
@@ -181,8 +184,8 @@ impl MpcParams {
         if self.patience == 0 {
             return bad("patience", 0.0, "must be at least 1");
         }
-        if !(self.min_progress >= 0.0 && self.min_progress.is_finite()) {
-            return bad("min_progress", self.min_progress, "must be finite and ≥ 0");
+        if !(self.min_progress >= 0.0 && self.min_progress < 1.0) {
+            return bad("min_progress", self.min_progress, "must lie in [0, 1)");
         }
         Ok(())
     }
@@ -244,6 +247,7 @@ pub struct Mpc<F> {
     goals: u64,
     best: f64,
     since_best: usize,
+    asked: f64,
     candidate: Vec<f64>,
     rollout: Vec<f64>,
     chosen: Vec<f64>,
@@ -266,6 +270,7 @@ impl<F: Feasibility> Mpc<F> {
             goals: 0,
             best: f64::INFINITY,
             since_best: 0,
+            asked: 0.0,
             candidate: vec![0.0; n],
             rollout: vec![0.0; n],
             chosen: vec![0.0; n],
@@ -412,6 +417,7 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for Mpc<F> {
         self.rng = rng;
         self.best = f64::INFINITY;
         self.since_best = 0;
+        self.asked = 0.0;
     }
 
     fn plan(
@@ -431,25 +437,27 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for Mpc<F> {
             }));
         }
         let epsilon = input.distance;
-        // Progress: ε against the best of this goal.
-        if epsilon < self.best - self.params.min_progress || !self.best.is_finite() {
+        let greedy = params_step(input.params, epsilon);
+        // Progress: ε must come down on its best by `min_progress` of the POM motion asked for
+        // since that best, within `patience` iterations.
+        if !self.best.is_finite() || epsilon < self.best - self.params.min_progress * self.asked {
             self.best = epsilon.min(self.best);
             self.since_best = 0;
+            self.asked = 0.0;
+        } else if self.since_best + 1 >= self.params.patience {
+            return Ok(Plan::Unreachable {
+                reason: Failure::new(MpcGiveUp::NoProgress {
+                    iterations: self.since_best + 1,
+                    best: self.best,
+                    now: epsilon,
+                }),
+            });
         } else {
             self.since_best += 1;
-            if self.since_best >= self.params.patience {
-                return Ok(Plan::Unreachable {
-                    reason: Failure::new(MpcGiveUp::NoProgress {
-                        iterations: self.since_best,
-                        best: self.best,
-                        now: epsilon,
-                    }),
-                });
-            }
         }
+        self.asked += greedy;
         let t = *input.transform;
         let pom = t.pom_position(input.grasp);
-        let greedy = params_step(input.params, epsilon);
         let toward = input.goal - pom;
         let v0 = if toward.norm() > 1e-12 {
             toward / toward.norm()
@@ -523,6 +531,40 @@ fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
         let r = v.norm();
         if r > 0.05 && r <= 1.0 {
             return Unit::new_normalize(v).into_inner();
+        }
+    }
+}
+
+/// Greedy Alg. 1 or [`Mpc`], chosen at run time (the command line's and Python's `planner`).
+#[derive(Debug, Clone)]
+pub enum GreedyOrMpc<F> {
+    /// Alg. 1's own step ([`Greedy`](crate::Greedy)).
+    Greedy,
+    /// [`Mpc`] over the feasibility model `F`.
+    Mpc(Mpc<F>),
+}
+
+impl<M: TransitionMap, F: Feasibility> Planner<M> for GreedyOrMpc<F> {
+    type Error = MpcError;
+
+    fn begin(&mut self, goal: &Point3<f64>) {
+        if let Self::Mpc(p) = self {
+            <Mpc<F> as Planner<M>>::begin(p, goal);
+        }
+    }
+
+    fn plan(
+        &mut self,
+        map: &M,
+        input: &PlanInput<'_>,
+        step: &mut [f64],
+    ) -> Result<Plan, PlanError<M::Error, MpcError>> {
+        match self {
+            Self::Greedy => crate::Greedy.plan(map, input, step).map_err(|e| match e {
+                PlanError::Map(e) => PlanError::Map(e),
+                PlanError::Planner(never) => match never {},
+            }),
+            Self::Mpc(p) => p.plan(map, input, step),
         }
     }
 }
