@@ -11,7 +11,7 @@ use crate::map::TransitionMap;
 #[cfg(doc)]
 use crate::observe::ControlObserver;
 use crate::observe::{Command, Flow, Iteration, Observe, PaceAt, Parts, Timings};
-use crate::outcome::{Failure, Outcome, Termination};
+use crate::outcome::{Failure, NoProgress, Outcome, Termination};
 use crate::planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 use crate::tracker::{Observation, Tracker};
 
@@ -63,6 +63,30 @@ pub struct ControllerParams {
     pub tracker_retries: usize,
     /// How a position goal becomes a grasp-frame goal.
     pub goal: GoalMode,
+    /// No-progress detection ([`Stall`]): `None`, the default, runs every goal to `tolerance` or
+    /// `max_iterations` as Alg. 1 does.
+    #[serde(default)]
+    pub stall: Option<Stall>,
+}
+
+/// No-progress detection: a goal whose ε has not come down by `min_progress` in `window`
+/// iterations ends with [`Termination::Unreachable`](crate::Termination::Unreachable), its reason
+/// a [`NoProgress`](crate::NoProgress).
+///
+/// The executor keeps a mark, ε at iteration 0 to begin with. An iteration whose ε is below
+/// the mark by at least `min_progress` moves the mark there; when `window` iterations have passed
+/// since the mark last moved, the goal ends (after that iteration's reached and stop checks, so a
+/// goal reached on the last iteration is reached). The mark only moves down: a planner that
+/// detours away from the goal for longer than `window` iterations is cut short, so give such a
+/// planner a longer window (or none).
+///
+/// Validated with the rest of [`ControllerParams`]: `window` ≥ 1, `min_progress` finite and ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stall {
+    /// Iterations without progress that end a goal.
+    pub window: usize,
+    /// The decrease of ε that counts as progress, m.
+    pub min_progress: f64,
 }
 
 impl Default for ControllerParams {
@@ -76,6 +100,7 @@ impl Default for ControllerParams {
             land: true,
             tracker_retries: 3,
             goal: GoalMode::Pivot,
+            stall: None,
         }
     }
 }
@@ -153,6 +178,24 @@ impl ControllerParams {
         }
     }
 
+    /// Ends a goal as unreachable when ε has not come down by `min_progress` (m) in `window`
+    /// iterations ([`Stall`]; checked by [`ControllerParams::validate`]).
+    #[must_use]
+    pub fn stall(mut self, window: usize, min_progress: f64) -> Self {
+        self.stall = Some(Stall {
+            window,
+            min_progress,
+        });
+        self
+    }
+
+    /// Turns no-progress detection off (the default).
+    #[must_use]
+    pub fn no_stall(mut self) -> Self {
+        self.stall = None;
+        self
+    }
+
     /// Sets the tolerated consecutive tracker failures.
     #[must_use]
     pub fn tracker_retries(mut self, n: usize) -> Self {
@@ -192,6 +235,22 @@ impl ControllerParams {
                 value: 0.0,
                 reason: "must be at least 1",
             });
+        }
+        if let Some(stall) = self.stall {
+            if stall.window == 0 {
+                return Err(ControlError::InvalidParameter {
+                    name: "stall.window",
+                    value: 0.0,
+                    reason: "must be at least 1",
+                });
+            }
+            if !(stall.min_progress.is_finite() && stall.min_progress >= 0.0) {
+                return Err(ControlError::InvalidParameter {
+                    name: "stall.min_progress",
+                    value: stall.min_progress,
+                    reason: "must be finite and ≥ 0",
+                });
+            }
         }
         Ok(())
     }
@@ -436,6 +495,9 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
         );
         let mut termination = Termination::IterationLimit;
         let mut iterations = 0;
+        // No-progress detection (`Stall`): ε at the last progress, and when that was.
+        let (mut mark, mut marked_at) = (epsilon, 0usize);
+        let mut best = epsilon;
         if epsilon < d {
             termination = Termination::Reached;
         } else if flow == Flow::Stop {
@@ -608,6 +670,21 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 if flow == Flow::Stop {
                     termination = Termination::Interrupted;
                     break;
+                }
+                if let Some(stall) = self.params.stall {
+                    best = best.min(epsilon);
+                    if epsilon <= mark - stall.min_progress {
+                        (mark, marked_at) = (epsilon, i);
+                    } else if i - marked_at >= stall.window {
+                        termination = Termination::Unreachable {
+                            reason: Failure::new(NoProgress {
+                                iterations: i - marked_at,
+                                best,
+                                now: epsilon,
+                            }),
+                        };
+                        break;
+                    }
                 }
             }
         }

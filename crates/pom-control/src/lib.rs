@@ -25,7 +25,7 @@ pub mod sim;
 #[cfg(feature = "sim")]
 pub mod workspace;
 
-pub use controller::{ControllerParams, GoalMode, PomController};
+pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
 pub use hand::{ActuatorLimits, Hand};
@@ -37,7 +37,7 @@ pub use map::TransitionMap;
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,
 };
-pub use outcome::{Failure, Outcome, Termination, TerminationKind};
+pub use outcome::{Failure, NoProgress, Outcome, Termination, TerminationKind};
 pub use planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 pub use tracker::{Observation, Tracker};
 pub use waypoints::random_waypoints;

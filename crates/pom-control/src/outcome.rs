@@ -194,6 +194,20 @@ impl fmt::Display for Termination {
     }
 }
 
+/// The executor's reason for [`Termination::Unreachable`] when no-progress detection
+/// ([`Stall`](crate::Stall)) ends a goal: ε has not come down by the window's `min_progress` in
+/// `iterations` iterations.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("no progress in {iterations} iterations: ε {now} m, best {best} m")]
+pub struct NoProgress {
+    /// Iterations since ε last came down by `min_progress`.
+    pub iterations: usize,
+    /// The least ε of the goal, m.
+    pub best: f64,
+    /// ε at the end, m.
+    pub now: f64,
+}
+
 /// The result of driving the POM to one goal.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Outcome {
