@@ -216,6 +216,7 @@ pub(crate) mod tests {
             error_mean: 1e-3,
             error_sd: 0.0,
             reached: false,
+            waypoints_reached: 0,
             target_xy: vec![[0.0, 0.0], [0.01, 0.0]],
             path_xy: path,
             path_breaks: vec![],

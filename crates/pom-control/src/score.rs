@@ -299,6 +299,11 @@ pub struct LetterResult {
     pub error_sd: f64,
     /// Whether every waypoint was reached.
     pub reached: bool,
+    /// How many of the waypoints were reached ([`LetterScore::reached`]): with a planner that
+    /// ends an unreachable waypoint and goes on to the next, a letter can be written in part.
+    /// 0 in JSON written before the field existed.
+    #[serde(default)]
+    pub waypoints_reached: usize,
     /// The waypoints in the writing plane (palm x, y), m.
     pub target_xy: Vec<[f64; 2]>,
     /// The POM path in the writing plane (palm x, y), m.
@@ -338,6 +343,7 @@ impl LetterResult {
             error_mean: error.mean,
             error_sd: error.sd,
             reached: score.all_reached(),
+            waypoints_reached: score.reached,
             target_xy: waypoints.iter().map(|p| [p.x, p.y]).collect(),
             path_xy: path.iter().map(|p| [p.x, p.y]).collect(),
             path_breaks: Vec::new(),
