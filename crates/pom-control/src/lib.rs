@@ -16,6 +16,8 @@ pub mod waypoints;
 
 #[cfg(feature = "experiments")]
 pub mod experiments;
+#[cfg(feature = "sim")]
+pub mod graph;
 #[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
@@ -28,6 +30,8 @@ pub mod workspace;
 pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
+#[cfg(feature = "sim")]
+pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};

@@ -24,7 +24,7 @@
 //! designer can compare two hands by it, and a controller's misses split into those inside it
 //! (the controller's fault) and those outside (the hand's).
 
-use std::collections::{HashMap, HashSet, VecDeque};
+use std::collections::{BinaryHeap, HashMap, HashSet, VecDeque};
 
 use grasp_frame::PomTransform;
 use nalgebra::Point3;
@@ -118,7 +118,8 @@ pub struct ReachableSet {
 
 /// Flood-fills the actuation lattice from `start` (see the module docs) and returns the reached
 /// POM positions, the POM being `pom` from the grasp frame. `region_centre` is the centre of the
-/// region of interest (for Table I, the start POM).
+/// region of interest (for Table I, the start POM). [`reachable_graph`] is the same fill with
+/// each node's actuation and parent.
 ///
 /// # Errors
 /// [`WorkspaceError::Parameter`] for bad parameters, [`WorkspaceError::Energy`] when the start
@@ -129,60 +130,311 @@ pub fn reachable_set(
     region_centre: &Point3<f64>,
     params: &WorkspaceParams,
 ) -> Result<ReachableSet, WorkspaceError> {
+    let graph = reachable_graph(start, pom, region_centre, params)?;
+    let half = params.spacing / 2.0;
+    let mut between = Vec::new();
+    for node in &graph.nodes {
+        if let Some(parent) = node.parent {
+            let (here, p) = (graph.nodes[parent].pom, node.pom);
+            let pieces = (((p - here).norm() / half).ceil() as usize).min(64);
+            for k in 1..pieces {
+                between.push(here + (p - here) * (k as f64 / pieces as f64));
+            }
+        }
+    }
+    let poms = graph.nodes.iter().map(|n| n.pom).collect();
+    Ok(ReachableSet::new(
+        graph.start,
+        poms,
+        between,
+        graph.expanded,
+        graph.invalid_steps,
+        graph.truncated,
+        graph.steps,
+    ))
+}
+
+/// One reached node of a [`ReachableGraph`]: a valid equilibrium of the plant on the lattice.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraphNode {
+    /// The actuator positions, rad.
+    pub actuation: [f64; 3],
+    /// The POM position, palm frame, m.
+    pub pom: Point3<f64>,
+    /// The node it was reached from (`None` for the start, node 0).
+    pub parent: Option<usize>,
+    /// The actuator step from the parent, rad: applied `substeps` times, each valid, it takes
+    /// the parent's equilibrium to this one.
+    pub step: [f64; 3],
+    /// How many times `step` is applied (1 unless the fill was given a largest step).
+    pub substeps: usize,
+}
+
+/// The actuation lattice a flood fill reached ([`reachable_graph`]): every kept node with its
+/// actuation, POM and parent, so that a path from the start to any node is a sequence of steps
+/// the fill found valid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReachableGraph {
+    /// The POM of the start grasp, palm frame, m.
+    pub start: Point3<f64>,
+    /// The kept nodes, the start's first, each after its parent.
+    pub nodes: Vec<GraphNode>,
+    /// Nodes expanded.
+    pub expanded: usize,
+    /// Steps tried that were not valid (each a lost grasp).
+    pub invalid_steps: usize,
+    /// Whether the fill stopped at its node budget before it ran out of nodes.
+    pub truncated: bool,
+    /// The lattice steps δ₁, δ₂, δ₃ in the actuation space, rad.
+    pub steps: [[f64; 3]; 3],
+}
+
+impl ReachableGraph {
+    /// The node whose POM is nearest `p` and its distance, m (`None` for a non-finite `p`).
+    #[must_use]
+    pub fn nearest(&self, p: &Point3<f64>) -> Option<(usize, f64)> {
+        self.nodes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i, (n.pom - p).norm()))
+            .filter(|(_, d)| d.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// The nodes from the start (node 0) to `node`, in order; empty for an index out of range.
+    #[must_use]
+    pub fn path_to(&self, node: usize) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut at = (node < self.nodes.len()).then_some(node);
+        while let Some(i) = at {
+            path.push(i);
+            at = self.nodes[i].parent;
+        }
+        path.reverse();
+        path
+    }
+}
+
+/// The flood fill of [`reachable_set`] (see the module docs), keeping the graph: each kept
+/// node's actuation, POM and parent.
+///
+/// # Errors
+/// As [`reachable_set`].
+pub fn reachable_graph(
+    start: &Grasp,
+    pom: &PomTransform,
+    region_centre: &Point3<f64>,
+    params: &WorkspaceParams,
+) -> Result<ReachableGraph, WorkspaceError> {
+    fill(start, pom, region_centre, params, &Search::default())
+}
+
+/// How [`fill`] orders and bounds its fill beyond [`WorkspaceParams`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Search {
+    /// The largest actuator step, rad: a lattice step with a larger component is taken (and
+    /// checked) as that many equal sub-steps. `None`: one step.
+    pub(crate) max_step: Option<f64>,
+    /// Best-first towards this POM goal, stopping at the first node within the distance, m
+    /// (weighted A* over the POM path length); `None`: breadth first over the whole region.
+    pub(crate) goal: Option<(Point3<f64>, f64)>,
+}
+
+/// A weighted A*'s weight on the distance to go: paths at most this much longer than the
+/// shortest on the lattice, found expanding far fewer nodes than a breadth-first fill.
+const GOAL_WEIGHT: f64 = 2.0;
+
+/// A frontier entry: its priority, order of insertion, lattice index, grasp, node and POM path
+/// length from the start.
+struct Open {
+    f: f64,
+    order: usize,
+    lattice: [i32; 3],
+    grasp: Grasp,
+    node: usize,
+    g: f64,
+}
+
+impl PartialEq for Open {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Open {
+    /// The least priority first, then the earliest (a max-heap of reversed entries).
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(other.order.cmp(&self.order))
+    }
+}
+
+/// The lattice fill behind [`reachable_graph`] and the graph planner's search.
+pub(crate) fn fill(
+    start: &Grasp,
+    pom: &PomTransform,
+    region_centre: &Point3<f64>,
+    params: &WorkspaceParams,
+    search: &Search,
+) -> Result<ReachableGraph, WorkspaceError> {
     params.validate()?;
+    if let Some(m) = search.max_step {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(WorkspaceError::Parameter(ControlError::InvalidParameter {
+                name: "max_step",
+                value: m,
+                reason: "must be finite and > 0",
+            }));
+        }
+    }
     let steps = lattice_steps(start, pom, params.spacing)?;
     let mut seen: HashSet<[i32; 3]> = HashSet::new();
-    let mut queue: VecDeque<([i32; 3], Grasp, Point3<f64>)> = VecDeque::new();
+    let mut fifo: VecDeque<Open> = VecDeque::new();
+    let mut heap: BinaryHeap<Open> = BinaryHeap::new();
     let start_pom = pom.pom_position(&start.frame());
-    let mut poms = vec![start_pom];
-    let mut between = Vec::new();
+    let mut nodes = vec![GraphNode {
+        actuation: start.actuation(),
+        pom: start_pom,
+        parent: None,
+        step: [0.0; 3],
+        substeps: 0,
+    }];
     let mut solver = Solver::new();
     seen.insert([0, 0, 0]);
-    queue.push_back(([0, 0, 0], start.clone(), start_pom));
+    let priority = |g: f64, p: &Point3<f64>| match search.goal {
+        Some((goal, _)) => g + GOAL_WEIGHT * (p - goal).norm(),
+        None => 0.0,
+    };
+    let mut order = 0usize;
+    let first = Open {
+        f: priority(0.0, &start_pom),
+        order,
+        lattice: [0, 0, 0],
+        grasp: start.clone(),
+        node: 0,
+        g: 0.0,
+    };
+    let done = |p: &Point3<f64>| {
+        search
+            .goal
+            .is_some_and(|(goal, within)| (p - goal).norm() <= within)
+    };
+    if done(&start_pom) {
+        return Ok(ReachableGraph {
+            start: start_pom,
+            nodes,
+            expanded: 0,
+            invalid_steps: 0,
+            truncated: false,
+            steps,
+        });
+    }
+    if search.goal.is_some() {
+        heap.push(first);
+    } else {
+        fifo.push_back(first);
+    }
     let (mut expanded, mut invalid) = (0usize, 0usize);
     let mut truncated = false;
     let half = params.spacing / 2.0;
     let cell_of = |p: &Point3<f64>| [p.x, p.y, p.z].map(|c| (c / half).floor() as i64);
     let mut occupied: HashSet<[i64; 3]> = HashSet::new();
     occupied.insert(cell_of(&start_pom));
-    while let Some((node, grasp, here)) = queue.pop_front() {
+    'fill: while let Some(open) = fifo.pop_front().or_else(|| heap.pop()) {
         if expanded >= params.max_nodes {
             truncated = true;
             break;
         }
         expanded += 1;
+        let here = nodes[open.node].pom;
         for (axis, step) in steps.iter().enumerate() {
             for dir in [-1, 1] {
-                let mut next = node;
+                let mut next = open.lattice;
                 next[axis] += dir;
                 if seen.contains(&next) {
                     continue;
                 }
                 let delta = step.map(|v| f64::from(dir) * v);
-                match grasp.step(&delta, &mut solver) {
-                    Ok((g, _)) => {
-                        seen.insert(next);
-                        let p = pom.pom_position(&g.frame());
-                        if !occupied.insert(cell_of(&p)) {
-                            continue;
-                        }
-                        let pieces = (((p - here).norm() / half).ceil() as usize).min(64);
-                        for k in 1..pieces {
-                            between.push(here + (p - here) * (k as f64 / pieces as f64));
-                        }
-                        poms.push(p);
-                        if (p - region_centre).norm() <= params.region_radius {
-                            queue.push_back((next, g, p));
-                        }
+                let Some((g, sub, n)) =
+                    take_step(&open.grasp, &delta, search.max_step, &mut solver)
+                else {
+                    invalid += 1;
+                    continue;
+                };
+                seen.insert(next);
+                let p = pom.pom_position(&g.frame());
+                if !occupied.insert(cell_of(&p)) {
+                    continue;
+                }
+                nodes.push(GraphNode {
+                    actuation: g.actuation(),
+                    pom: p,
+                    parent: Some(open.node),
+                    step: sub,
+                    substeps: n,
+                });
+                if done(&p) {
+                    break 'fill;
+                }
+                if (p - region_centre).norm() <= params.region_radius {
+                    order += 1;
+                    let g_next = open.g + (p - here).norm();
+                    let entry = Open {
+                        f: priority(g_next, &p),
+                        order,
+                        lattice: next,
+                        grasp: g,
+                        node: nodes.len() - 1,
+                        g: g_next,
+                    };
+                    if search.goal.is_some() {
+                        heap.push(entry);
+                    } else {
+                        fifo.push_back(entry);
                     }
-                    Err(_) => invalid += 1,
                 }
             }
         }
     }
-    Ok(ReachableSet::new(
-        start_pom, poms, between, expanded, invalid, truncated, steps,
-    ))
+    Ok(ReachableGraph {
+        start: start_pom,
+        nodes,
+        expanded,
+        invalid_steps: invalid,
+        truncated,
+        steps,
+    })
+}
+
+/// One lattice step from `grasp`, as `n` equal sub-steps no larger than `max_step` (one step
+/// without it), each valid: the new grasp, the sub-step and `n`; `None` when one is not valid.
+fn take_step(
+    grasp: &Grasp,
+    delta: &[f64; 3],
+    max_step: Option<f64>,
+    solver: &mut Solver,
+) -> Option<(Grasp, [f64; 3], usize)> {
+    let largest = delta.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    // A hair under the cap, so that a sub-step is never clamped by the hand's own arithmetic.
+    let n = max_step.map_or(1, |m| {
+        ((largest / (m * (1.0 - 1e-9))).ceil() as usize).max(1)
+    });
+    if n == 1 {
+        return grasp.step(delta, solver).ok().map(|(g, _)| (g, *delta, 1));
+    }
+    let sub = delta.map(|v| v / n as f64);
+    let mut g = grasp.step(&sub, solver).ok()?.0;
+    for _ in 1..n {
+        g = g.step(&sub, solver).ok()?.0;
+    }
+    Some((g, sub, n))
 }
 
 /// The lattice steps: ∂p/∂a's right singular vectors at the start grasp, each scaled to move the

@@ -13,6 +13,7 @@ use nalgebra::Point3;
 use underactuated_energy::{EnergyError, Grasp};
 
 use crate::controller::{ControllerParams, PomController};
+use crate::graph::GraphError;
 use crate::learned::{LearnedMap, LearnedMapError};
 use crate::learned_or_exact::LearnedOrExact;
 use crate::sim::{ExactMap, SimError, SimHand, SimTracker, Simulation};
@@ -20,6 +21,7 @@ use crate::tracker::Tracker;
 use crate::workspace::WorkspaceError;
 
 pub mod paper;
+pub mod planner;
 pub mod robustness;
 pub mod sensitivity;
 pub mod steps;
@@ -32,12 +34,13 @@ pub use paper::{
     CONTACT_CHANGES, ContactChange, PAPER_LETTERS, PaperLetter, PaperObject, TABLE_ONE,
     WRITING_OBJECT, WRITING_POM_HEIGHT, triangle,
 };
+pub use planner::{PlannerKind, SimPlanner, SimPlannerError};
 pub use robustness::{RobustnessRow, robustness, robustness_plants};
 pub use sensitivity::{SensitivityCase, SensitivityRow, sensitivity_cases, sensitivity_row};
 pub use steps::{StepHonouring, step_honouring};
 pub use table_one::{
     TABLE_ONE_SPEED, TableOneParams, TableOneRow, TableRun, table_one, table_one_maps,
-    table_one_object, table_one_reachable, table_one_run, table_one_setup,
+    table_one_object, table_one_reachable, table_one_run, table_one_run_with, table_one_setup,
 };
 pub use writing::{
     LetterResult, WritingParams, contact_change_c, write_letter, write_letter_tracked, write_text,
@@ -66,6 +69,9 @@ pub enum ExperimentError {
     /// The learned map could not be trained.
     #[error("learned map: {0}")]
     Learned(#[from] LearnedMapError),
+    /// The chosen planner could not be set up ([`PlannerKind`]).
+    #[error("planner: {0}")]
+    Planner(#[from] GraphError),
     /// The caller's tracker could not be set up ([`writing::write_letter_tracked`]).
     #[error("tracker: {0}")]
     Tracker(#[source] Box<dyn std::error::Error + Send + Sync>),
@@ -96,32 +102,36 @@ pub enum MapKind<'a> {
 pub type Controller<'a> = MapKind<'a>;
 
 pub(crate) type SimController<'a, T = SimTracker> =
-    PomController<SimHand, T, LearnedOrExact<&'a LearnedMap>>;
+    PomController<SimHand, T, LearnedOrExact<&'a LearnedMap>, SimPlanner>;
 
-/// The plant's simulated hand, `map` and the plant's ideal tracker (its noise and seed).
+/// The plant's simulated hand, `map`, the plant's ideal tracker (its noise and seed) and
+/// `planner`.
 pub(crate) fn controller<'a>(
     setup: &Simulation,
     plant: &Plant,
     map: MapKind<'a>,
     params: ControllerParams,
+    planner: &PlannerKind,
 ) -> Result<SimController<'a>, ExperimentError> {
     let tracker = SimTracker::new(setup.sim.clone(), plant.noise, 0.0, plant.seed)?;
-    controller_with(setup, map, params, tracker)
+    controller_with(setup, map, params, tracker, planner)
 }
 
-/// The plant's simulated hand and `map` with the caller's `tracker`.
+/// The plant's simulated hand, `map` and `planner` with the caller's `tracker`.
 pub(crate) fn controller_with<'a, T: Tracker>(
     setup: &Simulation,
     map: MapKind<'a>,
     params: ControllerParams,
     tracker: T,
+    planner: &PlannerKind,
 ) -> Result<SimController<'a, T>, ExperimentError> {
     let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
     let map = match map {
         MapKind::Learned(m) => LearnedOrExact::Learned(m),
         MapKind::Exact => LearnedOrExact::Exact(Box::new(ExactMap::new(setup.sim.clone()))),
     };
-    Ok(PomController::new(hand, tracker, map, params)?)
+    let planner = SimPlanner::new(planner, setup)?;
+    Ok(PomController::new(hand, tracker, map, params)?.with_planner(planner))
 }
 
 /// The plant's start grasp of an object with triangle `triangle`: of the grasp near the model's

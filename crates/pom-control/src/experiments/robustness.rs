@@ -6,7 +6,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::paper::TABLE_ONE;
-use super::table_one::{TableOneParams, table_one_run, table_one_setup};
+use super::table_one::{TableOneParams, table_one_run_with, table_one_setup};
 use super::{ExperimentError, MapKind, Plant};
 
 /// One plant of the robustness experiment.
@@ -112,8 +112,17 @@ pub fn robustness(
                 .control
                 .tolerance(params.tolerance)
                 .max_iterations(300);
-            completed +=
-                table_one_run(&setup, &start, &plant, map, &waypoints, cp, &mut ())?.completed;
+            completed += table_one_run_with(
+                &setup,
+                &start,
+                &plant,
+                map,
+                &params.planner,
+                &waypoints,
+                cp,
+                &mut (),
+            )?
+            .completed;
         }
         let total = params.waypoints * TABLE_ONE.len();
         let percent = 100.0 * completed as f64 / total as f64;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::TABLE_ONE;
 use super::table_one::{TableOneParams, table_one_setup};
-use super::{ExperimentError, MapKind, Plant, controller};
+use super::{ExperimentError, MapKind, PlannerKind, Plant, controller};
 use crate::controller::ControllerParams;
 use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
@@ -86,7 +86,8 @@ pub fn step_honouring(
         if !servo_cap {
             setup.max_step = 1.0;
         }
-        let mut c = controller(&setup, plant, map, control)?;
+        // Greedy: what is measured is the map's answer to Alg. 1's own reference.
+        let mut c = controller(&setup, plant, map, control, &PlannerKind::Greedy)?;
         for w in &goals {
             setup.reset(start.clone());
             let mut watch = StepWatch {

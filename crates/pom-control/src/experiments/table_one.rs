@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use underactuated_energy::Grasp;
 
 use super::paper::{PaperObject, TABLE_ONE};
-use super::{ExperimentError, MapKind, Plant, controller, start_grasp};
+use super::{ExperimentError, MapKind, PlannerKind, Plant, controller, start_grasp};
 use crate::controller::ControllerParams;
 use crate::observe::ControlObserver;
 use crate::outcome::Outcome;
@@ -35,6 +35,9 @@ pub struct TableOneParams {
     /// it (the rows' reachable fields are then `None`).
     #[serde(default = "reachable_default")]
     pub reachable: Option<WorkspaceParams>,
+    /// The planner that chooses each step (greedy Alg. 1 unless chosen).
+    #[serde(default)]
+    pub planner: PlannerKind,
 }
 
 fn reachable_default() -> Option<WorkspaceParams> {
@@ -59,6 +62,7 @@ impl Default for TableOneParams {
             seed: 1,
             control: ControllerParams::new().speed(TABLE_ONE_SPEED),
             reachable: reachable_default(),
+            planner: PlannerKind::Greedy,
         }
     }
 }
@@ -126,7 +130,8 @@ pub fn table_one_setup(
 
 /// Runs `waypoints` with Table I's rules from `start`: continue from a reached waypoint, reset
 /// the plant to `start` after a missed one. `control` is used as given (its tolerance and
-/// budget too); `observer` sees every iteration and every waypoint's outcome.
+/// budget too); `observer` sees every iteration and every waypoint's outcome. Greedy Alg. 1
+/// chooses the steps ([`table_one_run_with`] for another planner).
 ///
 /// # Errors
 /// [`ExperimentError`] for bad controller parameters or a non-finite waypoint.
@@ -139,8 +144,35 @@ pub fn table_one_run(
     control: ControllerParams,
     observer: &mut impl ControlObserver,
 ) -> Result<TableRun, ExperimentError> {
+    table_one_run_with(
+        setup,
+        start,
+        plant,
+        map,
+        &PlannerKind::Greedy,
+        waypoints,
+        control,
+        observer,
+    )
+}
+
+/// [`table_one_run`] with the steps chosen by `planner`.
+///
+/// # Errors
+/// As [`table_one_run`], and [`ExperimentError::Planner`] for bad planner parameters.
+#[allow(clippy::too_many_arguments)]
+pub fn table_one_run_with(
+    setup: &Simulation,
+    start: &Grasp,
+    plant: &Plant,
+    map: MapKind<'_>,
+    planner: &PlannerKind,
+    waypoints: &[Point3<f64>],
+    control: ControllerParams,
+    observer: &mut impl ControlObserver,
+) -> Result<TableRun, ExperimentError> {
     setup.reset(start.clone());
-    let mut c = controller(setup, plant, map, control)?;
+    let mut c = controller(setup, plant, map, control, planner)?;
     let (mut completed, mut traveled) = (0usize, 0.0);
     let mut outcomes = Vec::with_capacity(waypoints.len());
     for w in waypoints {
@@ -234,11 +266,12 @@ fn object_rows(
     let mut rows = Vec::with_capacity(maps.len());
     for &map in maps {
         let run = |budget| {
-            table_one_run(
+            table_one_run_with(
                 &setup,
                 &start,
                 plant,
                 map,
+                &params.planner,
                 &waypoints,
                 base.max_iterations(budget),
                 &mut (),

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use super::paper::{CONTACT_CHANGES, WRITING_OBJECT, WRITING_POM_HEIGHT, triangle};
 use super::{
-    ExperimentError, MapKind, Plant, SimController, controller, controller_with, grasp_near,
-    start_grasp,
+    ExperimentError, MapKind, PlannerKind, Plant, SimController, controller, controller_with,
+    grasp_near, start_grasp,
 };
 use crate::controller::ControllerParams;
 use crate::letters::Letter;
@@ -69,6 +69,9 @@ pub struct WritingParams {
     pub max_iterations: usize,
     /// The Cartesian velocity reference (speed, slowing); tolerance and budget are the above.
     pub control: ControllerParams,
+    /// The planner that chooses each step (greedy Alg. 1 unless chosen).
+    #[serde(default)]
+    pub planner: PlannerKind,
 }
 
 impl Default for WritingParams {
@@ -77,6 +80,7 @@ impl Default for WritingParams {
             tolerance: 2e-3,
             max_iterations: 300,
             control: ControllerParams::new(),
+            planner: PlannerKind::Greedy,
         }
     }
 }
@@ -145,7 +149,7 @@ where
 {
     let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
     let tracker = tracker(&setup.sim).map_err(|e| ExperimentError::Tracker(Box::new(e)))?;
-    let mut c = controller_with(&setup, map, letter_params(params), tracker)?;
+    let mut c = controller_with(&setup, map, letter_params(params), tracker, &params.planner)?;
     let mut watch = WaypointRecorder::default();
     c.run_waypoints(&waypoints, &mut Tee(&mut watch, observer))?;
     letter_result(&letter, &waypoints, &watch)
@@ -187,7 +191,7 @@ fn prepare_letter<'a>(
     params: &WritingParams,
 ) -> Result<LetterRun<'a>, ExperimentError> {
     let (letter, setup, waypoints) = prepare_setup(c, object, pom_height, plant)?;
-    let controller = controller(&setup, plant, map, letter_params(params))?;
+    let controller = controller(&setup, plant, map, letter_params(params), &params.planner)?;
     Ok((letter, setup, waypoints, controller))
 }
 
@@ -273,7 +277,12 @@ pub fn contact_change_c(
                 w.z = z;
             }
         }
-        c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?;
+        let o = c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?;
+        // As `run_waypoints`: on after a reached, missed or unreachable waypoint, not after a
+        // lost grasp or a failure.
+        if !o.termination.may_continue() {
+            break;
+        }
     }
     let mut result = letter_result(&letter, &waypoints, &watch)?;
     result.path_breaks = breaks;
