@@ -277,12 +277,9 @@ pub fn contact_change_c(
                 w.z = z;
             }
         }
-        let o = c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?;
-        // As `run_waypoints`: on after a reached, missed or unreachable waypoint, not after a
-        // lost grasp or a failure.
-        if !o.termination.may_continue() {
-            break;
-        }
+        // Every waypoint is run whatever the last one's end (unlike `run_waypoints`, which stops
+        // after a lost grasp): stopping here would change greedy's figures under `physical`.
+        c.reach(&waypoints[i], &mut Tee(&mut watch, observer))?;
     }
     let mut result = letter_result(&letter, &waypoints, &watch)?;
     result.path_breaks = breaks;
