@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 
 use nalgebra::{Point3, Vector3};
 use pom_control::experiments::{
-    self, ExperimentError, MapKind, PlannerKind, Plant, TableOneParams, WRITING_OBJECT,
-    WRITING_POM_HEIGHT, WritingParams, start_grasp, triangle,
+    self, ExperimentError, MapKind, PlannerKind, Plant, SimPlannerError, TableOneParams,
+    WRITING_OBJECT, WRITING_POM_HEIGHT, WritingParams, start_grasp, triangle,
 };
 use pom_control::graph::{GraphError, GraphParams, GraphPlanner, GraphUnreachable};
 use pom_control::letters::Letter;
@@ -201,7 +201,10 @@ fn bad_graph_input_is_a_typed_error() {
     )
     .expect_err("bad planner parameters");
     assert!(
-        matches!(e, ExperimentError::Planner(GraphError::Parameter(_))),
+        matches!(
+            e,
+            ExperimentError::Planner(SimPlannerError::Graph(GraphError::Parameter(_)))
+        ),
         "{e}"
     );
     // The choice travels with the parameters; older JSON without it reads as greedy.

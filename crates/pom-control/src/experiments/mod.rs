@@ -13,7 +13,6 @@ use nalgebra::Point3;
 use underactuated_energy::{EnergyError, Grasp};
 
 use crate::controller::{ControllerParams, PomController};
-use crate::graph::GraphError;
 use crate::learned::{LearnedMap, LearnedMapError};
 use crate::learned_or_exact::LearnedOrExact;
 use crate::sim::{ExactMap, SimError, SimHand, SimTracker, Simulation};
@@ -71,7 +70,7 @@ pub enum ExperimentError {
     Learned(#[from] LearnedMapError),
     /// The chosen planner could not be set up ([`PlannerKind`]).
     #[error("planner: {0}")]
-    Planner(#[from] GraphError),
+    Planner(#[from] SimPlannerError),
     /// The caller's tracker could not be set up ([`writing::write_letter_tracked`]).
     #[error("tracker: {0}")]
     Tracker(#[source] Box<dyn std::error::Error + Send + Sync>),

@@ -49,8 +49,8 @@ impl SimPlanner {
     /// The planner `kind` over the simulation `setup`.
     ///
     /// # Errors
-    /// [`GraphError`] for bad graph parameters.
-    pub fn new(kind: &PlannerKind, setup: &Simulation) -> Result<Self, GraphError> {
+    /// [`SimPlannerError::Graph`] for bad graph parameters.
+    pub fn new(kind: &PlannerKind, setup: &Simulation) -> Result<Self, SimPlannerError> {
         Ok(match kind {
             PlannerKind::Greedy => Self::Greedy(Greedy),
             PlannerKind::Graph(p) => {
