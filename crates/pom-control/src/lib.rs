@@ -19,6 +19,8 @@ pub mod waypoints;
 
 #[cfg(feature = "experiments")]
 pub mod experiments;
+#[cfg(feature = "sim")]
+pub mod graph;
 #[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
@@ -28,9 +30,11 @@ pub mod sim;
 #[cfg(feature = "sim")]
 pub mod workspace;
 
-pub use controller::{ControllerParams, GoalMode, PomController};
+pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
+#[cfg(feature = "sim")]
+pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
@@ -41,7 +45,7 @@ pub use mpc::{GreedyOrMpc, Mpc, MpcError, MpcGiveUp, MpcParams};
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,
 };
-pub use outcome::{Failure, Outcome, Termination, TerminationKind};
+pub use outcome::{Failure, NoProgress, Outcome, Termination, TerminationKind};
 pub use planner::{Greedy, Plan, PlanError, PlanInput, Planner};
 pub use tracker::{Observation, Tracker};
 pub use waypoints::random_waypoints;
