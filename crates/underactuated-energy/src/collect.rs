@@ -9,6 +9,13 @@
 //! A step that loses the grasp (an invalid equilibrium, a joint or actuator limit, a failed solve)
 //! is not recorded and the walk restarts from the triangle's initial grasp; after
 //! `max_consecutive_failures` such restarts in a row the triangle is re-drawn.
+//!
+//! The lost steps are recorded beside the pairs ([`Pairs::rejected_steps`]): the state X, T each
+//! was tried from, the step and why it failed ([`RejectReason`]). Their number is bounded: a
+//! triangle keeps a uniform sample (reservoir) of at most [`CollectParams::rejected_per_pair`]
+//! times its pairs, drawn with a random stream of its own, so the walk and the pairs are the same
+//! bytes with or without the records, and every rejection is counted by reason
+//! ([`CollectReport::rejected_by_reason`]) whether kept or not.
 
 use std::sync::Arc;
 
@@ -24,6 +31,7 @@ use crate::grasp::{Grasp, GraspSettings};
 use crate::init::RandomGraspParams;
 use crate::model::HandModel;
 use crate::solver::Solver;
+use crate::steps::{ReasonCounts, RejectReason, RejectedSteps, Reservoir, STATE_COUNT};
 
 /// The most pairs one collection gathers: 10⁷, 345 times the paper's 29 000.
 ///
@@ -43,6 +51,18 @@ pub const MAX_PAIRS: usize = 10_000_000;
 /// pairs over more triangles instead (which the paper's data does).
 pub const MAX_PAIRS_PER_TRIANGLE: usize = 10_000;
 
+/// The most rejected steps a triangle keeps per pair it collects
+/// ([`CollectParams::rejected_per_pair`]): 4.
+///
+/// Why this bound: a kept rejection takes 125 bytes (15 `f64`, a `u32` triangle, a reason), so
+/// at [`MAX_PAIRS`] and this bound the records take 5 GB beside the pairs' 1.7 GB; the default, 1,
+/// keeps them at 1.25 GB there (3.6 MB for the paper's 29,000 pairs).
+pub const MAX_REJECTED_PER_PAIR: usize = 4;
+
+/// The seed offset of the reservoirs' random streams (any constant: it keeps them apart from
+/// the walks' streams of the same seed).
+const RESERVOIR_SEED: u64 = 0x5EED_0F_4E7EC7ED;
+
 /// The parameters of a collection, validated by [`collect`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CollectParams {
@@ -53,6 +73,12 @@ pub struct CollectParams {
     grasp: RandomGraspParams,
     settings: GraspSettings,
     max_consecutive_failures: usize,
+    #[serde(default = "default_rejected_per_pair")]
+    rejected_per_pair: usize,
+}
+
+fn default_rejected_per_pair() -> usize {
+    1
 }
 
 impl Default for CollectParams {
@@ -74,7 +100,17 @@ impl CollectParams {
             grasp: RandomGraspParams::new(),
             settings: GraspSettings::default(),
             max_consecutive_failures: 50,
+            rejected_per_pair: default_rejected_per_pair(),
         }
+    }
+
+    /// The most rejected steps each triangle keeps per pair it collects, 0 to
+    /// [`MAX_REJECTED_PER_PAIR`] (default 1; 0 records none, and the pairs carry no rejected
+    /// steps). A triangle that loses more keeps a uniform sample of them.
+    #[must_use]
+    pub fn rejected_per_pair(mut self, n: usize) -> Self {
+        self.rejected_per_pair = n;
+        self
     }
 
     /// The number of pairs (split evenly over the triangles, the first ones taking the rest).
@@ -172,6 +208,13 @@ impl CollectParams {
         if self.max_consecutive_failures == 0 {
             return bad("max_consecutive_failures", 0.0, "must be at least 1");
         }
+        if self.rejected_per_pair > MAX_REJECTED_PER_PAIR {
+            return bad(
+                "rejected_per_pair",
+                self.rejected_per_pair as f64,
+                "must be at most 4 (MAX_REJECTED_PER_PAIR: 125 bytes a kept rejection)",
+            );
+        }
         self.grasp.validate()
     }
 }
@@ -219,8 +262,16 @@ pub struct CollectReport {
     pub triangles: usize,
     /// Random initial grasps rejected (radius out of range or invalid).
     pub rejected_grasps: usize,
-    /// Steps that lost the grasp (not recorded).
+    /// Steps that lost the grasp (not pairs; a bounded sample of them is kept as rejected
+    /// steps).
     pub lost_steps: usize,
+    /// Every lost step by why it was lost.
+    #[serde(default)]
+    pub rejected_by_reason: ReasonCounts,
+    /// Lost steps kept as rejected-step records (at most
+    /// [`CollectParams::rejected_per_pair`] per pair).
+    #[serde(default)]
+    pub rejected_kept: usize,
     /// Triangles re-drawn after too many failures in a row.
     pub redrawn_triangles: usize,
     /// Mean |Δp| of the recorded steps, m.
@@ -233,6 +284,7 @@ pub struct CollectReport {
 
 struct TriangleRun {
     data: Pairs,
+    reasons: ReasonCounts,
     sides: [f64; 3],
     rejected: usize,
     lost: usize,
@@ -273,6 +325,7 @@ pub fn collect(
     }
     let model = Arc::new(model.clone());
     let n = params.triangles;
+    let keep = params.rejected_per_pair > 0;
     observer.started(n, params.pairs);
     let base = params.pairs / n;
     let extra = params.pairs % n;
@@ -292,7 +345,7 @@ pub fn collect(
         }
         observer.progress(end, pairs_done);
     }
-    let mut data = Pairs::new();
+    let mut data = Pairs::new().with_rejected_steps(keep.then(RejectedSteps::new));
     let mut report = CollectReport {
         triangles: n,
         ..CollectReport::default()
@@ -302,6 +355,8 @@ pub fn collect(
         report.rejected_grasps += r.rejected;
         report.lost_steps += r.lost;
         report.redrawn_triangles += r.redrawn;
+        report.rejected_by_reason.merge(&r.reasons);
+        report.rejected_kept += r.data.rejected_steps().map_or(0, RejectedSteps::len);
         tsum += r.translation_sum;
         rsum += r.rotation_sum;
     }
@@ -332,6 +387,9 @@ fn run_triangle(
 ) -> Result<TriangleRun> {
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     rng.set_stream(k as u64);
+    let mut reservoir_rng = ChaCha8Rng::seed_from_u64(params.seed ^ RESERVOIR_SEED);
+    reservoir_rng.set_stream(k as u64);
+    let mut reservoir = Reservoir::new(params.rejected_per_pair * pairs);
     let (mut init, mut rejected) =
         Grasp::random(Arc::clone(model), &mut rng, &params.grasp, params.settings)?;
     let mut data = Pairs::new();
@@ -357,6 +415,13 @@ fn run_triangle(
                 attempts_since_valid = 0;
             }
             Err(e) => {
+                let f = cur.frame();
+                let (o, gx, gy) = (f.origin(), f.x_axis(), f.y_axis());
+                let t = cur.triangle().sides();
+                let state: [f64; STATE_COUNT] = [
+                    o.x, o.y, o.z, gx.x, gx.y, gx.z, gy.x, gy.y, gy.z, t[0], t[1], t[2],
+                ];
+                reservoir.offer(&mut reservoir_rng, &state, &da, tri, RejectReason::of(&e))?;
                 lost += 1;
                 fails += 1;
                 attempts_since_valid += 1;
@@ -384,8 +449,11 @@ fn run_triangle(
         }
     }
     let (spread, neighbour) = spread(&origins);
+    let reasons = *reservoir.records.seen();
+    let kept = (params.rejected_per_pair > 0).then_some(reservoir.records);
     Ok(TriangleRun {
-        data,
+        data: data.with_rejected_steps(kept),
+        reasons,
         sides: init.triangle().sides(),
         rejected,
         lost,

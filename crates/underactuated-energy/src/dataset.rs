@@ -6,10 +6,13 @@
 //!
 //! | part | content |
 //! |---|---|
-//! | magic, version | `DXMPAIRS`, [`FORMAT_VERSION`] (3) |
-//! | header (16 bytes) | rows (u64), feature columns (u32, 18), target columns (u32, 3) |
-//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}` |
+//! | magic, version | `DXMPAIRS`, 3 (pairs alone) or [`FORMAT_VERSION`] (4: pairs and rejected steps) |
+//! | header (16 bytes; 24 in format 4) | rows (u64), feature columns (u32, 18), target columns (u32, 3); format 4: rejected-step rows (u64) |
+//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}`; format 4: then bincode 2 of [`RejectedSteps`] `{states, steps, triangles, reasons, seen}` |
 //! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
+//!
+//! Pairs without rejected steps ([`Pairs::rejected_steps`] is `None`) are written as format 3,
+//! byte for byte as before format 4 existed; pairs with them as format 4.
 //!
 //! Versions 1 and 2 (before the shared container) are still read: magic, version, rows (u64),
 //! the two column counts (u32), the payload length (u64), the CRC-32 of the payload (u32), then
@@ -23,12 +26,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{EnergyError, Result};
 use crate::rule::ValidityRule;
+use crate::steps::RejectedSteps;
 
 /// The dataset file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
-/// The dataset file format version this code writes (and the newest it reads; versions 1 and 2
-/// are read too).
-pub const FORMAT_VERSION: u32 = 3;
+/// The newest dataset file format version, written for pairs that carry rejected steps (pairs
+/// without them are written as format 3; versions 1–3 are read too).
+pub const FORMAT_VERSION: u32 = 4;
+/// The format of pairs without rejected steps.
+const FORMAT_PAIRS_ONLY: u32 = 3;
 /// The target names: the actuation step of each actuator, rad.
 pub const TARGET_NAMES: [&str; 3] = ["da_1", "da_2", "da_3"];
 /// The number of targets.
@@ -39,13 +45,18 @@ const HEADER_LEN_V2: usize = 8 + 4 + 8 + 4 + 4 + 8 + 4;
 /// Action–reaction pairs: row i holds the features `grasp_frame::features::encode(X, Ẋ, T)`
 /// (18 columns named [`FEATURE_NAMES`]) and the targets ȧ (3 columns named [`TARGET_NAMES`]),
 /// plus the index of the contact triangle the pair was collected on (for grouped
-/// cross-validation).
+/// cross-validation). A collection also records the steps it tried and lost
+/// ([`Pairs::rejected_steps`]): each pair is an accepted step, so the two together are every
+/// step's outcome, what a feasibility model learns from.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pairs {
     features: Vec<f64>,
     targets: Vec<f64>,
     triangles: Vec<u32>,
     provenance: Option<Provenance>,
+    /// Not part of the serde form (that is the format-3 payload, unchanged); format 4 appends it.
+    #[serde(skip)]
+    rejected: Option<RejectedSteps>,
 }
 
 /// Where a dataset's pairs came from: the hand and the validity rule they were collected under
@@ -107,10 +118,29 @@ impl Pairs {
         self
     }
 
+    /// The steps the collection tried and lost, when it recorded them (`None` for pairs from
+    /// before rejected steps were recorded, or collected without them).
+    #[must_use]
+    pub fn rejected_steps(&self) -> Option<&RejectedSteps> {
+        self.rejected.as_ref()
+    }
+
+    /// Sets the rejected steps.
+    #[must_use]
+    pub fn with_rejected_steps(mut self, rejected: Option<RejectedSteps>) -> Self {
+        self.rejected = rejected;
+        self
+    }
+
     pub(crate) fn append(&mut self, other: Pairs) {
         self.features.extend(other.features);
         self.targets.extend(other.targets);
         self.triangles.extend(other.triangles);
+        match (&mut self.rejected, other.rejected) {
+            (Some(mine), Some(theirs)) => mine.append(theirs),
+            (mine @ None, Some(theirs)) => *mine = Some(theirs),
+            (_, None) => {}
+        }
     }
 
     /// The number of rows.
@@ -180,20 +210,29 @@ impl Pairs {
         TARGET_NAMES
     }
 
-    /// The file bytes: the container with the shape header and the bincode payload.
+    /// The file bytes: the container with the shape header and the bincode payload (format 3
+    /// without rejected steps, 4 with them).
     #[must_use]
     pub fn to_bytes(&self) -> Vec<u8> {
-        let payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
+        let mut payload = bincode::serde::encode_to_vec(self, bincode::config::standard())
             .expect("a Pairs of plain vectors always encodes");
-        let mut header = Vec::with_capacity(16);
+        let mut header = Vec::with_capacity(24);
         header.extend_from_slice(&(self.len() as u64).to_le_bytes());
         header.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
         header.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
+        let Some(rejected) = &self.rejected else {
+            return checked_file::encode(&MAGIC, FORMAT_PAIRS_ONLY, &header, &payload);
+        };
+        header.extend_from_slice(&(rejected.len() as u64).to_le_bytes());
+        payload.extend(
+            bincode::serde::encode_to_vec(rejected, bincode::config::standard())
+                .expect("rejected steps of plain vectors always encode"),
+        );
         checked_file::encode(&MAGIC, FORMAT_VERSION, &header, &payload)
     }
 
-    /// Reads the file bytes (version 3, or the layout of versions 1 and 2), checking magic,
-    /// version, length, checksum and shape.
+    /// Reads the file bytes (versions 3 and 4, or the layout of versions 1 and 2), checking
+    /// magic, version, length, checksum and shape.
     ///
     /// # Errors
     /// [`EnergyError::File`] for a file that is not a sound container,
@@ -203,19 +242,25 @@ impl Pairs {
         if bytes.starts_with(&MAGIC) && matches!(version, Some(1 | 2)) {
             return from_bytes_v2(bytes);
         }
-        let file = checked_file::decode(bytes, &MAGIC, &[FORMAT_VERSION])?;
+        let file = checked_file::decode(bytes, &MAGIC, &[FORMAT_PAIRS_ONLY, FORMAT_VERSION])?;
         let h = file.header;
-        let (Some(rows), Some(fc), Some(tc), 16) = (
+        let expected = if file.version == FORMAT_VERSION {
+            24
+        } else {
+            16
+        };
+        let (Some(rows), Some(fc), Some(tc), true) = (
             checked_file::u64_at(h, 0),
             checked_file::u32_at(h, 8),
             checked_file::u32_at(h, 12),
-            h.len(),
+            h.len() == expected,
         ) else {
             return Err(EnergyError::CorruptDataset {
-                message: format!("header of {} bytes, expected 16", h.len()),
+                message: format!("header of {} bytes, expected {expected}", h.len()),
             });
         };
-        decode_payload(file.payload, 3, rows, fc, tc)
+        let rejected_rows = checked_file::u64_at(h, 16);
+        decode_payload(file.payload, file.version, rows, fc, tc, rejected_rows)
     }
 
     /// Writes the dataset file atomically ([`checked_file::write_atomically`]).
@@ -315,11 +360,19 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Pairs> {
         }
         .into());
     }
-    decode_payload(payload, version, rows, fc, tc)
+    decode_payload(payload, version, rows, fc, tc, None)
 }
 
-/// Decodes a payload of format `version` and checks it against the header's shape.
-fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> Result<Pairs> {
+/// Decodes a payload of format `version` and checks it against the header's shape (and, in
+/// format 4, its count of rejected steps).
+fn decode_payload(
+    payload: &[u8],
+    version: u32,
+    rows: u64,
+    fc: u32,
+    tc: u32,
+    rejected_rows: Option<u64>,
+) -> Result<Pairs> {
     if fc as usize != FEATURE_COUNT || tc as usize != TARGET_COUNT {
         return Err(EnergyError::CorruptDataset {
             message: format!(
@@ -330,7 +383,7 @@ fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> 
     let corrupt = |e: bincode::error::DecodeError| EnergyError::CorruptDataset {
         message: e.to_string(),
     };
-    let (data, used): (Pairs, usize) = if version == 1 {
+    let (mut data, mut used): (Pairs, usize) = if version == 1 {
         let (v1, used): (DatasetV1, usize) =
             bincode::serde::decode_from_slice(payload, bincode::config::standard())
                 .map_err(corrupt)?;
@@ -339,11 +392,32 @@ fn decode_payload(payload: &[u8], version: u32, rows: u64, fc: u32, tc: u32) -> 
             targets: v1.targets,
             triangles: v1.triangles,
             provenance: None,
+            rejected: None,
         };
         (data, used)
     } else {
         bincode::serde::decode_from_slice(payload, bincode::config::standard()).map_err(corrupt)?
     };
+    if let Some(n) = rejected_rows {
+        let (rejected, more): (RejectedSteps, usize) = bincode::serde::decode_from_slice(
+            &payload[used.min(payload.len())..],
+            bincode::config::standard(),
+        )
+        .map_err(corrupt)?;
+        rejected
+            .check()
+            .map_err(|message| EnergyError::CorruptDataset { message })?;
+        if rejected.len() as u64 != n {
+            return Err(EnergyError::CorruptDataset {
+                message: format!(
+                    "{} rejected steps in the payload, the header says {n}",
+                    rejected.len()
+                ),
+            });
+        }
+        used += more;
+        data.rejected = Some(rejected);
+    }
     if used != payload.len()
         || data.len() as u64 != rows
         || data.features.len() != data.len() * FEATURE_COUNT
@@ -497,7 +571,7 @@ mod tests {
             Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::File(FileError::UnsupportedVersion {
                 found: 9,
-                supported: 3
+                supported: 4
             })
         );
         let n = bytes.len() as u64;
@@ -531,6 +605,63 @@ mod tests {
                 what: "dataset row"
             }
         );
+    }
+
+    fn rejected() -> RejectedSteps {
+        use crate::steps::RejectReason;
+        let mut r = RejectedSteps::new();
+        for i in 0..3 {
+            let state: [f64; 12] = std::array::from_fn(|k| (i * 12 + k) as f64 * 1e-3);
+            let reason = [RejectReason::JointStop, RejectReason::FrictionCone][i % 2];
+            r.push(&state, &[0.02, -0.01 * i as f64, 0.0], i as u32, reason)
+                .expect("finite");
+        }
+        r
+    }
+
+    #[test]
+    fn pairs_without_rejected_steps_are_format_3_byte_for_byte_and_with_them_format_4() {
+        let d = sample();
+        let plain = d.to_bytes();
+        assert_eq!(plain[8], 3);
+        // The format-3 payload is the serde form of the pairs alone, as before format 4.
+        let file = checked_file::decode(&plain, &MAGIC, &[3]).expect("format 3");
+        assert_eq!(
+            file.payload,
+            bincode::serde::encode_to_vec(&d, bincode::config::standard()).expect("encodes")
+        );
+        let with = d.clone().with_rejected_steps(Some(rejected()));
+        let bytes = with.to_bytes();
+        assert_eq!(bytes[8], 4);
+        let back = Pairs::from_bytes(&bytes).expect("format 4 reads");
+        assert_eq!(back, with);
+        assert_eq!(back.rejected_steps().map(RejectedSteps::len), Some(3));
+        assert_eq!(
+            Pairs::from_bytes(&plain).expect("reads").rejected_steps(),
+            None
+        );
+        // A sound container whose header miscounts the rejected steps.
+        let file = checked_file::decode(&bytes, &MAGIC, &[4]).expect("format 4");
+        let mut header = file.header.to_vec();
+        header[16] = 7;
+        let v = checked_file::encode(&MAGIC, 4, &header, file.payload);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { message }) if message.contains("header says 7")
+        ));
+        // A format-4 header of format 3's length.
+        let v = checked_file::encode(&MAGIC, 4, &header[..16], file.payload);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { message }) if message.contains("expected 24")
+        ));
+        // A payload cut inside the rejected steps.
+        let n = file.payload.len();
+        let v = checked_file::encode(&MAGIC, 4, file.header, &file.payload[..n - 5]);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { .. })
+        ));
     }
 
     #[test]

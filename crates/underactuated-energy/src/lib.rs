@@ -16,6 +16,7 @@ mod model_file;
 pub mod peer;
 mod rule;
 mod solver;
+pub mod steps;
 mod transition;
 pub mod validity;
 
@@ -29,4 +30,5 @@ pub use model::presets;
 pub use model::{FingerModel, FingerSpec, HandModel, HandSpec, JointSpec, Scale};
 pub use rule::{ForceChecks, ValidityRule};
 pub use solver::{BoundState, Equilibrium, SolveOptions, Solver, solve};
+pub use steps::{ReasonCounts, RejectReason, RejectedSteps};
 pub use validity::{Invalidity, ValidityParams, ValidityReport};

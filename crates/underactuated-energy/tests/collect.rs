@@ -34,6 +34,70 @@ fn same_bytes_for_any_thread_count() {
     assert_ne!(one, other);
 }
 
+/// Recording the lost steps changes neither the walk nor the pairs, is the same for any thread
+/// count, counts every loss by reason and keeps at most its bound.
+#[test]
+fn rejected_steps_are_recorded_beside_the_same_pairs() {
+    use underactuated_energy::{RejectReason, ValidityRule};
+    let physical = GraspSettings::with_rule(ValidityRule::physical());
+    let params = CollectParams::new()
+        .pairs(400)
+        .triangles(10)
+        .seed(4)
+        .settings(physical);
+    let m = HandModel::model_o();
+    let (with, report) = collect(&m, &params, &mut ()).expect("collects");
+    let (without, report0) = collect(&m, &params.rejected_per_pair(0), &mut ()).expect("collects");
+    assert_eq!(without.rejected_steps(), None);
+    assert_eq!(without.to_bytes()[8], 3, "pairs alone stay format 3");
+    assert_eq!(with.clone().with_rejected_steps(None), without);
+    let r = with.rejected_steps().expect("recorded");
+    assert!(report.lost_steps > 0, "the physical rule loses steps");
+    assert_eq!(r.seen().total(), report.lost_steps as u64);
+    assert_eq!(report.rejected_by_reason, *r.seen());
+    assert_eq!(
+        report0.rejected_by_reason,
+        *r.seen(),
+        "counted without records too"
+    );
+    assert_eq!(report.rejected_kept, r.len());
+    assert!(r.len() <= with.len() && r.len() == report.lost_steps.min(r.len()));
+    // A record's state is a state of its triangle: its sides are that triangle's pairs' T.
+    for i in 0..r.len() {
+        let t = r.triangle(i) as usize;
+        let row = with
+            .triangle_indices()
+            .iter()
+            .position(|k| *k as usize == t)
+            .expect("the triangle has pairs");
+        assert_eq!(&r.state(i)[9..], &with.features(row)[15..]);
+        let da = r.step(i);
+        let size = (da[0] * da[0] + da[1] * da[1] + da[2] * da[2]).sqrt();
+        assert!((0.01 - 1e-12..=0.03 + 1e-12).contains(&size), "{size}");
+    }
+    assert!(RejectReason::ALL.iter().any(|c| r.seen().get(*c) > 0));
+    // Deterministic with the records, whatever the threads.
+    assert_eq!(run_in_pool(1, &params), run_in_pool(3, &params));
+    // Bounded: a rule that loses many steps keeps at most one per pair with the default.
+    let tight = params.step_size(0.2, 0.3).pairs(40).triangles(4);
+    let (d, rep) = collect(&m, &tight, &mut ()).expect("collects");
+    let kept = d.rejected_steps().expect("recorded").len();
+    assert!(kept <= 40 && kept == rep.rejected_kept, "{kept}");
+    assert!(
+        rep.lost_steps > kept,
+        "the bound was met: {} lost",
+        rep.lost_steps
+    );
+    assert_eq!(rep.rejected_by_reason.total(), rep.lost_steps as u64);
+    assert!(matches!(
+        collect(&m, &params.rejected_per_pair(5), &mut ()),
+        Err(EnergyError::InvalidParameter {
+            name: "rejected_per_pair",
+            ..
+        })
+    ));
+}
+
 #[derive(Default)]
 struct Counter {
     started: Option<(usize, usize)>,
