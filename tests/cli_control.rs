@@ -69,6 +69,98 @@ fn collect_train_and_evaluate_a_small_map() {
     }
 }
 
+/// Pairs collected under `physical` carry their lost steps; `train` fits the feasibility model
+/// beside the map, prints its held-back scores and stores it in the map file (unless told not to).
+#[test]
+fn train_stores_a_feasibility_model_when_the_pairs_carry_lost_steps() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let pairs = dir.path().join("pairs.bin");
+    let (with, without) = (dir.path().join("with.bin"), dir.path().join("without.bin"));
+    let s = |p: &std::path::Path| p.to_str().expect("utf-8").to_owned();
+    let out = dexmanip(&[
+        "collect",
+        "--pairs",
+        "800",
+        "--triangles",
+        "20",
+        "--seed",
+        "2",
+        "--rule",
+        "physical",
+        "--quiet",
+        "--out",
+        &s(&pairs),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("lost steps by reason: "), "{text}");
+    let train = |out_path: &std::path::Path, extra: &[&str]| {
+        let p = s(&pairs);
+        let o = s(out_path);
+        let mut args = vec![
+            "train",
+            &p,
+            "--out",
+            &o,
+            "--trees",
+            "4",
+            "--depth",
+            "8",
+            "--cv",
+            "0",
+            "--quiet",
+            "--feasibility-trees",
+            "8",
+            "--feasibility-depth",
+            "10",
+        ];
+        args.extend_from_slice(extra);
+        let out = dexmanip(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let text = train(&with, &[]);
+    assert!(text.contains("feasibility held back ("), "{text}");
+    assert!(text.contains("ROC AUC "), "{text}");
+    let map = pom_control::LearnedMap::load(&with).expect("loads");
+    let f = map.feasibility().expect("stored in the map file");
+    assert_eq!(f.report().trees, 8);
+    let text = train(&without, &["--no-feasibility"]);
+    assert!(!text.contains("feasibility held back"), "{text}");
+    let map = pom_control::LearnedMap::load(&without).expect("loads");
+    assert!(map.feasibility().is_none());
+    // Bad feasibility parameters are bad input.
+    let p = s(&pairs);
+    let o = s(&dir.path().join("never.bin"));
+    let out = dexmanip(&[
+        "train",
+        &p,
+        "--out",
+        &o,
+        "--trees",
+        "2",
+        "--cv",
+        "0",
+        "--quiet",
+        "--feasibility-trees",
+        "0",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("feasibility parameter trees"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 #[test]
 fn bad_input_to_the_experiments_exits_2() {
     let out = dexmanip(&["eval", "table1", "--waypoints", "2"]);

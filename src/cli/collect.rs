@@ -145,6 +145,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     }
     println!("rejected grasps: {}", report.rejected_grasps);
     println!("lost steps: {}", report.lost_steps);
+    if report.lost_steps > 0 {
+        println!(
+            "lost steps by reason: {} ({} kept as rejected-step records beside the pairs)",
+            report.rejected_by_reason, report.rejected_kept
+        );
+    }
     println!(
         "mean step: {:.3} mm, {:.3} deg",
         report.mean_step_translation * 1000.0,

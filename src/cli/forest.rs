@@ -319,7 +319,9 @@ fn split_names(list: &str) -> Vec<String> {
         .collect()
 }
 
-fn bad(e: forest::ForestError) -> CliError {
+/// A forest error for the command line: a fit stopped by a signal is an interruption (exit code
+/// 130), anything else bad input.
+pub(crate) fn bad(e: forest::ForestError) -> CliError {
     match e {
         forest::ForestError::Interrupted { .. } => {
             CliError::Interrupted(format!("{e}: stopped by a signal, no model written"))

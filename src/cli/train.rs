@@ -1,10 +1,11 @@
 //! `dexmanip train`: the learned map h: (X, Ẋ, T) → ȧ fitted on collected pairs, with its k-fold
-//! and held-back R².
+//! and held-back R², and beside it the feasibility model (whether a step keeps the grasp) when
+//! the pairs carry their rejected steps, with its held-back accuracy and ROC AUC.
 
 use std::path::PathBuf;
 
 use forest::ForestParams;
-use pom_control::LearnedMap;
+use pom_control::{FeasibilityModel, FeasibilityParams, LearnedMap};
 use underactuated_energy::ValidityRule;
 
 use super::CliError;
@@ -51,6 +52,17 @@ pub struct TrainArgs {
     /// test R² on.
     #[arg(long)]
     pub holdout: Option<PathBuf>,
+    /// Do not train the feasibility model (trained by default when the pairs carry the steps
+    /// their collection lost, as `dexmanip collect` writes them).
+    #[arg(long)]
+    pub no_feasibility: bool,
+    /// Trees of the feasibility model (small: a planner asks it hundreds of times per
+    /// iteration).
+    #[arg(long, default_value_t = 40)]
+    pub feasibility_trees: usize,
+    /// Maximum depth of the feasibility model's trees.
+    #[arg(long, default_value_t = 20)]
+    pub feasibility_depth: usize,
 }
 
 /// Runs `dexmanip train`.
@@ -96,6 +108,9 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     if let Err(e) = params.check_ref() {
         return Err(CliError::BadInput(e.to_string()));
     }
+    feasibility_params(args)
+        .check()
+        .map_err(|e| CliError::BadInput(format!("feasibility model: {e}")))?;
     if args.cv > 0 {
         let features = pairs.feature_matrix().to_vec();
         let targets = pairs.target_matrix().to_vec();
@@ -151,6 +166,9 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
             r2.per_output[2]
         );
     }
+    if let Some(model) = feasibility(args, &pairs)? {
+        map = map.with_feasibility(model);
+    }
     if recorded.is_none() {
         map = map.with_rule(args.rule);
     }
@@ -165,4 +183,67 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
         args.out.display()
     );
     Ok(())
+}
+
+fn feasibility_params(args: &TrainArgs) -> FeasibilityParams {
+    FeasibilityParams::new()
+        .trees(args.feasibility_trees)
+        .max_depth(args.feasibility_depth)
+        .seed(args.seed)
+}
+
+/// Trains the feasibility model when the pairs carry rejected steps and it is not skipped,
+/// printing its held-back scores.
+fn feasibility(
+    args: &TrainArgs,
+    pairs: &underactuated_energy::Pairs,
+) -> Result<Option<FeasibilityModel>, CliError> {
+    if args.no_feasibility {
+        return Ok(None);
+    }
+    if pairs.rejected_steps().is_none() {
+        println!(
+            "feasibility model: none ({} carries no rejected steps: collect the pairs again with \
+             this version of `dexmanip collect` to get one)",
+            args.pairs.display()
+        );
+        return Ok(None);
+    }
+    let params = feasibility_params(args);
+    let start = std::time::Instant::now();
+    let bar = TreeBar::new(args.quiet, args.feasibility_trees, "feasibility");
+    let watch = super::forest::Stoppable::new(&bar)?;
+    let model = FeasibilityModel::train_observed(pairs, &params, &watch);
+    bar.finish();
+    let model = model.map_err(|e| match e {
+        pom_control::FeasibilityError::Forest(e) => super::forest::bad(e),
+        e => CliError::BadInput(format!("feasibility model: {e}")),
+    })?;
+    watch.check()?;
+    print_feasibility(model.report(), start.elapsed().as_secs_f64());
+    Ok(Some(model))
+}
+
+fn print_feasibility(r: &pom_control::FeasibilityReport, seconds: f64) {
+    println!(
+        "feasibility model: {} trees of depth ≤ {} on {} steps ({} kept, {} lost: {}), fitted in {:.2} s",
+        r.trees,
+        r.max_depth,
+        r.survived + r.rejected,
+        r.survived,
+        r.rejected,
+        r.kept_by_reason,
+        seconds
+    );
+    let auc = r
+        .roc_auc
+        .map_or_else(|| "undefined (one class)".to_owned(), |a| format!("{a:.4}"));
+    let accuracy = r.accuracy.map_or_else(
+        || "undefined (nothing held back)".to_owned(),
+        |a| format!("{a:.4}"),
+    );
+    println!(
+        "feasibility held back ({} steps of {} triangles, {} lost): accuracy {accuracy}, ROC AUC {auc}",
+        r.held_back_rows, r.held_back_triangles, r.held_back_rejected
+    );
 }

@@ -30,6 +30,9 @@ pub enum DemoError {
     /// Training or cross-validating the learned map failed.
     #[error("learned map: {0}")]
     Learn(#[from] pom_control::LearnedMapError),
+    /// Training the feasibility model failed.
+    #[error("feasibility model: {0}")]
+    Feasibility(#[from] pom_control::FeasibilityError),
     /// A simulated experiment could not run.
     #[error("experiment: {0}")]
     Experiment(#[from] pom_control::experiments::ExperimentError),

@@ -9,7 +9,7 @@ use pom_control::experiments::{
     self, LetterResult, MapKind, PAPER_LETTERS, Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT,
     WRITING_POM_HEIGHT, WritingParams,
 };
-use pom_control::{ControlObserver, LearnedMap, Outcome};
+use pom_control::{ControlObserver, FeasibilityModel, FeasibilityParams, LearnedMap, Outcome};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
 
 use super::error::{DemoError, Result};
@@ -251,6 +251,24 @@ fn rule_run<O: DemoObserver>(
             })?)
         },
     )?;
+    // The feasibility model beside the map, in its file (what `dexmanip train` does).
+    let (map, feasibility) = if pairs.rejected_steps().is_some() {
+        let feasibility = FeasibilityParams::new().seed(params.seed);
+        let model = stages.run(
+            &format!("{name}: train the feasibility model"),
+            Some(feasibility.tree_count()),
+            |tick| {
+                let message = format!("trees on {} steps", pairs.len());
+                Ok(with_tree_ticks(tick, &message, |count| {
+                    FeasibilityModel::train_observed(&pairs, &feasibility, count)
+                })?)
+            },
+        )?;
+        let report = model.report().clone();
+        (map.with_feasibility(model), Some(report))
+    } else {
+        (map, None)
+    };
     stages.run(&format!("{name}: write model"), None, |_| {
         save_atomically(&out.join(format!("map-{name}.bin")), |p| {
             map.save(p).map_err(|e| io(p, e))
@@ -371,6 +389,7 @@ fn rule_run<O: DemoObserver>(
         rule,
         collection,
         r2,
+        feasibility,
         table_one: TableOne {
             learned: learned_rows,
             model: model_rows,

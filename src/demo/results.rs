@@ -37,6 +37,10 @@ pub struct RuleRun {
     pub collection: CollectReport,
     /// The k-fold cross-validated R² (absent with 0 folds).
     pub r2: Option<CvReport>,
+    /// The feasibility model stored in this rule's map file: its held-back accuracy, ROC AUC and
+    /// the lost steps by reason (absent in results from before it existed).
+    #[serde(default)]
+    pub feasibility: Option<pom_control::FeasibilityReport>,
     /// Table I with both maps.
     pub table_one: TableOne,
     /// Letters A–E (Fig. 5) with both maps.

@@ -13,15 +13,16 @@
 //!
 //! # Map files
 //!
-//! A map file is a [`checked_file`] container of kind `DXLEARNM`, format 2:
+//! A map file is a [`checked_file`] container of kind `DXLEARNM`, format 3:
 //!
 //! | part | content |
 //! |---|---|
-//! | header | [`MapInfo`] as JSON |
-//! | payload | the forest's own model file ([`forest::Forest::to_bytes`]) |
+//! | header | JSON `{"info": MapInfo, "forest_bytes": n, "feasibility_bytes": m or null}` |
+//! | payload | the forest's own model file ([`forest::Forest::to_bytes`], n bytes), then, when `feasibility_bytes` is not null, the feasibility model's part ([`FeasibilityModel::to_bytes`], m bytes) |
 //! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
 //!
-//! Two older layouts still load. Format 1: the magic `DXMPMAP1`, the header length n (u32,
+//! Three older layouts still load, without a feasibility model. Format 2: the header is
+//! [`MapInfo`] as JSON, the payload the forest's file. Format 1: the magic `DXMPMAP1`, the header length n (u32,
 //! little-endian), the CRC-32 of the header (u32), the n bytes of JSON, then the forest's file. A
 //! bare forest file (before maps had a header) loads with an empty [`MapInfo`]: no rule or hand
 //! recorded and no step normalisation.
@@ -33,6 +34,7 @@ use grasp_frame::{ContactTriangle, FEATURE_COUNT, FEATURE_NAMES, GraspFrame, Twi
 use serde::{Deserialize, Serialize};
 use underactuated_energy::ValidityRule;
 
+use crate::feasibility_model::{FeasibilityError, FeasibilityModel};
 use crate::map::TransitionMap;
 
 /// Why the learned map could not be trained, loaded or queried.
@@ -69,6 +71,9 @@ pub enum LearnedMapError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The map file's feasibility part is damaged.
+    #[error("map file feasibility part: {0}")]
+    Feasibility(#[from] FeasibilityError),
     /// The training rows and targets do not line up.
     #[error("{rows} feature rows but {targets} target rows")]
     Rows {
@@ -86,6 +91,7 @@ pub struct LearnedMap {
     forest: Forest,
     info: MapInfo,
     normalise: bool,
+    feasibility: Option<FeasibilityModel>,
 }
 
 /// The lever of a step's size, m: a rotation Δφ counts as the displacement |Δφ|·L of a point this
@@ -114,7 +120,17 @@ pub struct MapInfo {
 /// The magic of map files.
 const MAP_MAGIC: [u8; 8] = *b"DXLEARNM";
 /// The map file format this code writes.
-const MAP_VERSION: u32 = 2;
+const MAP_VERSION: u32 = 3;
+/// The format before the feasibility part.
+const MAP_VERSION_2: u32 = 2;
+
+/// The header of format 3.
+#[derive(Serialize, Deserialize)]
+struct HeaderV3 {
+    info: MapInfo,
+    forest_bytes: u64,
+    feasibility_bytes: Option<u64>,
+}
 /// The magic of format-1 map files.
 const MAP_MAGIC_V1: [u8; 8] = *b"DXMPMAP1";
 /// The largest header a format-1 map file may declare, bytes.
@@ -175,6 +191,7 @@ impl LearnedMap {
             forest: Forest::fit_observed(&data, params, observer)?,
             info,
             normalise: true,
+            feasibility: None,
         })
     }
 
@@ -268,6 +285,7 @@ impl LearnedMap {
             forest,
             info,
             normalise: true,
+            feasibility: None,
         })
     }
 
@@ -299,6 +317,27 @@ impl LearnedMap {
         self
     }
 
+    /// The feasibility model stored with the map, if it has one (trained by `dexmanip train`
+    /// from pairs that carry rejected steps; maps of formats 1 and 2 have none).
+    #[must_use]
+    pub fn feasibility(&self) -> Option<&FeasibilityModel> {
+        self.feasibility.as_ref()
+    }
+
+    /// The same map with `model` as its feasibility model (written in its file).
+    #[must_use]
+    pub fn with_feasibility(mut self, model: FeasibilityModel) -> Self {
+        self.feasibility = Some(model);
+        self
+    }
+
+    /// The same map without a feasibility model.
+    #[must_use]
+    pub fn without_feasibility(mut self) -> Self {
+        self.feasibility = None;
+        self
+    }
+
     /// Whether queries are normalised to the training step size (the default when the
     /// reference step is known; see the module docs). Off, the forest is asked the raw step, as
     /// before the normalisation existed: for measurements only.
@@ -308,30 +347,46 @@ impl LearnedMap {
         self
     }
 
-    /// The map file's bytes: the container of the JSON header and the forest's file.
+    /// The map file's bytes (format 3): the container of the JSON header, the forest's file
+    /// and the feasibility model's part, if any.
     ///
     /// # Errors
-    /// The forest's encoding errors.
+    /// The forest's and the feasibility model's encoding errors.
     pub fn to_bytes(&self) -> Result<Vec<u8>, LearnedMapError> {
-        let header = serde_json::to_vec(&self.info).map_err(|e| LearnedMapError::Header {
+        let mut payload = self.forest.to_bytes()?;
+        let forest_bytes = payload.len() as u64;
+        let feasibility_bytes = match &self.feasibility {
+            Some(model) => {
+                let part = model.to_bytes()?;
+                payload.extend_from_slice(&part);
+                Some(part.len() as u64)
+            }
+            None => None,
+        };
+        let header = serde_json::to_vec(&HeaderV3 {
+            info: self.info.clone(),
+            forest_bytes,
+            feasibility_bytes,
+        })
+        .map_err(|e| LearnedMapError::Header {
             message: e.to_string(),
         })?;
-        let forest = self.forest.to_bytes()?;
         Ok(checked_file::encode(
             &MAP_MAGIC,
             MAP_VERSION,
             &header,
-            &forest,
+            &payload,
         ))
     }
 
-    /// Reads a map file's bytes (format 2, format 1, or a bare forest file's, with an empty
-    /// [`MapInfo`]).
+    /// Reads a map file's bytes (format 3; format 2, format 1, or a bare forest file's, with an
+    /// empty [`MapInfo`], without a feasibility model).
     ///
     /// # Errors
     /// [`LearnedMapError::File`] for a damaged container, [`LearnedMapError::Header`] for a
-    /// damaged header, the forest's file errors, and [`LearnedMapError::Shape`] for a forest of
-    /// another shape.
+    /// damaged header (parts' lengths that do not add up to the payload among them), the forest's
+    /// file errors, [`LearnedMapError::Shape`] for a forest of another shape, and
+    /// [`LearnedMapError::Feasibility`] for a damaged feasibility part.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, LearnedMapError> {
         if bytes.starts_with(&MAP_MAGIC_V1) {
             return Self::from_bytes_v1(bytes);
@@ -339,12 +394,35 @@ impl LearnedMap {
         if !bytes.starts_with(&MAP_MAGIC) {
             return Self::from_forest(Forest::from_bytes(bytes)?);
         }
-        let file = checked_file::decode(bytes, &MAP_MAGIC, &[MAP_VERSION])?;
-        let info: MapInfo =
-            serde_json::from_slice(file.header).map_err(|e| LearnedMapError::Header {
-                message: e.to_string(),
-            })?;
-        Self::from_forest_with_info(Forest::from_bytes(file.payload)?, info)
+        let header_error = |e: serde_json::Error| LearnedMapError::Header {
+            message: e.to_string(),
+        };
+        let file = checked_file::decode(bytes, &MAP_MAGIC, &[MAP_VERSION_2, MAP_VERSION])?;
+        if file.version == MAP_VERSION_2 {
+            let info: MapInfo = serde_json::from_slice(file.header).map_err(header_error)?;
+            return Self::from_forest_with_info(Forest::from_bytes(file.payload)?, info);
+        }
+        let header: HeaderV3 = serde_json::from_slice(file.header).map_err(header_error)?;
+        let total = header
+            .forest_bytes
+            .checked_add(header.feasibility_bytes.unwrap_or(0));
+        if total != Some(file.payload.len() as u64) {
+            return Err(LearnedMapError::Header {
+                message: format!(
+                    "parts of {} + {:?} bytes in a payload of {}",
+                    header.forest_bytes,
+                    header.feasibility_bytes,
+                    file.payload.len()
+                ),
+            });
+        }
+        // Fits: the sum is the payload's length.
+        let (forest, part) = file.payload.split_at(header.forest_bytes as usize);
+        let map = Self::from_forest_with_info(Forest::from_bytes(forest)?, header.info)?;
+        Ok(match header.feasibility_bytes {
+            Some(_) => map.with_feasibility(FeasibilityModel::from_bytes(part)?),
+            None => map,
+        })
     }
 
     /// Reads a format-1 map file (`DXMPMAP1`).

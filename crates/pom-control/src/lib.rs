@@ -17,6 +17,8 @@ pub mod waypoints;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 #[cfg(feature = "learned")]
+mod feasibility_model;
+#[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
 mod learned_or_exact;
@@ -28,6 +30,11 @@ pub mod workspace;
 pub use controller::{ControllerParams, GoalMode, PomController};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
+#[cfg(feature = "learned")]
+pub use feasibility_model::{
+    FEASIBILITY_FEATURE_COUNT, FEASIBILITY_FEATURE_NAMES, FeasibilityError, FeasibilityModel,
+    FeasibilityParams, FeasibilityReport, roc_auc,
+};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};

@@ -166,12 +166,12 @@ fn the_reachable_set_holds_the_start_and_shrinks_under_the_physical_rule() {
 fn a_map_header_whose_rule_contradicts_itself_is_refused() {
     let map = small_map(ValidityRule::physical());
     let bytes = map.to_bytes().expect("encodes");
-    let file = checked_file::decode(&bytes, b"DXLEARNM", &[2]).expect("a map container");
+    let file = checked_file::decode(&bytes, b"DXLEARNM", &[3]).expect("a map container");
     let header = std::str::from_utf8(file.header).expect("JSON");
     assert!(header.contains(r#""name":"physical""#), "{header}");
     // A header that calls the physical rule's parts "paper", in a sound container.
     let lying = header.replace(r#""name":"physical""#, r#""name":"paper""#);
-    let out = checked_file::encode(b"DXLEARNM", 2, lying.as_bytes(), file.payload);
+    let out = checked_file::encode(b"DXLEARNM", 3, lying.as_bytes(), file.payload);
     match LearnedMap::from_bytes(&out) {
         Err(LearnedMapError::Header { message }) => {
             assert!(message.contains("contradictory"), "{message}");

@@ -143,6 +143,7 @@ mod tests {
             rule: underactuated_energy::ValidityRule::paper(),
             collection: underactuated_energy::CollectReport::default(),
             r2: None,
+            feasibility: None,
             table_one: TableOne {
                 learned: vec![],
                 model: vec![],
