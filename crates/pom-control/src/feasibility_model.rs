@@ -535,7 +535,8 @@ pub fn roc_auc(scores: &[f64], positive: &[bool]) -> Result<Option<f64>, Feasibi
     let mut i = 0;
     while i < order.len() {
         let mut j = i + 1;
-        while j < order.len() && scores[order[j]] == scores[order[i]] {
+        // A tie is exact equality (no NaN here): `total_cmp` says so without a float `==`.
+        while j < order.len() && scores[order[j]].total_cmp(&scores[order[i]]).is_eq() {
             j += 1;
         }
         let mid_rank = (i + 1 + j) as f64 / 2.0;
@@ -574,12 +575,10 @@ mod tests {
             for (t, m) in scores.iter().zip(&labels) {
                 if *l && !*m {
                     n += 1.0;
-                    wins += if s > t {
-                        1.0
-                    } else if s == t {
-                        0.5
-                    } else {
-                        0.0
+                    wins += match s.total_cmp(t) {
+                        std::cmp::Ordering::Greater => 1.0,
+                        std::cmp::Ordering::Equal => 0.5,
+                        std::cmp::Ordering::Less => 0.0,
                     };
                 }
             }

@@ -38,11 +38,16 @@ fn a_model_trained_under_the_physical_rule_separates_lost_steps_from_kept_ones()
     assert_eq!(r.rule, Some(ValidityRule::physical()));
     assert_eq!(r.kept_by_reason.total(), rejected.len() as u64);
     assert!(r.kept_by_reason.get(RejectReason::JointStop) > 0);
+    // Measured on this seed: AUC 0.861, accuracy 0.920. A model that learned nothing scores an
+    // AUC of 0.5, and the constant answer "survives" the held-back share of kept steps.
     let auc = r.roc_auc.expect("both classes held back");
-    eprintln!("held-back AUC {auc}, accuracy {:?}", r.accuracy);
     assert!(auc > 0.8, "AUC {auc}");
     let accuracy = r.accuracy.expect("rows held back");
-    assert!(accuracy > 0.85, "accuracy {accuracy}");
+    let constant = 1.0 - r.held_back_rejected as f64 / r.held_back_rows as f64;
+    assert!(
+        accuracy >= constant - 0.01,
+        "accuracy {accuracy}, constant {constant}"
+    );
     // Queries through the seam: a probability, or a typed error.
     let x = GraspFrame::from_pose(Isometry3::translation(0.0, 0.0, 0.1)).expect("frame");
     let t = ContactTriangle::from_sides(0.07, 0.08, 0.075).expect("triangle");
@@ -136,9 +141,10 @@ fn map_files_round_trip_with_and_without_a_feasibility_model() {
     let back = LearnedMap::from_bytes(&bytes).expect("decodes");
     let f = back.feasibility().expect("carried");
     assert_eq!(f.report(), model.report());
+    // Bit for bit the same answer.
     assert_eq!(
-        f.survival(&x, &t, &step).expect("answers"),
-        model.survival(&x, &t, &step).expect("answers")
+        f.survival(&x, &t, &step).expect("answers").to_bits(),
+        model.survival(&x, &t, &step).expect("answers").to_bits()
     );
     assert_eq!(back.forest().to_bytes().ok(), map.forest().to_bytes().ok());
     assert!(back.without_feasibility().feasibility().is_none());

@@ -61,7 +61,7 @@ pub const MAX_REJECTED_PER_PAIR: usize = 4;
 
 /// The seed offset of the reservoirs' random streams (any constant: it keeps them apart from
 /// the walks' streams of the same seed).
-const RESERVOIR_SEED: u64 = 0x5EED_0F_4E7EC7ED;
+const RESERVOIR_SEED: u64 = 0x005E_ED0F_4E7E_C7ED;
 
 /// The parameters of a collection, validated by [`collect`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
