@@ -22,6 +22,8 @@ pub mod experiments;
 #[cfg(feature = "sim")]
 pub mod graph;
 #[cfg(feature = "learned")]
+mod feasibility_model;
+#[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
 mod learned_or_exact;
@@ -35,6 +37,11 @@ pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
 #[cfg(feature = "sim")]
 pub use graph::{GraphParams, GraphPlanner};
+#[cfg(feature = "learned")]
+pub use feasibility_model::{
+    FEASIBILITY_FEATURE_COUNT, FEASIBILITY_FEATURE_NAMES, FeasibilityError, FeasibilityModel,
+    FeasibilityParams, FeasibilityReport, roc_auc,
+};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
