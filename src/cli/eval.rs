@@ -36,6 +36,7 @@ impl TableArgs {
             waypoints: self.waypoints,
             seed: self.seed,
             control: map.control(experiments::TABLE_ONE_SPEED)?,
+            planner: map.planner.kind()?,
             reachable: if self.no_reachable { None } else { d.reachable },
             ..d
         })

@@ -11,6 +11,7 @@ use underactuated_energy::ValidityRule;
 use super::CliError;
 use super::args::parse_rule;
 use super::map::{ControllerChoice, load_learned};
+use super::planner::PlannerArgs;
 use super::plant::with_plant_file;
 use crate::output::{check_outputs, write_atomically};
 
@@ -45,6 +46,9 @@ pub struct MapArgs {
     /// it was trained on. `--rule` and `--friction` apply to it (its file's `rule` does not).
     #[arg(long)]
     pub plant: Option<PathBuf>,
+    /// What chooses each step (`--planner`) and the MPC's parameters.
+    #[command(flatten)]
+    pub planner: PlannerArgs,
 }
 
 impl MapArgs {
@@ -53,6 +57,7 @@ impl MapArgs {
         let d = WritingParams::default();
         Ok(WritingParams {
             control: self.control(d.control.speed)?,
+            planner: self.planner.kind()?,
             ..d
         })
     }

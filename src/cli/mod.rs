@@ -44,6 +44,7 @@ pub mod out;
 
 mod args;
 mod limits;
+pub mod planner;
 mod plant;
 mod progress;
 mod tables;

@@ -1,7 +1,9 @@
 //! `--planner` and MPC's flags, shared by every command that closes Alg. 1's loop (`write`,
 //! `eval table1`, `workspace --controller`, `run`, `demo`).
 
+use pom_control::GraphParams;
 use pom_control::MpcParams;
+use pom_control::experiments::PlannerKind;
 
 use super::CliError;
 
@@ -111,5 +113,20 @@ impl PlannerArgs {
         p.validate()
             .map_err(|e| CliError::BadInput(format!("--planner mpc: {e}")))?;
         Ok(Some(p))
+    }
+}
+
+impl PlannerArgs {
+    /// The experiments' planner choice.
+    ///
+    /// # Errors
+    /// As [`PlannerArgs::mpc_params`].
+    pub(crate) fn kind(&self) -> Result<PlannerKind, CliError> {
+        let mpc = self.mpc_params()?;
+        Ok(match self.planner {
+            PlannerName::Greedy => PlannerKind::Greedy,
+            PlannerName::Mpc => PlannerKind::Mpc(mpc.unwrap_or_default()),
+            PlannerName::Graph => PlannerKind::Graph(GraphParams::default()),
+        })
     }
 }

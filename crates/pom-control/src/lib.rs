@@ -19,10 +19,10 @@ pub mod waypoints;
 
 #[cfg(feature = "experiments")]
 pub mod experiments;
-#[cfg(feature = "sim")]
-pub mod graph;
 #[cfg(feature = "learned")]
 mod feasibility_model;
+#[cfg(feature = "sim")]
+pub mod graph;
 #[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
@@ -35,13 +35,13 @@ pub mod workspace;
 pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
-#[cfg(feature = "sim")]
-pub use graph::{GraphParams, GraphPlanner};
 #[cfg(feature = "learned")]
 pub use feasibility_model::{
     FEASIBILITY_FEATURE_COUNT, FEASIBILITY_FEATURE_NAMES, FeasibilityError, FeasibilityModel,
     FeasibilityParams, FeasibilityReport, roc_auc,
 };
+#[cfg(feature = "sim")]
+pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};

@@ -33,7 +33,7 @@ pub use paper::{
     CONTACT_CHANGES, ContactChange, PAPER_LETTERS, PaperLetter, PaperObject, TABLE_ONE,
     WRITING_OBJECT, WRITING_POM_HEIGHT, triangle,
 };
-pub use planner::{PlannerKind, SimPlanner, SimPlannerError};
+pub use planner::{PlannerKind, SimFeasibility, SimFeasibilityError, SimPlanner, SimPlannerError};
 pub use robustness::{RobustnessRow, robustness, robustness_plants};
 pub use sensitivity::{SensitivityCase, SensitivityRow, sensitivity_cases, sensitivity_row};
 pub use steps::{StepHonouring, step_honouring};
@@ -101,7 +101,7 @@ pub enum MapKind<'a> {
 pub type Controller<'a> = MapKind<'a>;
 
 pub(crate) type SimController<'a, T = SimTracker> =
-    PomController<SimHand, T, LearnedOrExact<&'a LearnedMap>, SimPlanner>;
+    PomController<SimHand, T, LearnedOrExact<&'a LearnedMap>, SimPlanner<'a>>;
 
 /// The plant's simulated hand, `map`, the plant's ideal tracker (its noise and seed) and
 /// `planner`.
@@ -125,11 +125,11 @@ pub(crate) fn controller_with<'a, T: Tracker>(
     planner: &PlannerKind,
 ) -> Result<SimController<'a, T>, ExperimentError> {
     let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+    let planner = SimPlanner::new(planner, setup, map)?;
     let map = match map {
         MapKind::Learned(m) => LearnedOrExact::Learned(m),
         MapKind::Exact => LearnedOrExact::Exact(Box::new(ExactMap::new(setup.sim.clone()))),
     };
-    let planner = SimPlanner::new(planner, setup)?;
     Ok(PomController::new(hand, tracker, map, params)?.with_planner(planner))
 }
 
