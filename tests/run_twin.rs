@@ -757,3 +757,70 @@ fn settings_that_would_defeat_a_check_are_refused_or_said_before_anything_moves(
         stderr(&out)
     );
 }
+
+#[test]
+fn the_twin_runs_the_mpc_planner_and_refuses_what_a_hand_run_cannot_plan() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, log) = run_cli(
+        dir.path(),
+        &["write", "C", "--camera", "ideal", "--planner", "mpc"],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let end = end_of(&log);
+    assert_eq!(end.kind, EndKind::Completed);
+    assert_eq!((end.reached, end.attempted), (4, 4));
+    let parsed = RunLog::read(&log).unwrap();
+    assert_eq!(parsed.header.map["planner"], "mpc");
+    assert_eq!(parsed.header.map["mpc"]["horizon"], 4);
+    // The graph planner needs the simulation's energy model; an MPC flag needs `--planner mpc`;
+    // a horizon of 0 is no horizon: refused before anything starts, no log.
+    for (args, word) in [
+        (vec!["--planner", "graph"], "energy model"),
+        (vec!["--horizon", "3"], "--planner mpc"),
+        (vec!["--planner", "mpc", "--horizon", "0"], "horizon"),
+        (
+            vec!["--planner", "mpc", "--min-survival", "NaN"],
+            "min_survival",
+        ),
+    ] {
+        let d = tempfile::tempdir().unwrap();
+        let mut all = vec!["write", "C", "--camera", "ideal"];
+        all.extend(&args);
+        let (out, log) = run_cli(d.path(), &all);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(word), "{args:?}: {}", stderr(&out));
+        assert!(!log.exists(), "{args:?}: nothing started");
+    }
+    // A map file without a feasibility model (one from before they were stored): refused,
+    // saying how to get one.
+    let bare = dir.path().join("bare.bin");
+    LearnedMap::load(map())
+        .unwrap()
+        .without_feasibility()
+        .save(&bare)
+        .unwrap();
+    let log = dir.path().join("bare.jsonl");
+    let out = Command::new(bin())
+        .args([
+            "run",
+            "write",
+            "C",
+            "--hand",
+            "twin",
+            "--planner",
+            "mpc",
+            "--map",
+        ])
+        .arg(&bare)
+        .arg("--log")
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("no feasibility model") && stderr(&out).contains("dexmanip collect"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!log.exists());
+}

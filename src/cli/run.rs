@@ -6,7 +6,9 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use model_o::{Calibration, SerialConfig, SerialTransport, Transport};
 use pom_control::experiments::Plant;
-use pom_control::{ActuatorLimits, LearnedMap, TransitionMap};
+use pom_control::{ActuatorLimits, GreedyOrMpc, LearnedMap, Mpc, TransitionMap};
+
+use super::planner::PlannerName;
 use serde_json::json;
 
 use super::CliError;
@@ -169,6 +171,10 @@ pub struct Common {
     /// The learned map (`dexmanip train`).
     #[arg(long)]
     pub map: PathBuf,
+    /// What chooses each step (`--planner greedy|mpc`; `mpc` needs the map file's feasibility
+    /// model) and the MPC's parameters.
+    #[command(flatten)]
+    pub planner: super::planner::PlannerArgs,
     /// The run log to write (JSON Lines; never overwritten).
     #[arg(long)]
     pub log: PathBuf,
@@ -387,6 +393,26 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     };
     let map = LearnedMap::load(&common.map)
         .map_err(|e| bad(format!("cannot load the map {}: {e}", common.map.display())))?;
+    // Checked before anything opens.
+    common.planner.mpc_params()?;
+    match common.planner.planner {
+        PlannerName::Graph => {
+            return Err(bad(
+                "--planner graph searches the simulated plant's energy model, which a hand run \
+                 does not have: use --planner mpc (or `dexmanip write --planner graph` in \
+                 simulation)",
+            ));
+        }
+        PlannerName::Mpc if map.feasibility().is_none() => {
+            return Err(bad(format!(
+                "--planner mpc: the map {} has no feasibility model: collect the pairs again \
+                 with this version's `dexmanip collect` (it records the steps that lose the \
+                 grasp), then `dexmanip train`",
+                common.map.display()
+            )));
+        }
+        _ => {}
+    }
     let plant = match common.twin_rule.or(map.info().rule) {
         Some(rule) => Plant::with_rule(rule),
         None => Plant::nominal(),
@@ -726,11 +752,28 @@ fn execute<T: crate::run::RunTracker>(
     match start_hand(port, open, calibration, limits, currents, abduction, stop) {
         Ok((mut hand, statuses)) => {
             runner.event(RunEvent::Startup(statuses)).map_err(failed)?;
+            let mut planner = planner(common, map).map_err(bad)?;
             runner
-                .run(&mut hand, tracker, map, task, operator)
+                .run_planned(&mut hand, tracker, map, &mut planner, task, operator)
                 .map_err(failed)
         }
         Err(e) => runner.abandon(e).map_err(failed),
+    }
+}
+
+/// The planner `--planner` names, over the map's feasibility model (checked when the map was
+/// loaded).
+fn planner<'m>(
+    common: &Common,
+    map: &'m LearnedMap,
+) -> Result<GreedyOrMpc<&'m pom_control::FeasibilityModel>, String> {
+    match (common.planner.mpc_params(), map.feasibility()) {
+        (Ok(None), _) => Ok(GreedyOrMpc::Greedy),
+        (Ok(Some(p)), Some(f)) => Mpc::new(f, p)
+            .map(GreedyOrMpc::Mpc)
+            .map_err(|e| e.to_string()),
+        (Ok(Some(_)), None) => Err("the map has no feasibility model".into()),
+        (Err(e), _) => Err(e.to_string()),
     }
 }
 
@@ -757,7 +800,12 @@ fn header(
             triangle_sides: sides,
             pom_height,
         },
-        map: json!({"path": map_path.display().to_string(), "info": map.info()}),
+        map: json!({
+            "path": map_path.display().to_string(),
+            "info": map.info(),
+            "planner": common.planner.planner.name(),
+            "mpc": common.planner.mpc_params().ok().flatten(),
+        }),
         hand,
         tracker,
         settings: serde_json::Value::Null,
