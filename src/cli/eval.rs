@@ -146,7 +146,8 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         EvalCommand::Table1 { map, table } => {
             let learned = load_map(map)?;
             let plant = map.plant(&learned)?;
-            let info = run_info(&learned, &plant, map.plant.as_deref());
+            let info =
+                run_info(&learned, &plant, map.plant.as_deref()).planned(map.planner.planner);
             let params = table.params(map)?;
             let rows =
                 experiments::table_one(&plant, controller(&learned), &params).map_err(failed)?;
@@ -162,7 +163,8 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         EvalCommand::Robustness { map, table } => {
             let learned = load_map(map)?;
             let plant = map.plant(&learned)?;
-            let info = run_info(&learned, &plant, map.plant.as_deref());
+            let info =
+                run_info(&learned, &plant, map.plant.as_deref()).planned(map.planner.planner);
             let params = table.params(map)?;
             let rows =
                 experiments::robustness(&plant, controller(&learned), &params).map_err(failed)?;
@@ -186,7 +188,8 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         EvalCommand::Steps { map, steps } => {
             let learned = load_map(map)?.map(|m| m.normalise_steps(!steps.raw));
             let plant = map.plant(&learned)?;
-            let info = run_info(&learned, &plant, map.plant.as_deref());
+            let info =
+                run_info(&learned, &plant, map.plant.as_deref()).planned(map.planner.planner);
             if steps.waypoints == 0 || steps.iterations == 0 || steps.requests_mm.is_empty() {
                 return Err(CliError::BadInput(
                     "--waypoints, --iterations and --requests-mm need at least one each".into(),
@@ -236,7 +239,8 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         EvalCommand::ContactChange { map } => {
             let learned = load_map(map)?;
             let plant = map.plant(&learned)?;
-            let info = run_info(&learned, &plant, map.plant.as_deref());
+            let info =
+                run_info(&learned, &plant, map.plant.as_deref()).planned(map.planner.planner);
             let params = map.writing_params()?;
             // Fig. 7A: the contacts change while the letter is written; Fig. 7B–D: the large,
             // medium and small objects, each with the POM 7.5 cm above the grasp frame.

@@ -95,7 +95,9 @@ impl MapArgs {
 
 /// The learned map of `--map` for `--controller learned` (`None` for the model map).
 pub(crate) fn load_map(args: &MapArgs) -> Result<Option<LearnedMap>, CliError> {
-    load_learned(args.controller, &args.map)
+    let map = load_learned(args.controller, &args.map)?;
+    args.planner.check_map(map.as_ref())?;
+    Ok(map)
 }
 
 /// Writes `value` as pretty JSON to `path`, atomically (nothing without `--json`).

@@ -62,6 +62,16 @@ pub(crate) struct RunInfo {
     pub(crate) plant_file: Option<String>,
     /// True when the map was trained on another hand than the plant's.
     pub(crate) hand_mismatch: bool,
+    /// What chose each step (`--planner`).
+    pub(crate) planner: super::planner::PlannerName,
+}
+
+impl RunInfo {
+    /// The same, stepped by `planner`.
+    pub(crate) fn planned(mut self, planner: super::planner::PlannerName) -> Self {
+        self.planner = planner;
+        self
+    }
 }
 
 /// The run's [`RunInfo`] for `plant` (read from `plant_file`, `None`: the built-in Model O);
@@ -113,5 +123,6 @@ pub(crate) fn run_info(
         plant_hand,
         plant_file: plant_file.map(|p| p.display().to_string()),
         hand_mismatch,
+        planner: super::planner::PlannerName::Greedy,
     }
 }

@@ -130,3 +130,22 @@ impl PlannerArgs {
         })
     }
 }
+
+impl PlannerArgs {
+    /// Refuses `--planner mpc` with a learned map whose file has no feasibility model (`None`:
+    /// the model map, whose plant answers exactly), before any work.
+    ///
+    /// # Errors
+    /// [`CliError::BadInput`] saying how to get a map with one.
+    pub(crate) fn check_map(&self, map: Option<&pom_control::LearnedMap>) -> Result<(), CliError> {
+        if self.planner == PlannerName::Mpc && map.is_some_and(|m| m.feasibility().is_none()) {
+            return Err(CliError::BadInput(
+                "--planner mpc: the map has no feasibility model: collect the pairs again with \
+                 this version's `dexmanip collect` (it records the steps that lose the grasp), \
+                 then `dexmanip train`"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -395,23 +395,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         .map_err(|e| bad(format!("cannot load the map {}: {e}", common.map.display())))?;
     // Checked before anything opens.
     common.planner.mpc_params()?;
-    match common.planner.planner {
-        PlannerName::Graph => {
-            return Err(bad(
-                "--planner graph searches the simulated plant's energy model, which a hand run \
-                 does not have: use --planner mpc (or `dexmanip write --planner graph` in \
-                 simulation)",
-            ));
-        }
-        PlannerName::Mpc if map.feasibility().is_none() => {
-            return Err(bad(format!(
-                "--planner mpc: the map {} has no feasibility model: collect the pairs again \
-                 with this version's `dexmanip collect` (it records the steps that lose the \
-                 grasp), then `dexmanip train`",
-                common.map.display()
-            )));
-        }
-        _ => {}
+    common.planner.check_map(Some(&map))?;
+    if common.planner.planner == PlannerName::Graph {
+        return Err(bad(
+            "--planner graph searches the simulated plant's energy model, which a hand run does \
+             not have: use --planner mpc (or `dexmanip write --planner graph` in simulation)",
+        ));
     }
     let plant = match common.twin_rule.or(map.info().rule) {
         Some(rule) => Plant::with_rule(rule),
@@ -770,7 +759,7 @@ fn planner<'m>(
     match (common.planner.mpc_params(), map.feasibility()) {
         (Ok(None), _) => Ok(GreedyOrMpc::Greedy),
         (Ok(Some(p)), Some(f)) => Mpc::new(f, p)
-            .map(GreedyOrMpc::Mpc)
+            .map(|m| GreedyOrMpc::Mpc(Box::new(m)))
             .map_err(|e| e.to_string()),
         (Ok(Some(_)), None) => Err("the map has no feasibility model".into()),
         (Err(e), _) => Err(e.to_string()),

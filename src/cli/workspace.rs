@@ -42,6 +42,9 @@ pub struct Args {
     /// waypoints it missed.
     #[arg(long, value_enum)]
     pub controller: Option<ControllerChoice>,
+    /// With `--controller`: what chooses each step (`--planner`) and the MPC's parameters.
+    #[command(flatten)]
+    pub planner: super::planner::PlannerArgs,
     /// The learned map, with `--controller learned`.
     #[arg(long)]
     pub map: Option<PathBuf>,
@@ -173,10 +176,17 @@ pub fn run(args: &Args) -> Result<(), CliError> {
     )
     .map_err(|e| CliError::BadInput(format!("{sides_flag}: {e}")))?;
     super::limits::check_waypoints(args.waypoints)?;
+    let planner = args.planner.kind()?;
+    if args.controller.is_none() && args.planner.planner != super::planner::PlannerName::Greedy {
+        return Err(CliError::BadInput(
+            "--planner chooses the steps of --controller's Table I run: give --controller".into(),
+        ));
+    }
     let learned = match args.controller {
         Some(c) => load_learned(c, &args.map)?,
         None => None,
     };
+    args.planner.check_map(learned.as_ref())?;
     let plant = super::plant::with_plant_file(
         experiments::Plant::with_rule(args.rule),
         "--plant",
@@ -184,9 +194,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         learned.as_ref().map_or(3, TransitionMap::actuators),
     )?;
     let plant_hand = plant.model.spec().name.clone();
-    let run = args
-        .controller
-        .map(|_| super::map::run_info(&learned, &plant, args.plant.as_deref()));
+    let run = args.controller.map(|_| {
+        super::map::run_info(&learned, &plant, args.plant.as_deref()).planned(args.planner.planner)
+    });
     let params = TableOneParams {
         waypoints: args.waypoints,
         seed: args.seed,
@@ -237,11 +247,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
                 .control
                 .tolerance(params.tolerance)
                 .max_iterations(300);
-            let run = experiments::table_one_run(
+            let run = experiments::table_one_run_with(
                 &setup,
                 &start,
                 &plant,
                 map,
+                &planner,
                 &waypoints,
                 control,
                 &mut (),

@@ -63,7 +63,8 @@ pub fn write(args: &WriteArgs) -> Result<(), CliError> {
     check_json(&args.map)?;
     let learned = load_map(&args.map)?;
     let plant = args.map.plant(&learned)?;
-    let info = run_info(&learned, &plant, args.map.plant.as_deref());
+    let info =
+        run_info(&learned, &plant, args.map.plant.as_deref()).planned(args.map.planner.planner);
     let params = args.map.writing_params()?;
     let letters = match args.tracker {
         TrackerChoice::Ideal => {

@@ -112,7 +112,7 @@ fn table(n: usize) -> Result<(), Box<dyn std::error::Error>> {
             let map = ExactMap::new(setup.sim.clone());
             let c = PomController::new(hand, tracker, map, params)?;
             let oracle = ExactFeasibility::new(setup.sim.clone());
-            let mpc = pom_control::GreedyOrMpc::Mpc(Mpc::new(oracle, mpc_params())?);
+            let mpc = pom_control::GreedyOrMpc::Mpc(Box::new(Mpc::new(oracle, mpc_params())?));
             let mut c = c.with_planner(if planner == "greedy" {
                 pom_control::GreedyOrMpc::Greedy
             } else {

@@ -541,7 +541,7 @@ pub enum GreedyOrMpc<F> {
     /// Alg. 1's own step ([`Greedy`](crate::Greedy)).
     Greedy,
     /// [`Mpc`] over the feasibility model `F`.
-    Mpc(Mpc<F>),
+    Mpc(Box<Mpc<F>>),
 }
 
 impl<M: TransitionMap, F: Feasibility> Planner<M> for GreedyOrMpc<F> {
@@ -549,7 +549,7 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for GreedyOrMpc<F> {
 
     fn begin(&mut self, goal: &Point3<f64>) {
         if let Self::Mpc(p) = self {
-            <Mpc<F> as Planner<M>>::begin(p, goal);
+            <Mpc<F> as Planner<M>>::begin(p.as_mut(), goal);
         }
     }
 
@@ -564,7 +564,7 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for GreedyOrMpc<F> {
                 PlanError::Map(e) => PlanError::Map(e),
                 PlanError::Planner(never) => match never {},
             }),
-            Self::Mpc(p) => p.plan(map, input, step),
+            Self::Mpc(p) => p.as_mut().plan(map, input, step),
         }
     }
 }

@@ -42,7 +42,7 @@ pub enum SimFeasibility<'a> {
     /// The learned model stored with the map.
     Learned(&'a FeasibilityModel),
     /// The plant's own answer ([`ExactFeasibility`]).
-    Exact(ExactFeasibility),
+    Exact(Box<ExactFeasibility>),
 }
 
 /// Why a [`SimFeasibility`] could not answer.
@@ -138,7 +138,7 @@ impl<'a> SimPlanner<'a> {
                         m.feasibility().ok_or(SimPlannerError::NoFeasibility)?,
                     ),
                     MapKind::Exact => {
-                        SimFeasibility::Exact(ExactFeasibility::new(setup.sim.clone()))
+                        SimFeasibility::Exact(Box::new(ExactFeasibility::new(setup.sim.clone())))
                     }
                 };
                 Self::Mpc(Box::new(Mpc::new(feasibility, *p)?))
