@@ -5,7 +5,8 @@
 //! in the energy model); a rollout's later moves, from predicted states, it calls safe.
 //!
 //! `cargo run --release -p pom-control --example mpc_oracle` (`RULE=paper|physical`, default
-//! physical; `H=<horizon>`, `MIN=<min survival>`, `ONLY=<letters>`; `TABLE=<n>`: Table I's
+//! physical; `MAP=<map file>`: the learned map and its feasibility model instead of the exact
+//! ones; `H=<horizon>`, `MIN=<min survival>`, `ONLY=<letters>`; `TABLE=<n>`: Table I's
 //! protocol on its first n waypoints per object instead of the letters)
 
 use pom_control::experiments::{Plant, WRITING_OBJECT, WRITING_POM_HEIGHT, start_grasp, triangle};
@@ -43,17 +44,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let wps = Letter::new(ch).ok_or("letter")?.waypoints_at(&setup.start);
             let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
             let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
-            let map = ExactMap::new(setup.sim.clone());
+            let learned = std::env::var("MAP")
+                .ok()
+                .map(pom_control::LearnedMap::load)
+                .transpose()?;
+            let map = match &learned {
+                Some(m) => pom_control::LearnedOrExact::Learned(m),
+                None => {
+                    pom_control::LearnedOrExact::Exact(Box::new(ExactMap::new(setup.sim.clone())))
+                }
+            };
             let c = PomController::new(hand, tracker, map, params)?;
             let t0 = std::time::Instant::now();
             let outs = if planner == "greedy" {
                 let mut c = c;
                 c.run_waypoints(&wps, &mut ())?
             } else {
-                let oracle = ExactFeasibility::new(setup.sim.clone());
                 let p = mpc_params().horizon(h).min_survival(min);
-                let mut c = c.with_planner(Mpc::new(oracle, p)?);
-                c.run_waypoints(&wps, &mut ())?
+                match learned.as_ref().and_then(|m| m.feasibility()) {
+                    Some(f) => c
+                        .with_planner(Mpc::new(f, p)?)
+                        .run_waypoints(&wps, &mut ())?,
+                    None => {
+                        let oracle = ExactFeasibility::new(setup.sim.clone());
+                        c.with_planner(Mpc::new(oracle, p)?)
+                            .run_waypoints(&wps, &mut ())?
+                    }
+                }
             };
             let r = outs.iter().filter(|o| o.reached()).count();
             reached += r;
@@ -72,8 +89,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 t0.elapsed().as_secs_f64(),
                 ends
             );
-            if let Some(Termination::GraspLost(f)) = outs.last().map(|o| &o.termination) {
-                println!("   lost: {f}");
+            for o in &outs {
+                if let Termination::GraspLost(f) | Termination::Unreachable { reason: f } =
+                    &o.termination
+                {
+                    println!("   {}: {f}", o.termination.label());
+                }
             }
         }
         println!(

@@ -22,7 +22,9 @@
 //! ```
 //!
 //! and executes its first move's ȧ; the greedy candidate wins ties, so where every move is safe
-//! (the `paper` rule, mostly) the step is greedy's. The plan is made again every iteration.
+//! (the `paper` rule, mostly) the step is greedy's. When greedy's own rollout is safe with room to
+//! spare (every move's s at least half-way from `min_survival` to 1) the other candidates are not
+//! weighed at all. The plan is made again every iteration.
 //!
 //! # When it gives up
 //!
@@ -36,8 +38,9 @@
 //!
 //! # Cost
 //!
-//! (1 + 8·5 + `samples`) · H queries of the map and of the feasibility model per iteration (with
-//! the defaults 41 · 4 = 164 of each), and no allocation after the first plan.
+//! H queries of the map and of the feasibility model per iteration where greedy's rollout is sure,
+//! (1 + 8·5 + `samples`) · H elsewhere (with the defaults 41 · 4 = 164 of each), and no allocation
+//! after the first plan.
 
 use grasp_frame::{ContactTriangle, GraspFrame, PomTransform, Twist};
 use nalgebra::{Point3, Unit, Vector3};
@@ -295,6 +298,8 @@ impl<F: Feasibility> Mpc<F> {
 /// One candidate's rollout.
 struct Rollout {
     first_survival: f64,
+    /// The least survival of the rollout's moves (the one it stopped at included).
+    least_survival: f64,
     cost: f64,
     reference: Twist,
 }
@@ -363,6 +368,7 @@ impl<F: Feasibility> Mpc<F> {
         self.candidate = candidate;
         let s0 = s0.map_err(PlanError::Planner)?;
         let mut risk = -s0.max(1e-6).ln();
+        let mut least = s0;
         let mut twist = reference;
         let mut pom = t.pom_position(&grasp);
         if s0 >= self.params.min_survival {
@@ -379,6 +385,7 @@ impl<F: Feasibility> Mpc<F> {
                     let s = self.judge(&grasp, input.triangle, input.limits, &step);
                     self.rollout = step;
                     let s = s.map_err(PlanError::Planner)?;
+                    least = least.min(s);
                     if s < self.params.min_survival {
                         break;
                     }
@@ -391,6 +398,7 @@ impl<F: Feasibility> Mpc<F> {
         }
         Ok(Rollout {
             first_survival: s0,
+            least_survival: least,
             cost: (input.goal - pom).norm() + self.params.risk_weight * risk,
             reference,
         })
@@ -470,6 +478,8 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for Mpc<F> {
         let structured = 1 + TURNS_DEG.len() * AZIMUTHS;
         let mut best: Option<Rollout> = None;
         let mut best_survival = 0.0_f64;
+        // Survival with room to spare: half-way from the threshold to 1.
+        let sure = 1.0 - (1.0 - self.params.min_survival) / 2.0;
         for c in 0..structured + self.params.samples {
             let v = if c == 0 {
                 Vector3::zeros()
@@ -489,9 +499,16 @@ impl<M: TransitionMap, F: Feasibility> Planner<M> for Mpc<F> {
             }
             // Another candidate must beat the incumbent by more than rounding (1 nm): where all
             // are equally good, greedy's step, the first, is kept.
+            let sure = c == 0 && r.least_survival >= sure;
             if best.as_ref().is_none_or(|b| r.cost < b.cost - 1e-9) {
                 self.chosen.copy_from_slice(&self.candidate);
                 best = Some(r);
+            }
+            // Greedy's whole rollout is safe with room to spare: no other move can do much
+            // better, and the others are not weighed (most iterations, and all of the `paper`
+            // rule's, cost H queries instead of (1 + 40 + samples) · H).
+            if sure {
+                break;
             }
         }
         match best {
