@@ -103,6 +103,35 @@ fn the_demo_runs_and_the_report_is_the_json() {
     assert_eq!(report, demo::render(&parsed));
     assert!(!report.contains("Through the cameras"));
 
+    // Each rule's letters by planner: greedy with both maps, MPC with the learned map (its file
+    // carries a feasibility model), the graph planner's oracle bound; the C on three objects.
+    for run in &parsed.runs {
+        let names: Vec<(&str, &str)> = run
+            .planners
+            .iter()
+            .map(|p| (p.planner.as_str(), p.map.as_str()))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("greedy", "learned"),
+                ("mpc", "learned"),
+                ("greedy", "model"),
+                ("graph", "model")
+            ]
+        );
+        let reached = |i: usize| -> usize {
+            run.planners[i]
+                .letters
+                .iter()
+                .map(|l| l.waypoints_reached)
+                .sum()
+        };
+        assert!(reached(3) >= reached(2), "the oracle bound is no lower");
+        assert!(run.planners.iter().all(|p| p.figure_seven.len() == 3));
+        assert!(rule_part(&report, run.name()).contains("## Planners"));
+    }
+
     // And its cells are the JSON's numbers, checked here independently of the renderer.
     for run in &parsed.runs {
         let part = rule_part(&report, run.name());

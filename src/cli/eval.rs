@@ -254,23 +254,13 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
                 )
                 .map_err(failed)?,
             }];
-            for (change, name) in
-                experiments::CONTACT_CHANGES
-                    .iter()
-                    .zip(["B: large", "C: medium", "D: small"])
-            {
-                let object = experiments::triangle(change.sides)
-                    .map_err(|e| failed(experiments::ExperimentError::from(e)))?;
-                let result = experiments::write_letter(
-                    'C',
-                    &object,
-                    experiments::WRITING_POM_HEIGHT,
-                    &plant,
-                    controller(&learned),
-                    &params,
-                    &mut (),
-                )
+            let rows = experiments::letter_c_on_each_object(&plant, controller(&learned), &params)
                 .map_err(failed)?;
+            for ((change, name), result) in experiments::CONTACT_CHANGES
+                .iter()
+                .zip(["B: large", "C: medium", "D: small"])
+                .zip(rows)
+            {
                 let [a, b, c] = change.sides.map(|s| s * 100.0);
                 cases.push(ContactCase {
                     case: format!("{name} object [{a:.1}, {b:.1}, {c:.1}] cm"),

@@ -6,18 +6,21 @@ use std::time::Instant;
 use forest::ForestParams;
 use nalgebra::Point3;
 use pom_control::experiments::{
-    self, LetterResult, MapKind, PAPER_LETTERS, Plant, TABLE_ONE, TableOneParams, WRITING_OBJECT,
-    WRITING_POM_HEIGHT, WritingParams,
+    self, CONTACT_CHANGES, LetterResult, MapKind, PAPER_LETTERS, PlannerKind, Plant, TABLE_ONE,
+    TableOneParams, WRITING_OBJECT, WRITING_POM_HEIGHT, WritingParams,
 };
-use pom_control::{ControlObserver, FeasibilityModel, FeasibilityParams, LearnedMap, Outcome};
+use pom_control::{
+    ControlObserver, FeasibilityModel, FeasibilityParams, GraphParams, LearnedMap, MpcParams,
+    Outcome,
+};
 use underactuated_energy::{CollectParams, GraspSettings, HandModel, ValidityRule};
 
 use super::error::{DemoError, Result};
 use super::files::{prepare_out_dir, save_atomically, write_atomically};
 use super::params::DemoParams;
 use super::results::{
-    DemoResults, Letters, PAPER_R2, RandomRun, RuleRun, StageTime, TableOne, VisionLetters,
-    WaypointRun,
+    DemoResults, Letters, PAPER_R2, PlannerRun, RandomRun, RuleRun, StageTime, TableOne,
+    VisionLetters, WaypointRun,
 };
 use super::{plots, report};
 
@@ -307,12 +310,34 @@ fn rule_run<O: DemoObserver>(
         &format!("{name}: letters, learned map"),
         &plant,
         MapKind::Learned(&map),
+        PlannerKind::Greedy,
     )?;
     let model = letters_stage(
         stages,
         &format!("{name}: letters, model map"),
         &plant,
         MapKind::Exact,
+        PlannerKind::Greedy,
+    )?;
+    // The planners beside greedy: MPC over the learned map and its feasibility model, and the
+    // graph planner's oracle bound over the plant (docs/planning.md).
+    let mpc = if map.feasibility().is_some() {
+        Some(letters_stage(
+            stages,
+            &format!("{name}: letters, learned map, mpc"),
+            &plant,
+            MapKind::Learned(&map),
+            PlannerKind::Mpc(MpcParams::new()),
+        )?)
+    } else {
+        None
+    };
+    let graph = letters_stage(
+        stages,
+        &format!("{name}: letters, graph planner (oracle)"),
+        &plant,
+        MapKind::Exact,
+        PlannerKind::Graph(GraphParams::new()),
     )?;
     let vision = if vision.is_empty() {
         None
@@ -340,7 +365,7 @@ fn rule_run<O: DemoObserver>(
         Some(params.random_run),
         |tick| random_waypoint_run(&plant, &map, &table, params.random_run, tick),
     )?;
-    let (mut learned, mut model) = (learned, model);
+    let (mut learned, mut model, mut mpc, mut graph) = (learned, model, mpc, graph);
     if let Some(wp) = &table.reachable {
         stages.run(
             &format!("{name}: reachable bounds of the letters"),
@@ -348,7 +373,8 @@ fn rule_run<O: DemoObserver>(
             |_| {
                 let set = experiments::writing_reachable_set(&plant, wp)?;
                 let d = WritingParams::default().tolerance;
-                for w in [&mut learned, &mut model] {
+                let planned = mpc.iter_mut().chain([&mut graph]);
+                for w in [&mut learned, &mut model].into_iter().chain(planned) {
                     for l in w
                         .letters
                         .iter_mut()
@@ -381,6 +407,10 @@ fn rule_run<O: DemoObserver>(
             ideal,
         }
     });
+    let mut planners = vec![learned.planned("greedy", "learned")];
+    planners.extend(mpc.map(|w| w.planned("mpc", "learned")));
+    planners.push(model.planned("greedy", "model"));
+    planners.push(graph.planned("graph", "model"));
     let pair = |l: Vec<LetterResult>, m: Vec<LetterResult>| Letters {
         learned: l,
         model: m,
@@ -400,6 +430,7 @@ fn rule_run<O: DemoObserver>(
         contact_change: pair(vec![learned.changed], vec![model.changed]),
         random_run,
         vision,
+        planners,
     })
 }
 
@@ -409,6 +440,22 @@ struct Written {
     tros: Vec<LetterResult>,
     alphabet: Vec<LetterResult>,
     changed: LetterResult,
+    figure_seven: Vec<LetterResult>,
+}
+
+impl Written {
+    /// The same as a planner's row of the results.
+    fn planned(&self, planner: &str, map: &str) -> PlannerRun {
+        PlannerRun {
+            planner: planner.to_owned(),
+            map: map.to_owned(),
+            letters: self.letters.clone(),
+            tros: self.tros.clone(),
+            alphabet: self.alphabet.clone(),
+            contact_change: self.changed.clone(),
+            figure_seven: self.figure_seven.clone(),
+        }
+    }
 }
 
 /// A–E, TROS, the alphabet and the contact-change C with one map.
@@ -417,11 +464,15 @@ fn letters_stage<O: DemoObserver>(
     name: &str,
     plant: &Plant,
     c: MapKind<'_>,
+    planner: PlannerKind,
 ) -> Result<Written> {
-    let writing = WritingParams::default();
+    let writing = WritingParams {
+        planner,
+        ..WritingParams::default()
+    };
     let object =
         experiments::triangle(WRITING_OBJECT).map_err(experiments::ExperimentError::from)?;
-    let count = LETTERS.len() + WORD.len() + ALPHABET.len() + 1;
+    let count = LETTERS.len() + WORD.len() + ALPHABET.len() + 1 + CONTACT_CHANGES.len();
     stages.run(name, Some(count), |tick| {
         let mut done = 0;
         let mut word = |text: &str| -> Result<Vec<LetterResult>> {
@@ -445,12 +496,15 @@ fn letters_stage<O: DemoObserver>(
         let tros = word(WORD)?;
         let alphabet = word(ALPHABET)?;
         let changed = experiments::contact_change_c(plant, c, &writing, &mut ())?;
-        tick(count, "C, contacts changing");
+        tick(count - CONTACT_CHANGES.len(), "C, contacts changing");
+        let figure_seven = experiments::letter_c_on_each_object(plant, c, &writing)?;
+        tick(count, "C on the large, medium and small objects");
         Ok(Written {
             letters,
             tros,
             alphabet,
             changed,
+            figure_seven,
         })
     })
 }

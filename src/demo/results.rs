@@ -58,6 +58,30 @@ pub struct RuleRun {
     /// letters).
     #[serde(default)]
     pub vision: Option<VisionLetters>,
+    /// The letters by planner: greedy with each map, MPC with the learned map (when its file has a
+    /// feasibility model) and the graph planner's oracle bound (absent in results from before the
+    /// planners).
+    #[serde(default)]
+    pub planners: Vec<PlannerRun>,
+}
+
+/// What one planner wrote with one map ([`RuleRun::planners`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerRun {
+    /// `greedy`, `mpc` or `graph` (`--planner`).
+    pub planner: String,
+    /// `learned` or `model`.
+    pub map: String,
+    /// A–E (Fig. 5).
+    pub letters: Vec<LetterResult>,
+    /// "TROS" (Fig. 1).
+    pub tros: Vec<LetterResult>,
+    /// The 26 capitals.
+    pub alphabet: Vec<LetterResult>,
+    /// The letter C while the contacts change (Fig. 7A).
+    pub contact_change: LetterResult,
+    /// The letter C on the large, medium and small objects (Fig. 7B–D), in that order.
+    pub figure_seven: Vec<LetterResult>,
 }
 
 /// Vision in the loop: letters written with the learned map while Alg. 1 observes the simulated

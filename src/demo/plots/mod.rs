@@ -173,6 +173,7 @@ mod tests {
                 reachable: None,
             },
             vision: None,
+            planners: vec![],
         };
         DemoResults {
             params: DemoParams::quick(),

@@ -1,13 +1,14 @@
 //! `report.md`: every table rendered from [`DemoResults`], the paper's numbers beside ours.
 //!
 //! One file per section: `summary` (both rules beside the paper), `learning` (the data and the
-//! R²), `table_one`, `random_run`, `letters` (A–E, "TROS", the alphabet, the contact-change C)
-//! and `vision` (the letters through the cameras); `cells` formats their numbers and embeds the
+//! R²), `table_one`, `random_run`, `letters` (A–E, "TROS", the alphabet, the contact-change C),
+//! `planners` (the letters by planner, Fig. 7B–D among them) and `vision` (the letters through the cameras); `cells` formats their numbers and embeds the
 //! figures.
 
 mod cells;
 mod learning;
 mod letters;
+mod planners;
 mod random_run;
 mod summary;
 mod table_one;
@@ -48,6 +49,7 @@ pub fn render(r: &DemoResults) -> String {
         table_one::table_one(&mut o, run, r);
         random_run::random_run(&mut o, run);
         letters::letters(&mut o, run, r);
+        planners::planners(&mut o, run);
     }
     let _ = writeln!(o, "# Files\n");
     let _ = writeln!(

@@ -42,8 +42,8 @@ pub use table_one::{
     table_one_object, table_one_reachable, table_one_run, table_one_run_with, table_one_setup,
 };
 pub use writing::{
-    LetterResult, WritingParams, contact_change_c, write_letter, write_letter_tracked, write_text,
-    writing_reachable_set,
+    FIGURE_SEVEN_OBJECTS, LetterResult, WritingParams, contact_change_c, letter_c_on_each_object,
+    write_letter, write_letter_tracked, write_text, writing_reachable_set,
 };
 
 /// Why an experiment could not run.

@@ -286,3 +286,36 @@ pub fn contact_change_c(
     result.changes = changes;
     Ok(result)
 }
+
+/// The objects of Fig. 7B–D, the letter C written on each from a fresh grasp: the large,
+/// medium and small triangles of the contact changes ([`CONTACT_CHANGES`]: the virtual radii seen
+/// before and after each change), each with the POM [`WRITING_POM_HEIGHT`] (7.5 cm) above its
+/// grasp frame.
+pub const FIGURE_SEVEN_OBJECTS: [&str; 3] = ["large", "medium", "small"];
+
+/// Fig. 7B–D: the letter C on the large, medium and small objects ([`FIGURE_SEVEN_OBJECTS`]),
+/// one row each, in that order.
+///
+/// # Errors
+/// As [`write_letter`].
+pub fn letter_c_on_each_object(
+    plant: &Plant,
+    map: MapKind<'_>,
+    params: &WritingParams,
+) -> Result<Vec<LetterResult>, ExperimentError> {
+    CONTACT_CHANGES
+        .iter()
+        .map(|change| {
+            let object = triangle(change.sides)?;
+            write_letter(
+                'C',
+                &object,
+                WRITING_POM_HEIGHT,
+                plant,
+                map,
+                params,
+                &mut (),
+            )
+        })
+        .collect()
+}
