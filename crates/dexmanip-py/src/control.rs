@@ -36,6 +36,7 @@ use crate::errors::{failed, value_error};
 use crate::forest::Forest;
 use crate::grasp::{contacts, pose};
 use crate::interrupt::{interruptible, is_fatal};
+use crate::planner::{self, AnyPlanner, MpcArgs};
 
 pyo3::create_exception!(
     _native,
@@ -448,7 +449,7 @@ type AnyMap = LearnedOrExact<Arc<RustLearnedMap>>;
 /// Alg. 1: drives the POM to goals through a map, commanding a hand and observing a tracker.
 #[pyclass(module = "dexmanip._native", unsendable)]
 pub(crate) struct PomController {
-    inner: RustController<AnyHand, AnyTracker, AnyMap>,
+    inner: RustController<AnyHand, AnyTracker, AnyMap, AnyPlanner>,
 }
 
 /// A termination as a record: `{"termination": label, "failure": message or None,
@@ -478,9 +479,13 @@ impl PomController {
     /// `Simulation`; `map`: a `LearnedMap`, an `ExactMap` or `"model"` (the simulation's exact
     /// map, which needs a `Simulation` as hand or tracker). The keyword arguments are Alg. 1's
     /// parameters (`pom_control::ControllerParams`); `None` is the Rust default
-    /// (`rust_defaults()["PomController"]`).
+    /// (`rust_defaults()["PomController"]`). `planner` chooses each step: `"greedy"` (Alg. 1),
+    /// `"mpc"` (over the learned map's feasibility model, or the simulation's exact one with
+    /// `map="model"`; its parameters `horizon`, `min_survival`, `risk_weight` (m), `patience`,
+    /// `min_progress` and `planner_seed`, `pom_control::MpcParams`) or `"graph"` (a path through
+    /// the reachable set of a `Simulation` given as the hand: the oracle bound).
     #[new]
-    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None))]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         hand: &Bound<'_, PyAny>,
@@ -493,12 +498,32 @@ impl PomController {
         min_fraction: Option<f64>,
         land: Option<bool>,
         tracker_retries: Option<usize>,
+        planner: &str,
+        horizon: Option<usize>,
+        min_survival: Option<f64>,
+        risk_weight: Option<f64>,
+        patience: Option<usize>,
+        min_progress: Option<f64>,
+        planner_seed: Option<u64>,
     ) -> PyResult<Self> {
+        let kind = planner::kind(
+            planner,
+            &MpcArgs {
+                horizon,
+                min_survival,
+                risk_weight,
+                patience,
+                min_progress,
+                seed: planner_seed,
+            },
+        )?;
         let mut shared = None;
+        let mut sim_hand = None;
         let hand = match hand.cast::<Simulation>() {
             Ok(sim) => {
                 let s = sim.borrow();
                 shared = Some(s.setup.sim.clone());
+                sim_hand = Some((s.setup.sim.clone(), s.setup.max_step));
                 AnyHand::Sim(Box::new(
                     SimHand::new(s.setup.sim.clone(), s.setup.max_step).map_err(failed)?,
                 ))
@@ -518,6 +543,18 @@ impl PomController {
                 fatal: None,
             }),
         };
+        let learned = map
+            .cast::<LearnedMap>()
+            .ok()
+            .map(|m| Arc::clone(&m.get().inner));
+        let planner = AnyPlanner::new(
+            &kind,
+            learned.as_ref(),
+            match &kind {
+                experiments::PlannerKind::Graph(_) => sim_hand,
+                _ => shared.clone().map(|s| (s, 0.0)),
+            },
+        )?;
         let map: AnyMap = if let Ok(m) = map.cast::<LearnedMap>() {
             LearnedOrExact::Learned(Arc::clone(&m.get().inner))
         } else if let Ok(m) = map.cast::<ExactMap>() {
@@ -541,7 +578,9 @@ impl PomController {
             .min_fraction(min_fraction.unwrap_or(d.min_fraction))
             .land(land.unwrap_or(d.land))
             .tracker_retries(tracker_retries.unwrap_or(d.tracker_retries));
-        let inner = RustController::new(hand, tracker, map, params).map_err(value_error)?;
+        let inner = RustController::new(hand, tracker, map, params)
+            .map_err(value_error)?
+            .with_planner(planner);
         Ok(Self { inner })
     }
 
@@ -619,6 +658,24 @@ fn learned_or_model(map: &Bound<'_, PyAny>) -> PyResult<Option<Arc<RustLearnedMa
     }
 }
 
+/// An experiment's `planner=` (MPC with its defaults), refused for a map without the model
+/// MPC needs.
+fn experiment_planner(
+    name: &str,
+    learned: Option<&Arc<RustLearnedMap>>,
+) -> PyResult<experiments::PlannerKind> {
+    let kind = planner::kind(name, &MpcArgs::default())?;
+    if matches!(kind, experiments::PlannerKind::Mpc(_))
+        && learned.is_some_and(|m| m.feasibility().is_none())
+    {
+        return Err(value_error(
+            "planner=\"mpc\": the map has no feasibility model: collect the pairs again and train \
+             the map on them",
+        ));
+    }
+    Ok(kind)
+}
+
 /// The choice of map of an experiment.
 fn map_kind(learned: Option<&Arc<RustLearnedMap>>) -> MapKind<'_> {
     learned.map_or(MapKind::Exact, |m| MapKind::Learned(m))
@@ -629,7 +686,7 @@ fn map_kind(learned: Option<&Arc<RustLearnedMap>>) -> MapKind<'_> {
 /// (`pom_control::experiments::TableOneParams::default()`: 500 waypoints, seed 1, the reachable
 /// bound computed).
 #[pyfunction]
-#[pyo3(signature = (map, *, rule = "paper", waypoints = None, seed = None, reachable = None))]
+#[pyo3(signature = (map, *, rule = "paper", waypoints = None, seed = None, reachable = None, planner = "greedy"))]
 fn table_one<'py>(
     py: Python<'py>,
     map: &Bound<'py, PyAny>,
@@ -637,8 +694,10 @@ fn table_one<'py>(
     waypoints: Option<usize>,
     seed: Option<u64>,
     reachable: Option<bool>,
+    planner: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let learned = learned_or_model(map)?;
+    let planner = experiment_planner(planner, learned.as_ref())?;
     let plant = Plant::with_rule(self::rule(rule)?);
     let d = experiments::TableOneParams::default();
     let params = experiments::TableOneParams {
@@ -648,6 +707,7 @@ fn table_one<'py>(
             None => d.reachable,
             Some(r) => r.then(pom_control::workspace::WorkspaceParams::default),
         },
+        planner,
         ..d
     };
     let rows = py
@@ -659,12 +719,13 @@ fn table_one<'py>(
 /// Writes `text` (letters A–Z) with the handwriting object (Sec. V-B) under `rule`: one record
 /// per letter, as `dexmanip write --json` writes them (SI units).
 #[pyfunction]
-#[pyo3(signature = (text, map, *, rule = "paper"))]
+#[pyo3(signature = (text, map, *, rule = "paper", planner = "greedy"))]
 fn write_text<'py>(
     py: Python<'py>,
     text: &str,
     map: &Bound<'py, PyAny>,
     rule: &str,
+    planner: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     if let Some(c) = text
         .chars()
@@ -673,6 +734,7 @@ fn write_text<'py>(
         return Err(value_error(format!("cannot write {c:?}: letters are A–Z")));
     }
     let learned = learned_or_model(map)?;
+    let planner = experiment_planner(planner, learned.as_ref())?;
     let plant = Plant::with_rule(self::rule(rule)?);
     let text = text.to_owned();
     let letters = py
@@ -681,7 +743,10 @@ fn write_text<'py>(
                 &text,
                 &plant,
                 map_kind(learned.as_ref()),
-                &experiments::WritingParams::default(),
+                &experiments::WritingParams {
+                    planner,
+                    ..experiments::WritingParams::default()
+                },
                 &mut (),
             )
         })

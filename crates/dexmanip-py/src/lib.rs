@@ -11,6 +11,7 @@ mod errors;
 mod forest;
 mod grasp;
 mod interrupt;
+mod planner;
 
 /// The native module.
 #[pymodule]

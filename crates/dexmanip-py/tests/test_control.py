@@ -124,3 +124,27 @@ def test_the_experiments_return_the_command_lines_records():
     assert letters[0]["ptp"] == pytest.approx(0.0191, abs=2e-3)
     with pytest.raises(ValueError):
         control.write_text("c1", "model")
+
+
+def test_under_the_joint_stops_mpc_and_graph_write_the_c_greedy_loses():
+    reached = [
+        control.write_text("C", "model", rule="physical", planner=p)[0]["waypoints_reached"]
+        for p in ("greedy", "mpc", "graph")
+    ]
+    assert reached == [0, 4, 4]
+
+
+def test_a_controller_takes_a_planner_and_refuses_bad_ones():
+    sim = control.Simulation(SIDES)
+    o = control.PomController(sim, sim, "model", planner="mpc", horizon=2).reach(goal_from(sim))
+    assert o["reached"], o
+    with pytest.raises(ValueError, match="planner"):
+        control.PomController(sim, sim, "model", planner="astar")
+    with pytest.raises(ValueError, match="horizon"):
+        control.PomController(sim, sim, "model", planner="mpc", horizon=0)
+    with pytest.raises(ValueError, match='planner="mpc"'):
+        control.PomController(sim, sim, "model", patience=3)
+    with pytest.raises(ValueError, match="Simulation"):
+        control.PomController(control.SimulatedHand(sim), sim, "model", planner="graph")
+    with pytest.raises(ValueError, match="planner"):
+        control.write_text("C", "model", planner="astar")

@@ -156,6 +156,13 @@ class PomController:
         min_fraction: Optional[float] = None,
         land: Optional[bool] = None,
         tracker_retries: Optional[int] = None,
+        planner: str = ...,
+        horizon: Optional[int] = None,
+        min_survival: Optional[float] = None,
+        risk_weight: Optional[float] = None,
+        patience: Optional[int] = None,
+        min_progress: Optional[float] = None,
+        planner_seed: Optional[int] = None,
     ) -> None: ...
     @property
     def params(self) -> dict[str, Any]: ...
@@ -169,6 +176,9 @@ def table_one(
     waypoints: Optional[int] = None,
     seed: Optional[int] = None,
     reachable: Optional[bool] = None,
+    planner: str = ...,
 ) -> list[dict[str, Any]]: ...
-def write_text(text: str, map: Union[LearnedMap, str], *, rule: str = ...) -> list[dict[str, Any]]: ...
+def write_text(
+    text: str, map: Union[LearnedMap, str], *, rule: str = ..., planner: str = ...
+) -> list[dict[str, Any]]: ...
 def rust_defaults() -> dict[str, dict[str, Any]]: ...
