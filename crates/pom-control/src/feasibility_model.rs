@@ -22,7 +22,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use underactuated_energy::{Pairs, ReasonCounts, ValidityRule};
+use underactuated_energy::{Pairs, ReasonCounts, RejectedSteps, ValidityRule};
 
 use crate::feasibility::Feasibility;
 
@@ -255,6 +255,26 @@ pub struct FeasibilityReport {
     /// Held-back ROC AUC of the survival probability (`None` when the held-back steps are all of
     /// one class, as under the `paper` rule, which loses almost no step).
     pub roc_auc: Option<f64>,
+    /// Boundary-walk steps that kept the grasp, in all (0 for pairs without boundary steps).
+    #[serde(default)]
+    pub boundary_survived: usize,
+    /// Boundary-walk steps lost, in all.
+    #[serde(default)]
+    pub boundary_lost: usize,
+    /// The lost boundary-walk steps by reason.
+    #[serde(default)]
+    pub boundary_lost_by_reason: ReasonCounts,
+    /// Boundary-walk steps held back (not counted in `held_back_rows`: `accuracy` and `roc_auc`
+    /// score the pairs and lost steps alone, comparable with a model trained without the walks).
+    #[serde(default)]
+    pub held_back_boundary_rows: usize,
+    /// Held-back accuracy on the boundary-walk steps (`None`: none held back).
+    #[serde(default)]
+    pub boundary_accuracy: Option<f64>,
+    /// Held-back ROC AUC on the boundary-walk steps (`None`: none held back, or all of one
+    /// class).
+    #[serde(default)]
+    pub boundary_roc_auc: Option<f64>,
     /// The forest's trees.
     pub trees: usize,
     /// Its depth bound.
@@ -309,12 +329,19 @@ impl FeasibilityModel {
         observer: &impl forest::Observe,
     ) -> Result<Self, FeasibilityError> {
         let forest_params = params.forest()?;
-        let rejected = pairs
-            .rejected_steps()
-            .ok_or(FeasibilityError::NoRejectedSteps)?;
+        let boundary = pairs.boundary_steps();
+        let no_rejected = RejectedSteps::new();
+        let rejected = match (pairs.rejected_steps(), boundary) {
+            (Some(r), _) => r,
+            (None, Some(_)) => &no_rejected,
+            (None, None) => return Err(FeasibilityError::NoRejectedSteps),
+        };
         // The held-back triangles: a seeded shuffle of the distinct indices.
         let mut triangles: Vec<u32> = pairs.triangle_indices().to_vec();
         triangles.extend((0..rejected.len()).map(|i| rejected.triangle(i)));
+        if let Some(b) = boundary {
+            triangles.extend((0..b.len()).map(|i| b.triangle(i)));
+        }
         triangles.sort_unstable();
         triangles.dedup();
         if params.by_triangle && triangles.len() < 2 {
@@ -343,10 +370,14 @@ impl FeasibilityModel {
         };
         let (mut train_x, mut train_y, mut test_x, mut test_y) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut put = |t: u32, r: [f64; FEASIBILITY_FEATURE_COUNT], label: f64| {
+        // Which held-back rows are boundary-walk steps (scored apart, so that `roc_auc` stays
+        // the score of the pairs and lost steps, comparable with models trained without them).
+        let mut test_walk = Vec::new();
+        let mut put = |t: u32, r: [f64; FEASIBILITY_FEATURE_COUNT], label: f64, walk: bool| {
             if is_held(t) {
                 test_x.extend_from_slice(&r);
                 test_y.push(label);
+                test_walk.push(walk);
             } else {
                 train_x.extend_from_slice(&r);
                 train_y.push(label);
@@ -358,6 +389,7 @@ impl FeasibilityModel {
                 pairs.triangle(i),
                 encode(&f[..9], &f[15..18], pairs.targets(i)),
                 1.0,
+                false,
             );
         }
         for i in 0..rejected.len() {
@@ -366,7 +398,19 @@ impl FeasibilityModel {
                 rejected.triangle(i),
                 encode(&s[..9], &s[9..12], rejected.step(i)),
                 0.0,
+                false,
             );
+        }
+        if let Some(b) = boundary {
+            for i in 0..b.len() {
+                let s = b.state(i);
+                put(
+                    b.triangle(i),
+                    encode(&s[..9], &s[9..12], b.step(i)),
+                    if b.survived(i) { 1.0 } else { 0.0 },
+                    true,
+                );
+            }
         }
         let n_train = train_y.len();
         let data = Dataset::new(
@@ -380,10 +424,27 @@ impl FeasibilityModel {
         let scores = forest
             .predict_par(&Matrix::new(n_test, FEASIBILITY_FEATURE_COUNT, test_x)?)?
             .into_vec();
-        let labels: Vec<bool> = test_y.iter().map(|y| *y > 0.5).collect();
+        let all_labels: Vec<bool> = test_y.iter().map(|y| *y > 0.5).collect();
+        let part = |walk: bool| -> (Vec<f64>, Vec<bool>) {
+            scores
+                .iter()
+                .zip(&all_labels)
+                .zip(&test_walk)
+                .filter(|(_, w)| **w == walk)
+                .map(|((s, l), _)| (*s, *l))
+                .unzip()
+        };
+        let (walk_scores, walk_labels) = part(true);
+        let (scores, labels) = part(false);
+        let n_test = labels.len();
         let correct = scores
             .iter()
             .zip(&labels)
+            .filter(|(s, l)| (**s >= 0.5) == **l)
+            .count();
+        let walk_correct = walk_scores
+            .iter()
+            .zip(&walk_labels)
             .filter(|(s, l)| (**s >= 0.5) == **l)
             .count();
         let report = FeasibilityReport {
@@ -399,6 +460,13 @@ impl FeasibilityModel {
             held_back_triangles: if params.by_triangle { n_held } else { 0 },
             accuracy: (n_test > 0).then(|| correct as f64 / n_test as f64),
             roc_auc: roc_auc(&scores, &labels)?,
+            boundary_survived: boundary.map_or(0, |b| b.survived_count()),
+            boundary_lost: boundary.map_or(0, |b| b.len() - b.survived_count()),
+            boundary_lost_by_reason: boundary.map(|b| b.lost()).unwrap_or_default(),
+            held_back_boundary_rows: walk_labels.len(),
+            boundary_accuracy: (!walk_labels.is_empty())
+                .then(|| walk_correct as f64 / walk_labels.len() as f64),
+            boundary_roc_auc: roc_auc(&walk_scores, &walk_labels)?,
             trees: params.trees,
             max_depth: params.max_depth,
         };

@@ -33,12 +33,20 @@ fn a_model_trained_under_the_physical_rule_separates_lost_steps_from_kept_ones()
     let r = model.report();
     let rejected = data.rejected_steps().expect("recorded");
     assert_eq!((r.survived, r.rejected), (4_000, rejected.len()));
-    assert_eq!(r.train_rows + r.held_back_rows, 4_000 + rejected.len());
+    let walks = data.boundary_steps().expect("walked");
+    assert_eq!(
+        r.train_rows + r.held_back_rows + r.held_back_boundary_rows,
+        4_000 + rejected.len() + walks.len()
+    );
+    assert_eq!(r.boundary_survived, walks.survived_count());
+    assert_eq!(r.boundary_survived + r.boundary_lost, walks.len());
+    assert_eq!(r.boundary_lost_by_reason, walks.lost());
+    assert!(r.held_back_boundary_rows > 0);
     assert_eq!(r.held_back_triangles, 16, "a fifth of 80");
     assert_eq!(r.rule, Some(ValidityRule::physical()));
     assert_eq!(r.kept_by_reason.total(), rejected.len() as u64);
     assert!(r.kept_by_reason.get(RejectReason::JointStop) > 0);
-    // Measured on this seed: AUC 0.861, accuracy 0.920. A model that learned nothing scores an
+    // Measured on this seed: AUC 0.856 (0.861 before the boundary walks). A model that learned nothing scores an
     // AUC of 0.5, and the constant answer "survives" the held-back share of kept steps.
     let auc = r.roc_auc.expect("both classes held back");
     assert!(auc > 0.8, "AUC {auc}");
@@ -84,16 +92,80 @@ fn a_model_trained_under_the_physical_rule_separates_lost_steps_from_kept_ones()
         let (x, _, t) = grasp_frame::features::decode(&f).expect("row");
         model.survival(&x, &t, rejected.step(i)).expect("answers")
     }));
-    assert!(kept > lost + 0.3, "kept {kept}, lost {lost}");
+    // (0.90 against 0.67 on this seed: trained with the boundary walks, the model is less sure of
+    // the collection's own lost steps than one fitted on them alone, 0.3 apart and more.)
+    assert!(kept > lost + 0.15, "kept {kept}, lost {lost}");
+    // The held-back boundary-walk steps: 0.819 on this seed.
+    let walk_auc = r.boundary_roc_auc.expect("both classes held back");
+    assert!(walk_auc > 0.75, "boundary AUC {walk_auc}");
+}
+
+/// Out of sample (another seed's triangles), on the boundary-walk steps of the steps that meet
+/// joint stops and those kept: a model trained with the walks ranks them, one trained on the
+/// pairs and lost steps alone hardly does.
+#[test]
+fn boundary_walks_teach_the_model_the_joint_stops() {
+    let data = pairs(ValidityRule::physical(), 3_000, 60);
+    let with = FeasibilityModel::train(&data, &small_params()).expect("trains");
+    let without = FeasibilityModel::train(&data.clone().with_boundary_steps(None), &small_params())
+        .expect("trains");
+    let params = CollectParams::new()
+        .pairs(500)
+        .triangles(10)
+        .seed(77)
+        .settings(GraspSettings::with_rule(ValidityRule::physical()));
+    let test = underactuated_energy::collect(&HandModel::model_o(), &params, &mut ())
+        .expect("collects")
+        .0;
+    let walks = test.boundary_steps().expect("walked");
+    let rows: Vec<usize> = (0..walks.len())
+        .filter(|&i| {
+            walks
+                .outcome(i)
+                .is_none_or(|r| r == RejectReason::JointStop)
+        })
+        .collect();
+    let labels: Vec<bool> = rows.iter().map(|&i| walks.survived(i)).collect();
+    assert!(labels.iter().any(|l| !l) && labels.iter().any(|l| *l));
+    let auc = |m: &FeasibilityModel| {
+        let scores: Vec<f64> = rows
+            .iter()
+            .map(|&i| {
+                let s = walks.state(i);
+                let mut f = [0.0; 18];
+                f[..9].copy_from_slice(&s[..9]);
+                f[15..].copy_from_slice(&s[9..]);
+                let (x, _, t) = grasp_frame::features::decode(&f).expect("row");
+                m.survival(&x, &t, walks.step(i)).expect("answers")
+            })
+            .collect();
+        pom_control::roc_auc(&scores, &labels)
+            .expect("same lengths")
+            .expect("both classes")
+    };
+    let (a, b) = (auc(&with), auc(&without));
+    // 0.888 against 0.500 on these seeds.
+    assert!(a > b + 0.05 && a > 0.8, "with walks {a}, without {b}");
 }
 
 #[test]
 fn training_needs_rejected_steps_and_two_triangles() {
     let data = pairs(ValidityRule::physical(), 200, 4);
     assert!(matches!(
-        FeasibilityModel::train(&data.clone().with_rejected_steps(None), &small_params()),
+        FeasibilityModel::train(
+            &data
+                .clone()
+                .with_rejected_steps(None)
+                .with_boundary_steps(None),
+            &small_params()
+        ),
         Err(FeasibilityError::NoRejectedSteps)
     ));
+    // The boundary walks alone are enough (their steps are kept and lost).
+    let walks_only = data.clone().with_rejected_steps(None);
+    let m = FeasibilityModel::train(&walks_only, &small_params()).expect("trains");
+    assert_eq!(m.report().rejected, 0);
+    assert!(m.report().boundary_lost > 0);
     let one = pairs(ValidityRule::physical(), 50, 1);
     assert!(matches!(
         FeasibilityModel::train(&one, &small_params()),

@@ -16,6 +16,13 @@
 //! times its pairs, drawn with a random stream of its own, so the walk and the pairs are the same
 //! bytes with or without the records, and every rejection is counted by reason
 //! ([`CollectReport::rejected_by_reason`]) whether kept or not.
+//!
+//! Then, with [`CollectParams::boundary_per_pair`] > 0, each triangle takes a *boundary walk*
+//! from its initial grasp ([`crate::boundary`]): a walk of persistent directions that stays put
+//! after a lost step, so that it reaches the edges of the valid region (the joint stops among
+//! them), every step of which is recorded kept or lost ([`Pairs::boundary_steps`]). It has a
+//! random stream of its own and runs after the pairs, so the pairs are the same bytes with or
+//! without it.
 
 use std::sync::Arc;
 
@@ -25,6 +32,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::boundary::{self, BoundarySteps};
 use crate::dataset::Pairs;
 use crate::error::{EnergyError, Result};
 use crate::grasp::{Grasp, GraspSettings};
@@ -59,6 +67,14 @@ pub const MAX_PAIRS_PER_TRIANGLE: usize = 10_000;
 /// keeps them at 1.25 GB there (3.6 MB for the paper's 29,000 pairs).
 pub const MAX_REJECTED_PER_PAIR: usize = 4;
 
+/// The most boundary-walk steps a triangle takes per pair it collects
+/// ([`CollectParams::boundary_per_pair`]): 8.
+///
+/// Why this bound: a boundary step takes 126 bytes (15 `f64`, a `u32` triangle, an outcome) and
+/// costs a solve like a pair's step, so at [`MAX_PAIRS`] and this bound the records take 10 GB;
+/// the default, [`DEFAULT_BOUNDARY_PER_PAIR`], half that (14.6 MB for the paper's 29,000 pairs).
+pub const MAX_BOUNDARY_PER_PAIR: usize = 8;
+
 /// The seed offset of the reservoirs' random streams (any constant: it keeps them apart from
 /// the walks' streams of the same seed).
 const RESERVOIR_SEED: u64 = 0x005E_ED0F_4E7E_C7ED;
@@ -75,11 +91,27 @@ pub struct CollectParams {
     max_consecutive_failures: usize,
     #[serde(default = "default_rejected_per_pair")]
     rejected_per_pair: usize,
+    #[serde(default)]
+    boundary_per_pair: usize,
 }
 
 fn default_rejected_per_pair() -> usize {
     1
 }
+
+/// The default of [`CollectParams::boundary_per_pair`]: 4.
+///
+/// Measured on the paper's collection under the `physical` rule (29,000 pairs, seed 0; the
+/// default `pom_control::FeasibilityParams` forest; `cargo run -p
+/// pom-control --example feasibility_boundary`), boundary steps per pair 0 / 1 / 2 / 4 / 8: the
+/// feasibility model's held-back ROC AUC by triangle (pairs and lost steps) 0.860 / 0.885 /
+/// 0.898 / 0.908 / 0.917, and on the steps from the letters A–E's states where a tried step meets
+/// a joint stop (along `Mpc` over the exact feasibility) 0.629 / 0.896 / 0.932 / 0.946 / 0.957;
+/// the collection takes 1 + b solves a pair (2.6 s in all at 4, debug), training about 2 s at
+/// 0, 5–10 s at 4 and 22 s at 8 (debug, a shared machine), and the forest grows from 25,000
+/// leaves to 135,000 at 4 and 219,000 at 8 (its depth bound, and so a query's cost, stays). 4
+/// takes most of the gain at half the cost of 8.
+pub const DEFAULT_BOUNDARY_PER_PAIR: usize = 4;
 
 impl Default for CollectParams {
     fn default() -> Self {
@@ -101,6 +133,7 @@ impl CollectParams {
             settings: GraspSettings::default(),
             max_consecutive_failures: 50,
             rejected_per_pair: default_rejected_per_pair(),
+            boundary_per_pair: DEFAULT_BOUNDARY_PER_PAIR,
         }
     }
 
@@ -110,6 +143,16 @@ impl CollectParams {
     #[must_use]
     pub fn rejected_per_pair(mut self, n: usize) -> Self {
         self.rejected_per_pair = n;
+        self
+    }
+
+    /// The boundary-walk steps each triangle takes per pair it collects, after its pairs, every
+    /// one recorded kept or lost ([`Pairs::boundary_steps`]), 0 to [`MAX_BOUNDARY_PER_PAIR`]
+    /// (default [`DEFAULT_BOUNDARY_PER_PAIR`]; 0 takes none, and the pairs carry no boundary
+    /// steps).
+    #[must_use]
+    pub fn boundary_per_pair(mut self, n: usize) -> Self {
+        self.boundary_per_pair = n;
         self
     }
 
@@ -215,6 +258,13 @@ impl CollectParams {
                 "must be at most 4 (MAX_REJECTED_PER_PAIR: 125 bytes a kept rejection)",
             );
         }
+        if self.boundary_per_pair > MAX_BOUNDARY_PER_PAIR {
+            return bad(
+                "boundary_per_pair",
+                self.boundary_per_pair as f64,
+                "must be at most 8 (MAX_BOUNDARY_PER_PAIR: 126 bytes and a solve a boundary step)",
+            );
+        }
         self.grasp.validate()
     }
 }
@@ -272,6 +322,12 @@ pub struct CollectReport {
     /// [`CollectParams::rejected_per_pair`] per pair).
     #[serde(default)]
     pub rejected_kept: usize,
+    /// Boundary-walk steps recorded ([`CollectParams::boundary_per_pair`] per pair).
+    #[serde(default)]
+    pub boundary_steps: usize,
+    /// Of them, the lost ones by reason.
+    #[serde(default)]
+    pub boundary_lost: ReasonCounts,
     /// Triangles re-drawn after too many failures in a row.
     pub redrawn_triangles: usize,
     /// Mean |Δp| of the recorded steps, m.
@@ -345,7 +401,9 @@ pub fn collect(
         }
         observer.progress(end, pairs_done);
     }
-    let mut data = Pairs::new().with_rejected_steps(keep.then(RejectedSteps::new));
+    let mut data = Pairs::new()
+        .with_rejected_steps(keep.then(RejectedSteps::new))
+        .with_boundary_steps((params.boundary_per_pair > 0).then(BoundarySteps::new));
     let mut report = CollectReport {
         triangles: n,
         ..CollectReport::default()
@@ -357,6 +415,10 @@ pub fn collect(
         report.redrawn_triangles += r.redrawn;
         report.rejected_by_reason.merge(&r.reasons);
         report.rejected_kept += r.data.rejected_steps().map_or(0, RejectedSteps::len);
+        if let Some(b) = r.data.boundary_steps() {
+            report.boundary_steps += b.len();
+            report.boundary_lost.merge(&b.lost());
+        }
         tsum += r.translation_sum;
         rsum += r.rotation_sum;
     }
@@ -451,8 +513,19 @@ fn run_triangle(
     let (spread, neighbour) = spread(&origins);
     let reasons = *reservoir.records.seen();
     let kept = (params.rejected_per_pair > 0).then_some(reservoir.records);
+    let walked = if params.boundary_per_pair > 0 {
+        Some(boundary::walk(
+            &init,
+            params.seed,
+            k,
+            params.boundary_per_pair * pairs,
+            params.step,
+        )?)
+    } else {
+        None
+    };
     Ok(TriangleRun {
-        data: data.with_rejected_steps(kept),
+        data: data.with_rejected_steps(kept).with_boundary_steps(walked),
         reasons,
         sides: init.triangle().sides(),
         rejected,

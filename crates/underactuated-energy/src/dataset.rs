@@ -6,13 +6,15 @@
 //!
 //! | part | content |
 //! |---|---|
-//! | magic, version | `DXMPAIRS`, 3 (pairs alone) or [`FORMAT_VERSION`] (4: pairs and rejected steps) |
-//! | header (16 bytes; 24 in format 4) | rows (u64), feature columns (u32, 18), target columns (u32, 3); format 4: rejected-step rows (u64) |
-//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}`; format 4: then bincode 2 of [`RejectedSteps`] `{states, steps, triangles, reasons, seen}` |
+//! | magic, version | `DXMPAIRS`, 3 (pairs alone), 4 (pairs and rejected steps) or [`FORMAT_VERSION`] (5: pairs, rejected steps if any, boundary steps) |
+//! | header (16 bytes; 24 in format 4; 32 in format 5) | rows (u64), feature columns (u32, 18), target columns (u32, 3); format 4 and 5: rejected-step rows (u64; in format 5 `u64::MAX` for none); format 5: boundary-step rows (u64) |
+//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}`; format 4 and 5: then bincode 2 of [`RejectedSteps`] `{states, steps, triangles, reasons, seen}` (format 5: when there are any); format 5: then bincode 2 of [`BoundarySteps`] `{states, steps, triangles, outcomes}` |
 //! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
 //!
-//! Pairs without rejected steps ([`Pairs::rejected_steps`] is `None`) are written as format 3,
-//! byte for byte as before format 4 existed; pairs with them as format 4.
+//! Pairs without rejected or boundary steps ([`Pairs::rejected_steps`] and
+//! [`Pairs::boundary_steps`] are `None`) are written as format 3, byte for byte as before format 4
+//! existed; pairs with rejected steps alone as format 4, byte for byte as before format 5; pairs
+//! with boundary steps as format 5.
 //!
 //! Versions 1 and 2 (before the shared container) are still read: magic, version, rows (u64),
 //! the two column counts (u32), the payload length (u64), the CRC-32 of the payload (u32), then
@@ -24,15 +26,21 @@ use std::path::Path;
 use grasp_frame::{FEATURE_COUNT, FEATURE_NAMES};
 use serde::{Deserialize, Serialize};
 
+use crate::boundary::BoundarySteps;
 use crate::error::{EnergyError, Result};
 use crate::rule::ValidityRule;
 use crate::steps::RejectedSteps;
 
 /// The dataset file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
-/// The newest dataset file format version, written for pairs that carry rejected steps (pairs
-/// without them are written as format 3; versions 1–3 are read too).
-pub const FORMAT_VERSION: u32 = 4;
+/// The newest dataset file format version, written for pairs that carry boundary steps (pairs
+/// with rejected steps alone are written as format 4, pairs alone as format 3; versions 1–4 are
+/// read too).
+pub const FORMAT_VERSION: u32 = 5;
+/// The format of pairs with rejected steps and no boundary steps.
+const FORMAT_REJECTED: u32 = 4;
+/// Format 5's count of rejected steps when there are none.
+const NO_REJECTED: u64 = u64::MAX;
 /// The format of pairs without rejected steps.
 const FORMAT_PAIRS_ONLY: u32 = 3;
 /// The target names: the actuation step of each actuator, rad.
@@ -57,6 +65,9 @@ pub struct Pairs {
     /// Not part of the serde form (that is the format-3 payload, unchanged); format 4 appends it.
     #[serde(skip)]
     rejected: Option<RejectedSteps>,
+    /// Not part of the serde form either; format 5 appends it.
+    #[serde(skip)]
+    boundary: Option<BoundarySteps>,
 }
 
 /// Where a dataset's pairs came from: the hand and the validity rule they were collected under
@@ -132,11 +143,31 @@ impl Pairs {
         self
     }
 
+    /// The steps of the collection's boundary walks, each kept or lost, when it took them
+    /// (`None` for pairs from before they were recorded, or collected with
+    /// `boundary_per_pair(0)`).
+    #[must_use]
+    pub fn boundary_steps(&self) -> Option<&BoundarySteps> {
+        self.boundary.as_ref()
+    }
+
+    /// Sets the boundary steps.
+    #[must_use]
+    pub fn with_boundary_steps(mut self, boundary: Option<BoundarySteps>) -> Self {
+        self.boundary = boundary;
+        self
+    }
+
     pub(crate) fn append(&mut self, other: Pairs) {
         self.features.extend(other.features);
         self.targets.extend(other.targets);
         self.triangles.extend(other.triangles);
         match (&mut self.rejected, other.rejected) {
+            (Some(mine), Some(theirs)) => mine.append(theirs),
+            (mine @ None, Some(theirs)) => *mine = Some(theirs),
+            (_, None) => {}
+        }
+        match (&mut self.boundary, other.boundary) {
             (Some(mine), Some(theirs)) => mine.append(theirs),
             (mine @ None, Some(theirs)) => *mine = Some(theirs),
             (_, None) => {}
@@ -220,15 +251,34 @@ impl Pairs {
         header.extend_from_slice(&(self.len() as u64).to_le_bytes());
         header.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
         header.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
-        let Some(rejected) = &self.rejected else {
-            return checked_file::encode(&MAGIC, FORMAT_PAIRS_ONLY, &header, &payload);
+        let version = match (&self.rejected, &self.boundary) {
+            (None, None) => {
+                return checked_file::encode(&MAGIC, FORMAT_PAIRS_ONLY, &header, &payload);
+            }
+            (Some(_), None) => FORMAT_REJECTED,
+            (_, Some(_)) => FORMAT_VERSION,
         };
-        header.extend_from_slice(&(rejected.len() as u64).to_le_bytes());
-        payload.extend(
-            bincode::serde::encode_to_vec(rejected, bincode::config::standard())
-                .expect("rejected steps of plain vectors always encode"),
+        header.extend_from_slice(
+            &self
+                .rejected
+                .as_ref()
+                .map_or(NO_REJECTED, |r| r.len() as u64)
+                .to_le_bytes(),
         );
-        checked_file::encode(&MAGIC, FORMAT_VERSION, &header, &payload)
+        if let Some(rejected) = &self.rejected {
+            payload.extend(
+                bincode::serde::encode_to_vec(rejected, bincode::config::standard())
+                    .expect("rejected steps of plain vectors always encode"),
+            );
+        }
+        if let Some(boundary) = &self.boundary {
+            header.extend_from_slice(&(boundary.len() as u64).to_le_bytes());
+            payload.extend(
+                bincode::serde::encode_to_vec(boundary, bincode::config::standard())
+                    .expect("boundary steps of plain vectors always encode"),
+            );
+        }
+        checked_file::encode(&MAGIC, version, &header, &payload)
     }
 
     /// Reads the file bytes (versions 3 and 4, or the layout of versions 1 and 2), checking
@@ -242,12 +292,16 @@ impl Pairs {
         if bytes.starts_with(&MAGIC) && matches!(version, Some(1 | 2)) {
             return from_bytes_v2(bytes);
         }
-        let file = checked_file::decode(bytes, &MAGIC, &[FORMAT_PAIRS_ONLY, FORMAT_VERSION])?;
+        let file = checked_file::decode(
+            bytes,
+            &MAGIC,
+            &[FORMAT_PAIRS_ONLY, FORMAT_REJECTED, FORMAT_VERSION],
+        )?;
         let h = file.header;
-        let expected = if file.version == FORMAT_VERSION {
-            24
-        } else {
-            16
+        let expected = match file.version {
+            FORMAT_VERSION => 32,
+            FORMAT_REJECTED => 24,
+            _ => 16,
         };
         let (Some(rows), Some(fc), Some(tc), true) = (
             checked_file::u64_at(h, 0),
@@ -259,8 +313,40 @@ impl Pairs {
                 message: format!("header of {} bytes, expected {expected}", h.len()),
             });
         };
-        let rejected_rows = checked_file::u64_at(h, 16);
-        decode_payload(file.payload, file.version, rows, fc, tc, rejected_rows)
+        let mut rejected_rows = checked_file::u64_at(h, 16);
+        let boundary_rows = checked_file::u64_at(h, 24);
+        let mut rest = file.payload;
+        if file.version == FORMAT_VERSION && rejected_rows == Some(NO_REJECTED) {
+            rejected_rows = None;
+        }
+        let mut data = decode_payload(&mut rest, file.version, rows, fc, tc, rejected_rows)?;
+        if let Some(n) = boundary_rows {
+            let (boundary, used): (BoundarySteps, usize) =
+                bincode::serde::decode_from_slice(rest, bincode::config::standard()).map_err(
+                    |e| EnergyError::CorruptDataset {
+                        message: e.to_string(),
+                    },
+                )?;
+            boundary
+                .check()
+                .map_err(|message| EnergyError::CorruptDataset { message })?;
+            if boundary.len() as u64 != n {
+                return Err(EnergyError::CorruptDataset {
+                    message: format!(
+                        "{} boundary steps in the payload, the header says {n}",
+                        boundary.len()
+                    ),
+                });
+            }
+            rest = &rest[used..];
+            data.boundary = Some(boundary);
+        }
+        if !rest.is_empty() {
+            return Err(EnergyError::CorruptDataset {
+                message: format!("{} bytes after the payload's last part", rest.len()),
+            });
+        }
+        Ok(data)
     }
 
     /// Writes the dataset file atomically ([`checked_file::write_atomically`]).
@@ -360,13 +446,20 @@ fn from_bytes_v2(bytes: &[u8]) -> Result<Pairs> {
         }
         .into());
     }
-    decode_payload(payload, version, rows, fc, tc, None)
+    let mut rest = payload;
+    let data = decode_payload(&mut rest, version, rows, fc, tc, None)?;
+    if !rest.is_empty() {
+        return Err(EnergyError::CorruptDataset {
+            message: format!("payload does not match the header's {rows} rows"),
+        });
+    }
+    Ok(data)
 }
 
-/// Decodes a payload of format `version` and checks it against the header's shape (and, in
-/// format 4, its count of rejected steps).
+/// Decodes the pairs (and, given their count, the rejected steps) at the start of `payload`, of
+/// format `version`, checks them against the header's shape and advances `payload` past them.
 fn decode_payload(
-    payload: &[u8],
+    payload: &mut &[u8],
     version: u32,
     rows: u64,
     fc: u32,
@@ -393,6 +486,7 @@ fn decode_payload(
             triangles: v1.triangles,
             provenance: None,
             rejected: None,
+            boundary: None,
         };
         (data, used)
     } else {
@@ -418,7 +512,7 @@ fn decode_payload(
         used += more;
         data.rejected = Some(rejected);
     }
-    if used != payload.len()
+    if used > payload.len()
         || data.len() as u64 != rows
         || data.features.len() != data.len() * FEATURE_COUNT
         || data.targets.len() != data.len() * TARGET_COUNT
@@ -437,6 +531,7 @@ fn decode_payload(
             message: "non-finite value".into(),
         });
     }
+    *payload = &payload[used..];
     Ok(data)
 }
 
@@ -571,7 +666,7 @@ mod tests {
             Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::File(FileError::UnsupportedVersion {
                 found: 9,
-                supported: 4
+                supported: 5
             })
         );
         let n = bytes.len() as u64;
@@ -617,6 +712,67 @@ mod tests {
                 .expect("finite");
         }
         r
+    }
+
+    fn boundary() -> BoundarySteps {
+        use crate::steps::RejectReason;
+        let mut b = BoundarySteps::new();
+        for i in 0..4 {
+            let state: [f64; 12] = std::array::from_fn(|k| (i * 12 + k) as f64 * 2e-3);
+            let outcome = [None, Some(RejectReason::JointStop)][i % 2];
+            b.push(&state, &[0.01, 0.02 * i as f64, 0.0], i as u32, outcome)
+                .expect("finite");
+        }
+        b
+    }
+
+    #[test]
+    fn pairs_with_boundary_steps_are_format_5_and_damaged_ones_are_typed_errors() {
+        let d = sample().with_rejected_steps(Some(rejected()));
+        let four = d.to_bytes();
+        let with = d.clone().with_boundary_steps(Some(boundary()));
+        let bytes = with.to_bytes();
+        assert_eq!(bytes[8], 5);
+        let back = Pairs::from_bytes(&bytes).expect("format 5 reads");
+        assert_eq!(back, with);
+        assert_eq!(back.boundary_steps().map(BoundarySteps::len), Some(4));
+        // Its payload begins with format 4's: the pairs and rejected steps, then the walks.
+        let f4 = checked_file::decode(&four, &MAGIC, &[4]).expect("format 4");
+        let f5 = checked_file::decode(&bytes, &MAGIC, &[5]).expect("format 5");
+        assert!(f5.payload.starts_with(f4.payload));
+        assert_eq!(&f5.header[..24], f4.header);
+        // Without rejected steps: the count says none.
+        let walks = sample().with_boundary_steps(Some(boundary()));
+        let w = walks.to_bytes();
+        let file = checked_file::decode(&w, &MAGIC, &[5]).expect("format 5");
+        assert_eq!(checked_file::u64_at(file.header, 16), Some(u64::MAX));
+        assert_eq!(Pairs::from_bytes(&w).expect("reads"), walks);
+        // A header that miscounts the walks, one of format 4's length, a payload cut inside the
+        // walks, bytes after the last part.
+        let mut header = f5.header.to_vec();
+        header[24] = 9;
+        let v = checked_file::encode(&MAGIC, 5, &header, f5.payload);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { message }) if message.contains("header says 9")
+        ));
+        let v = checked_file::encode(&MAGIC, 5, &f5.header[..24], f5.payload);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { message }) if message.contains("expected 32")
+        ));
+        let v = checked_file::encode(&MAGIC, 5, f5.header, &f5.payload[..f5.payload.len() - 3]);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { .. })
+        ));
+        let mut longer = f5.payload.to_vec();
+        longer.push(0);
+        let v = checked_file::encode(&MAGIC, 5, f5.header, &longer);
+        assert!(matches!(
+            Pairs::from_bytes(&v),
+            Err(EnergyError::CorruptDataset { message }) if message.contains("after the payload")
+        ));
     }
 
     #[test]

@@ -4,6 +4,7 @@
 // Index loops over joints, rows and contacts mirror the equations in docs/model.md.
 #![allow(clippy::needless_range_loop)]
 
+pub mod boundary;
 pub mod collect;
 pub mod dataset;
 mod error;
@@ -20,6 +21,7 @@ pub mod steps;
 mod transition;
 pub mod validity;
 
+pub use boundary::BoundarySteps;
 pub use checked_file::SharedIoError;
 pub use collect::{CollectParams, CollectReport, Coverage, Observer, collect};
 pub use dataset::{Pairs, Provenance, TARGET_NAMES};

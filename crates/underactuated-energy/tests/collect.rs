@@ -44,7 +44,8 @@ fn rejected_steps_are_recorded_beside_the_same_pairs() {
         .pairs(400)
         .triangles(10)
         .seed(4)
-        .settings(physical);
+        .settings(physical)
+        .boundary_per_pair(0);
     let m = HandModel::model_o();
     let (with, report) = collect(&m, &params, &mut ()).expect("collects");
     let (without, report0) = collect(&m, &params.rejected_per_pair(0), &mut ()).expect("collects");
@@ -251,4 +252,79 @@ proptest! {
             }
         }
     }
+}
+
+/// The boundary walks change neither the walk nor the pairs, record `boundary_per_pair` steps
+/// per pair kept and lost, reach the joint stops far more often than the pairs' walk, round-trip
+/// through the file (format 5) and are bounded.
+#[test]
+fn boundary_walks_record_kept_and_lost_steps_beside_the_same_pairs() {
+    use underactuated_energy::{RejectReason, ValidityRule};
+    let physical = GraspSettings::with_rule(ValidityRule::physical());
+    let params = CollectParams::new()
+        .pairs(400)
+        .triangles(10)
+        .seed(4)
+        .settings(physical);
+    let m = HandModel::model_o();
+    let (with, report) = collect(&m, &params, &mut ()).expect("collects");
+    let (without, report0) = collect(&m, &params.boundary_per_pair(0), &mut ()).expect("collects");
+    assert_eq!(without.boundary_steps(), None);
+    assert_eq!(
+        without.to_bytes()[8],
+        4,
+        "pairs and rejected steps stay format 4"
+    );
+    assert_eq!(with.clone().with_boundary_steps(None), without);
+    assert_eq!(
+        with.clone().with_boundary_steps(None).to_bytes(),
+        without.to_bytes()
+    );
+    assert_eq!(report0.boundary_steps, 0);
+    let b = with.boundary_steps().expect("recorded");
+    assert_eq!(b.len(), 4 * 400, "the default, 4 a pair");
+    assert_eq!(report.boundary_steps, b.len());
+    assert_eq!(report.boundary_lost, b.lost());
+    let lost = b.len() - b.survived_count();
+    assert!(
+        lost > 0 && b.survived_count() > 0,
+        "{lost} of {} lost",
+        b.len()
+    );
+    let stops = b.lost().get(RejectReason::JointStop);
+    let walk_stops = report.rejected_by_reason.get(RejectReason::JointStop);
+    assert!(
+        stops > 5 * walk_stops.max(1),
+        "boundary walks {stops} joint stops, the pairs' walk {walk_stops}"
+    );
+    // Each triangle's records are its own, of the collection's step sizes (a fifth of a random
+    // direction added does not change a size: it is drawn after).
+    for i in 0..b.len() {
+        let t = b.triangle(i) as usize;
+        let row = with
+            .triangle_indices()
+            .iter()
+            .position(|k| *k as usize == t)
+            .expect("the triangle has pairs");
+        assert_eq!(&b.state(i)[9..], &with.features(row)[15..]);
+        let da = b.step(i);
+        let size = (da[0] * da[0] + da[1] * da[1] + da[2] * da[2]).sqrt();
+        assert!((0.01 - 1e-12..=0.03 + 1e-12).contains(&size), "{size}");
+    }
+    let bytes = with.to_bytes();
+    assert_eq!(bytes[8], 5, "format 5 with boundary steps");
+    assert_eq!(Pairs::from_bytes(&bytes).expect("reads"), with);
+    // Without rejected steps too.
+    let walks_only = with.clone().with_rejected_steps(None);
+    let back = Pairs::from_bytes(&walks_only.to_bytes()).expect("reads");
+    assert_eq!(back.rejected_steps(), None);
+    assert_eq!(back, walks_only);
+    assert_eq!(run_in_pool(1, &params), run_in_pool(3, &params));
+    assert!(matches!(
+        collect(&m, &params.boundary_per_pair(9), &mut ()),
+        Err(EnergyError::InvalidParameter {
+            name: "boundary_per_pair",
+            ..
+        })
+    ));
 }
