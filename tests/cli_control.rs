@@ -98,6 +98,7 @@ fn train_stores_a_feasibility_model_when_the_pairs_carry_lost_steps() {
     );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("lost steps by reason: "), "{text}");
+    assert!(text.contains("boundary walks: 3200 steps"), "{text}");
     let train = |out_path: &std::path::Path, extra: &[&str]| {
         let p = s(&pairs);
         let o = s(out_path);
@@ -130,6 +131,10 @@ fn train_stores_a_feasibility_model_when_the_pairs_carry_lost_steps() {
     let text = train(&with, &[]);
     assert!(text.contains("feasibility held back ("), "{text}");
     assert!(text.contains("ROC AUC "), "{text}");
+    assert!(
+        text.contains("feasibility boundary walks: trained on 3200 steps"),
+        "{text}"
+    );
     let map = pom_control::LearnedMap::load(&with).expect("loads");
     let f = map.feasibility().expect("stored in the map file");
     assert_eq!(f.report().trees, 8);

@@ -151,6 +151,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             report.rejected_by_reason, report.rejected_kept
         );
     }
+    if report.boundary_steps > 0 {
+        println!(
+            "boundary walks: {} steps recorded kept or lost (lost: {})",
+            report.boundary_steps, report.boundary_lost
+        );
+    }
     println!(
         "mean step: {:.3} mm, {:.3} deg",
         report.mean_step_translation * 1000.0,

@@ -246,4 +246,16 @@ fn print_feasibility(r: &pom_control::FeasibilityReport, seconds: f64) {
         "feasibility held back ({} steps of {} triangles, {} lost): accuracy {accuracy}, ROC AUC {auc}",
         r.held_back_rows, r.held_back_triangles, r.held_back_rejected
     );
+    if r.boundary_survived + r.boundary_lost > 0 {
+        let fmt = |v: Option<f64>| v.map_or_else(|| "undefined".to_owned(), |a| format!("{a:.4}"));
+        println!(
+            "feasibility boundary walks: trained on {} steps ({} lost: {}); held back {}: accuracy {}, ROC AUC {}",
+            r.boundary_survived + r.boundary_lost,
+            r.boundary_lost,
+            r.boundary_lost_by_reason,
+            r.held_back_boundary_rows,
+            fmt(r.boundary_accuracy),
+            fmt(r.boundary_roc_auc)
+        );
+    }
 }

@@ -1,14 +1,15 @@
 //! The learned feasibility model with and without the collection's boundary walks
 //! (`CollectParams::boundary_per_pair`), under the `physical` rule: the held-back ROC AUC by
 //! triangle, and the model's score on the steps of the letters A–E — the steps greedy Alg. 1
-//! takes with the exact map and candidate steps around each, each labelled by the energy model
+//! takes with the exact map, and those of `Mpc` over the plant's exact feasibility (which writes
+//! them all), and 12 candidate steps around each, each labelled by the energy model
 //! (`Grasp::step` Ok or Err) — with the steps from states where some tried step meets a joint
 //! stop scored apart.
 //!
 //! `cargo run -p pom-control --example feasibility_boundary` (`PAIRS=<n>` pairs, 58 a triangle,
 //! default 29,000; `WALKS=<b,…>` the boundary steps per pair to compare, default `0,1,2,4`; one
 //! collection with the largest, the others its walks' prefixes, which are the walks a smaller
-//! setting takes)
+//! setting takes; `WRITE=1`: also write A–E with `Mpc` over each model and the exact map)
 
 use std::cell::RefCell;
 
@@ -172,6 +173,38 @@ fn score(model: &FeasibilityModel, steps: &[&Step]) -> Result<String, Box<dyn st
     ))
 }
 
+/// `Mpc` over `model` (and the exact map) writing A–E under the plant's rule: waypoints
+/// reached of those run, and the letters' ends.
+fn write_with(
+    plant: &Plant,
+    model: &FeasibilityModel,
+) -> Result<String, Box<dyn std::error::Error>> {
+    let params = ControllerParams::new().tolerance(2e-3).max_iterations(300);
+    let (mut reached, mut total) = (0, 0);
+    let mut ends = Vec::new();
+    for ch in "ABCDE".chars() {
+        let tri = triangle(WRITING_OBJECT)?;
+        let setup = Simulation::new(start_grasp(plant, &tri)?, WRITING_POM_HEIGHT)?;
+        let wps = Letter::new(ch).ok_or("letter")?.waypoints_at(&setup.start);
+        let hand = SimHand::new(setup.sim.clone(), setup.max_step)?;
+        let tracker = SimTracker::new(setup.sim.clone(), 0.0, 0.0, 0)?;
+        let map = ExactMap::new(setup.sim.clone());
+        let mut c = PomController::new(hand, tracker, map, params)?
+            .with_planner(Mpc::new(model.clone(), MpcParams::new())?);
+        let outs = c.run_waypoints(&wps, &mut ())?;
+        reached += outs.iter().filter(|o| o.reached()).count();
+        total += wps.len();
+        ends.push(format!(
+            "{ch} {}",
+            outs.last().map_or("-", |o| o.termination.label())
+        ));
+    }
+    Ok(format!(
+        "{reached}/{total} waypoints reached; ends: {}",
+        ends.join(", ")
+    ))
+}
+
 /// Every step; the steps the planner took (the first of each state's); the steps from states
 /// where some tried step met a joint stop.
 fn subsets(eval: &[Step]) -> (Vec<&Step>, Vec<&Step>, Vec<&Step>) {
@@ -255,12 +288,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let model = FeasibilityModel::train(&d, &FeasibilityParams::new())?;
         let r = model.report();
         println!(
-            "boundary_per_pair {b}: {} boundary records ({} lost: {}); trained in {:.1} s, {} leaves",
+            "boundary_per_pair {b}: {} boundary records ({} lost: {}); trained in {:.1} s, {} leaves, {} bytes",
             r.boundary_survived + r.boundary_lost,
             r.boundary_lost,
             r.boundary_lost_by_reason,
             t0.elapsed().as_secs_f64(),
-            model.forest().n_leaves()
+            model.forest().n_leaves(),
+            model.to_bytes()?.len()
         );
         println!(
             "  held back (by triangle), pairs + lost steps: AUC {:?}, accuracy {:?}; boundary steps: AUC {:?}, accuracy {:?} ({} rows)",
@@ -277,6 +311,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!(
                 "  {name} A–E, at joint stops: {}",
                 score(&model, &at_stops)?
+            );
+        }
+        if std::env::var("WRITE").is_ok() {
+            println!(
+                "  mpc over the model, exact map: {}",
+                write_with(&plant, &model)?
             );
         }
     }

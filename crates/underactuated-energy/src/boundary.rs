@@ -247,8 +247,8 @@ mod tests {
         assert!(b.survived(0) && !b.survived(1));
         assert_eq!(b.survived_count(), 1);
         assert_eq!(b.lost().get(RejectReason::JointStop), 1);
-        assert_eq!(b.state(1)[0], 2.0);
-        assert_eq!(b.step(1)[1], 0.02);
+        assert_eq!(b.state(1)[0].to_bits(), 2.0f64.to_bits());
+        assert_eq!(b.step(1)[1].to_bits(), 0.02f64.to_bits());
         assert_eq!(b.triangle(1), 4);
         assert!(b.check().is_ok());
         assert!(matches!(
