@@ -16,7 +16,11 @@ fn iteration(c: &mut Criterion) {
     let model = HandModel::model_o();
     let (pairs, _) = collect(
         &model,
-        &CollectParams::new().pairs(29_000).triangles(500).seed(1),
+        &CollectParams::new()
+            .pairs(29_000)
+            .triangles(500)
+            .seed(1)
+            .boundary_per_pair(0),
         &mut (),
     )
     .expect("collection runs");

@@ -16,7 +16,8 @@ fn small_map(rule: ValidityRule) -> LearnedMap {
         .pairs(2_000)
         .triangles(40)
         .seed(3)
-        .settings(GraspSettings::with_rule(rule));
+        .settings(GraspSettings::with_rule(rule))
+        .boundary_per_pair(0);
     let (pairs, _) =
         underactuated_energy::collect(&HandModel::model_o(), &params, &mut ()).expect("collects");
     LearnedMap::train_on_pairs(&pairs, &ForestParams::paper().n_trees(20).seed(1)).expect("trains")

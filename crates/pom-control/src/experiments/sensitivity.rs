@@ -171,7 +171,9 @@ pub fn sensitivity_row(
         .pairs(pairs)
         .triangles((pairs / 58).max(1))
         .seed(seed)
-        .settings(GraspSettings::with_rule(case.rule));
+        .settings(GraspSettings::with_rule(case.rule))
+        // The map alone is trained: no boundary walks (the pairs are the same bytes).
+        .boundary_per_pair(0);
     let (data, _) = underactuated_energy::collect(&case.model, &collect, &mut ())?;
     let map = LearnedMap::train_on_pairs(&data, forest)?;
     let plant = Plant {
