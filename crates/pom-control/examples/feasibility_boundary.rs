@@ -9,7 +9,7 @@
 //! `cargo run -p pom-control --example feasibility_boundary` (`PAIRS=<n>` pairs, 58 a triangle,
 //! default 29,000; `WALKS=<b,…>` the boundary steps per pair to compare, default `0,1,2,4`; one
 //! collection with the largest, the others its walks' prefixes, which are the walks a smaller
-//! setting takes; `WRITE=1`: also write A–E with `Mpc` over each model and the exact map)
+//! setting takes; `TREES`, `DEPTH`, `LEAF`: the forest; `WRITE=1`: also write A–E with `Mpc` over each model and the exact map)
 
 use std::cell::RefCell;
 
@@ -236,6 +236,26 @@ fn prefix(b: &BoundarySteps, pairs_of: &[usize], per_pair: usize) -> BoundarySte
     out
 }
 
+/// The default forest, or `TREES=<n> DEPTH=<d> LEAF=<rows>` from the environment.
+fn forest_params() -> FeasibilityParams {
+    let var = |name| {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+    };
+    let mut p = FeasibilityParams::new();
+    if let Some(n) = var("TREES") {
+        p = p.trees(n);
+    }
+    if let Some(n) = var("DEPTH") {
+        p = p.max_depth(n);
+    }
+    if let Some(n) = var("LEAF") {
+        p = p.min_samples_leaf(n);
+    }
+    p
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pairs: usize = std::env::var("PAIRS")
         .ok()
@@ -285,7 +305,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map(|f| prefix(f, &pairs_of, b)),
         );
         let t0 = std::time::Instant::now();
-        let model = FeasibilityModel::train(&d, &FeasibilityParams::new())?;
+        let model = FeasibilityModel::train(&d, &forest_params())?;
         let r = model.report();
         println!(
             "boundary_per_pair {b}: {} boundary records ({} lost: {}); trained in {:.1} s, {} leaves, {} bytes",

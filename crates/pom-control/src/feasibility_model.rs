@@ -1,14 +1,16 @@
 //! The learned feasibility model: a small random forest that predicts from (X, T, ȧ) whether the
-//! grasp survives the actuator step ȧ, trained on a collection's accepted steps (the pairs) and
-//! rejected steps ([`underactuated_energy::RejectedSteps`]).
+//! grasp survives the actuator step ȧ, trained on a collection's accepted steps (the pairs),
+//! rejected steps ([`underactuated_energy::RejectedSteps`]) and boundary-walk steps, kept and
+//! lost ([`underactuated_energy::BoundarySteps`]: the walks that reach the joint stops).
 //!
 //! A regression forest on the 0/1 label (1: the step kept the grasp) averages leaf frequencies,
 //! so its output is the survival probability. Its inputs are the 15 values
 //! [`FEASIBILITY_FEATURE_NAMES`]: X as g_o, g_x, g_y (the map's encoding of the grasp frame), the
 //! triangle's sides, and the step. Training holds back a seeded fifth of the *triangles* (all
 //! steps of an object, so the held-back score is that of objects the model has not seen) and
-//! reports accuracy at 0.5 and ROC AUC there ([`FeasibilityReport`]); the model kept is the one
-//! so scored (fitted on the other triangles).
+//! reports accuracy at 0.5 and ROC AUC there ([`FeasibilityReport`]: on the held-back pairs and
+//! lost steps, and apart on the held-back boundary steps); the model kept is the one so scored
+//! (fitted on the other triangles).
 //!
 //! # Part file
 //!
@@ -308,11 +310,11 @@ fn encode(x: &[f64], t: &[f64], da: &[f64]) -> [f64; FEASIBILITY_FEATURE_COUNT] 
 }
 
 impl FeasibilityModel {
-    /// Trains on the accepted (the pairs) and rejected steps of `pairs` with `params`, holding
-    /// back a seeded fraction of the triangles for the report.
+    /// Trains on the accepted (the pairs), rejected and boundary-walk steps of `pairs` with
+    /// `params`, holding back a seeded fraction of the triangles for the report.
     ///
     /// # Errors
-    /// [`FeasibilityError::NoRejectedSteps`] for pairs without step records,
+    /// [`FeasibilityError::NoRejectedSteps`] for pairs with neither rejected nor boundary steps,
     /// [`FeasibilityError::TooFewTriangles`], [`FeasibilityError::InvalidParameter`] and the
     /// forest's errors.
     pub fn train(pairs: &Pairs, params: &FeasibilityParams) -> Result<Self, FeasibilityError> {
