@@ -108,7 +108,7 @@ fn letter_steps(plant: &Plant, oracle: bool) -> Result<Vec<Step>, Box<dyn std::e
         let c = PomController::new(hand, tracker, map, params)?;
         let planner = if oracle {
             let exact = ExactFeasibility::new(setup.sim.clone());
-            GreedyOrMpc::Mpc(Mpc::new(exact, MpcParams::new())?)
+            GreedyOrMpc::Mpc(Box::new(Mpc::new(exact, MpcParams::new())?))
         } else {
             GreedyOrMpc::Greedy
         };
