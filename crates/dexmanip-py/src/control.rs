@@ -479,13 +479,15 @@ impl PomController {
     /// `Simulation`; `map`: a `LearnedMap`, an `ExactMap` or `"model"` (the simulation's exact
     /// map, which needs a `Simulation` as hand or tracker). The keyword arguments are Alg. 1's
     /// parameters (`pom_control::ControllerParams`); `None` is the Rust default
-    /// (`rust_defaults()["PomController"]`). `planner` chooses each step: `"greedy"` (Alg. 1),
+    /// (`rust_defaults()["PomController"]`); `stall=(window, min_progress)` ends a goal whose
+    /// distance has not come down by `min_progress` (m) in `window` iterations as unreachable
+    /// (off by default). `planner` chooses each step: `"greedy"` (Alg. 1),
     /// `"mpc"` (over the learned map's feasibility model, or the simulation's exact one with
     /// `map="model"`; its parameters `horizon`, `min_survival`, `risk_weight` (m), `patience`,
     /// `min_progress` and `planner_seed`, `pom_control::MpcParams`) or `"graph"` (a path through
     /// the reachable set of a `Simulation` given as the hand: the oracle bound).
     #[new]
-    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, stall = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         hand: &Bound<'_, PyAny>,
@@ -498,6 +500,7 @@ impl PomController {
         min_fraction: Option<f64>,
         land: Option<bool>,
         tracker_retries: Option<usize>,
+        stall: Option<(usize, f64)>,
         planner: &str,
         horizon: Option<usize>,
         min_survival: Option<f64>,
@@ -578,6 +581,10 @@ impl PomController {
             .min_fraction(min_fraction.unwrap_or(d.min_fraction))
             .land(land.unwrap_or(d.land))
             .tracker_retries(tracker_retries.unwrap_or(d.tracker_retries));
+        let params = match stall {
+            Some((window, min_progress)) => params.stall(window, min_progress),
+            None => params,
+        };
         let inner = RustController::new(hand, tracker, map, params)
             .map_err(value_error)?
             .with_planner(planner);

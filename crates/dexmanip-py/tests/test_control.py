@@ -148,3 +148,12 @@ def test_a_controller_takes_a_planner_and_refuses_bad_ones():
         control.PomController(control.SimulatedHand(sim), sim, "model", planner="graph")
     with pytest.raises(ValueError, match="planner"):
         control.write_text("C", "model", planner="astar")
+
+
+def test_a_stall_ends_a_goal_that_makes_no_progress_as_unreachable():
+    sim = control.Simulation(SIDES)
+    far = goal_from(sim, 0.5)  # half a metre away: the POM soon stops coming closer
+    o = control.PomController(sim, sim, "model", stall=(5, 1e-3)).reach(far)
+    assert o["termination"] == "unreachable" and o["iterations"] < 300, o
+    with pytest.raises(ValueError, match="stall"):
+        control.PomController(sim, sim, "model", stall=(0, 1e-3))

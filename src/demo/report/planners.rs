@@ -23,7 +23,10 @@ fn cell(letters: &[LetterResult]) -> String {
     let error = if seen.is_empty() {
         "—".to_owned()
     } else {
-        mm(seen.iter().map(|l| l.error_mean).sum::<f64>() / seen.len() as f64)
+        format!(
+            "{} mm",
+            mm(seen.iter().map(|l| l.error_mean).sum::<f64>() / seen.len() as f64)
+        )
     };
     format!(
         "{written} of {} written; {reached} of {n} waypoints{bound}; {error}",

@@ -156,6 +156,7 @@ class PomController:
         min_fraction: Optional[float] = None,
         land: Optional[bool] = None,
         tracker_retries: Optional[int] = None,
+        stall: Optional[tuple[int, float]] = None,
         planner: str = ...,
         horizon: Optional[int] = None,
         min_survival: Optional[float] = None,
