@@ -78,6 +78,10 @@ fn bad_planner_input_exits_2_before_any_work() {
             vec!["workspace", "--object", "1", "--planner", "mpc"],
             "give --controller",
         ),
+        (
+            vec!["eval", "steps", "--controller", "model", "--planner", "mpc"],
+            "does not apply",
+        ),
     ];
     for (args, word) in cases {
         let json = d.path().join("out.json");

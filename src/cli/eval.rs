@@ -186,6 +186,14 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         }
         EvalCommand::Sensitivity(args) => sensitivity(args),
         EvalCommand::Steps { map, steps } => {
+            // Step honouring measures the map's own step, greedy's by definition.
+            if map.planner.planner != super::planner::PlannerName::Greedy {
+                return Err(CliError::BadInput(
+                    "eval steps measures how the map honours greedy's step: --planner does not \
+                     apply"
+                        .into(),
+                ));
+            }
             let learned = load_map(map)?.map(|m| m.normalise_steps(!steps.raw));
             let plant = map.plant(&learned)?;
             let info =
