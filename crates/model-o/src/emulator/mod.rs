@@ -14,7 +14,7 @@ mod servo;
 pub use faults::{FaultCounts, FaultKind, Faults};
 pub use memory::MemoryTransport;
 pub use pty::{PTY_STALL_LIMIT, PtyEmulator, PtyTransport};
-pub use servo::{Load, LoadDirection, VirtualServo};
+pub use servo::{Compliance, Load, LoadDirection, VirtualServo};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -114,6 +114,68 @@ impl Load {
     }
 }
 
+/// The finite stiffness of the servo's position controller: with the XM430's default Position
+/// I Gain of 0 the controller is proportional, so a load holds the shaft off its set point by a
+/// steady error.
+///
+/// The model: the P-term's output is `KPP · e` PWM units for a position error `e` ticks, with
+/// `KPP = Position P Gain / 128` (the e-manual's gain conversion); at stall the motor's current is
+/// proportional to the PWM, full PWM (885 units = 100 %) driving the stall current. The
+/// controller's stiffness is therefore `k_c = KPP · I_stall / 885` amperes per tick, and a load
+/// needing `I` amperes holds the shaft `I / k_c` ticks short of its set point. For the
+/// XM430-W350 at 12 V (stall 4.1 N·m at 2.3 A) and the default P gain 800:
+/// `k_c = 6.25 · 2.3 / 885 = 0.0162` A per tick (≈ 18.9 N·m/rad at the shaft).
+///
+/// # Example
+/// ```
+/// use model_o::emulator::Compliance;
+/// let c = Compliance::xm430_w350();
+/// assert!((c.stiffness(800) - 6.25 * 2.3 / 885.0).abs() < 1e-12);
+/// # Ok::<(), model_o::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Compliance {
+    stall_current: f64,
+}
+
+impl Compliance {
+    /// The PWM that drives the stall current, units (885 = 100 %).
+    pub const FULL_PWM: f64 = 885.0;
+
+    /// A controller whose full PWM drives `stall_current` amperes through the stalled motor.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] for a stall current that is not finite and positive.
+    pub fn new(stall_current: f64) -> CrateResult<Self> {
+        if !(stall_current.is_finite() && stall_current > 0.0) {
+            return Err(Error::InvalidConfig {
+                name: "stall current",
+                value: stall_current.to_string(),
+                reason: "must be finite and positive (A)",
+            });
+        }
+        Ok(Self { stall_current })
+    }
+
+    /// The XM430-W350's: 2.3 A stall current at 12 V.
+    #[must_use]
+    pub fn xm430_w350() -> Self {
+        Self { stall_current: 2.3 }
+    }
+
+    /// The stall current, A.
+    #[must_use]
+    pub fn stall_current(&self) -> f64 {
+        self.stall_current
+    }
+
+    /// The controller's stiffness at Position P Gain `p_gain`, A per tick.
+    #[must_use]
+    pub fn stiffness(&self, p_gain: i64) -> f64 {
+        p_gain.max(0) as f64 / 128.0 * self.stall_current / Self::FULL_PWM
+    }
+}
+
 /// An emulated XM430-W350-R in position control mode (3) or current-based position control mode
 /// (5).
 ///
@@ -138,6 +200,14 @@ impl Load {
 /// same speed. In mode 3 it moves to the goal regardless of the load. Not modelled: no-load
 /// friction (an unloaded shaft moves in mode 5 whatever the Goal Current), the load moving the
 /// shaft while torque is off, overload trips from a high load current.
+///
+/// **Compliance** (opt-in, [`set_compliance`](Self::set_compliance); off by default: the shaft is
+/// at its set point whatever the load). With a [`Compliance`] and torque on, the profile's
+/// position is the controller's set point and the shaft sits where the controller's current
+/// `k_c · (set point − shaft)` equals the load's: a linear spring of stiffness `k_L` past the
+/// set point by `d` deflects the shaft `k_L · d / (k_c + k_L)` ticks back. Present Position and
+/// Present Current read the deflected shaft. In mode 5 the set point stops where the deflected
+/// shaft meets the load at |Goal Current| (the stall position is unchanged).
 #[derive(Debug, Clone)]
 pub struct VirtualServo {
     table: [u8; TABLE_SIZE],
@@ -148,6 +218,7 @@ pub struct VirtualServo {
     /// Lowest and highest goal positions ever accepted, ticks.
     goal_range: Option<(i64, i64)>,
     load: Option<Load>,
+    compliance: Option<Compliance>,
 }
 
 impl VirtualServo {
@@ -162,6 +233,7 @@ impl VirtualServo {
             tick_ms: 0.0,
             goal_range: None,
             load: None,
+            compliance: None,
         };
         for item in ITEMS {
             s.set(item, item.initial);
@@ -223,10 +295,45 @@ impl VirtualServo {
         self.goal_range
     }
 
-    /// The shaft position, ticks (fractional).
+    /// The shaft position, ticks (fractional): the set point, deflected by the load when the
+    /// servo is compliant.
     #[must_use]
     pub fn position(&self) -> f64 {
+        match (self.compliance, self.load) {
+            (Some(c), Some(load)) if self.get(&ct::TORQUE_ENABLE) == 1 => {
+                let kc = c.stiffness(self.get(&ct::POSITION_P_GAIN));
+                let d = load.penetration(self.position);
+                if d == 0.0 {
+                    self.position
+                } else if kc > 0.0 {
+                    self.position
+                        - load.direction.sign() * load.stiffness * d / (kc + load.stiffness)
+                } else {
+                    // No P gain: nothing holds the shaft against the spring.
+                    load.contact
+                }
+            }
+            _ => self.position,
+        }
+    }
+
+    /// The controller's set point (the profile's position), ticks: the shaft itself unless the
+    /// servo is compliant and loaded.
+    #[must_use]
+    pub fn set_point(&self) -> f64 {
         self.position
+    }
+
+    /// Makes the position controller compliant (`None`: infinitely stiff, the default).
+    pub fn set_compliance(&mut self, compliance: Option<Compliance>) {
+        self.compliance = compliance;
+        self.sync_present();
+    }
+
+    /// The position controller's compliance.
+    #[must_use]
+    pub fn compliance(&self) -> Option<Compliance> {
+        self.compliance
     }
 
     /// Moves the shaft by hand (torque off) or by an external load.
@@ -252,7 +359,7 @@ impl VirtualServo {
     #[must_use]
     pub fn load_current(&self) -> f64 {
         self.load
-            .map_or(0.0, |l| l.direction.sign() * l.current_at(self.position))
+            .map_or(0.0, |l| l.direction.sign() * l.current_at(self.position()))
     }
 
     /// Latches a hardware error (e.g. [`ct::hardware_error::OVERLOAD`]); torque goes off when
@@ -266,7 +373,7 @@ impl VirtualServo {
     }
 
     fn sync_present(&mut self) {
-        self.set(&ct::PRESENT_POSITION, self.position.round() as i64);
+        self.set(&ct::PRESENT_POSITION, self.position().round() as i64);
         let current = if self.get(&ct::TORQUE_ENABLE) == 1 {
             let raw = (self.load_current() / ct::units::AMPERE_PER_UNIT).round();
             raw.clamp(
@@ -293,7 +400,14 @@ impl VirtualServo {
             if let (Some(load), 5) = (self.load, self.get(&ct::OPERATING_MODE)) {
                 // The shaft cannot press further than where the load needs the goal current.
                 let goal_current = ct::units::current_to_ampere(self.get(&ct::GOAL_CURRENT)).abs();
-                let stall = load.stall_position(goal_current);
+                let mut stall = load.stall_position(goal_current);
+                if let Some(c) = self.compliance {
+                    // The set point at which the deflected shaft is at the stall position.
+                    let kc = c.stiffness(self.get(&ct::POSITION_P_GAIN));
+                    if kc > 0.0 {
+                        stall += load.direction.sign() * goal_current / kc;
+                    }
+                }
                 if load.penetration(goal) > load.penetration(stall) {
                     goal = stall;
                 }
@@ -611,6 +725,45 @@ mod tests {
         );
         s.set_load(None);
         assert_eq!(s.get(&ct::PRESENT_CURRENT), 0);
+    }
+
+    #[test]
+    fn a_compliant_servo_lags_its_goal_by_the_load_over_the_controller_stiffness() {
+        // Position mode, goal 100 ticks past a 0.002 A/tick spring, P gain 800.
+        let mut s = loaded(3, 200);
+        s.set_compliance(Some(Compliance::xm430_w350()));
+        let kc = 800.0 / 128.0 * 2.3 / 885.0;
+        s.write(116, &bytes(&ct::GOAL_POSITION, 2400)).unwrap();
+        s.advance(2.0);
+        let lag = 2400.0 - s.position();
+        // The controller's current k_c · lag holds the spring's k_L · (100 − lag).
+        assert!((lag - 0.002 * 100.0 / (kc + 0.002)).abs() < 1e-9, "{lag}");
+        assert!((kc * lag - s.load_current()).abs() < 1e-12);
+        assert!(lag > 10.0, "a visible lag: {lag} ticks");
+        assert_eq!(s.get(&ct::PRESENT_POSITION), s.position().round() as i64);
+        assert!((s.set_point() - 2400.0).abs() < 1e-9);
+        // A stiffer controller (P gain 1600) lags less.
+        s.write(84, &bytes(&ct::POSITION_P_GAIN, 1600)).unwrap();
+        s.advance(0.1);
+        assert!(2400.0 - s.position() < lag);
+        // No load: no lag.
+        s.set_load(None);
+        assert!((s.position() - 2400.0).abs() < 1e-9);
+        // Current-based position mode: the shaft still stalls where the load needs the goal
+        // current (200 units = 0.538 A: 269 ticks past the contact).
+        let mut s = loaded(5, 200);
+        s.set_compliance(Some(Compliance::xm430_w350()));
+        s.write(116, &bytes(&ct::GOAL_POSITION, 3500)).unwrap();
+        s.advance(2.0);
+        assert!((s.position() - 2569.0).abs() < 1e-6, "{}", s.position());
+        assert_eq!(s.get(&ct::PRESENT_CURRENT), 200);
+        assert!(matches!(
+            Compliance::new(0.0),
+            Err(Error::InvalidConfig {
+                name: "stall current",
+                ..
+            })
+        ));
     }
 
     #[test]
