@@ -12,6 +12,7 @@ use super::planner::PlannerName;
 use serde_json::json;
 
 use super::CliError;
+use crate::run::reality::TwinReality;
 use crate::run::twin::{Twin, TwinCamera, TwinSettings};
 use crate::run::{
     CheckedSettings, EndKind, Header, LogWriter, Operator, OperatorError, RunError, RunEvent,
@@ -231,6 +232,11 @@ pub struct Common {
     /// trained on. `--twin-rule` (or the map's rule) applies to it; its file's `rule` does not.
     #[arg(long)]
     pub twin_hand: Option<PathBuf>,
+    /// What the twin adds of a real hand (docs/twin.md): `nominal` (none, the default),
+    /// `realistic` (compliant servos, backlash, tendon friction, 2 frames of camera latency,
+    /// 1.5 % dropped frames), or a JSON file of the effects.
+    #[arg(long, value_name = "FILE|nominal|realistic")]
+    pub twin_reality: Option<String>,
     /// The twin's bus faults once the grasp is formed: `all=P`, or
     /// `drop=P,crc=P,garbage=P,partial=P,delay=P,echo=P,overload=P` (as `dexmanip servo emulate`).
     #[arg(long)]
@@ -492,6 +498,12 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             .iter()
             .map(|p| ("--twin-hand", p.as_path())),
     );
+    let reality_file = common
+        .twin_reality
+        .as_deref()
+        .filter(|r| TwinReality::preset(r).is_none())
+        .map(Path::new);
+    inputs.extend(reality_file.map(|p| ("--twin-reality", p)));
     crate::output::check_outputs(&inputs, &[("--log", common.log.as_path())])?;
     if common.log.exists() {
         return Err(bad(format!(
@@ -575,6 +587,12 @@ fn run_twin(
     {
         return Err(bad(format!("--twin-vanish-after {v}: need seconds ≥ 0")));
     }
+    let reality = match common.twin_reality.as_deref() {
+        Some(arg) => {
+            TwinReality::parse(arg).map_err(|e| bad(format!("--twin-reality {arg}: {e}")))?
+        }
+        None => TwinReality::nominal(),
+    };
     let twin_settings = TwinSettings {
         camera,
         faults,
@@ -584,6 +602,7 @@ fn run_twin(
         max_position_limit: common.twin_max_position_limit,
         rig,
         markers,
+        reality: reality.clone(),
     };
     let held = common.twin_object.unwrap_or(sides);
     let twin = Twin::new(plant, held, pom_height, calibration, &twin_settings)
@@ -597,7 +616,7 @@ fn run_twin(
         "rule": plant.rule().name(),
         "map_hand": p.map.info().hand, "plant_hand": plant.model.spec().name,
         "plant_file": common.twin_hand.as_ref().map(|f| f.display().to_string()),
-        "vanish_after_s": common.twin_vanish_after});
+        "vanish_after_s": common.twin_vanish_after, "reality": reality});
     let tracker_json = json!({"kind": match camera {
             TwinCamera::Ideal => "twin ideal",
             TwinCamera::Rendered { .. } => "twin rendered",
@@ -616,6 +635,10 @@ fn run_twin(
     if injected > 0 {
         eprintln!("the twin injected {injected} bus faults");
     }
+    let (frames, dropped) = tracker.frames();
+    if dropped > 0 {
+        eprintln!("the twin's cameras dropped {dropped} of {frames} frames");
+    }
     finish(&end, &common.log)
 }
 
@@ -632,6 +655,7 @@ fn run_physical(
     if common.twin_faults.is_some()
         || common.twin_rule.is_some()
         || common.twin_hand.is_some()
+        || common.twin_reality.is_some()
         || common.twin_fault_seed.is_some()
         || common.twin_object.is_some()
         || common.pom_height.is_some()

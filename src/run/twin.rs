@@ -26,6 +26,13 @@
 //!   `experiments::contact_change_c` does; the tendons are re-based there.
 //! - **Faults:** bus faults (`drop`, `crc`, `garbage`, …, the emulator's) switch on once the grasp
 //!   is formed, so that start-up checks run on a clean bus; the port can vanish mid-run.
+//! - **Reality** ([`TwinReality`], `docs/twin.md`): the tendon servos' compliance (in the
+//!   emulator: the load holds the shaft off its goal), backlash and tendon friction (two play
+//!   operators between the shaft angle and the tendon the plant is moved to, engaged in the
+//!   closing direction when the grasp forms), camera latency and dropped frames (a
+//!   [`CameraLag`] over the cameras' results: a dropped frame is [`TwinError::FrameDropped`],
+//!   which the runner retries as any tracker failure, `tracker_retries` times in a row at most).
+//!   [`TwinReality::nominal`] switches every effect off.
 
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
@@ -47,6 +54,7 @@ use tag_tracker::{
 };
 use underactuated_energy::{EnergyError, Solver};
 
+use super::reality::{CameraLag, Delivered, Play, TwinReality};
 use super::{Operator, OperatorError, RunTracker, StopFlag};
 
 /// The spring each tendon servo meets once its finger touches the object, A per tick: a 0.15 A
@@ -103,6 +111,8 @@ pub struct TwinSettings {
     pub rig: Option<Rig>,
     /// The hand's markers.
     pub markers: HandMarkers,
+    /// What a real hand adds (servo, tendon and camera effects); nominal: none.
+    pub reality: TwinReality,
 }
 
 impl Default for TwinSettings {
@@ -116,6 +126,7 @@ impl Default for TwinSettings {
             max_position_limit: None,
             rig: None,
             markers: HandMarkers::model_o(),
+            reality: TwinReality::nominal(),
         }
     }
 }
@@ -163,6 +174,18 @@ pub enum TwinError {
     /// The rendered cameras failed.
     #[error(transparent)]
     Camera(#[from] TrackFailure),
+    /// The camera dropped this frame (the reality's `drop_rate`): no observation.
+    #[error("camera frame {frame} dropped")]
+    FrameDropped {
+        /// The frame's number since the cameras started.
+        frame: u64,
+    },
+    /// The cameras are `latency` frames late and have not delivered their first frame yet.
+    #[error("no camera frame yet: the cameras are {latency} frames late")]
+    NoFrameYet {
+        /// The latency, frames.
+        latency: u32,
+    },
 }
 
 /// The twin's plant and bus.
@@ -180,6 +203,11 @@ struct World {
     faults: Option<(Faults, u64)>,
     vanish_after: Option<f64>,
     vanish_at: Option<Instant>,
+    reality: TwinReality,
+    /// The backlash between each tendon servo's shaft and its tendon.
+    backlash: [Play; 3],
+    /// The tendon friction between the backlash and the tendon the plant sees.
+    friction: [Play; 3],
 }
 
 impl std::fmt::Debug for World {
@@ -230,6 +258,30 @@ impl World {
         });
     }
 
+    /// The tendons' angles (in the servos' frame, rad) that servo angles `a` deliver through
+    /// the backlash and the tendon friction (the identity with both off).
+    fn tendon(&mut self, a: [f64; 3]) -> [f64; 3] {
+        let tensions = self.sim.borrow().grasp.equilibrium().tensions;
+        let backlash = self.reality.spec().backlash;
+        std::array::from_fn(|i| {
+            let b = self.backlash[i].update(a[i], backlash);
+            self.friction[i].update(b, self.reality.friction_width(tensions[i]))
+        })
+    }
+
+    /// Engages the backlash and friction bands in the closing direction at servo angles `a`
+    /// (the tendons were just pulled onto the object), and returns the tendons' angles.
+    fn engage(&mut self, a: [f64; 3]) -> [f64; 3] {
+        let tensions = self.sim.borrow().grasp.equilibrium().tensions;
+        let half = 0.5 * self.reality.spec().backlash;
+        for i in 0..3 {
+            let b = a[i] - half;
+            self.backlash[i] = Play::new(b);
+            self.friction[i] = Play::new(b - 0.5 * self.reality.friction_width(tensions[i]));
+        }
+        self.tendon(a)
+    }
+
     /// Moves the plant to the servos' present angles.
     fn sync(&mut self) -> Result<(), TwinError> {
         // The port vanishes; the servos (in the emulator's memory) hold where they are, and the
@@ -247,7 +299,22 @@ impl World {
         if !self.formed {
             if a.iter().zip(&self.touch).all(|(a, t)| *a >= t - TOUCH) {
                 self.formed = true;
-                self.offset = std::array::from_fn(|i| self.touch[i] - a[i]);
+                // The servos turn compliant with the grasp (as the bus faults switch on): the
+                // twin's closing is its contact spring, not the plant, and a held tendon's
+                // relaxation would undo the contact the runner waits for.
+                if let Some(c) = self.reality.compliance() {
+                    let cal = self.calibration;
+                    self.pty.with(|e| {
+                        for s in cal.servos.iter().take(3) {
+                            if let Some(v) = e.servo_mut(s.id) {
+                                v.set_compliance(Some(c));
+                            }
+                        }
+                    });
+                }
+                let a = self.servo_angles()?;
+                let y = self.engage(a);
+                self.offset = std::array::from_fn(|i| self.touch[i] - y[i]);
                 if let Some((faults, seed)) = self.faults.take() {
                     self.pty.with(|e| e.set_faults(faults, seed));
                 }
@@ -261,7 +328,8 @@ impl World {
                 });
             }
         }
-        let target: [f64; 3] = std::array::from_fn(|i| a[i] + self.offset[i]);
+        let y = self.tendon(a);
+        let target: [f64; 3] = std::array::from_fn(|i| y[i] + self.offset[i]);
         let mut sim = self.sim.borrow_mut();
         let now = sim.grasp.actuation();
         let delta: [f64; 3] = std::array::from_fn(|i| target[i] - now[i]);
@@ -277,7 +345,10 @@ impl World {
                 }
             }
         }
-        let held: [f64; 3] = std::array::from_fn(|i| sim.grasp.actuation()[i] - self.offset[i]);
+        // The servo angle at which the plant's tendon is held (the shaft's own angle past the
+        // tendon's, through the bands).
+        let held: [f64; 3] =
+            std::array::from_fn(|i| sim.grasp.actuation()[i] - self.offset[i] + (a[i] - y[i]));
         drop(sim);
         self.set_loads(held, TWIN_HOLD_CURRENT);
         Ok(())
@@ -297,12 +368,13 @@ impl World {
         )?;
         let pom = Simulation::pom_above(&grasp, change.pom_height)?;
         let a = self.servo_angles()?;
+        let y = self.tendon(a);
         let new = grasp.actuation();
         let mut sim = self.sim.borrow_mut();
         sim.grasp = grasp;
         sim.pom = pom;
         drop(sim);
-        self.offset = std::array::from_fn(|i| new[i] - a[i]);
+        self.offset = std::array::from_fn(|i| new[i] - y[i]);
         Ok(())
     }
 }
@@ -369,6 +441,9 @@ impl Twin {
             faults: settings.faults,
             vanish_after: settings.vanish_after,
             vanish_at: None,
+            reality: settings.reality.clone(),
+            backlash: [Play::new(0.0); 3],
+            friction: [Play::new(0.0); 3],
         };
         world.set_loads(touch, 0.0);
         Ok(Self {
@@ -441,11 +516,14 @@ impl Twin {
                 )))
             }
         };
+        let reality = self.world.borrow().reality.clone();
         Ok(TwinTracker {
             world: self.world.clone(),
             camera,
             render_time,
             sim: Duration::ZERO,
+            lag: CameraLag::new(&reality),
+            latency: reality.spec().latency_frames,
         })
     }
 
@@ -522,6 +600,16 @@ pub struct TwinTracker {
     camera: Camera,
     render_time: Rc<Cell<Duration>>,
     sim: Duration,
+    lag: CameraLag<Result<Observation, TwinError>>,
+    latency: u32,
+}
+
+impl TwinTracker {
+    /// Frames the cameras captured and dropped so far.
+    #[must_use]
+    pub fn frames(&self) -> (u64, u64) {
+        (self.lag.captured(), self.lag.dropped())
+    }
 }
 
 impl Tracker for TwinTracker {
@@ -542,7 +630,14 @@ impl Tracker for TwinTracker {
             Camera::Ideal(_) => t0.elapsed(),
             Camera::Rendered(_) => plant_time + self.render_time.get(),
         };
-        seen
+        // What the cameras saw goes through the pipeline: late by the latency, or lost.
+        match self.lag.capture(seen) {
+            Delivered::Frame(seen) => seen,
+            Delivered::Dropped { frame } => Err(TwinError::FrameDropped { frame }),
+            Delivered::NotYet => Err(TwinError::NoFrameYet {
+                latency: self.latency,
+            }),
+        }
     }
 }
 

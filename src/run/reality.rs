@@ -1,0 +1,644 @@
+//! The twin's reality: what a real Model O adds to the energy model — a compliant servo, backlash
+//! and friction in the tendon drive, and a camera that is late and sometimes drops a frame.
+//!
+//! A [`TwinReality`] is a checked [`RealitySpec`] (serde JSON, `deny_unknown_fields`, every field
+//! defaulting to "off"). Two presets: [`TwinReality::nominal`] — every effect off, the twin as it
+//! was before these effects existed — and [`TwinReality::realistic`], whose figures are argued in
+//! `docs/twin.md`. Each effect is switched on by its own field:
+//!
+//! | effect | fields | where it acts |
+//! |---|---|---|
+//! | servo compliance | `servo_compliance`, `stall_current` | the emulator ([`model_o::emulator::Compliance`]): the load holds the shaft off its goal, Present Position reads the deflected shaft |
+//! | backlash | `backlash` | a play operator between the servo shaft and the tendon, in `World::sync` |
+//! | tendon friction | `friction_band`, `friction_per_newton` | a second play operator, its width growing with the tendon's tension |
+//! | camera latency | `latency_frames` | each observation is the one captured that many frames earlier |
+//! | dropped frames | `drop_rate`, `drop_seed` | a dropped frame is no observation: [`TwinError::FrameDropped`](super::twin::TwinError::FrameDropped) |
+//!
+//! Soft rolling fingertips are not modelled yet (the contact stays where the energy model puts it).
+//!
+//! # Example
+//! ```
+//! use dexmanip::run::reality::{RealitySpec, TwinReality};
+//! let r = TwinReality::new(RealitySpec { backlash: 0.004, ..RealitySpec::default() })?;
+//! assert!((r.spec().backlash - 0.004).abs() < 1e-15);
+//! assert!(TwinReality::nominal().is_nominal());
+//! # Ok::<(), dexmanip::run::reality::RealityError>(())
+//! ```
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// The most frames of camera latency a reality may have (1 s at 30 Hz).
+pub const MAX_LATENCY_FRAMES: u32 = 30;
+
+/// The largest fraction of frames a reality may drop.
+pub const MAX_DROP_RATE: f64 = 0.5;
+
+/// The largest dead band (backlash, or the friction band at any tension) a reality may have,
+/// rad at the actuator (0.1 rad ≈ 65 ticks, a loose horn, not a worn gear).
+pub const MAX_BAND: f64 = 0.1;
+
+/// The effects of a reality as they are written: every field defaults to "off".
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealitySpec {
+    /// Whether the tendon servos' position controllers are compliant: a load current `I` holds
+    /// the shaft `I / k_c` ticks short of its goal, `k_c = (Position P Gain / 128) ·
+    /// stall_current / 885` A per tick (the servos' own P gain; the XM430's default 800 gives
+    /// 0.0162 A per tick). Default `false`.
+    pub servo_compliance: bool,
+    /// The motor's stall current at full PWM, A, for the compliance (the XM430-W350's at 12 V:
+    /// 2.3). Default 2.3; used only with `servo_compliance`.
+    pub stall_current: f64,
+    /// Backlash: the dead band between the servo shaft and the tendon, rad of actuator rotation
+    /// (full width; the tendon moves only once the shaft has taken up the band). Default 0.
+    pub backlash: f64,
+    /// Tendon friction: the dead band (full width) of the tendon's delivered displacement behind
+    /// the shaft at zero tension, rad of actuator rotation. Default 0.
+    pub friction_band: f64,
+    /// Tendon friction: how much the band widens per newton of tendon tension, rad/N (Coulomb
+    /// friction along the tendon path proportional to the tension, overcome by the tendon's
+    /// stretch). Default 0.
+    pub friction_per_newton: f64,
+    /// Camera latency: each observation is the one captured this many frames earlier. Default 0.
+    pub latency_frames: u32,
+    /// The fraction of camera frames dropped, 0 to 0.5 (seeded; a dropped frame is no
+    /// observation). Default 0.
+    pub drop_rate: f64,
+    /// The seed of the dropped frames. Default 0.
+    pub drop_seed: u64,
+}
+
+impl Default for RealitySpec {
+    fn default() -> Self {
+        Self {
+            servo_compliance: false,
+            stall_current: 2.3,
+            backlash: 0.0,
+            friction_band: 0.0,
+            friction_per_newton: 0.0,
+            latency_frames: 0,
+            drop_rate: 0.0,
+            drop_seed: 0,
+        }
+    }
+}
+
+/// Why a reality was refused, or could not be read.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RealityError {
+    /// A value is out of its range.
+    #[error("{name} = {value} {reason}")]
+    OutOfRange {
+        /// The field.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The range it must be in.
+        reason: &'static str,
+    },
+    /// The file could not be read.
+    #[error("{path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The file is not a reality.
+    #[error("{path}: {source}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
+}
+
+/// A checked [`RealitySpec`], with the name it was given (a preset's, or the file it came from).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TwinReality {
+    name: String,
+    #[serde(flatten)]
+    spec: RealitySpec,
+}
+
+impl TwinReality {
+    /// Checks `spec`: every figure finite and in range (bands in 0–[`MAX_BAND`] rad, the friction
+    /// band at 100 N too; the stall current in (0, 10] A; latency at most [`MAX_LATENCY_FRAMES`];
+    /// the drop rate in 0–[`MAX_DROP_RATE`]). Named `custom`.
+    ///
+    /// # Errors
+    /// [`RealityError::OutOfRange`] naming the first bad field.
+    pub fn new(spec: RealitySpec) -> Result<Self, RealityError> {
+        let bad = |name, value: f64, reason| {
+            Err(RealityError::OutOfRange {
+                name,
+                value,
+                reason,
+            })
+        };
+        if !(spec.stall_current.is_finite()
+            && spec.stall_current > 0.0
+            && spec.stall_current <= 10.0)
+        {
+            return bad("stall_current", spec.stall_current, "must be in (0, 10] A");
+        }
+        for (name, v) in [
+            ("backlash", spec.backlash),
+            ("friction_band", spec.friction_band),
+        ] {
+            if !(v.is_finite() && (0.0..=MAX_BAND).contains(&v)) {
+                return bad(name, v, "must be in [0, 0.1] rad");
+            }
+        }
+        let p = spec.friction_per_newton;
+        if !(p.is_finite() && p >= 0.0 && spec.friction_band + 100.0 * p <= MAX_BAND) {
+            return bad(
+                "friction_per_newton",
+                p,
+                "must be ≥ 0 rad/N with friction_band + 100 N × it ≤ 0.1 rad",
+            );
+        }
+        if spec.latency_frames > MAX_LATENCY_FRAMES {
+            return bad(
+                "latency_frames",
+                f64::from(spec.latency_frames),
+                "must be at most 30 frames",
+            );
+        }
+        if !(spec.drop_rate.is_finite() && (0.0..=MAX_DROP_RATE).contains(&spec.drop_rate)) {
+            return bad("drop_rate", spec.drop_rate, "must be in [0, 0.5]");
+        }
+        Ok(Self {
+            name: "custom".to_owned(),
+            spec,
+        })
+    }
+
+    /// Today's twin: every effect off.
+    #[must_use]
+    pub fn nominal() -> Self {
+        Self {
+            name: "nominal".to_owned(),
+            spec: RealitySpec::default(),
+        }
+    }
+
+    /// A real Model O's faults, as `docs/twin.md` argues them: compliant XM430-W350 servos (P
+    /// gain 800, 2.3 A stall), 3 ticks of backlash (0.0046 rad), a tendon friction band of
+    /// 0.002 rad plus 3·10⁻⁴ rad/N, two frames of latency and 1.5 % dropped frames (seed 0).
+    #[must_use]
+    pub fn realistic() -> Self {
+        Self {
+            name: "realistic".to_owned(),
+            spec: RealitySpec {
+                servo_compliance: true,
+                stall_current: 2.3,
+                backlash: 3.0 * std::f64::consts::TAU / 4096.0,
+                friction_band: 0.002,
+                friction_per_newton: 3e-4,
+                latency_frames: 2,
+                drop_rate: 0.015,
+                drop_seed: 0,
+            },
+        }
+    }
+
+    /// A preset by name (`nominal`, `realistic`).
+    #[must_use]
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "nominal" => Some(Self::nominal()),
+            "realistic" => Some(Self::realistic()),
+            _ => None,
+        }
+    }
+
+    /// A reality from a JSON file ([`RealitySpec`]'s fields; missing ones are off), named by the
+    /// file's path.
+    ///
+    /// # Errors
+    /// [`RealityError::Read`], [`RealityError::Parse`], or the checks of [`TwinReality::new`].
+    pub fn from_file(path: &Path) -> Result<Self, RealityError> {
+        let text = std::fs::read_to_string(path).map_err(|source| RealityError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        let spec: RealitySpec =
+            serde_json::from_str(&text).map_err(|source| RealityError::Parse {
+                path: path.to_owned(),
+                source,
+            })?;
+        let mut r = Self::new(spec)?;
+        r.name = path.display().to_string();
+        Ok(r)
+    }
+
+    /// A preset's name, or else a file's path.
+    ///
+    /// # Errors
+    /// As [`TwinReality::from_file`].
+    pub fn parse(arg: &str) -> Result<Self, RealityError> {
+        Self::preset(arg).map_or_else(|| Self::from_file(Path::new(arg)), Ok)
+    }
+
+    /// Its name: the preset's, the file's path, or `custom`.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Its effects.
+    #[must_use]
+    pub fn spec(&self) -> &RealitySpec {
+        &self.spec
+    }
+
+    /// Whether every effect is off.
+    #[must_use]
+    pub fn is_nominal(&self) -> bool {
+        let s = &self.spec;
+        !s.servo_compliance
+            && s.backlash == 0.0
+            && s.friction_band == 0.0
+            && s.friction_per_newton == 0.0
+            && s.latency_frames == 0
+            && s.drop_rate == 0.0
+    }
+
+    /// The servo compliance, if on.
+    #[must_use]
+    pub fn compliance(&self) -> Option<model_o::emulator::Compliance> {
+        self.spec
+            .servo_compliance
+            .then(|| model_o::emulator::Compliance::new(self.spec.stall_current).ok())
+            .flatten()
+    }
+
+    /// The friction band's full width at `tension` N (negative tensions count as 0), rad.
+    #[must_use]
+    pub fn friction_width(&self, tension: f64) -> f64 {
+        self.spec.friction_band + self.spec.friction_per_newton * tension.max(0.0)
+    }
+}
+
+/// The play (backlash) operator: an output that follows its input only once the input has moved
+/// more than half the band's width away from it, and stays put inside the band.
+///
+/// With input u, output y and width w: y ← u − w/2 when u − y > w/2, y ← u + w/2 when
+/// u − y < −w/2, else y stays. Width 0 is the identity. A driven input reversing moves the
+/// output only after travelling the full width w — the hysteresis loop of a dead band.
+///
+/// # Example
+/// ```
+/// use dexmanip::run::reality::Play;
+/// let mut p = Play::new(0.0);
+/// assert_eq!(p.update(1.0, 0.2), 0.9);
+/// assert_eq!(p.update(0.85, 0.2), 0.9); // reversed, still in the band
+/// assert!((p.update(0.6, 0.2) - 0.7).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Play {
+    output: f64,
+}
+
+impl Play {
+    /// A play operator whose output is `output`.
+    #[must_use]
+    pub fn new(output: f64) -> Self {
+        Self { output }
+    }
+
+    /// The output.
+    #[must_use]
+    pub fn output(&self) -> f64 {
+        self.output
+    }
+
+    /// Moves the input to `input` with the band `width` (full width, ≥ 0) and returns the
+    /// output.
+    pub fn update(&mut self, input: f64, width: f64) -> f64 {
+        let h = 0.5 * width.max(0.0);
+        if input - self.output > h {
+            self.output = input - h;
+        } else if input - self.output < -h {
+            self.output = input + h;
+        }
+        self.output
+    }
+}
+
+/// What a late, lossy camera delivers for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Delivered<T> {
+    /// The frame captured `latency` frames ago.
+    Frame(T),
+    /// The frame captured `latency` frames ago was dropped: there is no observation.
+    Dropped {
+        /// The dropped frame's number (0: the first captured).
+        frame: u64,
+    },
+    /// Fewer than `latency` frames have been captured: nothing has arrived yet.
+    NotYet,
+}
+
+/// A camera pipeline `latency` frames long that drops a seeded fraction of its frames.
+///
+/// Every call of [`CameraLag::capture`] is one frame: it takes what the camera sees now and
+/// delivers what it saw `latency` frames ago — or that that frame was dropped. A dropped frame
+/// is never replaced by an older one.
+#[derive(Debug, Clone)]
+pub struct CameraLag<T> {
+    frames: VecDeque<(u64, Option<T>)>,
+    latency: usize,
+    drop_rate: f64,
+    rng: ChaCha8Rng,
+    captured: u64,
+    dropped: u64,
+}
+
+impl<T> CameraLag<T> {
+    /// A pipeline with `reality`'s latency and drops.
+    #[must_use]
+    pub fn new(reality: &TwinReality) -> Self {
+        let s = reality.spec();
+        Self {
+            frames: VecDeque::new(),
+            latency: s.latency_frames as usize,
+            drop_rate: s.drop_rate,
+            rng: ChaCha8Rng::seed_from_u64(s.drop_seed),
+            captured: 0,
+            dropped: 0,
+        }
+    }
+
+    /// Whether the pipeline is the identity (no latency, no drops).
+    #[must_use]
+    pub fn is_identity(&self) -> bool {
+        self.latency == 0 && self.drop_rate == 0.0
+    }
+
+    /// One frame: `seen` is captured, and the frame `latency` frames old is delivered.
+    pub fn capture(&mut self, seen: T) -> Delivered<T> {
+        let n = self.captured;
+        self.captured += 1;
+        let lost = self.drop_rate > 0.0 && self.rng.random::<f64>() < self.drop_rate;
+        if lost {
+            self.dropped += 1;
+        }
+        self.frames.push_back((n, (!lost).then_some(seen)));
+        if self.frames.len() <= self.latency {
+            return Delivered::NotYet;
+        }
+        match self.frames.pop_front() {
+            Some((_, Some(t))) => Delivered::Frame(t),
+            Some((frame, None)) => Delivered::Dropped { frame },
+            None => Delivered::NotYet,
+        }
+    }
+
+    /// Frames captured so far.
+    #[must_use]
+    pub fn captured(&self) -> u64 {
+        self.captured
+    }
+
+    /// Frames dropped so far.
+    #[must_use]
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_nominal_is_every_effect_off() {
+        let n = TwinReality::nominal();
+        assert!(n.is_nominal());
+        assert_eq!(TwinReality::new(n.spec().clone()).unwrap().spec(), n.spec());
+        let r = TwinReality::realistic();
+        assert!(!r.is_nominal());
+        assert_eq!(TwinReality::new(r.spec().clone()).unwrap().spec(), r.spec());
+        assert!(r.compliance().is_some() && n.compliance().is_none());
+        assert_eq!(TwinReality::preset("realistic"), Some(r));
+        assert_eq!(TwinReality::preset("ideal"), None);
+    }
+
+    #[test]
+    fn bad_values_are_refused_by_name() {
+        let cases: [(RealitySpec, &str); 7] = [
+            (
+                RealitySpec {
+                    backlash: -0.001,
+                    ..RealitySpec::default()
+                },
+                "backlash",
+            ),
+            (
+                RealitySpec {
+                    backlash: f64::NAN,
+                    ..RealitySpec::default()
+                },
+                "backlash",
+            ),
+            (
+                RealitySpec {
+                    friction_band: 0.2,
+                    ..RealitySpec::default()
+                },
+                "friction_band",
+            ),
+            (
+                RealitySpec {
+                    friction_per_newton: 0.01,
+                    ..RealitySpec::default()
+                },
+                "friction_per_newton",
+            ),
+            (
+                RealitySpec {
+                    latency_frames: 31,
+                    ..RealitySpec::default()
+                },
+                "latency_frames",
+            ),
+            (
+                RealitySpec {
+                    drop_rate: 0.6,
+                    ..RealitySpec::default()
+                },
+                "drop_rate",
+            ),
+            (
+                RealitySpec {
+                    stall_current: 0.0,
+                    ..RealitySpec::default()
+                },
+                "stall_current",
+            ),
+        ];
+        for (spec, field) in cases {
+            match TwinReality::new(spec) {
+                Err(RealityError::OutOfRange { name, .. }) => assert_eq!(name, field),
+                other => panic!("{field}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn files_are_read_strictly() {
+        let dir = std::env::temp_dir().join(format!("dexmanip-reality-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = dir.join("good.json");
+        std::fs::write(&good, r#"{"backlash": 0.003, "latency_frames": 1}"#).unwrap();
+        let r = TwinReality::parse(good.to_str().unwrap()).unwrap();
+        assert_eq!(r.spec().latency_frames, 1);
+        assert!(!r.spec().servo_compliance, "missing fields are off");
+        assert_eq!(r.name(), good.display().to_string());
+        let typo = dir.join("typo.json");
+        std::fs::write(&typo, r#"{"backlassh": 0.003}"#).unwrap();
+        assert!(matches!(
+            TwinReality::parse(typo.to_str().unwrap()),
+            Err(RealityError::Parse { .. })
+        ));
+        let range = dir.join("range.json");
+        std::fs::write(&range, r#"{"drop_rate": 2}"#).unwrap();
+        assert!(matches!(
+            TwinReality::parse(range.to_str().unwrap()),
+            Err(RealityError::OutOfRange {
+                name: "drop_rate",
+                ..
+            })
+        ));
+        assert!(matches!(
+            TwinReality::parse(dir.join("missing.json").to_str().unwrap()),
+            Err(RealityError::Read { .. })
+        ));
+        // What the run log's header records reads back as the same effects.
+        let json = serde_json::to_value(TwinReality::realistic()).unwrap();
+        assert_eq!(json["name"], "realistic");
+        let mut spec = json.clone();
+        spec.as_object_mut().unwrap().remove("name");
+        let back: RealitySpec = serde_json::from_value(spec).unwrap();
+        assert_eq!(&back, TwinReality::realistic().spec());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn backlash_reversing_moves_the_output_only_after_the_band() {
+        let w = 0.01;
+        let mut p = Play::new(0.0);
+        // Pulling: the output trails the input by half the band.
+        for i in 1..=10 {
+            let u = 0.002 * f64::from(i);
+            assert!((p.update(u, w) - (u - w / 2.0)).abs() < 1e-15);
+        }
+        let top = p.output();
+        // Reversing: nothing moves for a full band's travel.
+        let mut u = 0.02;
+        while u > 0.02 - w + 1e-9 {
+            u -= 0.001;
+            assert!((p.update(u, w) - top).abs() < 1e-15, "moved at {u}");
+        }
+        // Past the band, the output follows, now leading by half the band.
+        let y = p.update(0.02 - w - 0.003, w);
+        assert!((y - (0.02 - w - 0.003 + w / 2.0)).abs() < 1e-15);
+        // Width 0 is the identity.
+        let mut id = Play::new(0.3);
+        assert!((id.update(0.123, 0.0) - 0.123).abs() < 1e-15);
+    }
+
+    #[test]
+    fn friction_hysteresis_loop_is_as_wide_as_the_tension_says() {
+        let r = TwinReality::new(RealitySpec {
+            friction_band: 0.002,
+            friction_per_newton: 3e-4,
+            ..RealitySpec::default()
+        })
+        .unwrap();
+        for tension in [0.0, 10.0, 40.0] {
+            let w = r.friction_width(tension);
+            // A triangle wave of amplitude 0.05 rad, sampled finely: the loop's width at the
+            // wave's centre is the output difference between going up and going down.
+            let mut p = Play::new(0.0);
+            let (mut up, mut down) = (None, None);
+            for k in 0..4000 {
+                let phase = (f64::from(k) / 1000.0) % 2.0;
+                let u = if phase < 1.0 { phase } else { 2.0 - phase } * 0.1 - 0.05;
+                let y = p.update(u, w);
+                if k > 2000 && u.abs() < 5e-5 {
+                    if phase < 1.0 {
+                        up = Some(y)
+                    } else {
+                        down = Some(y)
+                    }
+                }
+            }
+            let loop_width = down.unwrap() - up.unwrap();
+            assert!(
+                (loop_width - w).abs() < 2e-4,
+                "tension {tension} N: loop {loop_width} rad, band {w} rad"
+            );
+        }
+        assert!((r.friction_width(-5.0) - 0.002).abs() < 1e-15);
+    }
+
+    #[test]
+    fn latency_delivers_the_frame_k_frames_old() {
+        let r = TwinReality::new(RealitySpec {
+            latency_frames: 3,
+            ..RealitySpec::default()
+        })
+        .unwrap();
+        let mut lag = CameraLag::new(&r);
+        for i in 0..3u32 {
+            assert_eq!(lag.capture(i), Delivered::NotYet);
+        }
+        for i in 3..50u32 {
+            assert_eq!(lag.capture(i), Delivered::Frame(i - 3));
+        }
+        let mut none = CameraLag::new(&TwinReality::nominal());
+        assert!(none.is_identity());
+        assert_eq!(none.capture(7), Delivered::Frame(7));
+    }
+
+    #[test]
+    fn drops_are_the_seeded_fraction_and_never_an_older_frame() {
+        let r = TwinReality::new(RealitySpec {
+            latency_frames: 2,
+            drop_rate: 0.015,
+            drop_seed: 4,
+            ..RealitySpec::default()
+        })
+        .unwrap();
+        let run = || {
+            let mut lag = CameraLag::new(&r);
+            (0..20_000u32).map(|i| lag.capture(i)).collect::<Vec<_>>()
+        };
+        let a = run();
+        assert_eq!(a, run(), "the same seed drops the same frames");
+        let mut dropped = 0;
+        for (i, d) in a.iter().enumerate().skip(2) {
+            match d {
+                // Every delivered frame is exactly the one captured two frames before.
+                Delivered::Frame(f) => assert_eq!(*f as usize, i - 2),
+                Delivered::Dropped { frame } => {
+                    assert_eq!(*frame as usize, i - 2);
+                    dropped += 1;
+                }
+                Delivered::NotYet => panic!("frame {i}: not yet"),
+            }
+        }
+        // 20,000 draws at 1.5 %: 300 expected, σ ≈ 17.
+        assert!((240..=360).contains(&dropped), "{dropped} dropped");
+    }
+}
