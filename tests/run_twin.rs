@@ -824,3 +824,65 @@ fn the_twin_runs_the_mpc_planner_and_refuses_what_a_hand_run_cannot_plan() {
     );
     assert!(!log.exists());
 }
+
+/// The `realistic` twin (compliant servos, backlash, tendon friction, two frames of camera
+/// latency, 1.5 % dropped frames; ideal cameras) writes a letter to the end, and its log's
+/// header says which reality it ran on.
+#[test]
+fn the_realistic_twin_writes_a_letter_and_logs_its_reality() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, log) = run_cli(
+        dir.path(),
+        &[
+            "write",
+            "C",
+            "--camera",
+            "ideal",
+            "--twin-reality",
+            "realistic",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let end = end_of(&log);
+    assert_eq!(end.kind, EndKind::Completed, "{end:?}");
+    assert_eq!((end.reached, end.attempted), (4, 4));
+    assert!(end.released && end.torque_off);
+    let parsed = RunLog::read(&log).unwrap();
+    let reality = &parsed.header.hand["reality"];
+    assert_eq!(reality["name"], "realistic", "{reality}");
+    assert_eq!(reality["latency_frames"], 2);
+    assert_eq!(reality["servo_compliance"], true);
+    // The nominal twin says so too.
+    std::fs::create_dir(dir.path().join("n")).unwrap();
+    let (out, log) = run_cli(
+        &dir.path().join("n"),
+        &["write", "C", "--camera", "ideal", "--dry-run"],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let parsed = RunLog::read(&log).unwrap();
+    assert_eq!(parsed.header.hand["reality"]["name"], "nominal");
+}
+
+#[test]
+fn a_bad_twin_reality_is_refused_before_anything_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let typo = dir.path().join("typo.json");
+    std::fs::write(&typo, r#"{"backlassh": 0.003}"#).unwrap();
+    let range = dir.path().join("range.json");
+    std::fs::write(&range, r#"{"drop_rate": 0.9}"#).unwrap();
+    let missing = dir.path().join("missing.json");
+    for (file, word) in [
+        (&typo, "unknown field `backlassh`"),
+        (&range, "drop_rate = 0.9 must be in [0, 0.5]"),
+        (&missing, "No such file"),
+    ] {
+        let (out, log) = run_cli(
+            dir.path(),
+            &["write", "C", "--twin-reality", file.to_str().unwrap()],
+        );
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(stderr(&out).contains("--twin-reality"), "{}", stderr(&out));
+        assert!(stderr(&out).contains(word), "{word}: {}", stderr(&out));
+        assert!(!log.exists(), "no log for a run that never started");
+    }
+}

@@ -536,8 +536,11 @@ mod tests {
     #[test]
     fn backlash_reversing_moves_the_output_only_after_the_band() {
         let w = 0.01;
+        // Inside the band, nothing moves.
         let mut p = Play::new(0.0);
-        // Pulling: the output trails the input by half the band.
+        assert!((p.update(0.004, w)).abs() < 1e-15);
+        // Engaged (pulled onto the band's edge): the output trails the input by half the band.
+        let mut p = Play::new(-w / 2.0);
         for i in 1..=10 {
             let u = 0.002 * f64::from(i);
             assert!((p.update(u, w) - (u - w / 2.0)).abs() < 1e-15);
