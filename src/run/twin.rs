@@ -295,7 +295,7 @@ impl World {
         if let Some(e) = &self.lost {
             return Err(TwinError::Dropped(e.clone()));
         }
-        let a = self.servo_angles()?;
+        let mut a = self.servo_angles()?;
         if !self.formed {
             if a.iter().zip(&self.touch).all(|(a, t)| *a >= t - TOUCH) {
                 self.formed = true;
@@ -311,8 +311,9 @@ impl World {
                             }
                         }
                     });
+                    // The shafts give way to their loads at once.
+                    a = self.servo_angles()?;
                 }
-                let a = self.servo_angles()?;
                 let y = self.engage(a);
                 self.offset = std::array::from_fn(|i| self.touch[i] - y[i]);
                 if let Some((faults, seed)) = self.faults.take() {
