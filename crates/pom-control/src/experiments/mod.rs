@@ -1,8 +1,9 @@
 //! The paper's experiments in simulation, one module per protocol: Table I (Sec. V-A,
 //! [`table_one`](mod@table_one)), the handwriting task and the contact changes (Sec. V-B and V-C,
 //! [`writing`]), robustness to model error ([`robustness`](mod@robustness)), how a map honours the requested
-//! step ([`steps`]) and the model-sensitivity study ([`sensitivity`]). The paper's own figures are
-//! in [`paper`].
+//! step ([`steps`]), the model-sensitivity study ([`sensitivity`]) and transfer to hands built
+//! otherwise than the map's model ([`transfer`](mod@transfer)). The paper's own figures are in
+//! [`paper`].
 //!
 //! Each protocol is one public function that the demo, the command line and a user call alike;
 //! the ones that drive Alg. 1 take a [`ControlObserver`](crate::ControlObserver) (`&mut ()` for
@@ -25,6 +26,7 @@ pub mod robustness;
 pub mod sensitivity;
 pub mod steps;
 pub mod table_one;
+pub mod transfer;
 pub mod writing;
 
 /// [`Plant`] lives with the simulation; it is re-exported here, where it was.
@@ -74,6 +76,18 @@ pub enum ExperimentError {
     /// The caller's tracker could not be set up ([`writing::write_letter_tracked`]).
     #[error("tracker: {0}")]
     Tracker(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// No draw of a mismatched hand was a valid hand able to grasp the paper's objects
+    /// ([`transfer::mismatched_hands`]).
+    #[error(
+        "mismatched hand #{hand}: none of {draws} draws was a valid hand able to grasp the \
+         paper's objects"
+    )]
+    NoValidHand {
+        /// The hand's index in the list.
+        hand: usize,
+        /// The draws tried.
+        draws: usize,
+    },
 }
 
 impl From<WorkspaceError> for ExperimentError {
