@@ -1,5 +1,5 @@
 //! `dexmanip eval …`: the paper's experiments in simulation — Table I, robustness, step
-//! honouring, sensitivity and the contact-change C.
+//! honouring, sensitivity, the contact-change C and transfer to other hands (`transfer`).
 
 use std::path::{Path, PathBuf};
 
@@ -85,6 +85,10 @@ pub enum EvalCommand {
         #[command(flatten)]
         map: MapArgs,
     },
+    /// A map on hands it was not trained on: for each plant hand (files, mismatched draws or
+    /// the single-factor hands) the nominal map, an adapted map and the oracle on the true hand
+    /// — Table I at 300 iterations, A–E, the contact-change C (docs/transfer.md).
+    Transfer(super::transfer::TransferArgs),
 }
 
 /// Arguments of `dexmanip eval steps`.
@@ -136,6 +140,8 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
         | EvalCommand::Robustness { map, .. }
         | EvalCommand::Steps { map, .. }
         | EvalCommand::ContactChange { map, .. } => check_json(map)?,
+        // Checks its own inputs and outputs.
+        EvalCommand::Transfer(_) => {}
         EvalCommand::Sensitivity(args) => {
             let json: Vec<(&str, &Path)> =
                 args.json.iter().map(|j| ("--json", j.as_path())).collect();
@@ -185,6 +191,7 @@ pub fn eval(cmd: &EvalCommand) -> Result<(), CliError> {
             )
         }
         EvalCommand::Sensitivity(args) => sensitivity(args),
+        EvalCommand::Transfer(args) => super::transfer::run(args),
         EvalCommand::Steps { map, steps } => {
             // Step honouring measures the map's own step, greedy's by definition.
             if map.planner.planner != super::planner::PlannerName::Greedy {

@@ -61,6 +61,7 @@ pub mod run;
 pub mod servo;
 pub mod track;
 pub mod train;
+pub mod transfer;
 pub mod workspace;
 pub mod write;
 
