@@ -495,12 +495,11 @@ mod tests {
 
     #[test]
     fn a_hand_that_cannot_grasp_is_redrawn_or_refused() {
-        // Half-length links cannot reach the paper's objects: every draw is refused.
+        // Bases ten times as far out cannot reach the paper's objects: every draw is refused.
         let mut spec = HandModel::model_o().spec().clone();
         for f in &mut spec.fingers {
-            for j in &mut f.joints {
-                j.link_length *= 0.3;
-            }
+            f.base[0] *= 10.0;
+            f.base[1] *= 10.0;
         }
         let tiny = spec.build().unwrap();
         let e = draw_hands(&tiny, paper(), 1, 0, 3).unwrap_err();
