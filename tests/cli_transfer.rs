@@ -112,7 +112,10 @@ fn bad_input_exits_2_and_writes_nothing() {
         (vec!["--hands", s(&invalid)], "stiffness"),
         (vec!["--hands", s(&two)], "actuators"),
         (vec!["--hands", s(&missing)], "cannot read"),
-        (vec!["--hands", s(&tiny)], "cannot grasp the paper's objects"),
+        (
+            vec!["--hands", s(&tiny)],
+            "cannot grasp the paper's objects",
+        ),
         (
             vec!["--hands", s(hand), "--adapted", s(map), s(map)],
             "2 maps for 1 plant hands",
@@ -195,7 +198,10 @@ fn a_one_hand_run_names_both_hands_and_its_fields_agree() {
     assert_eq!(v["nominal_target_met"], u64::from(met));
     // The Markdown table: the command, a line per map, the tally.
     let table = std::fs::read_to_string(&md).expect("md");
-    assert!(table.starts_with("Made by `dexmanip eval transfer "), "{table}");
+    assert!(
+        table.starts_with("Made by `dexmanip eval transfer "),
+        "{table}"
+    );
     assert_eq!(table.matches("| nominal |").count(), 1, "{table}");
     assert_eq!(table.matches("| adapted |").count(), 1, "{table}");
     assert_eq!(table.matches("| oracle |").count(), 1, "{table}");

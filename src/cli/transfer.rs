@@ -37,7 +37,8 @@ pub struct TransferArgs {
     /// (docs/transfer.md), seeded `--seed`.
     #[arg(long)]
     pub mismatched: Option<usize>,
-    /// The plant hands: the single-factor hands, each build error alone at its range's ends.
+    /// The plant hands: the nominal Model O (the reference), then the single-factor hands, each
+    /// build error alone at its range's ends.
     #[arg(long)]
     pub single_factor: bool,
     /// Seed of the mismatched hands.
@@ -123,7 +124,10 @@ struct PlantHand {
 
 fn load_map(flag: &str, path: &Path) -> Result<LearnedMap, CliError> {
     LearnedMap::load(path).map_err(|e| {
-        CliError::BadInput(format!("{flag} {}: cannot load the map: {e}", path.display()))
+        CliError::BadInput(format!(
+            "{flag} {}: cannot load the map: {e}",
+            path.display()
+        ))
     })
 }
 
@@ -184,7 +188,10 @@ pub fn run(args: &TransferArgs) -> Result<(), CliError> {
         let drawn = transfer::mismatched_hands(&base, settings, n, args.seed)
             .map_err(|e| CliError::Failed(e.to_string()))?;
         redraws = drawn.redraws;
-        let hands = drawn.hands.into_iter().map(|hand| PlantHand { hand, file: None });
+        let hands = drawn
+            .hands
+            .into_iter()
+            .map(|hand| PlantHand { hand, file: None });
         ("mismatched", hands.collect())
     } else {
         let (hands, out) = transfer::single_factor_hands(&base, settings)
@@ -193,7 +200,14 @@ pub fn run(args: &TransferArgs) -> Result<(), CliError> {
         for name in &refused {
             eprintln!("note: {name} cannot grasp the paper's objects: not run");
         }
-        let hands = hands.into_iter().map(|hand| PlantHand { hand, file: None });
+        // The nominal hand first: the reference each factor's row is read against.
+        let reference = MismatchedHand {
+            name: base.spec().name.clone(),
+            model: Arc::new(base.clone()),
+        };
+        let hands = std::iter::once(reference)
+            .chain(hands)
+            .map(|hand| PlantHand { hand, file: None });
         ("single_factor", hands.collect())
     };
     if !args.adapted.is_empty() && args.adapted.len() != hands.len() {
@@ -326,8 +340,14 @@ fn markdown(j: &TransferJson) -> String {
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
     for r in &j.rows {
         for (k, sc) in r.row.scores.iter().enumerate() {
-            let hand = if k == 0 { r.row.plant_hand.as_str() } else { "" };
-            let of = sc.of_oracle.map_or("—".to_owned(), |x| format!("{:.0} %", 100.0 * x));
+            let hand = if k == 0 {
+                r.row.plant_hand.as_str()
+            } else {
+                ""
+            };
+            let of = sc
+                .of_oracle
+                .map_or("—".to_owned(), |x| format!("{:.0} %", 100.0 * x));
             let reached: usize = sc.letters.iter().map(|l| l.waypoints_reached).sum();
             let n: usize = sc.letters.iter().map(|l| l.waypoints).sum();
             let target = if sc.map == "oracle" {

@@ -381,20 +381,55 @@ mod tests {
                 out.insert(f);
             }
         };
-        add(ne(a.actuator_radius, b.actuator_radius), Factor::ActuatorPulleys);
-        add(ne(ja[0].pulley_radius, jb[0].pulley_radius), Factor::ProximalPulleys);
-        add(ne(ja[last].pulley_radius, jb[last].pulley_radius), Factor::DistalPulleys);
-        add(ne(ja[0].link_length, jb[0].link_length), Factor::ProximalLinks);
-        add(ne(ja[last].link_length, jb[last].link_length), Factor::DistalLinks);
-        add(a.base.iter().zip(&b.base).any(|(x, y)| ne(*x, *y)), Factor::Bases);
-        add(ne(ja[0].stiffness, jb[0].stiffness), Factor::ProximalSprings);
-        add(ne(ja[last].stiffness, jb[last].stiffness), Factor::DistalSprings);
-        add(ja.iter().zip(jb).any(|(x, y)| ne(x.rest_angle, y.rest_angle)), Factor::RestAngles);
+        add(
+            ne(a.actuator_radius, b.actuator_radius),
+            Factor::ActuatorPulleys,
+        );
+        add(
+            ne(ja[0].pulley_radius, jb[0].pulley_radius),
+            Factor::ProximalPulleys,
+        );
+        add(
+            ne(ja[last].pulley_radius, jb[last].pulley_radius),
+            Factor::DistalPulleys,
+        );
+        add(
+            ne(ja[0].link_length, jb[0].link_length),
+            Factor::ProximalLinks,
+        );
+        add(
+            ne(ja[last].link_length, jb[last].link_length),
+            Factor::DistalLinks,
+        );
+        add(
+            a.base.iter().zip(&b.base).any(|(x, y)| ne(*x, *y)),
+            Factor::Bases,
+        );
+        add(
+            ne(ja[0].stiffness, jb[0].stiffness),
+            Factor::ProximalSprings,
+        );
+        add(
+            ne(ja[last].stiffness, jb[last].stiffness),
+            Factor::DistalSprings,
+        );
+        add(
+            ja.iter()
+                .zip(jb)
+                .any(|(x, y)| ne(x.rest_angle, y.rest_angle)),
+            Factor::RestAngles,
+        );
         let r = |f: &FingerSpec| f.tip_offset[0].hypot(f.tip_offset[1]);
         add(ne(r(a), r(b)), Factor::TipRadius);
-        add(ne(a.contact_normal_angle, b.contact_normal_angle), Factor::ContactAngle);
+        add(
+            ne(a.contact_normal_angle, b.contact_normal_angle),
+            Factor::ContactAngle,
+        );
         add(ne(a.closing_azimuth, b.closing_azimuth), Factor::Azimuths);
-        add(a.tendon_stiffness != b.tendon_stiffness, Factor::TendonStiffness);
+        add(
+            a.tendon_stiffness != b.tendon_stiffness,
+            Factor::TendonStiffness,
+        );
         // Joint limits and nominal angles are never drawn.
         for (x, y) in ja.iter().zip(jb) {
             assert!(!ne(x.lower, y.lower) && !ne(x.upper, y.upper) && x.nominal == y.nominal);
