@@ -274,6 +274,38 @@ mod tests {
     }
 
     #[test]
+    fn the_rows_are_the_same_on_one_thread_and_on_two() {
+        let plant = Plant::with_rule(ValidityRule::paper());
+        let mut spec = plant.model.spec().clone();
+        for f in &mut spec.fingers {
+            f.tendon_stiffness = Some(20e3);
+        }
+        let soft = Plant {
+            model: std::sync::Arc::new(spec.build().unwrap()),
+            ..plant.clone()
+        };
+        let cases: Vec<TransferCase<'_>> = [plant, soft]
+            .into_iter()
+            .map(|plant| TransferCase {
+                plant,
+                maps: Vec::new(),
+            })
+            .collect();
+        let params = TransferParams::new(1, 3);
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| transfer(&cases, &params, &|_| {}).unwrap())
+        };
+        let one = on(1);
+        assert_eq!(one.len(), 2);
+        assert_ne!(one[0], one[1], "another hand, other figures");
+        assert_eq!(one, on(2));
+    }
+
+    #[test]
     fn a_target_check_fails_on_each_of_its_counts() {
         let s = TransferScore {
             map: "nominal".into(),
