@@ -320,6 +320,10 @@ pub mod units {
     pub const AMPERE_PER_UNIT: f64 = 2.69e-3;
     /// Return Delay Time unit, s per raw step.
     pub const RETURN_DELAY_UNIT_S: f64 = 2e-6;
+    /// The PWM output that drives the motor at 100 %, raw (the default PWM Limit).
+    pub const FULL_PWM: f64 = 885.0;
+    /// The XM430-W350's stall current at 12 V, A (datasheet: 4.1 N·m at 2.3 A).
+    pub const XM430_W350_STALL_CURRENT: f64 = 2.3;
 
     /// Position ticks → rad.
     #[must_use]
@@ -343,6 +347,16 @@ pub mod units {
     #[must_use]
     pub fn current_to_ampere(raw: i64) -> f64 {
         raw as f64 * AMPERE_PER_UNIT
+    }
+
+    /// The stiffness of the position controller with Position P Gain `p_gain` and Position I
+    /// Gain 0 (the default), A per tick: the P-term outputs `p_gain / 128` PWM units per tick of
+    /// position error, and full PWM drives `stall_current` through the stalled motor, so a
+    /// load needing I amperes holds the shaft I / stiffness ticks short of its set point
+    /// (0.0162 A per tick at the default gain 800 and the XM430-W350's 2.3 A).
+    #[must_use]
+    pub fn position_stiffness(p_gain: i64, stall_current: f64) -> f64 {
+        p_gain.max(0) as f64 / 128.0 * stall_current / FULL_PWM
     }
 }
 

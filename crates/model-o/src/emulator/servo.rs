@@ -140,7 +140,7 @@ pub struct Compliance {
 
 impl Compliance {
     /// The PWM that drives the stall current, units (885 = 100 %).
-    pub const FULL_PWM: f64 = 885.0;
+    pub const FULL_PWM: f64 = ct::units::FULL_PWM;
 
     /// A controller whose full PWM drives `stall_current` amperes through the stalled motor.
     ///
@@ -160,7 +160,9 @@ impl Compliance {
     /// The XM430-W350's: 2.3 A stall current at 12 V.
     #[must_use]
     pub fn xm430_w350() -> Self {
-        Self { stall_current: 2.3 }
+        Self {
+            stall_current: ct::units::XM430_W350_STALL_CURRENT,
+        }
     }
 
     /// The stall current, A.
@@ -172,7 +174,7 @@ impl Compliance {
     /// The controller's stiffness at Position P Gain `p_gain`, A per tick.
     #[must_use]
     pub fn stiffness(&self, p_gain: i64) -> f64 {
-        p_gain.max(0) as f64 / 128.0 * self.stall_current / Self::FULL_PWM
+        ct::units::position_stiffness(p_gain, self.stall_current)
     }
 }
 
