@@ -10,6 +10,14 @@ use crate::{Error, Result, SyncWriteEntry};
 use super::params::check_goal_current;
 use super::{LIMIT_TOLERANCE, ModelOHand, current_raw};
 
+/// The goals of one step: in ticks (four servos), in rad (three tendons), and how many tendons'
+/// goals the lead bound cut.
+struct Plan {
+    ticks: [i64; 4],
+    rad: [f64; 3],
+    bounded: u64,
+}
+
 impl<T: Transport> ModelOHand<T> {
     /// One read of `item` from the servos `ids`, allocating nothing: each servo's reply is
     /// decoded as it is handed over; the first servo (in the order of `ids`) without a value
@@ -51,9 +59,20 @@ impl<T: Transport> ModelOHand<T> {
 
     /// Checks a step and returns the four goals in ticks; sends nothing.
     ///
+    /// The step is checked against `max_step`, and present + step (the position the step asks
+    /// for) against `[min, max]`; each tendon's goal is then its last goal sent + the step, cut
+    /// to present + step ± its lead bound ([`goal_leads`](Self::goal_leads)) and into
+    /// `[min, max]` (present + step, into `[min, max]`, where the last goal is unknown:
+    /// [`last_goals`](Self::last_goals)). The ab/adduction servo's goal is its set angle.
+    ///
     /// # Errors
     /// [`Error::SizeMismatch`] and [`Error::ActuatorLimit`].
     pub fn goals_for(&self, step: &[f64]) -> Result<[i64; 4]> {
+        self.plan(step).map(|p| p.ticks)
+    }
+
+    /// [`goals_for`](Self::goals_for), with the goals in rad and how many the bound cut.
+    fn plan(&self, step: &[f64]) -> Result<Plan> {
         if step.len() != 3 {
             return Err(Error::SizeMismatch {
                 what: "step",
@@ -61,10 +80,13 @@ impl<T: Transport> ModelOHand<T> {
                 found: step.len(),
             });
         }
-        let mut goals = [0i64; 4];
-        for i in 0..3 {
+        let mut plan = Plan {
+            ticks: [0; 4],
+            rad: [0.0; 3],
+            bounded: 0,
+        };
+        for (i, &s) in step.iter().enumerate() {
             let l = &self.limits[i];
-            let s = step[i];
             if !s.is_finite() || s.abs() > l.max_step() + LIMIT_TOLERANCE {
                 return Err(Error::ActuatorLimit {
                     actuator: i,
@@ -87,13 +109,16 @@ impl<T: Transport> ModelOHand<T> {
                     max: l.max(),
                 });
             }
+            let (goal, bounded) = self.goal(i, s, target);
             let (lo, hi) = self.tick_limits(i);
-            goals[i] = self.params.calibration.servos[i]
-                .to_ticks(target.clamp(l.min(), l.max()))
+            plan.ticks[i] = self.params.calibration.servos[i]
+                .to_ticks(goal)
                 .clamp(lo, hi);
+            plan.rad[i] = goal;
+            plan.bounded += u64::from(bounded);
         }
-        goals[3] = self.tick_limits(3).0;
-        Ok(goals)
+        plan.ticks[3] = self.tick_limits(3).0;
+        Ok(plan)
     }
 
     /// Changes the three tendon servos' Goal Current, A, in one Sync Write, read back from the
@@ -194,6 +219,11 @@ impl<T: Transport> Hand for ModelOHand<T> {
             Ok(t) => t,
             Err(e) => {
                 self.fresh = false;
+                if !e.is_communication() {
+                    // An alert left unrecovered (torque may be off) or a device error: the
+                    // servos' goals are no longer known. A lost reply changes no goal.
+                    self.forget_goals();
+                }
                 self.stats.reported += 1;
                 return Err(e);
             }
@@ -214,8 +244,8 @@ impl<T: Transport> Hand for ModelOHand<T> {
             let mut p = [0.0; 3];
             self.read_actuators(&mut p)?;
         }
-        let goals = match self.goals_for(step) {
-            Ok(g) => g,
+        let plan = match self.plan(step) {
+            Ok(p) => p,
             Err(e) => {
                 self.stats.reported += 1;
                 return Err(e);
@@ -223,13 +253,19 @@ impl<T: Transport> Hand for ModelOHand<T> {
         };
         let ids = self.params.calibration.ids();
         // Goals are within 0..=4095 ticks (checked above), so the i32 is exact.
-        let entries: [SyncWriteEntry<[u8; 4]>; 4] =
-            std::array::from_fn(|i| SyncWriteEntry::new(ids[i], (goals[i] as i32).to_le_bytes()));
+        let entries: [SyncWriteEntry<[u8; 4]>; 4] = std::array::from_fn(|i| {
+            SyncWriteEntry::new(ids[i], (plan.ticks[i] as i32).to_le_bytes())
+        });
         self.fresh = false;
-        self.bus
-            .sync_write(ct::GOAL_POSITION.address, 4, &entries)
-            .inspect_err(|_| self.stats.reported += 1)?;
+        if let Err(e) = self.bus.sync_write(ct::GOAL_POSITION.address, 4, &entries) {
+            // The goals may or may not have arrived: the next step starts from the present.
+            self.forget_goals();
+            self.stats.reported += 1;
+            return Err(e);
+        }
+        self.last_goal = plan.rad.map(Some);
         self.stats.cycles += 1;
+        self.stats.bounded += plan.bounded;
         Ok(())
     }
 }

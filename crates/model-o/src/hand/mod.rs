@@ -1,9 +1,11 @@
 //! The physical Yale OpenHand Model O as a [`pom_control::Hand`].
 //!
 //! One file per concern: the settings (`params`), start-up (`startup`), the control cycle
-//! (`cycle`), retries and recovery (`retry`), and letting go (`release`).
+//! (`cycle`), how goals are formed (`goals`), retries and recovery (`retry`), and letting go
+//! (`release`).
 
 mod cycle;
+mod goals;
 mod params;
 mod release;
 mod retry;
@@ -37,6 +39,9 @@ pub struct HandStats {
     pub recoveries: u64,
     /// Errors returned to the caller.
     pub reported: u64,
+    /// Tendon goals cut to their lead bound ([`ModelOHand::goal_leads`]): a stalled or blocked
+    /// tendon, or a loop outpacing the servo.
+    pub bounded: u64,
 }
 
 /// The Model O: three tendon servos (the actuators) and an ab/adduction servo held at its set
@@ -48,6 +53,17 @@ pub struct HandStats {
 /// [`read_actuators`](Hand::read_actuators) (a Fast Sync Read — or Sync Read — of the four
 /// present positions). A step moves each actuator from its present position as last read, as
 /// the `Hand` trait specifies.
+///
+/// **How goals are formed.** A servo's position controller is a spring of finite stiffness: under
+/// a steady tendon load the shaft sits short of its goal by load / stiffness. So the next goal of
+/// a tendon is *its last goal sent + the step* (a zero step holds the shaft where it is, the
+/// deflection kept), not *present + step* (which would give the deflection back every cycle and
+/// unwind a loaded tendon). The goal never leads the present position by more than the step plus
+/// the tendon's lead bound ([`goal_leads`](Self::goal_leads): the controller's deflection at the
+/// largest current the tendon can draw, plus one tick), so a stalled tendon's goal does not run
+/// away; where the last goal is unknown or stale it is *present + step* again (see
+/// [`last_goals`](Self::last_goals) for the events). The step and present + step are checked
+/// against the limits as before, and every goal is inside them.
 ///
 /// **Overload policy.** When a reply carries the alert bit, the servo is recovered at once:
 /// reboot, restore its RAM settings (Status Return Level, Profile Velocity), Goal Position =
@@ -73,6 +89,10 @@ pub struct ModelOHand<T: Transport> {
     /// The tendon servos' Current Limit, raw (2.69 mA).
     current_limits: [i64; 3],
     present: [f64; 3],
+    /// The last goal sent per tendon, rad (`None`: unknown or stale, see `goals`).
+    last_goal: [Option<f64>; 3],
+    /// The tendon servos' Position P Gain, read at start-up and after a recovery.
+    p_gain: [i64; 3],
     fresh: bool,
     consecutive: [u32; 4],
     /// Servos whose recovery started and has not completed.

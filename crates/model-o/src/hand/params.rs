@@ -51,6 +51,8 @@ pub struct ModelOParams {
     pub(super) position_limits: PositionLimits,
     pub(super) temperature_margin: f64,
     pub(super) release_tolerance: f64,
+    /// A cap on each tendon's lead bound, rad (`None`: the derived bound alone).
+    pub(super) max_goal_lead: Option<f64>,
 }
 
 impl Default for ModelOParams {
@@ -63,7 +65,8 @@ impl ModelOParams {
     /// Defaults: [`Calibration::default`] (IDs 1–4, zero 2048), finger limits 0..=3 rad with
     /// 0.1 rad steps, ab/adduction at 0 rad, fast sync read, 2 retries, 3 consecutive recoveries
     /// per servo at most, Profile Velocity 0 (the Velocity Limit caps speed), position mode (3),
-    /// [`PositionLimits::Write`], no temperature margin, a release tolerance of 0.05 rad.
+    /// [`PositionLimits::Write`], no temperature margin, a release tolerance of 0.05 rad, goals
+    /// led by the derived bound alone ([`max_goal_lead`](Self::max_goal_lead)).
     pub fn new() -> Self {
         let l = (0.0, 3.0, 0.1);
         Self {
@@ -78,6 +81,7 @@ impl ModelOParams {
             position_limits: PositionLimits::Write,
             temperature_margin: 0.0,
             release_tolerance: 0.05,
+            max_goal_lead: None,
         }
     }
 
@@ -164,6 +168,16 @@ impl ModelOParams {
         self
     }
 
+    /// Caps how far a tendon's goal may lead its present position beyond the step, rad (the
+    /// bound is otherwise the controller's deflection at the largest current the tendon can
+    /// draw, plus one tick: [`ModelOHand::goal_leads`]). 0 makes every goal present + step:
+    /// a loaded tendon then gives its deflection back every cycle. `connect` refuses a negative
+    /// or non-finite value ([`Error::InvalidConfig`]).
+    pub fn max_goal_lead(mut self, rad: f64) -> Self {
+        self.max_goal_lead = Some(rad);
+        self
+    }
+
     /// The checked limits of the three tendons.
     pub(super) fn checked_limits(&self) -> Result<[ActuatorLimits; 3]> {
         let mut out = [ActuatorLimits::new(0.0, 1.0, 1.0).expect("constant limits are valid"); 3];
@@ -207,6 +221,15 @@ impl ModelOParams {
                 value: self.temperature_margin.to_string(),
                 reason: "must be finite and non-negative (°C)",
             });
+        }
+        if let Some(lead) = self.max_goal_lead {
+            if !(lead.is_finite() && lead >= 0.0) {
+                return Err(Error::InvalidConfig {
+                    name: "max goal lead",
+                    value: lead.to_string(),
+                    reason: "must be finite and non-negative (rad)",
+                });
+            }
         }
         if !(self.release_tolerance.is_finite() && self.release_tolerance > 0.0) {
             return Err(Error::InvalidConfig {

@@ -88,6 +88,7 @@ impl<T: Transport> ModelOHand<T> {
         let entries: [SyncWriteEntry<[u8; 4]>; 4] =
             std::array::from_fn(|i| SyncWriteEntry::new(ids[i], (goals[i] as i32).to_le_bytes()));
         self.fresh = false;
+        self.forget_goals();
         let start = Instant::now();
         let mut sent_at: Option<Instant> = None;
         let mut sends = 0u32;
@@ -143,6 +144,7 @@ impl<T: Transport> ModelOHand<T> {
     /// The first error of the four writes (all four are attempted).
     pub fn shutdown(&mut self) -> Result<()> {
         self.shut_down = true;
+        self.forget_goals();
         let mut first = Ok(());
         for i in 0..4 {
             let id = self.id(i);

@@ -95,8 +95,9 @@ impl ModelOParams {
     /// 5, current-based position, for the tendons with [`current_based`](Self::current_based)),
     /// Min/Max Position Limit from the actuator limits with [`PositionLimits::Write`] (a second,
     /// in-servo line of defence in mode 3), Status Return Level 2, Profile Velocity, Goal
-    /// Current (mode 5); then Goal Position = Present Position clamped into the limits (the
-    /// ab/adduction servo: its set angle) and torque on.
+    /// Current (mode 5); then (tendons) Position P Gain read, for the goals' lead bound
+    /// ([`ModelOHand::goal_leads`]), Goal Position = Present Position clamped into the limits
+    /// (the ab/adduction servo: its set angle) and torque on.
     ///
     /// # Errors
     /// The errors of [`preflight`](Self::preflight), and those of the bus transactions.
@@ -110,6 +111,8 @@ impl ModelOParams {
             current_limits,
             params: self,
             present: [f64::NAN; 3],
+            last_goal: [None; 3],
+            p_gain: [ct::POSITION_P_GAIN.initial; 3],
             fresh: false,
             consecutive: [0; 4],
             pending: [false; 4],
@@ -161,9 +164,15 @@ impl<T: Transport> ModelOHand<T> {
         Ok(())
     }
 
-    /// Goal = present clamped into the limits (ab/adduction: its set angle), then torque on.
+    /// Goal = present clamped into the limits (ab/adduction: its set angle), then torque on; a
+    /// tendon's Position P Gain is read first (its lead bound), and its last goal forgotten (the
+    /// next step starts from the present position).
     pub(super) fn hold_and_enable(&mut self, i: usize) -> Result<()> {
         let id = self.id(i);
+        if i < 3 {
+            self.last_goal[i] = None;
+            self.p_gain[i] = self.bus.read_item(id, &ct::POSITION_P_GAIN)?;
+        }
         let present = self.bus.read_item(id, &ct::PRESENT_POSITION)?;
         let (lo, hi) = self.tick_limits(i);
         let goal = present.clamp(lo, hi);
