@@ -64,7 +64,9 @@ fn current_based_mode_stalls_a_tendon_on_its_load() {
     let emu = hand.bus().transport().emulator();
     assert!((emu.servo(1).unwrap().position() - 2234.5).abs() < 1e-9);
     assert!((emu.servo(3).unwrap().position() - 1861.5).abs() < 1e-9);
-    assert_eq!(emu.servo(2).unwrap().get(&ct::PRESENT_POSITION), 2308);
+    // The free tendon lands where the steps' sum says: 0.4 rad = 260.76 ticks, so 2309. (When
+    // each goal was present + step it was 2308: 130 ticks read after the first step, + 130.38.)
+    assert_eq!(emu.servo(2).unwrap().get(&ct::PRESENT_POSITION), 2309);
     // The stall, in actuator radians: 186.5 ticks past zero.
     assert!((a[0] - 186.5 * ct::units::RAD_PER_TICK).abs() < ct::units::RAD_PER_TICK);
     let currents = hand.present_currents().unwrap();
