@@ -1,6 +1,7 @@
 //! After its first cycle, a `ModelOHand` control cycle (read_actuators + execute) allocates
-//! nothing on the client side, counted with a global allocator (this file holds a single test so that no
-//! other test allocates concurrently).
+//! nothing on the client side, counted with a global allocator on the test's own thread alone
+//! (the test harness's threads allocate as they like: its "running for over 60 seconds" notice
+//! on a loaded machine was counted once, as 4 allocations).
 //!
 //! The servos are the in-memory emulator. It stands for hardware on the far side of the wire
 //! and allocates as it likes, so its allocations — made inside `MemoryTransport::send`, where it
@@ -19,6 +20,11 @@ use pom_control::Hand;
 
 struct Counting;
 
+thread_local! {
+    /// Whether this thread's allocations are counted (the test's thread only).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Allocations of the client side.
 static CLIENT: AtomicUsize = AtomicUsize::new(0);
 /// Allocations of the emulated servos.
@@ -29,7 +35,9 @@ static IN_SERVOS: AtomicBool = AtomicBool::new(false);
 // SAFETY: every call is forwarded unchanged to the system allocator; only counters are added.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if IN_SERVOS.load(Ordering::SeqCst) {
+        if !COUNTED.try_with(std::cell::Cell::get).unwrap_or(false) {
+            // Another thread (the harness's): not the control path.
+        } else if IN_SERVOS.load(Ordering::SeqCst) {
             SERVOS.fetch_add(1, Ordering::SeqCst);
         } else {
             CLIENT.fetch_add(1, Ordering::SeqCst);
@@ -92,6 +100,7 @@ fn client() -> usize {
 
 #[test]
 fn a_steady_control_cycle_allocates_nothing() {
+    COUNTED.with(|c| c.set(true));
     for fast_read in [true, false] {
         let mut hand = hand(fast_read);
         cycles(&mut hand, 1);

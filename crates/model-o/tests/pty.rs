@@ -209,26 +209,33 @@ fn the_ptys_transport_waits_on_the_emulators_time_not_the_schedulers() {
     let config = SerialConfig::new(1_000_000)
         .latency(Duration::from_millis(1))
         .return_delay(Duration::ZERO);
-    let stall = |pty: &PtyEmulator| {
-        std::thread::scope(|s| {
-            let (tx, rx) = std::sync::mpsc::channel();
-            s.spawn(move || {
-                pty.with(|_| {
-                    tx.send(()).unwrap();
-                    std::thread::sleep(Duration::from_millis(300));
-                });
-            });
-            rx.recv().unwrap();
-        });
+    // Holds the emulator's lock (its thread cannot serve meanwhile): says when it has it, and
+    // lets go when `until` says so or, without `until`, after 300 ms; returns the instant just
+    // before it let go. Sequenced by channels, not by sleeps, so that a loaded scheduler cannot
+    // reorder it.
+    let stall = |pty: &PtyEmulator,
+                 held: std::sync::mpsc::Sender<()>,
+                 until: Option<std::sync::mpsc::Receiver<()>>| {
+        pty.with(|_| {
+            held.send(()).unwrap();
+            match until {
+                Some(rx) => rx.recv().unwrap(),
+                None => std::thread::sleep(Duration::from_millis(300)),
+            }
+            Instant::now()
+        })
     };
     let mut plain = Bus::new(SerialTransport::open(pty.path(), config).unwrap());
     std::thread::scope(|s| {
-        s.spawn(|| stall(&pty));
-        // Give the staller the lock first; the emulator cannot serve until it lets go.
-        std::thread::sleep(Duration::from_millis(50));
+        let (held, is_held) = std::sync::mpsc::channel();
+        let (release, until) = std::sync::mpsc::channel();
+        s.spawn(|| stall(&pty, held, Some(until)));
+        is_held.recv().unwrap();
+        let reply = plain.ping(1);
+        release.send(()).unwrap();
         assert!(
-            matches!(plain.ping(1), Err(Error::Timeout { id: 1, .. })),
-            "the plain transport's few milliseconds run out while the emulator is held"
+            matches!(reply, Err(Error::Timeout { id: 1, .. })),
+            "the plain transport's few milliseconds run out while the emulator is held: {reply:?}"
         );
     });
     drop(plain);
@@ -237,18 +244,20 @@ fn the_ptys_transport_waits_on_the_emulators_time_not_the_schedulers() {
     let mut bus = Bus::new(pty.transport(config).unwrap());
     assert_eq!(bus.ping(1).unwrap().id, 1);
     std::thread::scope(|s| {
-        s.spawn(|| stall(&pty));
-        std::thread::sleep(Duration::from_millis(50));
-        let t = Instant::now();
+        let (held, is_held) = std::sync::mpsc::channel();
+        let staller = s.spawn(|| stall(&pty, held, None));
+        is_held.recv().unwrap();
         assert_eq!(
             bus.ping(2).unwrap().id,
             2,
             "the reply came when the emulator did"
         );
+        let replied = Instant::now();
+        let released = staller.join().unwrap();
         assert!(
-            t.elapsed() >= Duration::from_millis(100),
-            "{:?}",
-            t.elapsed()
+            replied >= released,
+            "the reply came {:?} before the emulator was let go",
+            released - replied
         );
     });
     assert_eq!(bus.transport().stalls(), 0);
