@@ -177,26 +177,46 @@ fn every_subcommand_survives_a_closed_or_full_stdout() {
     .iter()
     .map(|c| c.iter().map(|a| (*a).to_owned()).collect())
     .collect();
-    for args in &commands {
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        let (code, stderr) = run(&args, closed_pipe());
-        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
-        // `--help` and `--version` are clap's own: they exit 0 on a closed pipe.
-        let quiet = if args[0].starts_with("--") { 0 } else { 141 };
-        assert_eq!(code, Some(quiet), "{args:?} with a closed stdout: {stderr}");
-        assert!(!stderr.contains("error"), "{args:?}: {stderr}");
-        if args[0].starts_with("--") {
-            continue;
+    // The commands are independent processes: they run on a few threads at once (the ones on
+    // the emulator's port one after another, on one thread, as one bus has one master).
+    let (on_bus, others): (Vec<_>, Vec<_>) =
+        commands.iter().partition(|c| c.iter().any(|a| *a == port));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        scope.spawn(|| on_bus.iter().for_each(|c| check(c)));
+        for _ in 0..3 {
+            scope.spawn(|| {
+                while let Some(c) =
+                    others.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+                {
+                    check(c);
+                }
+            });
         }
-        let full = std::fs::File::options()
-            .write(true)
-            .open("/dev/full")
-            .unwrap();
-        let (code, stderr) = run(&args, Stdio::from(full));
-        assert_eq!(code, Some(1), "{args:?} to /dev/full: {stderr}");
-        assert!(
-            stderr.contains("error: writing to stdout: No space left on device"),
-            "{args:?}: {stderr}"
-        );
+    });
+}
+
+/// One command with a closed stdout, then (but for clap's own `--help` and `--version`) with a
+/// full one.
+fn check(args: &[String]) {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, stderr) = run(&args, closed_pipe());
+    assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    // `--help` and `--version` are clap's own: they exit 0 on a closed pipe.
+    let quiet = if args[0].starts_with("--") { 0 } else { 141 };
+    assert_eq!(code, Some(quiet), "{args:?} with a closed stdout: {stderr}");
+    assert!(!stderr.contains("error"), "{args:?}: {stderr}");
+    if args[0].starts_with("--") {
+        return;
     }
+    let full = std::fs::File::options()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let (code, stderr) = run(&args, Stdio::from(full));
+    assert_eq!(code, Some(1), "{args:?} to /dev/full: {stderr}");
+    assert!(
+        stderr.contains("error: writing to stdout: No space left on device"),
+        "{args:?}: {stderr}"
+    );
 }
