@@ -57,6 +57,7 @@ pub mod demo;
 pub mod eval;
 pub mod forest;
 pub mod grasp;
+pub mod pairs;
 pub mod run;
 pub mod servo;
 pub mod track;
@@ -82,8 +83,13 @@ pub enum Command {
     Demo(demo::Args),
     /// Collect action-reaction pairs from the energy model (Sec. IV-B).
     Collect(collect::Args),
-    /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²).
+    /// Train the learned map h: (X, Ẋ, T) → ȧ on collected pairs (prints the k-fold R²);
+    /// with `--real`, adapted to a hand by the pairs observed on it.
     Train(train::TrainArgs),
+    /// Action–reaction pairs observed on a hand, from its run logs (for `train --real`).
+    Pairs(pairs::PairsArgs),
+    /// A map adapted to a hand: retrained on its simulated pairs and pairs observed on the hand.
+    Refit(train::RefitArgs),
     /// The paper's experiments in simulation: table1, robustness, contact-change.
     #[command(subcommand)]
     Eval(eval::EvalCommand),
@@ -155,6 +161,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Demo(args) => demo::run(&args),
         Command::Collect(args) => collect::run(&args),
         Command::Train(args) => train::train(&args),
+        Command::Pairs(args) => pairs::run(&args),
+        Command::Refit(args) => train::refit(&args),
         Command::Eval(cmd) => eval::eval(&cmd),
         Command::Write(args) => write::write(&args),
         Command::Grasp(args) => grasp::run(&args),

@@ -83,6 +83,22 @@ pub enum TaskCommand {
         #[command(flatten)]
         common: Common,
     },
+    /// The paper's collection protocol on the hand (Sec. IV-B): seeded random actuation steps
+    /// around the grasp within the limits, re-centring towards the start actuation, logged for
+    /// `dexmanip pairs` (docs/transfer.md). `--seed` seeds the steps (and the rendered cameras'
+    /// noise).
+    Explore {
+        /// Steps in all (30 Hz: 1,800 a minute).
+        #[arg(long, default_value_t = 1800)]
+        steps: usize,
+        /// The steps' typical size, rad: sizes uniform in [½, 3⁄2] × this (0.02: the
+        /// collection's 0.01–0.03 rad).
+        #[arg(long, default_value_t = 0.02)]
+        step_rad: f64,
+        /// The hand, cameras, map and log.
+        #[command(flatten)]
+        common: Common,
+    },
 }
 
 /// `physical` (a Model O on `--port`) or `twin`.
@@ -204,7 +220,7 @@ pub struct Common {
     /// The side tolerance, m (from `--triangle-tolerance-mm` or `--triangle-tolerance`).
     #[arg(skip = 5e-3)]
     pub triangle_tolerance: f64,
-    /// Seed of the rendered cameras' noise.
+    /// Seed of the rendered cameras' noise (and of `explore`'s steps).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// The object the twin's plant holds, mm: `a,b,c` (default: `--object-mm`, else the
@@ -352,6 +368,25 @@ pub fn run(args: &Args) -> Result<(), CliError> {
             common,
         ),
         TaskCommand::ContactChange { common } => (Task::ContactChange, common),
+        TaskCommand::Explore {
+            steps,
+            step_rad,
+            common,
+        } => {
+            if common.planner.planner != PlannerName::Greedy {
+                return Err(bad(
+                    "explore chooses its own steps: --planner is for the goal-driven tasks",
+                ));
+            }
+            (
+                Task::Explore {
+                    steps: *steps,
+                    seed: common.seed,
+                    step_rad: *step_rad,
+                },
+                common,
+            )
+        }
     };
     let common = &common.in_metres();
     task.validate().map_err(bad)?;

@@ -16,8 +16,20 @@ use crate::output::{check_outputs, save_atomically};
 /// Arguments of `dexmanip train`.
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
-    /// Pairs collected by `dexmanip collect`.
-    pub pairs: PathBuf,
+    /// Pairs collected by `dexmanip collect` (or `--pairs`).
+    #[arg(required_unless_present = "pairs_flag", conflicts_with = "pairs_flag")]
+    pub pairs: Option<PathBuf>,
+    /// The same as the positional PAIRS.
+    #[arg(long = "pairs", value_name = "SIM")]
+    pub pairs_flag: Option<PathBuf>,
+    /// Pairs observed on a hand (`dexmanip pairs`) to train on beside the simulated ones: the
+    /// map adapted to that hand (docs/transfer.md).
+    #[arg(long)]
+    pub real: Option<PathBuf>,
+    /// How many times each observed pair counts beside a simulated one (its row is copied;
+    /// docs/transfer.md).
+    #[arg(long, requires = "real", default_value_t = pom_control::DEFAULT_REAL_WEIGHT)]
+    pub real_weight: usize,
     /// Where to write the learned map.
     #[arg(long)]
     pub out: PathBuf,
@@ -70,24 +82,41 @@ pub struct TrainArgs {
 /// # Errors
 /// [`CliError::BadInput`] for an unreadable pairs file or bad parameters.
 pub fn train(args: &TrainArgs) -> Result<(), CliError> {
-    let mut inputs = vec![("PAIRS", args.pairs.as_path())];
+    let Some(sim_path) = args.pairs.as_ref().or(args.pairs_flag.as_ref()) else {
+        return Err(CliError::BadInput(
+            "the simulated pairs are needed: PAIRS or --pairs".into(),
+        ));
+    };
+    let mut inputs = vec![("PAIRS", sim_path.as_path())];
     inputs.extend(args.holdout.iter().map(|h| ("--holdout", h.as_path())));
+    inputs.extend(args.real.iter().map(|h| ("--real", h.as_path())));
     check_outputs(&inputs, &[("--out", &args.out)])?;
+    let real = match &args.real {
+        Some(path) => Some(load_real(path)?),
+        None => None,
+    };
     let holdout = match &args.holdout {
         Some(path) => Some(underactuated_energy::Pairs::load(path).map_err(|e| {
             CliError::BadInput(format!("cannot read --holdout {}: {e}", path.display()))
         })?),
         None => None,
     };
-    let pairs = underactuated_energy::Pairs::load(&args.pairs).map_err(|e| {
-        CliError::BadInput(format!("cannot read pairs {}: {e}", args.pairs.display()))
+    let pairs = underactuated_energy::Pairs::load(sim_path).map_err(|e| {
+        CliError::BadInput(format!("cannot read pairs {}: {e}", sim_path.display()))
     })?;
+    if pairs.observed().is_some() {
+        return Err(CliError::BadInput(format!(
+            "{} holds pairs observed on a hand (`dexmanip pairs`): give them as --real beside \
+             the simulated pairs",
+            sim_path.display()
+        )));
+    }
     let recorded = pairs.provenance().map(|p| p.rule);
     match (recorded, args.rule) {
         (Some(have), Some(want)) if have != want => {
             return Err(CliError::BadInput(format!(
                 "{} was collected under the {} rule, not the {} rule asked for by --rule",
-                args.pairs.display(),
+                sim_path.display(),
                 have,
                 want
             )));
@@ -95,7 +124,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
         (None, None) => eprintln!(
             "warning: {} does not record its validity rule (a dataset from before rules were \
              recorded); the map will not record one either (name it with --rule)",
-            args.pairs.display()
+            sim_path.display()
         ),
         _ => {}
     }
@@ -133,9 +162,16 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     let start = std::time::Instant::now();
     let bar = TreeBar::new(args.quiet, args.trees, "fit");
     let watch = super::forest::Stoppable::new(&bar)?;
-    let map = LearnedMap::train_on_pairs_observed(&pairs, &params, &watch);
+    let map = match &real {
+        Some(real) => {
+            LearnedMap::train_adapted_observed(&pairs, real, args.real_weight, &params, &watch)
+                .map_err(adapt_error)
+        }
+        None => LearnedMap::train_on_pairs_observed(&pairs, &params, &watch)
+            .map_err(super::forest::learned_error),
+    };
     bar.finish();
-    let mut map = map.map_err(super::forest::learned_error)?;
+    let mut map = map?;
     watch.check()?;
     let forest = map.forest();
     println!(
@@ -166,7 +202,7 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
             r2.per_output[2]
         );
     }
-    if let Some(model) = feasibility(args, &pairs)? {
+    if let Some(model) = feasibility(args, sim_path, &pairs)? {
         map = map.with_feasibility(model);
     }
     if recorded.is_none() {
@@ -175,14 +211,53 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
     if let Some(rule) = map.info().rule {
         println!("rule: {rule}");
     }
+    print_adapted(&map);
     save_atomically(&args.out, |p| map.save(p))?;
     println!(
         "trained on {} pairs in {:.2} s, written to {}",
-        pairs.len(),
+        map.info().pairs,
         start.elapsed().as_secs_f64(),
         args.out.display()
     );
     Ok(())
+}
+
+/// Reads observed pairs (`--real`), repeating the warning they record.
+pub(crate) fn load_real(path: &std::path::Path) -> Result<underactuated_energy::Pairs, CliError> {
+    let real = underactuated_energy::Pairs::load(path).map_err(|e| {
+        CliError::BadInput(format!("cannot read --real {}: {e}", path.display()))
+    })?;
+    if let Some(w) = real.observed().and_then(|o| o.warning.as_ref()) {
+        eprintln!("WARNING: {}: {w}", path.display());
+    }
+    Ok(real)
+}
+
+/// An adaptation's error for the command line: an interrupted fit exits 130, the rest is bad
+/// input (exit 2).
+pub(crate) fn adapt_error(e: pom_control::AdaptError) -> CliError {
+    match e {
+        pom_control::AdaptError::Learned(e) => super::forest::learned_error(e),
+        e => CliError::BadInput(format!("--real: {e}")),
+    }
+}
+
+/// Prints what an adapted map was trained on.
+pub(crate) fn print_adapted(map: &LearnedMap) {
+    if let Some(a) = &map.info().adapted {
+        println!(
+            "adapted: {} simulated pairs and {} observed pairs (each counted {} times) from {} \
+             log(s) of {}",
+            a.sim_pairs,
+            a.real_pairs,
+            a.real_weight,
+            a.logs.len(),
+            a.hands.join(", ")
+        );
+        if let Some(w) = &a.warning {
+            eprintln!("WARNING: the observed pairs say: {w}");
+        }
+    }
 }
 
 fn feasibility_params(args: &TrainArgs) -> FeasibilityParams {
@@ -196,6 +271,7 @@ fn feasibility_params(args: &TrainArgs) -> FeasibilityParams {
 /// printing its held-back scores.
 fn feasibility(
     args: &TrainArgs,
+    path: &std::path::Path,
     pairs: &underactuated_energy::Pairs,
 ) -> Result<Option<FeasibilityModel>, CliError> {
     if args.no_feasibility {
@@ -205,7 +281,7 @@ fn feasibility(
         println!(
             "feasibility model: none ({} carries no rejected steps: collect the pairs again with \
              this version of `dexmanip collect` to get one)",
-            args.pairs.display()
+            path.display()
         );
         return Ok(None);
     }
@@ -258,4 +334,68 @@ fn print_feasibility(r: &pom_control::FeasibilityReport, seconds: f64) {
             fmt(r.boundary_roc_auc)
         );
     }
+}
+
+/// Arguments of `dexmanip refit`.
+#[derive(Debug, clap::Args)]
+pub struct RefitArgs {
+    /// The map to adapt (`dexmanip train`).
+    pub map: PathBuf,
+    /// Pairs observed on the hand (`dexmanip pairs`).
+    pub real: PathBuf,
+    /// The simulated pairs the map was trained on (a map file holds no training rows; their
+    /// count, hand and rule are checked against the map's header).
+    #[arg(long = "pairs", value_name = "SIM")]
+    pub pairs: PathBuf,
+    /// Where to write the adapted map.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// How many times each observed pair counts beside a simulated one (docs/transfer.md).
+    #[arg(long, default_value_t = pom_control::DEFAULT_REAL_WEIGHT)]
+    pub real_weight: usize,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `dexmanip refit`: the map retrained with its own forest parameters on its simulated
+/// pairs and the observed ones, keeping its feasibility model.
+///
+/// # Errors
+/// [`CliError::BadInput`] for unreadable files, simulated pairs that are not the map's, observed
+/// pairs that are not observed or of another rule, a bad weight.
+pub fn refit(args: &RefitArgs) -> Result<(), CliError> {
+    check_outputs(
+        &[
+            ("MAP", args.map.as_path()),
+            ("REAL", args.real.as_path()),
+            ("--pairs", args.pairs.as_path()),
+        ],
+        &[("--out", &args.out)],
+    )?;
+    let map = LearnedMap::load(&args.map).map_err(|e| {
+        CliError::BadInput(format!("cannot load the map {}: {e}", args.map.display()))
+    })?;
+    let sim = underactuated_energy::Pairs::load(&args.pairs).map_err(|e| {
+        CliError::BadInput(format!("cannot read --pairs {}: {e}", args.pairs.display()))
+    })?;
+    let real = load_real(&args.real)?;
+    let start = std::time::Instant::now();
+    let trees = map.forest().n_trees();
+    let bar = TreeBar::new(args.quiet, trees, "refit");
+    let watch = super::forest::Stoppable::new(&bar)?;
+    let adapted = map.refit(&sim, &real, args.real_weight, &watch);
+    bar.finish();
+    let adapted = adapted.map_err(adapt_error)?;
+    watch.check()?;
+    print_adapted(&adapted);
+    save_atomically(&args.out, |p| adapted.save(p))?;
+    println!(
+        "refitted {} in {:.2} s ({} trees), written to {}",
+        args.map.display(),
+        start.elapsed().as_secs_f64(),
+        trees,
+        args.out.display()
+    );
+    Ok(())
 }

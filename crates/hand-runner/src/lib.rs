@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 
 mod error;
+pub mod explore;
 pub mod log;
 mod pacer;
 mod parts;

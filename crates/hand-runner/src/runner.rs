@@ -145,7 +145,26 @@ impl<'a> Runner<'a> {
     ///
     /// # Errors
     /// As [`Runner::run`].
+    ///
+    /// An explore task ([`Task::Explore`]) takes its steps from its own
+    /// [`Explore`](crate::explore::Explore) planner, not from `planner`.
     pub fn run_planned<H: RunHand, T: RunTracker, M: TransitionMap, P: for<'m> Planner<&'m M>>(
+        self,
+        hand: &mut H,
+        tracker: &mut T,
+        map: &M,
+        planner: &mut P,
+        task: &Task,
+        operator: &mut dyn Operator,
+    ) -> Result<RunSummary, RunError> {
+        if let Task::Explore { seed, step_rad, .. } = task {
+            let mut explore = crate::explore::Explore::new(*step_rad, *seed);
+            return self.run_with(hand, tracker, map, &mut explore, task, operator);
+        }
+        self.run_with(hand, tracker, map, planner, task, operator)
+    }
+
+    fn run_with<H: RunHand, T: RunTracker, M: TransitionMap, P: for<'m> Planner<&'m M>>(
         mut self,
         hand: &mut H,
         tracker: &mut T,
@@ -285,6 +304,13 @@ impl<'a> Runner<'a> {
                     pom_z: z,
                     goals: goals[gi..].to_vec(),
                 })?;
+            }
+            if let Some(n) = task.goal_iterations(gi) {
+                // An explore goal: its own number of steps, never cut short for no progress.
+                let params = self.settings.control.max_iterations(n).no_stall();
+                controller
+                    .set_params(params)
+                    .map_err(|source| RunError::Control { goal: gi, source })?;
             }
             let goal = Point3::from(goals[gi].position);
             let mut observer = GoalObserver {

@@ -43,7 +43,34 @@ pub enum Task {
     /// The letter C with the object pushed down in the grasp before its second and third strokes
     /// (Sec. V-C, Fig. 7): the operator is asked at each change.
     ContactChange,
+    /// The paper's collection protocol on the hand (Sec. IV-B): `steps` seeded random actuation
+    /// steps of about `step_rad` around the grasp, within the limits, re-centring towards the
+    /// start actuation before a limit ([`Explore`](crate::explore::Explore)), whose log gives
+    /// observed action–reaction pairs ([`crate::log::pairs`]). Its goals are
+    /// [`EXPLORE_GOAL_STEPS`] steps each (segment `explore`), aimed at a point
+    /// [`EXPLORE_GOAL_OFFSET`] beyond the start POM that the walk never reaches: the executor
+    /// runs and logs the steps, the explorer chooses them.
+    Explore {
+        /// Steps in all.
+        steps: usize,
+        /// Seed of the steps.
+        seed: u64,
+        /// The steps' typical size, rad (sizes uniform in [½, 3⁄2] × this).
+        step_rad: f64,
+    },
 }
+
+/// The steps of each goal of an explore task (the last one has the rest): Alg. 1's default
+/// iteration limit, so that a log of an explore run reads like any other.
+pub const EXPLORE_GOAL_STEPS: usize = 300;
+
+/// How far beyond the start POM (along the palm's z axis) an explore task's goals lie, m: 10 cm,
+/// twenty times the POM motion of the explorer's widest excursion, so that no goal is reached.
+pub const EXPLORE_GOAL_OFFSET: f64 = 0.1;
+
+/// The most steps an explore task takes: [`MAX_GOALS`] goals of [`EXPLORE_GOAL_STEPS`] (28
+/// hours at 30 Hz).
+pub const MAX_EXPLORE_STEPS: usize = MAX_GOALS * EXPLORE_GOAL_STEPS;
 
 /// Why a task is unusable.
 #[derive(Debug, thiserror::Error)]
@@ -276,6 +303,19 @@ impl Task {
             Self::Waypoints { goals, .. } => goals.len(),
             Self::Random { n, .. } => *n,
             Self::ContactChange => Letter::new('C').map_or(0, |l| l.waypoints.len()),
+            Self::Explore { steps, .. } => steps.div_ceil(EXPLORE_GOAL_STEPS),
+        }
+    }
+
+    /// The iterations goal `goal` runs, when the task fixes them (an explore task's goals:
+    /// [`EXPLORE_GOAL_STEPS`], the last one the rest); `None`: Alg. 1's own limit.
+    #[must_use]
+    pub fn goal_iterations(&self, goal: usize) -> Option<usize> {
+        match self {
+            Self::Explore { steps, .. } => {
+                Some(steps.saturating_sub(goal * EXPLORE_GOAL_STEPS).min(EXPLORE_GOAL_STEPS))
+            }
+            _ => None,
         }
     }
 
@@ -341,6 +381,28 @@ impl Task {
                 Ok(())
             }
             Self::ContactChange => Ok(()),
+            Self::Explore { steps, step_rad, .. } => {
+                if *steps == 0 {
+                    return Err(TaskError::Empty);
+                }
+                if *steps > MAX_EXPLORE_STEPS {
+                    return Err(TaskError::TooManyGoals {
+                        what: format!("--steps {steps}"),
+                        goals: self.goal_count(),
+                    });
+                }
+                if !(step_rad.is_finite()
+                    && *step_rad > 0.0
+                    && *step_rad <= crate::explore::MAX_STEP_RAD)
+                {
+                    return Err(TaskError::Bad {
+                        name: "--step-rad",
+                        value: step_rad.to_string(),
+                        reason: "need a step in (0, 0.2] rad",
+                    });
+                }
+                Ok(())
+            }
             Self::Random { n, radius, .. } => {
                 if *n == 0 {
                     return Err(TaskError::Empty);
@@ -371,6 +433,7 @@ impl Task {
             Self::Waypoints { .. } => "waypoints",
             Self::Random { .. } => "random",
             Self::ContactChange => "contact-change",
+            Self::Explore { .. } => "explore",
         }
     }
 
@@ -388,6 +451,14 @@ impl Task {
                 format!("{n} random goals within {radius} m of the start POM, seed {seed}")
             }
             Self::ContactChange => "the letter C across two contact changes (Sec. V-C)".into(),
+            Self::Explore {
+                steps,
+                seed,
+                step_rad,
+            } => format!(
+                "{steps} random actuation steps of about {step_rad} rad around the grasp, seed \
+                 {seed} (the collection protocol of Sec. IV-B)"
+            ),
         }
     }
 
@@ -451,6 +522,12 @@ impl Task {
                     .into_iter()
                     .enumerate()
                     .map(|(i, p)| goal("C", i, p, i >= 2))
+                    .collect()
+            }
+            Self::Explore { .. } => {
+                let beyond = start + Vector3::new(0.0, 0.0, EXPLORE_GOAL_OFFSET);
+                (0..self.goal_count())
+                    .map(|i| goal("explore", i, beyond, false))
                     .collect()
             }
         })

@@ -115,6 +115,10 @@ pub struct MapInfo {
     pub reference_step: Option<f64>,
     /// The number of training pairs.
     pub pairs: usize,
+    /// For a map adapted to a hand: the observed pairs beside the simulated ones, their weight
+    /// and logs (`None`: trained on simulated pairs alone; absent from older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapted: Option<crate::adapt::Adaptation>,
 }
 
 /// The magic of map files.
@@ -178,7 +182,7 @@ impl LearnedMap {
     pub fn train_observed(
         features: Vec<f64>,
         targets: Vec<f64>,
-        params: &ForestParams,
+        params: &impl forest::ParamGuard,
         observer: &impl forest::Observe,
     ) -> Result<Self, LearnedMapError> {
         let info = MapInfo {
@@ -307,6 +311,10 @@ impl LearnedMap {
     #[must_use]
     pub fn info(&self) -> &MapInfo {
         &self.info
+    }
+
+    pub(crate) fn info_mut(&mut self) -> &mut MapInfo {
+        &mut self.info
     }
 
     /// The same map recording `rule` as the rule of its training pairs (for pairs from a dataset

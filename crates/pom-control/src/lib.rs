@@ -24,6 +24,8 @@ mod feasibility_model;
 #[cfg(feature = "sim")]
 pub mod graph;
 #[cfg(feature = "learned")]
+mod adapt;
+#[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
 mod learned_or_exact;
@@ -43,6 +45,8 @@ pub use feasibility_model::{
 #[cfg(feature = "sim")]
 pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
+#[cfg(feature = "learned")]
+pub use adapt::{Adaptation, AdaptError, DEFAULT_REAL_WEIGHT, MAX_REAL_WEIGHT};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 #[cfg(all(feature = "learned", feature = "sim"))]

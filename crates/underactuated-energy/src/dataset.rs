@@ -6,15 +6,16 @@
 //!
 //! | part | content |
 //! |---|---|
-//! | magic, version | `DXMPAIRS`, 3 (pairs alone), 4 (pairs and rejected steps) or [`FORMAT_VERSION`] (5: pairs, rejected steps if any, boundary steps) |
-//! | header (16 bytes; 24 in format 4; 32 in format 5) | rows (u64), feature columns (u32, 18), target columns (u32, 3); format 4 and 5: rejected-step rows (u64; in format 5 `u64::MAX` for none); format 5: boundary-step rows (u64) |
-//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}`; format 4 and 5: then bincode 2 of [`RejectedSteps`] `{states, steps, triangles, reasons, seen}` (format 5: when there are any); format 5: then bincode 2 of [`BoundarySteps`] `{states, steps, triangles, outcomes}` |
+//! | magic, version | `DXMPAIRS`, 3 (pairs alone), 4 (pairs and rejected steps), 5 (pairs, rejected steps if any, boundary steps) or [`FORMAT_VERSION`] (6: observed pairs) |
+//! | header (16 bytes; 24 in format 4; 32 in format 5; 40 in format 6) | rows (u64), feature columns (u32, 18), target columns (u32, 3); format 4–6: rejected-step rows (u64; in formats 5 and 6 `u64::MAX` for none); format 5 and 6: boundary-step rows (u64; in format 6 `u64::MAX` for none); format 6: the observed logs (u64) |
+//! | payload | bincode 2 (standard config) of the serde struct `{features, targets, triangles, provenance}`; format 4–6: then bincode 2 of [`RejectedSteps`] `{states, steps, triangles, reasons, seen}` (formats 5 and 6: when there are any); format 5 and 6: then bincode 2 of [`BoundarySteps`] `{states, steps, triangles, outcomes}` (format 6: when there are any); format 6: then bincode 2 of [`Observed`] `{logs, warning}` |
 //! | last 4 bytes | CRC-32 (IEEE) of all preceding bytes |
 //!
 //! Pairs without rejected or boundary steps ([`Pairs::rejected_steps`] and
 //! [`Pairs::boundary_steps`] are `None`) are written as format 3, byte for byte as before format 4
 //! existed; pairs with rejected steps alone as format 4, byte for byte as before format 5; pairs
-//! with boundary steps as format 5.
+//! with boundary steps as format 5; observed pairs (read from a hand's run logs,
+//! [`Pairs::observed`]) as format 6.
 //!
 //! Versions 1 and 2 (before the shared container) are still read: magic, version, rows (u64),
 //! the two column counts (u32), the payload length (u64), the CRC-32 of the payload (u32), then
@@ -28,15 +29,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::boundary::BoundarySteps;
 use crate::error::{EnergyError, Result};
+use crate::observed::Observed;
 use crate::rule::ValidityRule;
 use crate::steps::RejectedSteps;
 
 /// The dataset file's magic bytes.
 pub const MAGIC: [u8; 8] = *b"DXMPAIRS";
-/// The newest dataset file format version, written for pairs that carry boundary steps (pairs
-/// with rejected steps alone are written as format 4, pairs alone as format 3; versions 1–4 are
-/// read too).
-pub const FORMAT_VERSION: u32 = 5;
+/// The newest dataset file format version, written for observed pairs (pairs with boundary
+/// steps are written as format 5, with rejected steps alone as format 4, pairs alone as format
+/// 3; versions 1–5 are read too).
+pub const FORMAT_VERSION: u32 = 6;
+/// The format of pairs with boundary steps.
+const FORMAT_BOUNDARY: u32 = 5;
 /// The format of pairs with rejected steps and no boundary steps.
 const FORMAT_REJECTED: u32 = 4;
 /// Format 5's count of rejected steps when there are none.
@@ -68,6 +72,9 @@ pub struct Pairs {
     /// Not part of the serde form either; format 5 appends it.
     #[serde(skip)]
     boundary: Option<BoundarySteps>,
+    /// Not part of the serde form either; format 6 appends it.
+    #[serde(skip)]
+    observed: Option<Observed>,
 }
 
 /// Where a dataset's pairs came from: the hand and the validity rule they were collected under
@@ -155,6 +162,20 @@ impl Pairs {
     #[must_use]
     pub fn with_boundary_steps(mut self, boundary: Option<BoundarySteps>) -> Self {
         self.boundary = boundary;
+        self
+    }
+
+    /// The run logs the pairs were observed in, for pairs read from a hand's logs (`dexmanip
+    /// pairs`); `None` for pairs simulated on a model.
+    #[must_use]
+    pub fn observed(&self) -> Option<&Observed> {
+        self.observed.as_ref()
+    }
+
+    /// Marks the pairs as observed in `observed`'s logs.
+    #[must_use]
+    pub fn with_observed(mut self, observed: Option<Observed>) -> Self {
+        self.observed = observed;
         self
     }
 
@@ -251,12 +272,13 @@ impl Pairs {
         header.extend_from_slice(&(self.len() as u64).to_le_bytes());
         header.extend_from_slice(&(FEATURE_COUNT as u32).to_le_bytes());
         header.extend_from_slice(&(TARGET_COUNT as u32).to_le_bytes());
-        let version = match (&self.rejected, &self.boundary) {
-            (None, None) => {
+        let version = match (&self.rejected, &self.boundary, &self.observed) {
+            (None, None, None) => {
                 return checked_file::encode(&MAGIC, FORMAT_PAIRS_ONLY, &header, &payload);
             }
-            (Some(_), None) => FORMAT_REJECTED,
-            (_, Some(_)) => FORMAT_VERSION,
+            (Some(_), None, None) => FORMAT_REJECTED,
+            (_, Some(_), None) => FORMAT_BOUNDARY,
+            (_, _, Some(_)) => FORMAT_VERSION,
         };
         header.extend_from_slice(
             &self
@@ -277,6 +299,15 @@ impl Pairs {
                 bincode::serde::encode_to_vec(boundary, bincode::config::standard())
                     .expect("boundary steps of plain vectors always encode"),
             );
+        } else if version == FORMAT_VERSION {
+            header.extend_from_slice(&NO_REJECTED.to_le_bytes());
+        }
+        if let Some(observed) = &self.observed {
+            header.extend_from_slice(&(observed.logs.len() as u64).to_le_bytes());
+            payload.extend(
+                bincode::serde::encode_to_vec(observed, bincode::config::standard())
+                    .expect("strings and counts always encode"),
+            );
         }
         checked_file::encode(&MAGIC, version, &header, &payload)
     }
@@ -295,11 +326,17 @@ impl Pairs {
         let file = checked_file::decode(
             bytes,
             &MAGIC,
-            &[FORMAT_PAIRS_ONLY, FORMAT_REJECTED, FORMAT_VERSION],
+            &[
+                FORMAT_PAIRS_ONLY,
+                FORMAT_REJECTED,
+                FORMAT_BOUNDARY,
+                FORMAT_VERSION,
+            ],
         )?;
         let h = file.header;
         let expected = match file.version {
-            FORMAT_VERSION => 32,
+            FORMAT_VERSION => 40,
+            FORMAT_BOUNDARY => 32,
             FORMAT_REJECTED => 24,
             _ => 16,
         };
@@ -314,10 +351,14 @@ impl Pairs {
             });
         };
         let mut rejected_rows = checked_file::u64_at(h, 16);
-        let boundary_rows = checked_file::u64_at(h, 24);
+        let mut boundary_rows = checked_file::u64_at(h, 24);
+        let observed_logs = checked_file::u64_at(h, 32);
         let mut rest = file.payload;
-        if file.version == FORMAT_VERSION && rejected_rows == Some(NO_REJECTED) {
+        if file.version >= FORMAT_BOUNDARY && rejected_rows == Some(NO_REJECTED) {
             rejected_rows = None;
+        }
+        if file.version == FORMAT_VERSION && boundary_rows == Some(NO_REJECTED) {
+            boundary_rows = None;
         }
         let mut data = decode_payload(&mut rest, file.version, rows, fc, tc, rejected_rows)?;
         if let Some(n) = boundary_rows {
@@ -340,6 +381,24 @@ impl Pairs {
             }
             rest = &rest[used..];
             data.boundary = Some(boundary);
+        }
+        if let Some(n) = observed_logs {
+            let (observed, used): (Observed, usize) =
+                bincode::serde::decode_from_slice(rest, bincode::config::standard()).map_err(
+                    |e| EnergyError::CorruptDataset {
+                        message: e.to_string(),
+                    },
+                )?;
+            if observed.logs.len() as u64 != n {
+                return Err(EnergyError::CorruptDataset {
+                    message: format!(
+                        "{} observed logs in the payload, the header says {n}",
+                        observed.logs.len()
+                    ),
+                });
+            }
+            rest = &rest[used..];
+            data.observed = Some(observed);
         }
         if !rest.is_empty() {
             return Err(EnergyError::CorruptDataset {
@@ -487,6 +546,7 @@ fn decode_payload(
             provenance: None,
             rejected: None,
             boundary: None,
+            observed: None,
         };
         (data, used)
     } else {

@@ -7,6 +7,7 @@
 pub mod boundary;
 pub mod collect;
 pub mod dataset;
+mod observed;
 mod error;
 mod grasp;
 mod init;
@@ -25,6 +26,7 @@ pub use boundary::BoundarySteps;
 pub use checked_file::SharedIoError;
 pub use collect::{CollectParams, CollectReport, Coverage, Observer, collect};
 pub use dataset::{Pairs, Provenance, TARGET_NAMES};
+pub use observed::{Observed, ObservedLog};
 pub use error::{EnergyError, GraspRejections, Result};
 pub use grasp::{Grasp, GraspSettings};
 pub use init::RandomGraspParams;

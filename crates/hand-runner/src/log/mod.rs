@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Phase;
 
 mod event;
+pub mod pairs;
 mod read;
 mod write;
 
