@@ -11,9 +11,10 @@
 //! [½, 3⁄2] × `step_rad` (the collection's default 0.01–0.03 rad is `step_rad` = 0.02). A
 //! component that would carry its actuator more than [`EXCURSION`] from the start actuation, or
 //! closer than two step sizes to a limit, is turned towards the start actuation instead; each
-//! component is at most the limit's `max_step`. An actuator with no room on either side (its
-//! start is at a limit) ends the run: [`ExploreError::AtLimit`], a planner failure, whose safe
-//! stop is the runner's.
+//! component is at most the limit's `max_step`. An actuator found at or past a limit (which the
+//! explorer never steps to: the hand is not following its commands, or the grasp formed there)
+//! or with no room for the step on either side ends the run: [`ExploreError::AtLimit`], a
+//! planner failure, whose safe stop is the runner's.
 
 use grasp_frame::Twist;
 use pom_control::{Plan, PlanError, PlanInput, Planner, TransitionMap};
@@ -35,8 +36,8 @@ pub const MAX_STEP_RAD: f64 = 0.2;
 pub enum ExploreError {
     /// An actuator has no room for a step within its limits.
     #[error(
-        "actuator {actuator} at {position} rad has no room for a {step} rad step within its \
-         limits [{min}, {max}] rad: the explore run stops here"
+        "actuator {actuator} at {position} rad has no room for a {step} rad step inside its \
+         limits ({min}, {max}) rad: the explore run stops here"
     )]
     AtLimit {
         /// The actuator, from 0.
@@ -112,6 +113,15 @@ impl<M: TransitionMap> Planner<M> for Explore {
         let margin = 2.0 * self.step_rad;
         for k in 0..n {
             let l = &input.limits[k];
+            if !(a[k] > l.min() && a[k] < l.max()) {
+                return Err(PlanError::Planner(ExploreError::AtLimit {
+                    actuator: k,
+                    position: a[k],
+                    step: 0.0,
+                    min: l.min(),
+                    max: l.max(),
+                }));
+            }
             let mut d = (self.direction[k] / norm * size).clamp(-l.max_step(), l.max_step());
             let next = a[k] + d;
             let home = start.get(k).copied().unwrap_or(a[k]);

@@ -399,3 +399,103 @@ proptest! {
         }
     }
 }
+
+fn explore(steps: usize, seed: u64) -> hand_runner::Task {
+    hand_runner::Task::Explore {
+        steps,
+        seed,
+        step_rad: 0.02,
+    }
+}
+
+fn steps_of(log: &hand_runner::RunLog) -> Vec<Vec<f64>> {
+    log.iterations().filter_map(|i| i.a_dot_sent.clone()).collect()
+}
+
+#[test]
+fn explore_walks_seeded_steps_around_the_start_within_the_limits() {
+    let w = world(3);
+    let (s, log) = run(&w, fast(), &explore(700, 1), StopFlag::new());
+    assert_eq!(s.end.kind, EndKind::Completed, "{:?}", s.end);
+    assert!(s.end.released && s.end.torque_off);
+    // 300 + 300 + 100 steps, each goal ending at its own step count, none reached.
+    assert_eq!(s.end.iterations, 700);
+    let per_goal: Vec<usize> = log.waypoint_ends().map(|w| w.iterations).collect();
+    assert_eq!(per_goal, [300, 300, 100]);
+    assert!(
+        log.waypoint_ends()
+            .all(|w| w.termination == TerminationKind::IterationLimit)
+    );
+    let start = log.iterations().find_map(|i| i.a.clone()).unwrap();
+    let mut sizes = Vec::new();
+    for it in log.iterations() {
+        let (Some(a), Some(d)) = (&it.a, &it.a_dot_sent) else {
+            continue;
+        };
+        let size = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        sizes.push(size);
+        for k in 0..3 {
+            let next = a[k] + d[k];
+            assert!((0.0..=3.0).contains(&next) && d[k].abs() <= 0.05);
+            // Re-centred before it wanders further than the excursion (plus one step).
+            assert!((next - start[k]).abs() <= hand_runner::explore::EXCURSION + 0.03);
+        }
+    }
+    // Sizes in [½, 3⁄2] × 0.02 rad, as the collection's 0.01–0.03.
+    assert!(sizes.iter().all(|s| (0.01 - 1e-12..=0.03 + 1e-12).contains(s)));
+    // The same seed takes the same steps; another seed others.
+    let (_, again) = run(&world(3), fast(), &explore(700, 1), StopFlag::new());
+    assert_eq!(steps_of(&again), steps_of(&log));
+    let (_, other) = run(&world(3), fast(), &explore(700, 2), StopFlag::new());
+    assert_ne!(steps_of(&other), steps_of(&log));
+
+    // Its log makes pairs: every step, each Ẋ the double's plant's motion GAIN·ȧ, no rotation.
+    let pairs = hand_runner::log::pairs::pairs(&log).unwrap();
+    assert_eq!((pairs.kept(), pairs.skipped.total()), (700, 0));
+    for (f, t) in pairs.features.iter().zip(&pairs.targets) {
+        for k in 0..3 {
+            assert!((f[9 + k] - GAIN * t[k]).abs() < 1e-12, "{:?} vs {t:?}", &f[9..12]);
+            assert!(f[12 + k].abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn explore_at_a_limit_stops_safely() {
+    // The fingers touch the object at 0 rad: the grasp is formed at the lower limit.
+    let w = world(3);
+    w.borrow_mut().touch = 0.0;
+    let (s, log) = run(&w, fast(), &explore(50, 0), StopFlag::new());
+    assert_eq!(s.end.kind, EndKind::Planner, "{:?}", s.end);
+    assert!(s.end.reason.contains("inside its limits"), "{}", s.end.reason);
+    assert!(s.end.released && s.end.torque_off);
+    assert_eq!(s.end.iterations, 0);
+    assert!(steps_of(&log).is_empty(), "nothing was sent");
+    assert!(matches!(s.error, Some(RunError::Planner(_))));
+}
+
+#[test]
+fn explore_tasks_are_checked() {
+    use hand_runner::{Task, TaskError};
+    assert!(matches!(explore(0, 0).validate(), Err(TaskError::Empty)));
+    let big = hand_runner::task::MAX_EXPLORE_STEPS + 1;
+    assert!(matches!(
+        explore(big, 0).validate(),
+        Err(TaskError::TooManyGoals { goals, .. }) if goals == hand_runner::task::MAX_GOALS + 1
+    ));
+    for step_rad in [0.0, -0.01, f64::NAN, 0.21] {
+        let t = Task::Explore {
+            steps: 10,
+            seed: 0,
+            step_rad,
+        };
+        assert!(
+            matches!(t.validate(), Err(TaskError::Bad { name: "--step-rad", .. })),
+            "{step_rad}"
+        );
+    }
+    assert_eq!(explore(601, 0).goal_iterations(2), Some(1));
+    assert_eq!(explore(601, 0).goal_iterations(1), Some(300));
+    assert_eq!(explore(601, 0).goal_count(), 3);
+    assert_eq!(hand_runner::task::Task::ContactChange.goal_iterations(0), None);
+}
