@@ -42,13 +42,23 @@ fn sim() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         let pairs = dir.path().join("sim.bin");
         let map = dir.path().join("map.bin");
         ok(&Command::new(bin())
-            .args(["collect", "--pairs", "2900", "--triangles", "50", "--seed", "1"])
+            .args([
+                "collect",
+                "--pairs",
+                "2900",
+                "--triangles",
+                "50",
+                "--seed",
+                "1",
+            ])
             .args(["--rule", "paper", "--quiet", "--out"])
             .arg(&pairs)
             .output()
             .unwrap());
         ok(&Command::new(bin())
-            .args(["train", "--trees", "20", "--seed", "0", "--cv", "0", "--quiet"])
+            .args([
+                "train", "--trees", "20", "--seed", "0", "--cv", "0", "--quiet",
+            ])
             .arg("--out")
             .arg(&map)
             .arg(&pairs)
@@ -82,7 +92,14 @@ fn header(plant_hand: &str, rule: &str) -> Header {
     }
 }
 
-fn iteration(goal: usize, i: usize, t: f64, x: [f64; 6], tri: [f64; 3], sent: Option<[f64; 3]>) -> Record {
+fn iteration(
+    goal: usize,
+    i: usize,
+    t: f64,
+    x: [f64; 6],
+    tri: [f64; 3],
+    sent: Option<[f64; 3]>,
+) -> Record {
     Record::Iteration(Iteration {
         t,
         goal,
@@ -143,8 +160,13 @@ fn write_log(path: &Path, header: Header, records: &[Record]) {
     for r in records {
         log.write(r).unwrap();
     }
-    log.write(&Record::End(End::early(9.0, "completed".into(), EndKind::Completed, None)))
-        .unwrap();
+    log.write(&Record::End(End::early(
+        9.0,
+        "completed".into(),
+        EndKind::Completed,
+        None,
+    )))
+    .unwrap();
 }
 
 fn walk_records(w: &Walk) -> Vec<Record> {
@@ -159,7 +181,14 @@ fn walk_records(w: &Walk) -> Vec<Record> {
     })];
     r.push(iteration(0, 0, 0.0, w.frames[0], w.triangle, None));
     for (k, s) in w.steps.iter().enumerate() {
-        r.push(iteration(0, k + 1, (k + 1) as f64 / 30.0, w.frames[k + 1], w.triangle, Some(*s)));
+        r.push(iteration(
+            0,
+            k + 1,
+            (k + 1) as f64 / 30.0,
+            w.frames[k + 1],
+            w.triangle,
+            Some(*s),
+        ));
     }
     r
 }
@@ -180,7 +209,11 @@ fn pairs_from_a_log_reproduce_the_models_exact_steps() {
     let dir = tempfile::tempdir().unwrap();
     let w = walk(12);
     let log = dir.path().join("walk.jsonl");
-    write_log(&log, header("Yale OpenHand Model O", "paper"), &walk_records(&w));
+    write_log(
+        &log,
+        header("Yale OpenHand Model O", "paper"),
+        &walk_records(&w),
+    );
     let out = dir.path().join("real.bin");
     let o = pairs_cmd(&[&log], &out, &[]);
     ok(&o);
@@ -195,16 +228,26 @@ fn pairs_from_a_log_reproduce_the_models_exact_steps() {
         assert_eq!(t, w.steps[k].as_slice());
         let exact = w.twists[k].to_array();
         for c in 0..6 {
-            assert!((f[9 + c] - exact[c]).abs() < 1e-9, "pair {k}: {:?} vs {exact:?}", &f[9..15]);
+            assert!(
+                (f[9 + c] - exact[c]).abs() < 1e-9,
+                "pair {k}: {:?} vs {exact:?}",
+                &f[9..15]
+            );
         }
-        assert!((f[0] - w.frames[k][0]).abs() < 1e-12, "X is the state before the step");
+        assert!(
+            (f[0] - w.frames[k][0]).abs() < 1e-12,
+            "X is the state before the step"
+        );
         assert_eq!(&f[15..18], w.triangle.as_slice());
     }
     let prov = p.provenance().unwrap();
     assert_eq!(prov.hand, "observed: twin of Yale OpenHand Model O");
     assert_eq!(prov.rule, ValidityRule::paper());
     let obs = p.observed().unwrap();
-    assert_eq!((obs.logs.len(), obs.logs[0].kept, obs.warning.as_deref()), (1, 12, None));
+    assert_eq!(
+        (obs.logs.len(), obs.logs[0].kept, obs.warning.as_deref()),
+        (1, 12, None)
+    );
 }
 
 #[test]
@@ -246,22 +289,52 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
     let a = dir.path().join("a.jsonl");
     let b = dir.path().join("b.jsonl");
     let c = dir.path().join("c.jsonl");
-    write_log(&a, header("Yale OpenHand Model O", "paper"), &walk_records(&w));
-    write_log(&b, header("Model O, joint pulleys x1.15", "paper"), &walk_records(&w));
-    write_log(&c, header("Yale OpenHand Model O", "physical"), &walk_records(&w));
+    write_log(
+        &a,
+        header("Yale OpenHand Model O", "paper"),
+        &walk_records(&w),
+    );
+    write_log(
+        &b,
+        header("Model O, joint pulleys x1.15", "paper"),
+        &walk_records(&w),
+    );
+    write_log(
+        &c,
+        header("Yale OpenHand Model O", "physical"),
+        &walk_records(&w),
+    );
     let out = dir.path().join("real.bin");
     // Another hand, another rule.
     for (other, what) in [(&b, "hand"), (&c, "rule")] {
         let o = pairs_cmd(&[&a, other], &out, &[]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("of the {what}")), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("of the {what}")),
+            "{}",
+            stderr(&o)
+        );
         assert!(!out.exists());
     }
     // Allowed on purpose: the warning is in the file.
     ok(&pairs_cmd(&[&a, &b], &out, &["--allow-mixed"]));
     let mixed = Pairs::load(&out).unwrap();
-    assert!(mixed.observed().unwrap().warning.as_deref().unwrap().contains("--allow-mixed"));
-    assert!(mixed.provenance().unwrap().hand.starts_with("observed: MIXED"));
+    assert!(
+        mixed
+            .observed()
+            .unwrap()
+            .warning
+            .as_deref()
+            .unwrap()
+            .contains("--allow-mixed")
+    );
+    assert!(
+        mixed
+            .provenance()
+            .unwrap()
+            .hand
+            .starts_with("observed: MIXED")
+    );
     std::fs::remove_file(&out).unwrap();
     // A log with no usable pairs: iteration 0s only.
     let empty = dir.path().join("empty.jsonl");
@@ -297,7 +370,11 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
 
 fn real_pairs(dir: &Path, rule: &str) -> PathBuf {
     let log = dir.join(format!("walk-{rule}.jsonl"));
-    write_log(&log, header("Yale OpenHand Model O", rule), &walk_records(&walk(40)));
+    write_log(
+        &log,
+        header("Yale OpenHand Model O", rule),
+        &walk_records(&walk(40)),
+    );
     let out = dir.join(format!("real-{rule}.bin"));
     ok(&pairs_cmd(&[&log], &out, &[]));
     out
@@ -310,7 +387,9 @@ fn train_real_changes_the_map_and_records_what_it_was_trained_on() {
     let real = real_pairs(dir.path(), "paper");
     let adapted = dir.path().join("adapted.bin");
     let o = Command::new(bin())
-        .args(["train", "--trees", "20", "--seed", "0", "--cv", "0", "--quiet", "--pairs"])
+        .args([
+            "train", "--trees", "20", "--seed", "0", "--cv", "0", "--quiet", "--pairs",
+        ])
         .arg(sim_pairs)
         .arg("--real")
         .arg(&real)
@@ -321,8 +400,15 @@ fn train_real_changes_the_map_and_records_what_it_was_trained_on() {
     ok(&o);
     let nominal = LearnedMap::load(map).unwrap();
     let a = LearnedMap::load(&adapted).unwrap();
-    let info = a.info().adapted.as_ref().expect("the header says it was adapted");
-    assert_eq!((info.sim_pairs, info.real_pairs, info.real_weight), (2900, 40, 20));
+    let info = a
+        .info()
+        .adapted
+        .as_ref()
+        .expect("the header says it was adapted");
+    assert_eq!(
+        (info.sim_pairs, info.real_pairs, info.real_weight),
+        (2900, 40, 20)
+    );
     assert_eq!(info.logs.len(), 1);
     assert_eq!(info.hands, ["twin of Yale OpenHand Model O"]);
     assert_eq!(a.info().pairs, 2940);
@@ -354,7 +440,10 @@ fn train_real_changes_the_map_and_records_what_it_was_trained_on() {
     let r = LearnedMap::load(&refitted).unwrap();
     assert_eq!(r.forest().n_trees(), 20);
     let ri = r.info().adapted.as_ref().unwrap();
-    assert_eq!((ri.real_pairs, ri.real_weight), (40, pom_control::DEFAULT_REAL_WEIGHT));
+    assert_eq!(
+        (ri.real_pairs, ri.real_weight),
+        (40, pom_control::DEFAULT_REAL_WEIGHT)
+    );
 
     // Refused (exit 2, nothing written): simulated pairs as --real, observed pairs of another
     // rule, a refit on pairs that are not the map's, a zero weight.
@@ -400,7 +489,9 @@ fn explore_on_the_twin_stays_within_the_limits_and_gives_pairs() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("explore.jsonl");
     let o = Command::new(bin())
-        .args(["run", "explore", "--steps", "330", "--seed", "3", "--hand", "twin"])
+        .args([
+            "run", "explore", "--steps", "330", "--seed", "3", "--hand", "twin",
+        ])
         .args(["--camera", "ideal", "--map"])
         .arg(map)
         .arg("--log")
@@ -448,7 +539,12 @@ fn explore_on_the_twin_stays_within_the_limits_and_gives_pairs() {
     let p = Pairs::load(&out).unwrap();
     // Every step but the first of each goal (its before is in the goal) makes a pair, unless
     // the twin's servo had not moved yet (a repeated pose is stale).
-    assert!(p.len() >= 300, "{} pairs\n{}", p.len(), String::from_utf8_lossy(&o.stdout));
+    assert!(
+        p.len() >= 300,
+        "{} pairs\n{}",
+        p.len(),
+        String::from_utf8_lossy(&o.stdout)
+    );
 }
 
 #[test]

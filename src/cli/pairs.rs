@@ -94,7 +94,8 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
     let warning = match same_source(&sources) {
         Ok(()) => None,
         Err(e) if args.allow_mixed => {
-            let w = format!("logs of different hands or rules mixed on purpose (--allow-mixed): {e}");
+            let w =
+                format!("logs of different hands or rules mixed on purpose (--allow-mixed): {e}");
             eprintln!("WARNING: {w}");
             Some(w)
         }
@@ -136,7 +137,11 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
         logs.push(ObservedLog {
             path: r.path.display().to_string(),
             hand: r.source.hand.clone(),
-            rule: r.source.rule.as_deref().and_then(|n| super::args::parse_rule(n).ok()),
+            rule: r
+                .source
+                .rule
+                .as_deref()
+                .and_then(|n| super::args::parse_rule(n).ok()),
             map: r.source.map.clone(),
             kept: p.kept() as u64,
             skipped: p.skipped.total() as u64,

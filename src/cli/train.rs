@@ -224,9 +224,8 @@ pub fn train(args: &TrainArgs) -> Result<(), CliError> {
 
 /// Reads observed pairs (`--real`), repeating the warning they record.
 pub(crate) fn load_real(path: &std::path::Path) -> Result<underactuated_energy::Pairs, CliError> {
-    let real = underactuated_energy::Pairs::load(path).map_err(|e| {
-        CliError::BadInput(format!("cannot read --real {}: {e}", path.display()))
-    })?;
+    let real = underactuated_energy::Pairs::load(path)
+        .map_err(|e| CliError::BadInput(format!("cannot read --real {}: {e}", path.display())))?;
     if let Some(w) = real.observed().and_then(|o| o.warning.as_ref()) {
         eprintln!("WARNING: {}: {w}", path.display());
     }

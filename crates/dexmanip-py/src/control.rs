@@ -125,6 +125,65 @@ impl LearnedMap {
         })
     }
 
+    /// A map adapted to a hand, as `dexmanip train --pairs SIM --real REAL`: trained on the
+    /// simulated pairs file `sim` (`dexmanip collect`) and the observed pairs file `real`
+    /// (`dexmanip pairs`), each observed pair counted `real_weight` times (`None`: the Rust
+    /// default, `pom_control::DEFAULT_REAL_WEIGHT`); the forest as `train`'s. `info()["adapted"]`
+    /// says what it was trained on. `ValueError` for unreadable files, pairs that are not
+    /// observed or of another rule, a weight outside 1–1000.
+    #[staticmethod]
+    #[pyo3(signature = (sim, real, *, real_weight = None, n_estimators = None, max_depth = None, seed = None))]
+    fn train_adapted(
+        py: Python<'_>,
+        sim: std::path::PathBuf,
+        real: std::path::PathBuf,
+        real_weight: Option<usize>,
+        n_estimators: Option<usize>,
+        max_depth: Option<usize>,
+        seed: Option<u64>,
+    ) -> PyResult<Self> {
+        let (sim, real) = pair_files(&sim, &real)?;
+        let weight = real_weight.unwrap_or(pom_control::DEFAULT_REAL_WEIGHT);
+        let mut params = forest::ForestParams::paper();
+        if let Some(n) = n_estimators {
+            params = params.n_trees(n);
+        }
+        if let Some(d) = max_depth {
+            params = params.max_depth(Some(d));
+        }
+        if let Some(s) = seed {
+            params = params.seed(s);
+        }
+        let inner = interruptible(py, move |cancel| {
+            RustLearnedMap::train_adapted_observed(&sim, &real, weight, &params, cancel)
+        })?
+        .map_err(adapt_error)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
+    /// This map refitted to a hand, as `dexmanip refit`: its own forest parameters and
+    /// feasibility model, on the simulated pairs file `sim` it was trained on (checked against
+    /// its header) and the observed pairs file `real`, each counted `real_weight` times.
+    #[pyo3(signature = (sim, real, *, real_weight = None))]
+    fn refit(
+        &self,
+        py: Python<'_>,
+        sim: std::path::PathBuf,
+        real: std::path::PathBuf,
+        real_weight: Option<usize>,
+    ) -> PyResult<Self> {
+        let (sim, real) = pair_files(&sim, &real)?;
+        let weight = real_weight.unwrap_or(pom_control::DEFAULT_REAL_WEIGHT);
+        let map = Arc::clone(&self.inner);
+        let inner = interruptible(py, move |cancel| map.refit(&sim, &real, weight, cancel))?
+            .map_err(adapt_error)?;
+        Ok(Self {
+            inner: Arc::new(inner),
+        })
+    }
+
     /// A map from a fitted forest of 18 features → 3 actuator steps (nothing recorded of its
     /// training data, so the step is not normalised: prefer `train`).
     #[staticmethod]
@@ -143,6 +202,26 @@ impl LearnedMap {
     /// Writes the map file.
     fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
         self.inner.save(&path).map_err(failed)
+    }
+}
+
+/// The simulated and the observed pairs files.
+fn pair_files(
+    sim: &std::path::Path,
+    real: &std::path::Path,
+) -> PyResult<(underactuated_energy::Pairs, underactuated_energy::Pairs)> {
+    let load = |p: &std::path::Path| {
+        underactuated_energy::Pairs::load(p)
+            .map_err(|e| value_error(format!("cannot read pairs {}: {e}", p.display())))
+    };
+    Ok((load(sim)?, load(real)?))
+}
+
+/// An adaptation's error: the forest's in Python's words, the rest a `ValueError`.
+fn adapt_error(e: pom_control::AdaptError) -> PyErr {
+    match e {
+        pom_control::AdaptError::Learned(e) => learned_error(e),
+        other => value_error(other),
     }
 }
 

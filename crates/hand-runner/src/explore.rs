@@ -125,9 +125,7 @@ impl<M: TransitionMap> Planner<M> for Explore {
             let mut d = (self.direction[k] / norm * size).clamp(-l.max_step(), l.max_step());
             let next = a[k] + d;
             let home = start.get(k).copied().unwrap_or(a[k]);
-            if (next - home).abs() > EXCURSION
-                || next < l.min() + margin
-                || next > l.max() - margin
+            if (next - home).abs() > EXCURSION || next < l.min() + margin || next > l.max() - margin
             {
                 // Towards the start actuation; from the start itself, away from the nearer
                 // limit.

@@ -312,9 +312,11 @@ impl Task {
     #[must_use]
     pub fn goal_iterations(&self, goal: usize) -> Option<usize> {
         match self {
-            Self::Explore { steps, .. } => {
-                Some(steps.saturating_sub(goal * EXPLORE_GOAL_STEPS).min(EXPLORE_GOAL_STEPS))
-            }
+            Self::Explore { steps, .. } => Some(
+                steps
+                    .saturating_sub(goal * EXPLORE_GOAL_STEPS)
+                    .min(EXPLORE_GOAL_STEPS),
+            ),
             _ => None,
         }
     }
@@ -381,7 +383,9 @@ impl Task {
                 Ok(())
             }
             Self::ContactChange => Ok(()),
-            Self::Explore { steps, step_rad, .. } => {
+            Self::Explore {
+                steps, step_rad, ..
+            } => {
                 if *steps == 0 {
                     return Err(TaskError::Empty);
                 }

@@ -409,7 +409,9 @@ fn explore(steps: usize, seed: u64) -> hand_runner::Task {
 }
 
 fn steps_of(log: &hand_runner::RunLog) -> Vec<Vec<f64>> {
-    log.iterations().filter_map(|i| i.a_dot_sent.clone()).collect()
+    log.iterations()
+        .filter_map(|i| i.a_dot_sent.clone())
+        .collect()
 }
 
 #[test]
@@ -442,7 +444,11 @@ fn explore_walks_seeded_steps_around_the_start_within_the_limits() {
         }
     }
     // Sizes in [½, 3⁄2] × 0.02 rad, as the collection's 0.01–0.03.
-    assert!(sizes.iter().all(|s| (0.01 - 1e-12..=0.03 + 1e-12).contains(s)));
+    assert!(
+        sizes
+            .iter()
+            .all(|s| (0.01 - 1e-12..=0.03 + 1e-12).contains(s))
+    );
     // The same seed takes the same steps; another seed others.
     let (_, again) = run(&world(3), fast(), &explore(700, 1), StopFlag::new());
     assert_eq!(steps_of(&again), steps_of(&log));
@@ -454,7 +460,11 @@ fn explore_walks_seeded_steps_around_the_start_within_the_limits() {
     assert_eq!((pairs.kept(), pairs.skipped.total()), (700, 0));
     for (f, t) in pairs.features.iter().zip(&pairs.targets) {
         for k in 0..3 {
-            assert!((f[9 + k] - GAIN * t[k]).abs() < 1e-12, "{:?} vs {t:?}", &f[9..12]);
+            assert!(
+                (f[9 + k] - GAIN * t[k]).abs() < 1e-12,
+                "{:?} vs {t:?}",
+                &f[9..12]
+            );
             assert!(f[12 + k].abs() < 1e-12);
         }
     }
@@ -467,7 +477,11 @@ fn explore_at_a_limit_stops_safely() {
     w.borrow_mut().touch = 0.0;
     let (s, log) = run(&w, fast(), &explore(50, 0), StopFlag::new());
     assert_eq!(s.end.kind, EndKind::Planner, "{:?}", s.end);
-    assert!(s.end.reason.contains("inside its limits"), "{}", s.end.reason);
+    assert!(
+        s.end.reason.contains("inside its limits"),
+        "{}",
+        s.end.reason
+    );
     assert!(s.end.released && s.end.torque_off);
     assert_eq!(s.end.iterations, 0);
     assert!(steps_of(&log).is_empty(), "nothing was sent");
@@ -490,12 +504,21 @@ fn explore_tasks_are_checked() {
             step_rad,
         };
         assert!(
-            matches!(t.validate(), Err(TaskError::Bad { name: "--step-rad", .. })),
+            matches!(
+                t.validate(),
+                Err(TaskError::Bad {
+                    name: "--step-rad",
+                    ..
+                })
+            ),
             "{step_rad}"
         );
     }
     assert_eq!(explore(601, 0).goal_iterations(2), Some(1));
     assert_eq!(explore(601, 0).goal_iterations(1), Some(300));
     assert_eq!(explore(601, 0).goal_count(), 3);
-    assert_eq!(hand_runner::task::Task::ContactChange.goal_iterations(0), None);
+    assert_eq!(
+        hand_runner::task::Task::ContactChange.goal_iterations(0),
+        None
+    );
 }

@@ -61,7 +61,9 @@ pub enum AdaptError {
         weight: usize,
     },
     /// Observed and simulated pairs of different validity rules.
-    #[error("the simulated pairs were collected under the {sim} rule, the observed ones under {real}")]
+    #[error(
+        "the simulated pairs were collected under the {sim} rule, the observed ones under {real}"
+    )]
     Rule {
         /// The simulated pairs' rule.
         sim: String,

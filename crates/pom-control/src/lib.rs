@@ -17,14 +17,14 @@ pub mod score;
 mod tracker;
 pub mod waypoints;
 
+#[cfg(feature = "learned")]
+mod adapt;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 #[cfg(feature = "learned")]
 mod feasibility_model;
 #[cfg(feature = "sim")]
 pub mod graph;
-#[cfg(feature = "learned")]
-mod adapt;
 #[cfg(feature = "learned")]
 mod learned;
 #[cfg(all(feature = "learned", feature = "sim"))]
@@ -34,6 +34,8 @@ pub mod sim;
 #[cfg(feature = "sim")]
 pub mod workspace;
 
+#[cfg(feature = "learned")]
+pub use adapt::{AdaptError, Adaptation, DEFAULT_REAL_WEIGHT, MAX_REAL_WEIGHT};
 pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
@@ -45,8 +47,6 @@ pub use feasibility_model::{
 #[cfg(feature = "sim")]
 pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
-#[cfg(feature = "learned")]
-pub use adapt::{Adaptation, AdaptError, DEFAULT_REAL_WEIGHT, MAX_REAL_WEIGHT};
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 #[cfg(all(feature = "learned", feature = "sim"))]

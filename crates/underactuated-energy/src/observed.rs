@@ -72,7 +72,10 @@ mod tests {
         // Without the observed part the same pairs are format 3, as before format 6 existed.
         let plain = pairs();
         assert_eq!(plain.to_bytes()[8], 3);
-        assert_eq!(Pairs::from_bytes(&plain.to_bytes()).unwrap().observed(), None);
+        assert_eq!(
+            Pairs::from_bytes(&plain.to_bytes()).unwrap().observed(),
+            None
+        );
     }
 
     #[test]

@@ -121,6 +121,23 @@ class LearnedMap:
     @staticmethod
     def load(path: Union[str, PathLike[str]]) -> "LearnedMap": ...
     @staticmethod
+    def train_adapted(
+        sim: Union[str, PathLike[str]],
+        real: Union[str, PathLike[str]],
+        *,
+        real_weight: Optional[int] = None,
+        n_estimators: Optional[int] = None,
+        max_depth: Optional[int] = None,
+        seed: Optional[int] = None,
+    ) -> "LearnedMap": ...
+    def refit(
+        self,
+        sim: Union[str, PathLike[str]],
+        real: Union[str, PathLike[str]],
+        *,
+        real_weight: Optional[int] = None,
+    ) -> "LearnedMap": ...
+    @staticmethod
     def from_forest(forest: Forest) -> "LearnedMap": ...
     def info(self) -> dict[str, Any]: ...
     def save(self, path: Union[str, PathLike[str]]) -> None: ...

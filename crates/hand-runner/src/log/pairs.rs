@@ -150,9 +150,10 @@ impl LogSource {
             other => other.to_string(),
         };
         let info = &header.map["info"];
-        let map_rule = info["rule"].as_str().map(str::to_owned).or_else(|| {
-            info["rule"]["name"].as_str().map(str::to_owned)
-        });
+        let map_rule = info["rule"]
+            .as_str()
+            .map(str::to_owned)
+            .or_else(|| info["rule"]["name"].as_str().map(str::to_owned));
         let (hand, rule) = if h["kind"].as_str() == Some("twin") {
             let mut hand = format!("twin of {}", text(&h["plant_hand"]));
             for key in ["plant_file", "reality"] {
@@ -243,7 +244,9 @@ fn pose(x: &[f64; 6]) -> Option<GraspFrame> {
 
 /// How the goals of a log ended, by goal index.
 fn goal_ends(log: &RunLog) -> std::collections::HashMap<usize, TerminationKind> {
-    log.waypoint_ends().map(|w| (w.goal, w.termination)).collect()
+    log.waypoint_ends()
+        .map(|w| (w.goal, w.termination))
+        .collect()
 }
 
 /// The action–reaction pairs of a run log (see the module docs for what is kept).
@@ -283,7 +286,9 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
         };
         let before = previous.replace(it);
         let since = event_since.take();
-        let repeated = before.is_some_and(|b| b.goal == it.goal && (it.t <= b.t || it.x == b.x));
+        // Bit for bit: a repeated frame gives the very same numbers.
+        let same_pose = |b: &Iteration| it.x.map(f64::to_bits) == b.x.map(f64::to_bits);
+        let repeated = before.is_some_and(|b| b.goal == it.goal && (it.t <= b.t || same_pose(b)));
         let before_stale = std::mem::replace(&mut last_stale, repeated);
         let Some(sent) = &it.a_dot_sent else {
             continue;
