@@ -726,7 +726,7 @@ mod tests {
             Pairs::from_bytes(&v).unwrap_err(),
             EnergyError::File(FileError::UnsupportedVersion {
                 found: 9,
-                supported: 5
+                supported: FORMAT_VERSION
             })
         );
         let n = bytes.len() as u64;
