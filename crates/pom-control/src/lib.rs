@@ -17,6 +17,8 @@ pub mod score;
 mod tracker;
 pub mod waypoints;
 
+#[cfg(feature = "learned")]
+mod adapt;
 #[cfg(feature = "experiments")]
 pub mod experiments;
 #[cfg(feature = "learned")]
@@ -32,6 +34,8 @@ pub mod sim;
 #[cfg(feature = "sim")]
 pub mod workspace;
 
+#[cfg(feature = "learned")]
+pub use adapt::{AdaptError, Adaptation, DEFAULT_REAL_WEIGHT, MAX_REAL_WEIGHT};
 pub use controller::{ControllerParams, GoalMode, PomController, Stall};
 pub use error::{ControlError, Result};
 pub use feasibility::Feasibility;
