@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Point3};
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
 use crate::map::TransitionMap;
+use crate::modes::{Mode, ModeClassifier, ModeCounts, ModeObservation, ModeParams};
 #[cfg(doc)]
 use crate::observe::ControlObserver;
 use crate::observe::{Command, Flow, Iteration, Observe, PaceAt, Parts, Timings};
@@ -67,6 +68,11 @@ pub struct ControllerParams {
     /// `max_iterations` as Alg. 1 does.
     #[serde(default)]
     pub stall: Option<Stall>,
+    /// Manipulation modes ([`ModeParams`]): every iteration is classified; the executor reacts
+    /// only with [`ModeParams::react`] (off by default, and in parameters serialised before the
+    /// field existed).
+    #[serde(default)]
+    pub modes: ModeParams,
 }
 
 /// No-progress detection: a goal whose ε has not come down by `min_progress` in `window`
@@ -101,6 +107,7 @@ impl Default for ControllerParams {
             tracker_retries: 3,
             goal: GoalMode::Pivot,
             stall: None,
+            modes: ModeParams::default(),
         }
     }
 }
@@ -196,6 +203,14 @@ impl ControllerParams {
         self
     }
 
+    /// Sets the manipulation modes' thresholds and reactions ([`ModeParams`]; checked by
+    /// [`ControllerParams::validate`]).
+    #[must_use]
+    pub fn modes(mut self, modes: ModeParams) -> Self {
+        self.modes = modes;
+        self
+    }
+
     /// Sets the tolerated consecutive tracker failures.
     #[must_use]
     pub fn tracker_retries(mut self, n: usize) -> Self {
@@ -234,6 +249,13 @@ impl ControllerParams {
                 name: "max_iterations",
                 value: 0.0,
                 reason: "must be at least 1",
+            });
+        }
+        if let Some((name, value, reason)) = self.modes.check() {
+            return Err(ControlError::InvalidParameter {
+                name,
+                value,
+                reason,
             });
         }
         if let Some(stall) = self.stall {
@@ -295,6 +317,7 @@ pub struct PomController<H, T, M, P = Greedy> {
     positions: Vec<f64>,
     requested: Vec<f64>,
     step: Vec<f64>,
+    modes: ModeClassifier,
 }
 
 enum Seen {
@@ -328,6 +351,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             positions: vec![0.0; n],
             requested: vec![0.0; n],
             step: vec![0.0; n],
+            modes: ModeClassifier::new(params.modes),
         })
     }
 }
@@ -345,6 +369,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P> PomController<H, T, M, P> {
             positions: self.positions,
             requested: self.requested,
             step: self.step,
+            modes: self.modes,
         }
     }
 
@@ -361,6 +386,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P> PomController<H, T, M, P> {
     pub fn set_params(&mut self, params: ControllerParams) -> Result<()> {
         params.validate()?;
         self.params = params;
+        self.modes.set_params(params.modes);
         Ok(())
     }
 
@@ -458,6 +484,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 iterations: 0,
                 termination,
                 traveled: 0.0,
+                modes: ModeCounts::default(),
             };
             observer.outcome(m_goal, &o);
             Ok(o)
@@ -475,6 +502,9 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
             Err(e) => return end(Termination::TrackerFailure(Failure::new(e)), observer),
         };
         let mut epsilon = (pos(&m) - m_goal).norm();
+        self.modes.begin(triangle.sides());
+        let mut modes = ModeCounts::default();
+        let react = self.params.modes.react;
         let flow = observer.iteration(
             &Iteration {
                 index: 0,
@@ -485,6 +515,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 pom: pos(&m),
                 distance: epsilon,
                 command: None,
+                mode: Mode::Normal,
                 timings,
             },
             Parts {
@@ -586,6 +617,10 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 {
                     *s = l.clamp_step(*p, *r);
                 }
+                // The POM motion the sent step was planned for (for the stuck test): Ẋ carried
+                // to the POM, scaled by how much of the requested step is sent.
+                let planned =
+                    planned_pom_motion(&reference, &x, &pos(&m), &self.requested, &self.step);
                 let command = Command {
                     iteration: i,
                     goal_frame: x_goal,
@@ -641,6 +676,15 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 traveled += (pos(&m) - previous).norm();
                 // 13: ε ← dist(M, M_g)
                 epsilon = (pos(&m) - m_goal).norm();
+                // The manipulation mode of what was seen (`ModeClassifier`).
+                let mode = self.modes.classify(&ModeObservation {
+                    sides: triangle.sides(),
+                    before: previous,
+                    after: pos(&m),
+                    planned,
+                    largest_step: self.step.iter().fold(0.0, |a: f64, s| a.max(s.abs())),
+                });
+                modes.add(mode);
                 let flow = observer.iteration(
                     &Iteration {
                         index: i,
@@ -658,6 +702,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                             requested: &self.requested,
                             sent: &self.step,
                         }),
+                        mode,
                         timings,
                     },
                     Parts {
@@ -666,6 +711,13 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                         map: &self.map,
                     },
                 );
+                // A drop ends the goal before anything else: the grasp is gone, whatever ε says.
+                if react && mode == Mode::Drop {
+                    termination = Termination::Dropped {
+                        reason: Failure::new(self.modes.dropped()),
+                    };
+                    break;
+                }
                 // 14–15: if ε < d then break
                 if epsilon < d {
                     termination = Termination::Reached;
@@ -674,6 +726,24 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 if flow == Flow::Stop {
                     termination = Termination::Interrupted;
                     break;
+                }
+                if react {
+                    match mode {
+                        Mode::Stuck => {
+                            termination = Termination::Unreachable {
+                                reason: Failure::new(self.modes.stuck()),
+                            };
+                            break;
+                        }
+                        // T and t are this observation's (lines 10–12 above), and so are the
+                        // next iteration's X and X_g (lines 6 and 4); what was judged on the old
+                        // T starts again: the planner's plans and the stall's mark.
+                        Mode::Slip => {
+                            self.planner.begin(m_goal);
+                            (mark, marked_at) = (epsilon, i);
+                        }
+                        Mode::Normal | Mode::Drop => {}
+                    }
                 }
                 if let Some(stall) = self.params.stall {
                     best = best.min(epsilon);
@@ -697,6 +767,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
             iterations,
             termination,
             traveled,
+            modes,
         };
         observer.outcome(m_goal, &o);
         Ok(o)
@@ -733,6 +804,26 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
             }
         }
         Ok(outcomes)
+    }
+}
+
+/// |Δp + Δφ × (M − X's origin)|, the POM motion of the twist `reference` of the grasp frame
+/// `x`, times |sent| / |requested| (the share of the step the limits let through).
+fn planned_pom_motion(
+    reference: &Twist,
+    x: &GraspFrame,
+    pom: &Point3<f64>,
+    requested: &[f64],
+    sent: &[f64],
+) -> f64 {
+    let lever = pom - x.origin();
+    let motion = (reference.translation + reference.rotation.cross(&lever)).norm();
+    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let asked = norm(requested);
+    if asked > 0.0 && asked.is_finite() {
+        motion * (norm(sent) / asked).min(1.0)
+    } else {
+        0.0
     }
 }
 

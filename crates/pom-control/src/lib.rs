@@ -9,6 +9,7 @@ mod feasibility;
 mod hand;
 pub mod letters;
 mod map;
+mod modes;
 pub mod mpc;
 mod observe;
 mod outcome;
@@ -48,6 +49,10 @@ pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 #[cfg(all(feature = "learned", feature = "sim"))]
 pub use learned_or_exact::{LearnedOrExact, LearnedOrExactError};
 pub use map::TransitionMap;
+pub use modes::{
+    MAX_STUCK_WINDOW, Mode, ModeClassifier, ModeCounts, ModeObservation, ModeParams, ObjectDropped,
+    ObjectStuck,
+};
 pub use mpc::{GreedyOrMpc, Mpc, MpcError, MpcGiveUp, MpcParams};
 pub use observe::{
     Command, ControlObserver, Flow, Iteration, Observe, PaceAt, Parts, PathRecorder, Timings,

@@ -6,6 +6,7 @@ use std::time::Duration;
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::Point3;
 
+use crate::modes::Mode;
 use crate::outcome::Outcome;
 use crate::tracker::Observation;
 
@@ -100,6 +101,9 @@ pub struct Iteration<'a> {
     pub distance: f64,
     /// The command of the iteration (`None` for iteration 0).
     pub command: Option<Command<'a>>,
+    /// The iteration's manipulation mode ([`ModeClassifier`](crate::ModeClassifier);
+    /// [`Mode::Normal`] for iteration 0).
+    pub mode: Mode,
     /// Where the time went.
     pub timings: Timings,
 }

@@ -132,11 +132,19 @@ pub enum Termination {
     /// The planner itself failed (its own error, not the map's, which is
     /// [`Termination::MapFailure`]).
     PlannerFailure(Failure),
+    /// The contacts came apart ([`Mode::Drop`](crate::Mode::Drop), with
+    /// [`ModeParams::react`](crate::ModeParams::react)): nothing more was sent, and a waypoint
+    /// sequence stops so that the caller can stop the hand safely.
+    Dropped {
+        /// The evidence ([`ObjectDropped`](crate::ObjectDropped), for
+        /// [`Failure::downcast_ref`]).
+        reason: Failure,
+    },
 }
 
 impl Termination {
     /// A short, stable label: `reached`, `iteration limit`, `grasp lost`, `tracker failure`,
-    /// `hand fault`, `map failure`, `interrupted`, `unreachable` or `planner failure`.
+    /// `hand fault`, `map failure`, `interrupted`, `unreachable`, `planner failure` or `dropped`.
     #[must_use]
     pub fn label(&self) -> &'static str {
         self.kind().label()
@@ -156,10 +164,12 @@ impl Termination {
             Self::Interrupted => TerminationKind::Interrupted,
             Self::Unreachable { .. } => TerminationKind::Unreachable,
             Self::PlannerFailure(_) => TerminationKind::PlannerFailure,
+            Self::Dropped { .. } => TerminationKind::Dropped,
         }
     }
 
-    /// The error behind a failed run, or the planner's reason for an unreachable goal (`None` for
+    /// The error behind a failed run, the reason for an unreachable goal or the evidence of a
+    /// drop (`None` for
     /// [`Termination::Reached`], [`Termination::IterationLimit`] and
     /// [`Termination::Interrupted`]).
     #[must_use]
@@ -171,7 +181,8 @@ impl Termination {
             | Self::HandFault(f)
             | Self::MapFailure(f)
             | Self::Unreachable { reason: f }
-            | Self::PlannerFailure(f) => Some(f),
+            | Self::PlannerFailure(f)
+            | Self::Dropped { reason: f } => Some(f),
         }
     }
 
@@ -220,6 +231,11 @@ pub struct Outcome {
     pub termination: Termination,
     /// Length of the POM's path, m.
     pub traveled: f64,
+    /// The goal's iterations by [`Mode`](crate::Mode) (iterations 1 on that were observed; an
+    /// iteration that ended before its observation has none). Zero in outcomes serialised
+    /// before the field existed.
+    #[serde(default)]
+    pub modes: crate::ModeCounts,
 }
 
 impl Outcome {
@@ -263,11 +279,14 @@ pub enum TerminationKind {
     /// [`Termination::PlannerFailure`].
     #[serde(rename = "planner failure")]
     PlannerFailure,
+    /// [`Termination::Dropped`].
+    #[serde(rename = "dropped")]
+    Dropped,
 }
 
 impl TerminationKind {
     /// Every kind, in declaration order.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::Reached,
         Self::IterationLimit,
         Self::GraspLost,
@@ -277,6 +296,7 @@ impl TerminationKind {
         Self::Interrupted,
         Self::Unreachable,
         Self::PlannerFailure,
+        Self::Dropped,
     ];
 
     /// The short, stable label ([`Termination::label`]).
@@ -292,6 +312,7 @@ impl TerminationKind {
             Self::Interrupted => "interrupted",
             Self::Unreachable => "unreachable",
             Self::PlannerFailure => "planner failure",
+            Self::Dropped => "dropped",
         }
     }
 
@@ -397,7 +418,8 @@ mod tests {
             Termination::MapFailure(f.clone()),
             Termination::Interrupted,
             Termination::Unreachable { reason: f.clone() },
-            Termination::PlannerFailure(f),
+            Termination::PlannerFailure(f.clone()),
+            Termination::Dropped { reason: f },
         ];
         for (t, k) in all.iter().zip(TerminationKind::ALL) {
             assert_eq!(t.kind(), k);

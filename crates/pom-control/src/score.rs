@@ -530,6 +530,7 @@ mod tests {
             iterations: 1,
             termination,
             traveled: 0.0,
+            modes: crate::ModeCounts::default(),
         };
         let goal = p(0.0, 0.0, 0.0);
         let mut r = WaypointRecorder::default();
