@@ -297,6 +297,7 @@ fn iteration(t: f64, goal: usize, i: usize) -> Record {
         goal_position: [0.001 * goal as f64, 0.0, 0.1],
         distance: 0.0005,
         quality: None,
+        mode: None,
         late: false,
         work_s: 0.004,
         sim_s: 0.0,

@@ -937,6 +937,11 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
         f.overhead_p99_s * 1e3,
         f.sim_median_s * 1e3
     );
+    let m = &f.modes;
+    println!(
+        "modes: {} normal, {} slip, {} stuck, {} drop ({} iterations logged without a mode)",
+        m.normal, m.slip, m.stuck, m.drop, f.unclassified
+    );
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
             .map_err(|e| bad(format!("cannot create {}: {e}", dir.display())))?;

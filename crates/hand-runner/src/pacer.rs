@@ -153,6 +153,7 @@ impl<H, T: RunTracker, M> Observe<H, T, M> for GoalObserver<'_> {
             } else {
                 it.timings.plan.as_secs_f64()
             },
+            mode: Some(it.mode),
         };
         p.late_count += usize::from(record.late);
         p.iterations += usize::from(!first);

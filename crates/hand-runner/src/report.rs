@@ -10,7 +10,7 @@ use nalgebra::Point3;
 use pom_control::score::{LetterResult, WaypointRun, score_letter};
 use serde::Serialize;
 
-use pom_control::TerminationKind;
+use pom_control::{ModeCounts, TerminationKind};
 
 use crate::log::{Goal, Iteration, LogDamage, LogError, RunEvent, RunLog};
 
@@ -82,6 +82,11 @@ pub struct LoopFigures {
     pub overhead_median_s: f64,
     /// 99th percentile of the same, s.
     pub overhead_p99_s: f64,
+    /// Of the iterations with a command, how many were of each manipulation mode (as logged).
+    pub modes: ModeCounts,
+    /// Of the iterations with a command, those logged without a mode (a log written before the
+    /// runner classified iterations).
+    pub unclassified: usize,
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -221,6 +226,10 @@ impl RunReport {
         }
         let stepped: Vec<_> = log.iterations().filter(|i| i.i > 0).collect();
         let late = stepped.iter().filter(|i| i.late).count();
+        let mut modes = ModeCounts::default();
+        for m in stepped.iter().filter_map(|i| i.mode) {
+            modes.add(m);
+        }
         let mut work: Vec<f64> = stepped.iter().map(|i| i.work_s).collect();
         let mut sim: Vec<f64> = stepped.iter().map(|i| i.sim_s).collect();
         let mut overhead: Vec<f64> = stepped
@@ -240,6 +249,8 @@ impl RunReport {
             sim_median_s: percentile(&mut sim, 0.5),
             overhead_median_s: percentile(&mut overhead.clone(), 0.5),
             overhead_p99_s: percentile(&mut overhead, 0.99),
+            modes,
+            unclassified: stepped.len() - modes.total(),
         };
         Self {
             task: log.header.task.kind.clone(),

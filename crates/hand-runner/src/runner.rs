@@ -536,7 +536,10 @@ fn formed_grasp(o: &Observation) -> FormedGrasp {
 /// The run error of a termination that stops a waypoint sequence (one that may not continue).
 fn termination_error(t: &Termination) -> RunError {
     match t {
-        Termination::GraspLost(f) => RunError::GraspLost(f.clone()),
+        // A drop the executor saw (`ModeParams::react`) is a grasp lost: the safe stop follows.
+        Termination::GraspLost(f) | Termination::Dropped { reason: f } => {
+            RunError::GraspLost(f.clone())
+        }
         Termination::TrackerFailure(f) => RunError::Tracker {
             phase: Phase::Loop,
             source: f.clone(),

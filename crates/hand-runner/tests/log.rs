@@ -7,7 +7,7 @@ use hand_runner::log::{
     TaskInfo, WaypointEnd,
 };
 use hand_runner::report::RunReport;
-use pom_control::TerminationKind;
+use pom_control::{Mode, TerminationKind};
 
 fn header() -> Header {
     Header {
@@ -41,6 +41,7 @@ fn iteration(t: f64, goal: usize, i: usize, pom: [f64; 3], late: bool) -> Iterat
         goal_position: [0.0; 3],
         distance: 0.0,
         quality: None,
+        mode: None,
         late,
         work_s: 0.004,
         sim_s: 0.0,
@@ -162,10 +163,16 @@ fn the_report_scores_letters_and_leaves_returns_out() {
                 event: RunEvent::Goals(goals),
             }),
             Record::Iteration(iteration(0.1, 0, 0, [0.0, 0.0, 0.1], false)),
-            Record::Iteration(iteration(0.2, 0, 1, [0.001, 0.0, 0.1], true)),
+            Record::Iteration(with_mode(
+                iteration(0.2, 0, 1, [0.001, 0.0, 0.1], true),
+                Mode::Slip,
+            )),
             we(0, Some(0.001), 0.001, TerminationKind::Reached),
             Record::Iteration(iteration(0.25, 1, 0, [0.0, 0.0, 0.1], false)),
-            Record::Iteration(iteration(0.3, 1, 1, [0.003, 0.004, 0.1], false)),
+            Record::Iteration(with_mode(
+                iteration(0.3, 1, 1, [0.003, 0.004, 0.1], false),
+                Mode::Normal,
+            )),
             we(1, Some(0.003), 0.005, TerminationKind::Reached),
             Record::Iteration(iteration(0.4, 2, 1, [0.0, 0.0, 0.1], false)),
             we(2, None, 0.005, TerminationKind::TrackerFailure),
@@ -191,6 +198,32 @@ fn the_report_scores_letters_and_leaves_returns_out() {
     assert_eq!(r.loop_figures.iterations, 3);
     assert_eq!(r.loop_figures.late, 1);
     assert!((r.loop_figures.overhead_median_s - 0.001).abs() < 1e-12);
+    // Modes are counted per run over the stepped iterations; the third was logged without one.
+    let m = r.loop_figures.modes;
+    assert_eq!((m.normal, m.slip, m.stuck, m.drop), (1, 1, 0, 0));
+    assert_eq!(r.loop_figures.unclassified, 1);
+}
+
+fn with_mode(mut it: Iteration, mode: Mode) -> Iteration {
+    it.mode = Some(mode);
+    it
+}
+
+#[test]
+fn a_version_2_iteration_without_a_mode_reads_and_one_with_a_mode_round_trips() {
+    let line = r#"{"type":"iteration","t":1.7,"goal":0,"i":1,"a":[0.1],"a_dot_requested":[0.0],"a_dot_sent":[0.0],"x":[0.0,0.0,0.1,0.0,0.0,0.0],"triangle":[0.075,0.08,0.078],"pom":[0.0,0.0,0.175],"goal_position":[0.0,0.0,0.175],"distance":0.001,"quality":null,"late":false,"work_s":0.0,"sim_s":0.0,"bus_s":0.0,"track_s":0.0,"map_s":0.0}"#;
+    let Record::Iteration(it) = serde_json::from_str::<Record>(line).unwrap() else {
+        panic!("an iteration")
+    };
+    assert_eq!(it.mode, None);
+    // Written without a mode, the line has no `mode` key (as before the field existed).
+    let again = serde_json::to_value(Record::Iteration(it.clone())).unwrap();
+    assert!(again.get("mode").is_none());
+    let stuck = with_mode(it, Mode::Stuck);
+    let v = serde_json::to_value(Record::Iteration(stuck.clone())).unwrap();
+    assert_eq!(v["mode"], "stuck");
+    let back: Record = serde_json::from_value(v).unwrap();
+    assert_eq!(back, Record::Iteration(stuck));
 }
 
 /// A version 1 log, as the runner wrote it before it was its own crate (the root package's
@@ -236,6 +269,8 @@ fn a_version_1_log_reads_into_the_typed_records() {
     ));
     let it: Vec<&Iteration> = log.iterations().collect();
     assert_eq!(it[1].a.as_deref(), Some(&[0.5, 0.6, 0.7][..]));
+    // Logs written before the runner classified iterations have no mode.
+    assert!(it.iter().all(|i| i.mode.is_none()));
     let ends: Vec<TerminationKind> = log.waypoint_ends().map(|w| w.termination).collect();
     assert_eq!(
         ends,
@@ -252,9 +287,13 @@ fn a_version_1_log_reads_into_the_typed_records() {
     }
     drop(w);
     assert_eq!(RunLog::read(&again).unwrap(), log);
-    // The report reads it.
+    // The report reads it, its one stepped iteration unclassified.
     let r = RunReport::of(&log);
     assert_eq!(r.segments.len(), 1);
+    assert_eq!(
+        (r.loop_figures.modes.total(), r.loop_figures.unclassified),
+        (0, 1)
+    );
     assert!(!r.segments[0].reached);
 }
 
@@ -293,6 +332,7 @@ fn every_record() -> Vec<Record> {
     it.a_dot_requested = Some(vec![0.01; 3]);
     it.a_dot_sent = Some(vec![0.01; 3]);
     it.quality = Some(vec![0.2]);
+    it.mode = Some(pom_control::Mode::Slip);
     records.push(Record::Iteration(it));
     records.push(Record::WaypointEnd(WaypointEnd {
         t: 0.7,
@@ -366,6 +406,9 @@ fn the_schema_document_names_every_field_kind_and_event_the_code_writes() {
     }
     for k in TerminationKind::ALL {
         names.insert(k.label().to_owned());
+    }
+    for m in pom_control::Mode::ALL {
+        names.insert(m.label().to_owned());
     }
     for p in [
         hand_runner::Phase::StartUp,

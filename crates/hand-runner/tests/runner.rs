@@ -36,6 +36,7 @@ fn a_letter_is_written_and_every_iteration_logged() {
             it.a_dot_sent.as_ref().map(Vec::len)
         );
         assert!(it.distance.is_finite());
+        assert_eq!(it.mode, Some(pom_control::Mode::Normal), "{it:?}");
     }
     let what: Vec<&str> = log.events().map(|e| e.event.what()).collect();
     assert_eq!(what, ["homed", "grasp_formed", "goals"]);
@@ -132,6 +133,41 @@ impl<M: pom_control::TransitionMap> pom_control::Planner<M> for SkipOne {
             });
         }
         pom_control::Greedy.plan(map, input, step)
+    }
+}
+
+#[test]
+fn contacts_that_come_apart_are_a_logged_drop_and_a_safe_stop_when_reacting() {
+    use pom_control::{Mode, ModeParams};
+    for react in [false, true] {
+        let w = world(3);
+        w.borrow_mut().apart_after = Some(20);
+        let mut settings = fast();
+        settings.control = settings.control.modes(ModeParams::new().react(react));
+        let (s, log) = run(&w, settings, &letter_c(), StopFlag::new());
+        let drops: Vec<_> = log
+            .iterations()
+            .filter(|i| i.mode == Some(Mode::Drop))
+            .collect();
+        assert_eq!(drops.len(), 1, "{:?}", log.iterations().collect::<Vec<_>>());
+        let report = hand_runner::report::RunReport::of(&log);
+        assert_eq!(report.loop_figures.modes.drop, 1);
+        assert_eq!(report.loop_figures.unclassified, 0);
+        if !react {
+            continue;
+        }
+        let end = &s.end;
+        assert_eq!(end.kind, EndKind::GraspLost, "{end:?}");
+        assert!(end.released && end.torque_off, "the safe stop: {end:?}");
+        assert!(
+            matches!(s.error, Some(RunError::GraspLost(_))),
+            "{:?}",
+            s.error
+        );
+        let last = log.iterations().last().expect("iterations");
+        assert_eq!(last.mode, Some(Mode::Drop), "nothing after the drop");
+        let kinds: Vec<TerminationKind> = log.waypoint_ends().map(|w| w.termination).collect();
+        assert_eq!(kinds.last(), Some(&TerminationKind::Dropped), "{kinds:?}");
     }
 }
 

@@ -247,3 +247,42 @@ fn bad_mode_parameters_are_typed_errors_and_old_parameters_read() {
     let read: ControllerParams = serde_json::from_value(old).expect("older JSON reads");
     assert_eq!(read.modes, ModeParams::new());
 }
+
+/// The thresholds against the simulated tracker's noise: the seeded simulation of
+/// `greedy_bits.rs` (the Model O's energy model, 0.2 mm noise per coordinate, 10 % dropped
+/// frames, six waypoints) raises no slip, stuck or drop, reacting or not.
+#[cfg(feature = "sim")]
+#[test]
+fn the_noisy_simulation_raises_no_false_modes() {
+    use pom_control::sim::{ExactMap, SimHand, SimTracker, Simulation};
+    use pom_control::{PomController, random_waypoints};
+    use std::sync::Arc;
+    use underactuated_energy::{Grasp, GraspSettings, HandModel, ValidityRule};
+
+    for react in [false, true] {
+        let t = ContactTriangle::from_sides(0.073, 0.052, 0.073).expect("valid");
+        let settings = GraspSettings::with_rule(ValidityRule::paper());
+        let g =
+            Grasp::for_triangle(Arc::new(HandModel::model_o()), &t, settings).expect("graspable");
+        let s = Simulation::new(g, 0.05).expect("sim");
+        let hand = SimHand::new(s.sim.clone(), s.max_step).expect("limits");
+        let tracker = SimTracker::new(s.sim.clone(), 2e-4, 0.1, 11).expect("tracker");
+        let params = ControllerParams::new()
+            .max_iterations(120)
+            .modes(ModeParams::new().react(react));
+        let mut c = PomController::new(hand, tracker, ExactMap::new(s.sim.clone()), params)
+            .expect("valid controller");
+        let waypoints = random_waypoints(&s.start, 0.015, 6, 11);
+        let outcomes = c.run_waypoints(&waypoints, &mut ()).expect("finite");
+        let mut all = pom_control::ModeCounts::default();
+        for o in &outcomes {
+            all.merge(&o.modes);
+        }
+        assert!(all.total() > 100, "{all:?}");
+        assert_eq!(
+            all.normal,
+            all.total(),
+            "react {react}: {all:?} {outcomes:?}"
+        );
+    }
+}

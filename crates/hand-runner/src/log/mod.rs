@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-use pom_control::TerminationKind;
+use pom_control::{Mode, TerminationKind};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Phase;
@@ -140,6 +140,10 @@ pub struct Iteration {
     pub track_s: f64,
     /// Of `work_s`, the time in the planner (Alg. 1's map query), s.
     pub map_s: f64,
+    /// The iteration's manipulation mode (`pom_control::Mode`: `normal`, `slip`, `stuck`,
+    /// `drop`); `None` in logs written before the runner classified iterations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<Mode>,
 }
 
 /// A goal finished.

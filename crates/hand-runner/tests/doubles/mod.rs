@@ -61,6 +61,9 @@ pub struct World {
     pub operator_fails: bool,
     /// The fingers have closed on the object once (it is held from then on).
     pub formed: bool,
+    /// After this many good observations the third contact is seen 12 mm further from the
+    /// first (side |p3p1| opens: the contacts come apart).
+    pub apart_after: Option<usize>,
 }
 
 pub type Shared = Rc<RefCell<World>>;
@@ -81,6 +84,7 @@ pub fn world(n: usize) -> Shared {
         pushed: 0.0,
         operator_fails: false,
         formed: false,
+        apart_after: None,
     }))
 }
 
@@ -192,7 +196,11 @@ impl Tracker for DoubleTracker {
         w.good_observations += 1;
         let d = Vector3::from_fn(|i, _| w.a.get(i).map_or(0.0, |a| GAIN * (a - w.touch)))
             + Vector3::new(0.0, 0.0, -w.pushed);
-        let contacts = rest_contacts().map(|c| c + d);
+        let mut contacts = rest_contacts().map(|c| c + d);
+        if w.apart_after.is_some_and(|k| w.good_observations > k) {
+            let side = contacts[2] - contacts[0];
+            contacts[2] = contacts[0] + side * (1.0 + 0.012 / side.norm());
+        }
         let frame = GraspFrame::from_contacts(contacts[0], contacts[1], contacts[2]).unwrap();
         let pom = frame.pose() * Point3::new(0.0, 0.0, 0.075);
         Ok(Observation {
