@@ -119,6 +119,7 @@ fn the_twin_writes_the_c_and_the_report_reads_the_log() {
             }
         }
         assert!(it.pom.iter().all(|c| c.is_finite()));
+        assert!(it.mode.is_some(), "every iteration's mode is logged");
     }
     let json = dir.path().join("report.json");
     let plots = dir.path().join("plots");
@@ -141,6 +142,16 @@ fn the_twin_writes_the_c_and_the_report_reads_the_log() {
     assert!((c["error_mean"].as_f64().unwrap() - mean).abs() < 1e-12);
     let text = String::from_utf8_lossy(&r.stdout);
     assert!(text.contains(&format!("{:.2} ±", mean * 1e3)), "{text}");
+    // The modes, counted per run: every stepped iteration classified.
+    let f = &report["loop_figures"];
+    let modes: u64 = ["normal", "slip", "stuck", "drop"]
+        .iter()
+        .map(|m| f["modes"][m].as_u64().unwrap())
+        .sum();
+    assert_eq!(Some(modes), f["iterations"].as_u64(), "{f}");
+    assert_eq!(f["unclassified"], 0);
+    eprintln!("modes on the twin's C: {}", f["modes"]);
+    assert!(text.contains("modes: "), "{text}");
     assert!(plots.join("letters.png").exists() && plots.join("letters.svg").exists());
 }
 

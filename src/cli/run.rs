@@ -182,6 +182,11 @@ pub struct Common {
     /// Start up, form the grasp, print the state and stop.
     #[arg(long)]
     pub dry_run: bool,
+    /// React to the manipulation modes (docs/executor.md): a goal the object is stuck on is
+    /// given up (the run goes on), a drop ends the run with the safe stop, a slip restarts the
+    /// planner on the new contact triangle. Default: the modes are only logged.
+    #[arg(long)]
+    pub react_to_modes: bool,
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 30.0)]
     pub rate: f64,
@@ -370,6 +375,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         triangle_tolerance: common.triangle_tolerance,
         dry_run: common.dry_run,
         object: common.object,
+        control: RunSettings::default()
+            .control
+            .modes(pom_control::ModeParams::new().react(common.react_to_modes)),
         form_timeout: if common.hand == HandChoice::Twin {
             crate::run::twin::TWIN_FORM_TIMEOUT
         } else {

@@ -11,7 +11,7 @@ use nalgebra::Point3;
 
 /// The longest stuck window [`ModeParams::stuck_window`] may have: the classifier keeps its
 /// window in a fixed array of this length, so that classifying allocates nothing.
-pub const MAX_STUCK_WINDOW: usize = 64;
+pub const MAX_STUCK_WINDOW: usize = 128;
 
 /// What an iteration's observation says the grasp did (T-RO 2021's manipulation modes).
 #[derive(
@@ -128,11 +128,14 @@ impl ModeCounts {
 ///   finger closes at its step (≈ 0.2 rad per iteration on the Model O's actuators, several mm at
 ///   the tip) while the object falls (½ g t² = 5.4 mm in the first 1/30 s); no slip the grasp
 ///   survives moves a contact that far in one frame.
-/// - `stuck_fraction` = 0.2 of the planned motion over `stuck_window` = 15 iterations. A step
-///   plans 0.3–1 mm of POM motion (the default `carVel`), so 15 of them plan 4.5–15 mm; the POM
-///   moving less than a fifth of that is not a map that is somewhat off (a map at half the
-///   plant's gain moves it half), and 0.9 mm at the slowest is above the noise of one POM
-///   displacement (≈ 0.5 mm for σ = 0.2 mm).
+/// - `stuck_fraction` = 0.05 of the planned motion over `stuck_window` = 60 iterations (2 s at
+///   30 Hz, a fifth of the paper's 300-iteration budget). A real hand moves the POM far less than
+///   the map plans and stands still for a while at every reversal: on the twin's `realistic`
+///   preset (compliant servos, backlash, tendon friction, two frames of camera latency) a small
+///   learned map moves it at about a fifth of the plan, and over 15 iterations as little as 1 %
+///   of it in stretches that then recover (`docs/executor.md` has the measurement). 60 steps
+///   plan at least 18 mm (0.3 mm each, the default `carVel`'s slowest), and 5 % of that,
+///   0.9 mm, is above the noise of one POM displacement (≈ 0.5 mm for σ = 0.2 mm).
 /// - `stuck_min_step` = 1.5 mrad: one XM430 encoder tick (2π/4096). Smaller steps may not move a
 ///   servo at all, so an iteration whose largest step is below it restarts the stuck window
 ///   ("no motion despite steps").
@@ -162,8 +165,8 @@ impl Default for ModeParams {
         Self {
             slip_drift: 2e-3,
             drop_jump: 8e-3,
-            stuck_fraction: 0.2,
-            stuck_window: 15,
+            stuck_fraction: 0.05,
+            stuck_window: 60,
             stuck_min_step: 2.0 * std::f64::consts::PI / 4096.0,
             react: false,
         }
@@ -240,7 +243,7 @@ impl ModeParams {
             return Some((
                 "modes.stuck_window",
                 self.stuck_window as f64,
-                "must lie in 1 to 64",
+                "must lie in 1 to 128",
             ));
         }
         if !(self.stuck_min_step.is_finite() && self.stuck_min_step >= 0.0) {
@@ -596,7 +599,7 @@ mod tests {
             Some("modes.stuck_window")
         );
         assert_eq!(
-            p.stuck(0.2, 65).check().map(|c| c.0),
+            p.stuck(0.2, 129).check().map(|c| c.0),
             Some("modes.stuck_window")
         );
         assert_eq!(
