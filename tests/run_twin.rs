@@ -156,6 +156,28 @@ fn the_twin_writes_the_c_and_the_report_reads_the_log() {
 }
 
 #[test]
+fn react_to_modes_is_in_the_settings_and_a_clean_run_is_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, log) = run_cli(
+        dir.path(),
+        &["write", "C", "--camera", "ideal", "--react-to-modes"],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let end = end_of(&log);
+    assert_eq!(
+        (end.kind, end.reached, end.attempted),
+        (EndKind::Completed, 4, 4)
+    );
+    let parsed = RunLog::read(&log).unwrap();
+    assert_eq!(parsed.header.settings["control"]["modes"]["react"], true);
+    assert!(
+        parsed
+            .iterations()
+            .all(|i| i.mode == Some(pom_control::Mode::Normal))
+    );
+}
+
+#[test]
 fn a_dry_run_forms_the_grasp_and_stops() {
     let dir = tempfile::tempdir().unwrap();
     let (out, log) = run_cli(
