@@ -198,6 +198,11 @@ pub struct Common {
     /// Start up, form the grasp, print the state and stop.
     #[arg(long)]
     pub dry_run: bool,
+    /// React to the manipulation modes (docs/executor.md): a goal the object is stuck on is
+    /// given up (the run goes on), a drop ends the run with the safe stop, a slip restarts the
+    /// planner on the new contact triangle. Default: the modes are only logged.
+    #[arg(long)]
+    pub react_to_modes: bool,
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 30.0)]
     pub rate: f64,
@@ -405,6 +410,9 @@ pub fn run(args: &Args) -> Result<(), CliError> {
         triangle_tolerance: common.triangle_tolerance,
         dry_run: common.dry_run,
         object: common.object,
+        control: RunSettings::default()
+            .control
+            .modes(pom_control::ModeParams::new().react(common.react_to_modes)),
         form_timeout: if common.hand == HandChoice::Twin {
             crate::run::twin::TWIN_FORM_TIMEOUT
         } else {
@@ -971,6 +979,11 @@ pub fn report(args: &ReportArgs) -> Result<(), CliError> {
         f.overhead_median_s * 1e3,
         f.overhead_p99_s * 1e3,
         f.sim_median_s * 1e3
+    );
+    let m = &f.modes;
+    println!(
+        "modes: {} normal, {} slip, {} stuck, {} drop ({} iterations logged without a mode)",
+        m.normal, m.slip, m.stuck, m.drop, f.unclassified
     );
     if let Some(dir) = &args.plots {
         std::fs::create_dir_all(dir)
