@@ -13,8 +13,8 @@
 //! | tendon friction | `friction_band`, `friction_per_newton` | a second play operator, its width growing with the tendon's tension |
 //! | camera latency | `latency_frames` | each observation is the one captured that many frames earlier |
 //! | dropped frames | `drop_rate`, `drop_seed` | a dropped frame is no observation: [`TwinError::FrameDropped`](super::twin::TwinError::FrameDropped) |
-//!
-//! Soft rolling fingertips are not modelled yet (the contact stays where the energy model puts it).
+//! | rolling fingertips | `rolling`, `tip_radius` | after each plant sub-step the contacts roll over the tip arcs ([`roll`]) |
+//! | bounded slip | `slip_bound` | a sub-step past a friction cone slides the contact at most this far and re-forms the grasp ([`slip`]) |
 //!
 //! # Example
 //! ```
@@ -27,16 +27,27 @@
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+use grasp_frame::{ContactTriangle, GraspFrame, Twist};
+use nalgebra::Vector3;
+use underactuated_energy::{
+    EnergyError, FingerSpec, ForceChecks, Grasp, GraspSettings, Invalidity, Solver, ValidityRule,
+};
 
 /// The most frames of camera latency a reality may have (1 s at 30 Hz).
 pub const MAX_LATENCY_FRAMES: u32 = 30;
 
 /// The largest fraction of frames a reality may drop.
 pub const MAX_DROP_RATE: f64 = 0.5;
+
+/// The largest slip bound a reality may have, m (a third of the smallest Table I triangle's
+/// side, 60 mm).
+pub const MAX_SLIP: f64 = 0.02;
 
 /// The largest dead band (backlash, or the friction band at any tension) a reality may have,
 /// rad at the actuator (0.1 rad ≈ 65 ticks, a loose horn, not a worn gear).
@@ -71,6 +82,17 @@ pub struct RealitySpec {
     pub drop_rate: f64,
     /// The seed of the dropped frames. Default 0.
     pub drop_seed: u64,
+    /// Soft rolling fingertips: after every plant sub-step each contact rolls over its tip arc
+    /// by the distal link's rotation relative to the object ([`roll`]). Default `false`.
+    pub rolling: bool,
+    /// The tip arc's radius for rolling, m, in (0, 0.05] (the Model O's: 0.0105). The arc's
+    /// centre is the contact minus this radius along the contact normal. Default 0.0105.
+    pub tip_radius: f64,
+    /// Bounded slip: the farthest a contact may slide, m, when a sub-step would leave its
+    /// friction cone, before it sticks again ([`slip`]); past it the object falls. 0 (the
+    /// default) is off: the object falls at once, as the energy model says. At most
+    /// [`MAX_SLIP`].
+    pub slip_bound: f64,
 }
 
 impl Default for RealitySpec {
@@ -84,6 +106,9 @@ impl Default for RealitySpec {
             latency_frames: 0,
             drop_rate: 0.0,
             drop_seed: 0,
+            rolling: false,
+            tip_radius: 0.0105,
+            slip_bound: 0.0,
         }
     }
 }
@@ -175,6 +200,12 @@ impl TwinReality {
         if !(spec.drop_rate.is_finite() && (0.0..=MAX_DROP_RATE).contains(&spec.drop_rate)) {
             return bad("drop_rate", spec.drop_rate, "must be in [0, 0.5]");
         }
+        if !(spec.tip_radius.is_finite() && spec.tip_radius > 0.0 && spec.tip_radius <= 0.05) {
+            return bad("tip_radius", spec.tip_radius, "must be in (0, 0.05] m");
+        }
+        if !(spec.slip_bound.is_finite() && (0.0..=MAX_SLIP).contains(&spec.slip_bound)) {
+            return bad("slip_bound", spec.slip_bound, "must be in [0, 0.02] m");
+        }
         Ok(Self {
             name: "custom".to_owned(),
             spec,
@@ -192,7 +223,8 @@ impl TwinReality {
 
     /// A real Model O's faults, as `docs/twin.md` argues them: compliant XM430-W350 servos (P
     /// gain 800, 2.3 A stall), 3 ticks of backlash (0.0046 rad), a tendon friction band of
-    /// 0.002 rad plus 3·10⁻⁴ rad/N, two frames of latency and 1.5 % dropped frames (seed 0).
+    /// 0.002 rad plus 3·10⁻⁴ rad/N, two frames of latency, 1.5 % dropped frames (seed 0), and
+    /// soft fingertips rolling on the Model O's 10.5 mm tip arcs that slip at most 2 mm.
     #[must_use]
     pub fn realistic() -> Self {
         Self {
@@ -206,6 +238,9 @@ impl TwinReality {
                 latency_frames: 2,
                 drop_rate: 0.015,
                 drop_seed: 0,
+                rolling: true,
+                tip_radius: 0.0105,
+                slip_bound: 0.002,
             },
         }
     }
@@ -270,6 +305,20 @@ impl TwinReality {
             && s.friction_per_newton == 0.0
             && s.latency_frames == 0
             && s.drop_rate == 0.0
+            && !s.rolling
+            && s.slip_bound == 0.0
+    }
+
+    /// The tip arc's radius, m, if the fingertips roll.
+    #[must_use]
+    pub fn rolling_radius(&self) -> Option<f64> {
+        self.spec.rolling.then_some(self.spec.tip_radius)
+    }
+
+    /// The slip bound, m, if contacts slip.
+    #[must_use]
+    pub fn slip_bound(&self) -> Option<f64> {
+        (self.spec.slip_bound > 0.0).then_some(self.spec.slip_bound)
     }
 
     /// The servo compliance, if on.
@@ -414,6 +463,217 @@ impl<T> CameraLag<T> {
     pub fn dropped(&self) -> u64 {
         self.dropped
     }
+}
+
+/// The extent of a tip arc a contact rolls on: from the tip's end (ψ = 0, along the distal link)
+/// to its pad (ψ = π/2), in the contact angle ψ of the hand model's `contact_normal_angle`.
+pub const TIP_ARC: (f64, f64) = (0.0, std::f64::consts::FRAC_PI_2);
+
+/// A finger's tip after its contact rolled: the contact angle ψ turned by `turn` rad (clamped to
+/// [`TIP_ARC`], widened to hold the finger's own ψ), on the arc of radius `radius` m whose centre,
+/// fixed in the distal link, is the contact minus `radius` along the contact normal. Returns the
+/// turn made, rad.
+///
+/// The contact is `c + R·(cos ψ, sin ψ)` in the distal link's `[along, towards flexion]`
+/// coordinates and its normal is at ψ, so the point moves R·|turn| along the arc.
+///
+/// # Example
+/// ```
+/// use dexmanip::run::reality::roll_tip;
+/// use underactuated_energy::HandModel;
+/// let mut tip = HandModel::model_o().spec().fingers[0].clone();
+/// let psi = tip.contact_normal_angle;
+/// assert!((roll_tip(&mut tip, -0.1, 0.0105) + 0.1).abs() < 1e-12);
+/// assert!((tip.contact_normal_angle - (psi - 0.1)).abs() < 1e-12);
+/// ```
+pub fn roll_tip(finger: &mut FingerSpec, turn: f64, radius: f64) -> f64 {
+    let psi = finger.contact_normal_angle;
+    let to = (psi + turn).clamp(TIP_ARC.0.min(psi), TIP_ARC.1.max(psi));
+    let [along, flex] = finger.tip_offset;
+    let centre = [along - radius * psi.cos(), flex - radius * psi.sin()];
+    finger.tip_offset = [centre[0] + radius * to.cos(), centre[1] + radius * to.sin()];
+    finger.contact_normal_angle = to;
+    to - psi
+}
+
+/// A grasp whose contacts rolled ([`roll`]).
+#[derive(Debug, Clone)]
+pub struct Rolled {
+    /// The grasp re-formed on the rolled hand at the same joint angles and actuation.
+    pub grasp: Grasp,
+    /// How far each contact's angle ψ turned, rad (contact order).
+    pub turned: [f64; 3],
+}
+
+/// Soft rolling fingertips: rolls the contacts of `after`, a step of `before`, over their tip
+/// arcs (radius `radius`, m) by the distal links' rotation relative to the object, and re-forms
+/// the grasp there.
+///
+/// Rolling without slip keeps each fingertip's normal on the object's: finger i's distal link
+/// turned by Δφᵢ (the sum of its joint angles' changes) while the object turned by ω (the grasp
+/// frame's rotation vector, [`Twist::between`]), so relative to the object it turned by
+/// Δφᵢ − ω·axisᵢ about its joint axis, and ψᵢ turns by the opposite ([`roll_tip`]); the contact
+/// moves R·|Δψᵢ| along the arc. The hand is rebuilt with the new tip offsets and contact angles
+/// and the grasp re-formed at `after`'s joint angles and actuation, on the triangle of the rolled
+/// fingertips (the object-side contacts moved by the same arc lengths, to first order), checked
+/// as the rule checks a step. `None` when no contact turned.
+///
+/// # Errors
+/// The energy model's, when the rolled hand or its grasp is invalid.
+pub fn roll(
+    before: &Grasp,
+    after: &Grasp,
+    radius: f64,
+    solver: &mut Solver,
+) -> Result<Option<Rolled>, EnergyError> {
+    let model = after.model();
+    let (q0, q1) = (before.joint_angles(), after.joint_angles());
+    let object = Twist::between(before.frame().pose(), after.frame().pose()).rotation;
+    let holding = model.holding();
+    let mut spec = model.spec().clone();
+    let mut turned = [0.0; 3];
+    for (i, t) in turned.iter_mut().enumerate() {
+        let joints = model.finger_joints(i);
+        let link: f64 = q1[joints.clone()].iter().sum::<f64>() - q0[joints].iter().sum::<f64>();
+        let relative = link - object.dot(&model.fingers()[i].joint_axis());
+        *t = roll_tip(&mut spec.fingers[holding[i]], -relative, radius);
+    }
+    if turned.iter().all(|t| t.abs() < 1e-12) {
+        return Ok(None);
+    }
+    let rolled = spec.build()?;
+    let p = rolled.contacts(q1)?;
+    let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
+    let settings = *after.settings();
+    let grasp = Grasp::form(
+        rolled,
+        triangle,
+        after.actuation(),
+        q1,
+        GraspSettings {
+            rule: as_step(settings.rule),
+            ..settings
+        },
+        solver,
+    )?
+    .with_settings(settings);
+    Ok(Some(Rolled { grasp, turned }))
+}
+
+/// The rule whose checks of a formed grasp are `rule`'s checks of a step (a re-formed grasp
+/// is a step's result, not a new grasp).
+fn as_step(rule: ValidityRule) -> ValidityRule {
+    match rule.force_checks() {
+        ForceChecks::EveryStep => rule,
+        _ => ValidityRule::custom(ForceChecks::Never, rule.joint_stops(), false).unwrap_or(rule),
+    }
+}
+
+/// The first contact of `grasp` whose force is outside its friction cone (atan μ of the grasp's
+/// validity thresholds), whatever its rule checks.
+#[must_use]
+pub fn outside_cone(grasp: &Grasp) -> Option<usize> {
+    let max = grasp.settings().validity.friction_coefficient().atan();
+    grasp
+        .validity()
+        .cone_angles
+        .iter()
+        .position(|a| !(*a <= max))
+}
+
+/// The contact an energy-model error says left its friction cone.
+#[must_use]
+pub fn cone_exit(error: &EnergyError) -> Option<usize> {
+    match error {
+        EnergyError::InvalidGrasp {
+            reason: Invalidity::OutsideFrictionCone { contact, .. },
+        } => Some(*contact),
+        _ => None,
+    }
+}
+
+/// A grasp whose contact slipped and stuck again ([`slip`]).
+#[derive(Debug, Clone)]
+pub struct Slipped {
+    /// The re-formed grasp at the step's actuation.
+    pub grasp: Grasp,
+    /// The contact that slid (0-based).
+    pub contact: usize,
+    /// How far it slid, m.
+    pub distance: f64,
+    /// The grasp frame of the object-side contacts after the slide, with the object where it
+    /// was before the step: the POM's transform from the new grasp is taken from it.
+    pub object_frame: GraspFrame,
+}
+
+/// The fractions of the bound [`slip`] tries, smallest first.
+const SLIP_TRIES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
+
+/// Bounded slip: the step `delta_a` from `before` would take contact `contact` out of its
+/// friction cone; instead the contact slides over the object by at most `bound` m and sticks.
+///
+/// The contact slides in the contact plane (the grasp frame's x–y plane) along the tangential
+/// part of its force in `before` (the way the fingertip pushes the object's surface), or
+/// against it: by ¼, ½, ¾ and all of `bound`, each way in turn, the grasp is re-formed at the
+/// step's actuation from `before`'s joint angles on the triangle with that vertex moved (each of
+/// its two sides changes by at most the slide), under the rule's checks for a grasp being formed
+/// (so inside the cone again). The first valid one wins. `None` when none is (the object falls),
+/// or for a contact that is not 0–2.
+///
+/// # Errors
+/// A grasp-frame error for degenerate contacts (the energy model's form).
+pub fn slip(
+    before: &Grasp,
+    delta_a: &[f64; 3],
+    contact: usize,
+    bound: f64,
+    solver: &mut Solver,
+) -> Result<Option<Slipped>, EnergyError> {
+    if contact >= 3 || !(bound > 0.0) {
+        return Ok(None);
+    }
+    let p = before.contacts();
+    let plane = before.frame().rotation() * Vector3::z();
+    let (f, n) = (
+        before.validity().contact_forces[contact],
+        before.contact_normals()[contact],
+    );
+    let mut t = f - n * f.dot(&n);
+    t -= plane * t.dot(&plane);
+    if t.norm() < 1e-12 {
+        t = plane.cross(&n);
+    }
+    let Some(u) = t.try_normalize(1e-12) else {
+        return Ok(None);
+    };
+    let a: [f64; 3] = std::array::from_fn(|i| before.actuation()[i] + delta_a[i]);
+    for k in SLIP_TRIES {
+        for sign in [1.0, -1.0] {
+            let distance = k * bound;
+            let mut moved = p;
+            moved[contact] += u * (sign * distance);
+            let Ok(triangle) = ContactTriangle::from_contacts(moved[0], moved[1], moved[2]) else {
+                continue;
+            };
+            if let Ok(grasp) = Grasp::form(
+                Arc::clone(before.model_arc()),
+                triangle,
+                a,
+                before.joint_angles(),
+                *before.settings(),
+                solver,
+            ) {
+                let object_frame = GraspFrame::from_contacts(moved[0], moved[1], moved[2])?;
+                return Ok(Some(Slipped {
+                    grasp,
+                    contact,
+                    distance,
+                    object_frame,
+                }));
+            }
+        }
+    }
+    Ok(None)
 }
 
 #[cfg(test)]

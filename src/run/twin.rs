@@ -38,13 +38,14 @@ use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 
+use grasp_frame::PomTransform;
 use model_o::Calibration;
 use model_o::emulator::{Emulator, Faults, Load, LoadDirection, PtyEmulator};
 use nalgebra::Point3;
 use pom_control::experiments::{
     CONTACT_CHANGES, ExperimentError, Plant, grasp_near, start_grasp, triangle,
 };
-use pom_control::sim::{SharedSim, SimError, SimTracker, Simulation};
+use pom_control::sim::{SharedSim, SimError, SimState, SimTracker, Simulation};
 use pom_control::{ActuatorLimits, Observation, Tracker};
 use tag_tracker::render::RenderSettings;
 use tag_tracker::synthetic::model_o_rig;
@@ -52,9 +53,11 @@ use tag_tracker::{
     FrameSource, HandMarkers, Rig, RigFrame, RigTracker, SyntheticSource, TrackConfig,
     TrackFailure, VisionTracker,
 };
-use underactuated_energy::{EnergyError, Solver};
+use underactuated_energy::{EnergyError, Invalidity, Solver};
 
-use super::reality::{CameraLag, Delivered, Play, TwinReality};
+use super::reality::{
+    CameraLag, Delivered, Play, TwinReality, cone_exit, outside_cone, roll, slip,
+};
 use super::{Operator, OperatorError, RunTracker, StopFlag};
 
 /// The spring each tendon servo meets once its finger touches the object, A per tick: a 0.15 A
@@ -208,6 +211,8 @@ struct World {
     backlash: [Play; 3],
     /// The tendon friction between the backlash and the tendon the plant sees.
     friction: [Play; 3],
+    /// Every slip so far (the reality's bounded slip), m.
+    slips: Vec<f64>,
 }
 
 impl std::fmt::Debug for World {
@@ -338,12 +343,11 @@ impl World {
         let n = (largest / SUB_STEP).ceil().max(1.0) as usize;
         let step = delta.map(|d| d / n as f64);
         for _ in 0..n {
-            match sim.grasp.step(&step, &mut self.solver) {
-                Ok((next, _)) => sim.grasp = next,
-                Err(e) => {
-                    self.lost = Some(e.clone());
-                    return Err(TwinError::Dropped(e));
-                }
+            let slips = &mut self.slips;
+            if let Err(e) = Self::sub_step(&mut sim, &step, &self.reality, &mut self.solver, slips)
+            {
+                self.lost = Some(e.clone());
+                return Err(TwinError::Dropped(e));
             }
         }
         // The servo angle at which the plant's tendon is held (the shaft's own angle past the
@@ -352,6 +356,57 @@ impl World {
             std::array::from_fn(|i| sim.grasp.actuation()[i] - self.offset[i] + (a[i] - y[i]));
         drop(sim);
         self.set_loads(held, TWIN_HOLD_CURRENT);
+        Ok(())
+    }
+
+    /// One plant sub-step of `step` (rad per tendon): the energy model's step, with the
+    /// reality's bounded slip where it leaves a friction cone (checked at every sub-step with
+    /// slip on, whatever the plant's rule: a real fingertip has friction) and its rolling
+    /// fingertips after it. The POM stays where it is on the object.
+    fn sub_step(
+        sim: &mut SimState,
+        step: &[f64; 3],
+        reality: &TwinReality,
+        solver: &mut Solver,
+        slips: &mut Vec<f64>,
+    ) -> Result<(), EnergyError> {
+        let stepped = sim.grasp.step(step, solver).map(|(g, _)| g);
+        let cone = match (&stepped, reality.slip_bound()) {
+            (_, None) => None,
+            (Ok(next), Some(_)) => outside_cone(next),
+            (Err(e), Some(_)) => cone_exit(e),
+        };
+        let next = match (cone, reality.slip_bound()) {
+            (Some(contact), Some(bound)) => {
+                let Some(s) = slip(&sim.grasp, step, contact, bound, solver)? else {
+                    // Past the bound: the object falls, for the energy model's reason.
+                    return Err(match stepped {
+                        Err(e) => e,
+                        Ok(next) => EnergyError::InvalidGrasp {
+                            reason: Invalidity::OutsideFrictionCone {
+                                contact,
+                                angle: next.validity().cone_angles[contact],
+                                max_angle: next.settings().validity.friction_coefficient().atan(),
+                            },
+                        },
+                    });
+                };
+                // The object has not moved; its contact has: the POM from the new triangle.
+                let object = sim.pom_pose();
+                sim.pom = PomTransform::calc_trans(&s.object_frame, &object)?;
+                slips.push(s.distance);
+                s.grasp
+            }
+            _ => stepped?,
+        };
+        let before = std::mem::replace(&mut sim.grasp, next);
+        if let Some(radius) = reality.rolling_radius()
+            && let Some(rolled) = roll(&before, &sim.grasp, radius, solver)?
+        {
+            let object = sim.pom_pose();
+            sim.pom = PomTransform::calc_trans(&rolled.grasp.frame(), &object)?;
+            sim.grasp = rolled.grasp;
+        }
         Ok(())
     }
 
@@ -445,6 +500,7 @@ impl Twin {
             reality: settings.reality.clone(),
             backlash: [Play::new(0.0); 3],
             friction: [Play::new(0.0); 3],
+            slips: Vec::new(),
         };
         world.set_loads(touch, 0.0);
         Ok(Self {
