@@ -35,9 +35,7 @@ use serde::{Deserialize, Serialize};
 
 use grasp_frame::{ContactTriangle, GraspFrame, Twist};
 use nalgebra::Vector3;
-use underactuated_energy::{
-    EnergyError, FingerSpec, ForceChecks, Grasp, GraspSettings, Invalidity, Solver, ValidityRule,
-};
+use underactuated_energy::{EnergyError, FingerSpec, Grasp, Invalidity, Solver};
 
 /// The most frames of camera latency a reality may have (1 s at 30 Hz).
 pub const MAX_LATENCY_FRAMES: u32 = 30;
@@ -515,8 +513,9 @@ pub struct Rolled {
 /// Δφᵢ − ω·axisᵢ about its joint axis, and ψᵢ turns by the opposite ([`roll_tip`]); the contact
 /// moves R·|Δψᵢ| along the arc. The hand is rebuilt with the new tip offsets and contact angles
 /// and the grasp re-formed at `after`'s joint angles and actuation, on the triangle of the rolled
-/// fingertips (the object-side contacts moved by the same arc lengths, to first order), checked
-/// as the rule checks a step. `None` when no contact turned.
+/// fingertips (the object-side contacts moved by the same arc lengths, to first order), keeping
+/// the object's contact normals and checked as the rule checks a step ([`Grasp::reform`]).
+/// `None` when no contact turned.
 ///
 /// # Errors
 /// The energy model's, when the rolled hand or its grasp is invalid.
@@ -544,29 +543,8 @@ pub fn roll(
     let rolled = spec.build()?;
     let p = rolled.contacts(q1)?;
     let triangle = ContactTriangle::from_contacts(p[0], p[1], p[2])?;
-    let settings = *after.settings();
-    let grasp = Grasp::form(
-        rolled,
-        triangle,
-        after.actuation(),
-        q1,
-        GraspSettings {
-            rule: as_step(settings.rule),
-            ..settings
-        },
-        solver,
-    )?
-    .with_settings(settings);
+    let grasp = after.reform(rolled, triangle, after.actuation(), solver)?;
     Ok(Some(Rolled { grasp, turned }))
-}
-
-/// The rule whose checks of a formed grasp are `rule`'s checks of a step (a re-formed grasp
-/// is a step's result, not a new grasp).
-fn as_step(rule: ValidityRule) -> ValidityRule {
-    match rule.force_checks() {
-        ForceChecks::EveryStep => rule,
-        _ => ValidityRule::custom(ForceChecks::Never, rule.joint_stops(), false).unwrap_or(rule),
-    }
 }
 
 /// The first contact of `grasp` whose force is outside its friction cone (atan μ of the grasp's
@@ -578,7 +556,7 @@ pub fn outside_cone(grasp: &Grasp) -> Option<usize> {
         .validity()
         .cone_angles
         .iter()
-        .position(|a| !(*a <= max))
+        .position(|a| a.is_nan() || *a > max)
 }
 
 /// The contact an energy-model error says left its friction cone.
@@ -616,8 +594,9 @@ const SLIP_TRIES: [f64; 4] = [0.25, 0.5, 0.75, 1.0];
 /// part of its force in `before` (the way the fingertip pushes the object's surface), or
 /// against it: by ¼, ½, ¾ and all of `bound`, each way in turn, the grasp is re-formed at the
 /// step's actuation from `before`'s joint angles on the triangle with that vertex moved (each of
-/// its two sides changes by at most the slide), under the rule's checks for a grasp being formed
-/// (so inside the cone again). The first valid one wins. `None` when none is (the object falls),
+/// its two sides changes by at most the slide), keeping the object's normals
+/// ([`Grasp::reform`]); it sticks if the rule's step checks pass and every contact is inside
+/// its cone again. The first that sticks wins. `None` when none is (the object falls),
 /// or for a contact that is not 0–2.
 ///
 /// # Errors
@@ -629,7 +608,7 @@ pub fn slip(
     bound: f64,
     solver: &mut Solver,
 ) -> Result<Option<Slipped>, EnergyError> {
-    if contact >= 3 || !(bound > 0.0) {
+    if contact >= 3 || bound.is_nan() || bound <= 0.0 {
         return Ok(None);
     }
     let p = before.contacts();
@@ -655,14 +634,9 @@ pub fn slip(
             let Ok(triangle) = ContactTriangle::from_contacts(moved[0], moved[1], moved[2]) else {
                 continue;
             };
-            if let Ok(grasp) = Grasp::form(
-                Arc::clone(before.model_arc()),
-                triangle,
-                a,
-                before.joint_angles(),
-                *before.settings(),
-                solver,
-            ) {
+            if let Ok(grasp) = before.reform(Arc::clone(before.model_arc()), triangle, a, solver)
+                && outside_cone(&grasp).is_none()
+            {
                 let object_frame = GraspFrame::from_contacts(moved[0], moved[1], moved[2])?;
                 return Ok(Some(Slipped {
                     grasp,
@@ -677,231 +651,5 @@ pub fn slip(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn presets_are_valid_and_nominal_is_every_effect_off() {
-        let n = TwinReality::nominal();
-        assert!(n.is_nominal());
-        assert_eq!(TwinReality::new(n.spec().clone()).unwrap().spec(), n.spec());
-        let r = TwinReality::realistic();
-        assert!(!r.is_nominal());
-        assert_eq!(TwinReality::new(r.spec().clone()).unwrap().spec(), r.spec());
-        assert!(r.compliance().is_some() && n.compliance().is_none());
-        assert_eq!(TwinReality::preset("realistic"), Some(r));
-        assert_eq!(TwinReality::preset("ideal"), None);
-    }
-
-    #[test]
-    fn bad_values_are_refused_by_name() {
-        let cases: [(RealitySpec, &str); 7] = [
-            (
-                RealitySpec {
-                    backlash: -0.001,
-                    ..RealitySpec::default()
-                },
-                "backlash",
-            ),
-            (
-                RealitySpec {
-                    backlash: f64::NAN,
-                    ..RealitySpec::default()
-                },
-                "backlash",
-            ),
-            (
-                RealitySpec {
-                    friction_band: 0.2,
-                    ..RealitySpec::default()
-                },
-                "friction_band",
-            ),
-            (
-                RealitySpec {
-                    friction_per_newton: 0.01,
-                    ..RealitySpec::default()
-                },
-                "friction_per_newton",
-            ),
-            (
-                RealitySpec {
-                    latency_frames: 31,
-                    ..RealitySpec::default()
-                },
-                "latency_frames",
-            ),
-            (
-                RealitySpec {
-                    drop_rate: 0.6,
-                    ..RealitySpec::default()
-                },
-                "drop_rate",
-            ),
-            (
-                RealitySpec {
-                    stall_current: 0.0,
-                    ..RealitySpec::default()
-                },
-                "stall_current",
-            ),
-        ];
-        for (spec, field) in cases {
-            match TwinReality::new(spec) {
-                Err(RealityError::OutOfRange { name, .. }) => assert_eq!(name, field),
-                other => panic!("{field}: {other:?}"),
-            }
-        }
-    }
-
-    #[test]
-    fn files_are_read_strictly() {
-        let dir = std::env::temp_dir().join(format!("dexmanip-reality-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let good = dir.join("good.json");
-        std::fs::write(&good, r#"{"backlash": 0.003, "latency_frames": 1}"#).unwrap();
-        let r = TwinReality::parse(good.to_str().unwrap()).unwrap();
-        assert_eq!(r.spec().latency_frames, 1);
-        assert!(!r.spec().servo_compliance, "missing fields are off");
-        assert_eq!(r.name(), good.display().to_string());
-        let typo = dir.join("typo.json");
-        std::fs::write(&typo, r#"{"backlassh": 0.003}"#).unwrap();
-        assert!(matches!(
-            TwinReality::parse(typo.to_str().unwrap()),
-            Err(RealityError::Parse { .. })
-        ));
-        let range = dir.join("range.json");
-        std::fs::write(&range, r#"{"drop_rate": 2}"#).unwrap();
-        assert!(matches!(
-            TwinReality::parse(range.to_str().unwrap()),
-            Err(RealityError::OutOfRange {
-                name: "drop_rate",
-                ..
-            })
-        ));
-        assert!(matches!(
-            TwinReality::parse(dir.join("missing.json").to_str().unwrap()),
-            Err(RealityError::Read { .. })
-        ));
-        // What the run log's header records reads back as the same effects.
-        let json = serde_json::to_value(TwinReality::realistic()).unwrap();
-        assert_eq!(json["name"], "realistic");
-        let mut spec = json.clone();
-        spec.as_object_mut().unwrap().remove("name");
-        let back: RealitySpec = serde_json::from_value(spec).unwrap();
-        assert_eq!(&back, TwinReality::realistic().spec());
-        std::fs::remove_dir_all(&dir).ok();
-    }
-
-    #[test]
-    fn backlash_reversing_moves_the_output_only_after_the_band() {
-        let w = 0.01;
-        // Inside the band, nothing moves.
-        let mut p = Play::new(0.0);
-        assert!((p.update(0.004, w)).abs() < 1e-15);
-        // Engaged (pulled onto the band's edge): the output trails the input by half the band.
-        let mut p = Play::new(-w / 2.0);
-        for i in 1..=10 {
-            let u = 0.002 * f64::from(i);
-            assert!((p.update(u, w) - (u - w / 2.0)).abs() < 1e-15);
-        }
-        let top = p.output();
-        // Reversing: nothing moves for a full band's travel.
-        let mut u = 0.02;
-        while u > 0.02 - w + 1e-9 {
-            u -= 0.001;
-            assert!((p.update(u, w) - top).abs() < 1e-15, "moved at {u}");
-        }
-        // Past the band, the output follows, now leading by half the band.
-        let y = p.update(0.02 - w - 0.003, w);
-        assert!((y - (0.02 - w - 0.003 + w / 2.0)).abs() < 1e-15);
-        // Width 0 is the identity.
-        let mut id = Play::new(0.3);
-        assert!((id.update(0.123, 0.0) - 0.123).abs() < 1e-15);
-    }
-
-    #[test]
-    fn friction_hysteresis_loop_is_as_wide_as_the_tension_says() {
-        let r = TwinReality::new(RealitySpec {
-            friction_band: 0.002,
-            friction_per_newton: 3e-4,
-            ..RealitySpec::default()
-        })
-        .unwrap();
-        for tension in [0.0, 10.0, 40.0] {
-            let w = r.friction_width(tension);
-            // A triangle wave of amplitude 0.05 rad, sampled finely: the loop's width at the
-            // wave's centre is the output difference between going up and going down.
-            let mut p = Play::new(0.0);
-            let (mut up, mut down) = (None, None);
-            for k in 0..4000 {
-                let phase = (f64::from(k) / 1000.0) % 2.0;
-                let u = if phase < 1.0 { phase } else { 2.0 - phase } * 0.1 - 0.05;
-                let y = p.update(u, w);
-                if k > 2000 && u.abs() < 5e-5 {
-                    if phase < 1.0 {
-                        up = Some(y)
-                    } else {
-                        down = Some(y)
-                    }
-                }
-            }
-            let loop_width = down.unwrap() - up.unwrap();
-            assert!(
-                (loop_width - w).abs() < 2e-4,
-                "tension {tension} N: loop {loop_width} rad, band {w} rad"
-            );
-        }
-        assert!((r.friction_width(-5.0) - 0.002).abs() < 1e-15);
-    }
-
-    #[test]
-    fn latency_delivers_the_frame_k_frames_old() {
-        let r = TwinReality::new(RealitySpec {
-            latency_frames: 3,
-            ..RealitySpec::default()
-        })
-        .unwrap();
-        let mut lag = CameraLag::new(&r);
-        for i in 0..3u32 {
-            assert_eq!(lag.capture(i), Delivered::NotYet);
-        }
-        for i in 3..50u32 {
-            assert_eq!(lag.capture(i), Delivered::Frame(i - 3));
-        }
-        let mut none = CameraLag::new(&TwinReality::nominal());
-        assert!(none.is_identity());
-        assert_eq!(none.capture(7), Delivered::Frame(7));
-    }
-
-    #[test]
-    fn drops_are_the_seeded_fraction_and_never_an_older_frame() {
-        let r = TwinReality::new(RealitySpec {
-            latency_frames: 2,
-            drop_rate: 0.015,
-            drop_seed: 4,
-            ..RealitySpec::default()
-        })
-        .unwrap();
-        let run = || {
-            let mut lag = CameraLag::new(&r);
-            (0..20_000u32).map(|i| lag.capture(i)).collect::<Vec<_>>()
-        };
-        let a = run();
-        assert_eq!(a, run(), "the same seed drops the same frames");
-        let mut dropped = 0;
-        for (i, d) in a.iter().enumerate().skip(2) {
-            match d {
-                // Every delivered frame is exactly the one captured two frames before.
-                Delivered::Frame(f) => assert_eq!(*f as usize, i - 2),
-                Delivered::Dropped { frame } => {
-                    assert_eq!(*frame as usize, i - 2);
-                    dropped += 1;
-                }
-                Delivered::NotYet => panic!("frame {i}: not yet"),
-            }
-        }
-        // 20,000 draws at 1.5 %: 300 expected, σ ≈ 17.
-        assert!((240..=360).contains(&dropped), "{dropped} dropped");
-    }
-}
+#[path = "reality_tests.rs"]
+mod tests;

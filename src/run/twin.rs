@@ -53,11 +53,9 @@ use tag_tracker::{
     FrameSource, HandMarkers, Rig, RigFrame, RigTracker, SyntheticSource, TrackConfig,
     TrackFailure, VisionTracker,
 };
-use underactuated_energy::{EnergyError, Invalidity, Solver};
+use underactuated_energy::{EnergyError, Solver};
 
-use super::reality::{
-    CameraLag, Delivered, Play, TwinReality, cone_exit, outside_cone, roll, slip,
-};
+use super::reality::{CameraLag, Delivered, Play, TwinReality, cone_exit, roll, slip};
 use super::{Operator, OperatorError, RunTracker, StopFlag};
 
 /// The spring each tendon servo meets once its finger touches the object, A per tick: a 0.15 A
@@ -360,9 +358,9 @@ impl World {
     }
 
     /// One plant sub-step of `step` (rad per tendon): the energy model's step, with the
-    /// reality's bounded slip where it leaves a friction cone (checked at every sub-step with
-    /// slip on, whatever the plant's rule: a real fingertip has friction) and its rolling
-    /// fingertips after it. The POM stays where it is on the object.
+    /// reality's bounded slip where the step leaves a friction cone (where the plant's rule
+    /// checks the cones at a step: `physical`, not `paper`) and its rolling fingertips after
+    /// it. The POM stays where it is on the object.
     fn sub_step(
         sim: &mut SimState,
         step: &[f64; 3],
@@ -371,33 +369,22 @@ impl World {
         slips: &mut Vec<f64>,
     ) -> Result<(), EnergyError> {
         let stepped = sim.grasp.step(step, solver).map(|(g, _)| g);
-        let cone = match (&stepped, reality.slip_bound()) {
-            (_, None) => None,
-            (Ok(next), Some(_)) => outside_cone(next),
-            (Err(e), Some(_)) => cone_exit(e),
-        };
-        let next = match (cone, reality.slip_bound()) {
-            (Some(contact), Some(bound)) => {
-                let Some(s) = slip(&sim.grasp, step, contact, bound, solver)? else {
+        let next = match stepped {
+            Ok(next) => next,
+            Err(e) => match (cone_exit(&e), reality.slip_bound()) {
+                (Some(contact), Some(bound)) => {
                     // Past the bound: the object falls, for the energy model's reason.
-                    return Err(match stepped {
-                        Err(e) => e,
-                        Ok(next) => EnergyError::InvalidGrasp {
-                            reason: Invalidity::OutsideFrictionCone {
-                                contact,
-                                angle: next.validity().cone_angles[contact],
-                                max_angle: next.settings().validity.friction_coefficient().atan(),
-                            },
-                        },
-                    });
-                };
-                // The object has not moved; its contact has: the POM from the new triangle.
-                let object = sim.pom_pose();
-                sim.pom = PomTransform::calc_trans(&s.object_frame, &object)?;
-                slips.push(s.distance);
-                s.grasp
-            }
-            _ => stepped?,
+                    let Some(s) = slip(&sim.grasp, step, contact, bound, solver)? else {
+                        return Err(e);
+                    };
+                    // The object has not moved; its contact has: the POM from the new triangle.
+                    let object = sim.pom_pose();
+                    sim.pom = PomTransform::calc_trans(&s.object_frame, &object)?;
+                    slips.push(s.distance);
+                    s.grasp
+                }
+                _ => return Err(e),
+            },
         };
         let before = std::mem::replace(&mut sim.grasp, next);
         if let Some(radius) = reality.rolling_radius()
@@ -734,204 +721,5 @@ impl Operator for TwinOperator {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::run::Task;
-    use crate::run::reality::RealitySpec;
-    use underactuated_energy::ValidityRule;
-
-    fn twin(spec: RealitySpec) -> Twin {
-        let plant = Plant::with_rule(ValidityRule::paper());
-        let task = Task::Write {
-            text: "C".into(),
-            scale: 1.0,
-            origin: [0.0; 3],
-        };
-        let (sides, h) = task.object();
-        let settings = TwinSettings {
-            reality: TwinReality::new(spec).unwrap(),
-            ..TwinSettings::default()
-        };
-        Twin::new(&plant, sides, h, Calibration::default(), &settings).unwrap()
-    }
-
-    /// Puts the tendon servos' shafts at `a` rad (torque stays off: they stay there).
-    fn put(twin: &Twin, a: [f64; 3]) {
-        let w = twin.world.borrow();
-        let cal = w.calibration;
-        w.pty.with(|e| {
-            for (i, s) in cal.servos.iter().take(3).enumerate() {
-                let ticks =
-                    s.zero as f64 + f64::from(s.direction) * a[i] * 4096.0 / std::f64::consts::TAU;
-                e.servo_mut(s.id).unwrap().set_position(ticks);
-            }
-        });
-    }
-
-    fn touch(twin: &Twin) -> [f64; 3] {
-        twin.world.borrow().touch
-    }
-
-    fn plant(twin: &Twin) -> [f64; 3] {
-        twin.world.borrow().sim.borrow().grasp.actuation()
-    }
-
-    fn pom(twin: &Twin) -> nalgebra::Vector3<f64> {
-        twin.world
-            .borrow()
-            .sim
-            .borrow()
-            .pom_pose()
-            .translation
-            .vector
-    }
-
-    fn plus(a: [f64; 3], d: f64) -> [f64; 3] {
-        a.map(|v| v + d)
-    }
-
-    #[test]
-    fn backlash_moves_the_plant_only_after_the_band_on_reversal() {
-        let b = 0.006;
-        let t = twin(RealitySpec {
-            backlash: b,
-            ..RealitySpec::default()
-        });
-        let mut cam = t.tracker(TwinCamera::Ideal).unwrap();
-        let t0 = touch(&t);
-        put(&t, t0);
-        cam.observe().unwrap();
-        let close = |p: [f64; 3], q: [f64; 3]| p.iter().zip(&q).all(|(x, y)| (x - y).abs() < 1e-9);
-        assert!(close(plant(&t), t0), "formed at the touch");
-        // Pulling on: engaged, the plant follows at once.
-        put(&t, plus(t0, 0.01));
-        cam.observe().unwrap();
-        assert!(close(plant(&t), plus(t0, 0.01)));
-        // Reversing: nothing moves inside the band.
-        for back in [0.002, 0.004, 0.0059] {
-            put(&t, plus(t0, 0.01 - back));
-            cam.observe().unwrap();
-            assert!(close(plant(&t), plus(t0, 0.01)), "moved {back} rad back");
-        }
-        // Past it, the plant follows a band behind.
-        put(&t, plus(t0, 0.01 - b - 0.003));
-        cam.observe().unwrap();
-        assert!(close(plant(&t), plus(t0, 0.007)), "{:?}", plant(&t));
-    }
-
-    #[test]
-    fn tendon_friction_lags_by_its_tension_dependent_band() {
-        let (band, per_n) = (0.003, 2e-4);
-        let t = twin(RealitySpec {
-            friction_band: band,
-            friction_per_newton: per_n,
-            ..RealitySpec::default()
-        });
-        let mut cam = t.tracker(TwinCamera::Ideal).unwrap();
-        let t0 = touch(&t);
-        put(&t, t0);
-        cam.observe().unwrap();
-        put(&t, plus(t0, 0.01));
-        cam.observe().unwrap();
-        let top = plant(&t);
-        // Reverse by a little more than the loop is wide at the present tensions: the plant
-        // comes back by the excess only.
-        let tension = t.world.borrow().sim.borrow().grasp.equilibrium().tensions;
-        let width = tension.map(|f| band + per_n * f.max(0.0));
-        assert!(
-            width.iter().all(|w| *w > band),
-            "tensions {tension:?} N widen the band"
-        );
-        let excess = 0.002;
-        let widest = width.iter().fold(0.0f64, |m, w| m.max(*w));
-        put(&t, plus(t0, 0.01 - widest - excess));
-        cam.observe().unwrap();
-        let now = plant(&t);
-        for i in 0..3 {
-            let moved = top[i] - now[i];
-            // The width is re-read at each sub-step's tension; within 10 % of the first one.
-            let expected = widest + excess - width[i];
-            assert!(
-                (moved - expected).abs() < 0.1 * width[i] + 1e-9,
-                "tendon {i}: moved {moved}, expected {expected} (band {})",
-                width[i]
-            );
-        }
-    }
-
-    #[test]
-    fn servos_turn_compliant_when_the_grasp_forms() {
-        let t = twin(RealitySpec {
-            servo_compliance: true,
-            ..RealitySpec::default()
-        });
-        let mut cam = t.tracker(TwinCamera::Ideal).unwrap();
-        let compliant = |t: &Twin| {
-            t.world.borrow().pty.with(|e| {
-                e.servos()
-                    .iter()
-                    .map(|s| s.compliance().is_some())
-                    .collect::<Vec<_>>()
-            })
-        };
-        assert_eq!(compliant(&t), [false; 4]);
-        put(&t, touch(&t));
-        cam.observe().unwrap();
-        assert_eq!(compliant(&t), [true, true, true, false], "the tendons only");
-    }
-
-    #[test]
-    fn a_late_camera_shows_the_plant_as_it_was_k_frames_ago() {
-        let t = twin(RealitySpec {
-            latency_frames: 2,
-            ..RealitySpec::default()
-        });
-        let mut cam = t.tracker(TwinCamera::Ideal).unwrap();
-        let t0 = touch(&t);
-        let mut history = Vec::new();
-        for k in 0..8 {
-            put(&t, plus(t0, 0.002 * f64::from(k)));
-            let seen = cam.observe();
-            history.push(pom(&t));
-            if k < 2 {
-                assert!(
-                    matches!(seen, Err(TwinError::NoFrameYet { latency: 2 })),
-                    "{seen:?}"
-                );
-            } else {
-                let seen = seen.unwrap().pom.translation.vector;
-                assert!((seen - history[k as usize - 2]).norm() < 1e-12, "frame {k}");
-                assert!(
-                    (seen - history[k as usize]).norm() > 1e-6,
-                    "not the present"
-                );
-            }
-        }
-    }
-
-    #[test]
-    fn a_dropped_frame_is_no_observation_never_an_old_one() {
-        let t = twin(RealitySpec {
-            drop_rate: 0.3,
-            drop_seed: 1,
-            ..RealitySpec::default()
-        });
-        let mut cam = t.tracker(TwinCamera::Ideal).unwrap();
-        let t0 = touch(&t);
-        let mut dropped = 0;
-        for k in 0..100u32 {
-            put(&t, plus(t0, 0.0005 * f64::from(k % 20)));
-            match cam.observe() {
-                Ok(o) => assert!((o.pom.translation.vector - pom(&t)).norm() < 1e-12),
-                Err(TwinError::FrameDropped { frame }) => {
-                    assert_eq!(frame, u64::from(k));
-                    dropped += 1;
-                }
-                Err(e) => panic!("frame {k}: {e}"),
-            }
-        }
-        assert_eq!(cam.frames(), (100, dropped));
-        // 100 draws at 30 %: 30 expected, σ ≈ 4.6.
-        assert!((15..=45).contains(&dropped), "{dropped}");
-    }
-}
+#[path = "twin_tests.rs"]
+mod tests;

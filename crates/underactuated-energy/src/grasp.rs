@@ -214,6 +214,48 @@ impl Grasp {
         Ok((next, twist))
     }
 
+    /// Re-forms this grasp on `model` (this hand with its contacts elsewhere on the fingertips,
+    /// or the same hand) and `triangle` at actuation `a`: solves for the equilibrium from this
+    /// grasp's joint angles, carries its contact normals in grasp-frame coordinates (with object
+    /// normals they stay the object's) and checks it under the rule's per-step checks, as
+    /// [`Grasp::step`] does. This is what a contact that rolled or slid over the object gives: not
+    /// a newly formed grasp, whose normals would be set from the fingertips again.
+    ///
+    /// # Errors
+    /// [`EnergyError::NonFinite`] for an actuation that is not finite, the solver's errors
+    /// (a model with another number of joints among them) and [`EnergyError::InvalidGrasp`].
+    pub fn reform(
+        &self,
+        model: impl Into<Arc<HandModel>>,
+        triangle: ContactTriangle,
+        a: [f64; 3],
+        solver: &mut Solver,
+    ) -> Result<Self> {
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(EnergyError::NonFinite { what: "actuation" });
+        }
+        let model = model.into();
+        model.check_q(&self.equilibrium.joint_angles)?;
+        let eq = solve_with(
+            &model,
+            &a,
+            &triangle.sides(),
+            &self.equilibrium.joint_angles,
+            &self.settings.solve_options(),
+            &mut solver.ws,
+            Some((&self.equilibrium.tensions, &self.equilibrium.contact_forces)),
+        )?;
+        Self::finish(
+            model,
+            triangle,
+            a,
+            eq,
+            self.settings,
+            Some(self.object_normals),
+            &mut solver.ws,
+        )
+    }
+
     /// The hand model.
     #[must_use]
     pub fn model(&self) -> &HandModel {
