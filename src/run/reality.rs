@@ -1,5 +1,6 @@
 //! The twin's reality: what a real Model O adds to the energy model — a compliant servo, backlash
-//! and friction in the tendon drive, and a camera that is late and sometimes drops a frame.
+//! and friction in the tendon drive, soft fingertips that roll and slip, and a camera that is
+//! late and sometimes drops a frame.
 //!
 //! A [`TwinReality`] is a checked [`RealitySpec`] (serde JSON, `deny_unknown_fields`, every field
 //! defaulting to "off"). Two presets: [`TwinReality::nominal`] — every effect off, the twin as it
@@ -87,7 +88,8 @@ pub struct RealitySpec {
     /// centre is the contact minus this radius along the contact normal. Default 0.0105.
     pub tip_radius: f64,
     /// Bounded slip: the farthest a contact may slide, m, when a sub-step would leave its
-    /// friction cone, before it sticks again ([`slip`]); past it the object falls. 0 (the
+    /// friction cone, before it sticks again ([`slip`]); past it the object falls. It acts where
+    /// the plant's rule reports a cone exit at a step (`physical`, not `paper`). 0 (the
     /// default) is off: the object falls at once, as the energy model says. At most
     /// [`MAX_SLIP`].
     pub slip_bound: f64,

@@ -31,7 +31,9 @@
 //!   operators between the shaft angle and the tendon the plant is moved to, engaged in the
 //!   closing direction when the grasp forms), camera latency and dropped frames (a
 //!   [`CameraLag`] over the cameras' results: a dropped frame is [`TwinError::FrameDropped`],
-//!   which the runner retries as any tracker failure, `tracker_retries` times in a row at most).
+//!   which the runner retries as any tracker failure, `tracker_retries` times in a row at most),
+//!   soft rolling fingertips and bounded slip (after, and instead of a cone exit of, each plant
+//!   sub-step: [`super::reality::roll`], [`super::reality::slip`]).
 //!   [`TwinReality::nominal`] switches every effect off.
 
 use std::cell::{Cell, RefCell};

@@ -555,3 +555,42 @@ fn idle_fingers_leave_the_grasps_unchanged() {
         assert!((tg.rotation - tp.rotation).norm() <= 1e-12);
     }
 }
+
+#[test]
+fn a_reformed_grasp_keeps_the_object_normals_and_checks_as_a_step() {
+    let paper = GraspSettings::with_rule(underactuated_energy::ValidityRule::paper());
+    let g = Grasp::random_seeded(model(), 12, &RandomGraspParams::new(), paper)
+        .expect("a random grasp is found");
+    let (next, _) = g
+        .step(&[0.01, 0.0, -0.01], &mut Solver::new())
+        .expect("small step");
+    // The same hand, triangle and actuation: the same grasp, its normals carried, where a newly
+    // formed one would set them from the fingertips again.
+    let same = next
+        .reform(
+            model(),
+            next.triangle(),
+            next.actuation(),
+            &mut Solver::new(),
+        )
+        .expect("re-formed");
+    assert_close(same.joint_angles(), next.joint_angles(), "joint angles");
+    assert_eq!(
+        same.contact_normals_in_frame(),
+        next.contact_normals_in_frame()
+    );
+    // A hand with another number of joints, and a non-finite actuation, are typed errors.
+    let three = Arc::new(HandModel::three_joint_demo());
+    assert!(matches!(
+        next.reform(three, next.triangle(), next.actuation(), &mut Solver::new()),
+        Err(EnergyError::DimensionMismatch {
+            expected: 9,
+            found: 6,
+            ..
+        })
+    ));
+    assert!(matches!(
+        next.reform(model(), next.triangle(), [f64::NAN; 3], &mut Solver::new()),
+        Err(EnergyError::NonFinite { .. })
+    ));
+}
