@@ -119,6 +119,7 @@ fn iteration(
         bus_s: 0.0,
         track_s: 0.0,
         map_s: 0.0,
+        mode: None,
     })
 }
 
@@ -280,6 +281,34 @@ fn steps_across_events_stale_frames_and_drops_are_skipped_and_counted() {
     assert!(stdout.contains("1 across a contact change"), "{stdout}");
     assert!(stdout.contains("5 pairs kept of 8 steps"), "{stdout}");
     assert_eq!(Pairs::load(&out).unwrap().len(), 5);
+}
+
+/// The executor's modes in the log: a step it called a slip is no pair of this grasp, and from a
+/// step it called a drop on nothing is.
+#[test]
+fn steps_the_log_calls_a_slip_or_a_drop_are_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = walk(8);
+    let mut r = walk_records(&w);
+    let mut set = |k: usize, mode| {
+        if let Record::Iteration(it) = &mut r[k] {
+            it.mode = Some(mode);
+        }
+    };
+    // Iterations 2 (a slip) and 6 (a drop): record i + 1 (record 0 is the goals event).
+    set(3, pom_control::Mode::Slip);
+    set(7, pom_control::Mode::Drop);
+    let log = dir.path().join("log.jsonl");
+    write_log(&log, header("Yale OpenHand Model O", "paper"), &r);
+    let out = dir.path().join("real.bin");
+    let o = pairs_cmd(&[&log], &out, &[]);
+    ok(&o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    // Step 2 slid; steps 6, 7 and 8 are from the drop on.
+    assert!(stdout.contains("1 across a contact change"), "{stdout}");
+    assert!(stdout.contains("3 at a drop"), "{stdout}");
+    assert!(stdout.contains("4 pairs kept of 8 steps"), "{stdout}");
+    assert_eq!(Pairs::load(&out).unwrap().len(), 4);
 }
 
 #[test]

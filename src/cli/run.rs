@@ -254,8 +254,9 @@ pub struct Common {
     #[arg(long)]
     pub twin_hand: Option<PathBuf>,
     /// What the twin adds of a real hand (docs/twin.md): `nominal` (none, the default),
-    /// `realistic` (compliant servos, backlash, tendon friction, 2 frames of camera latency,
-    /// 1.5 % dropped frames), or a JSON file of the effects.
+    /// `realistic` (compliant servos, backlash, tendon friction, rolling fingertips with a 2 mm
+    /// bounded slip, 2 frames of camera latency, 1.5 % dropped frames), or a JSON file of the
+    /// effects.
     #[arg(long, value_name = "FILE|nominal|realistic")]
     pub twin_reality: Option<String>,
     /// The twin's bus faults once the grasp is formed: `all=P`, or

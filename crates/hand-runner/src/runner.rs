@@ -440,8 +440,9 @@ impl<'a> Runner<'a> {
             if currents.iter().all(|c| *c >= threshold) {
                 let o = self.observe_grasp(tracker, pacer, &currents)?;
                 self.check_object(&o, task)?;
-                // Hold the tendons where they are (goal = present position) before the
-                // current goes up, so that they do not go on closing into the object.
+                // Hold the tendons where they are (a zero step: the Model O's driver keeps
+                // each goal, bounded near the present position) before the current goes up,
+                // so that they do not go on closing into the object.
                 hand.read_actuators(&mut a)
                     .map_err(|e| self.hand_error(PHASE, "holding the grasp", e))?;
                 step.iter_mut().for_each(|s| *s = 0.0);

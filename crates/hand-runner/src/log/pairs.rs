@@ -15,12 +15,13 @@
 //!   the same pose bit for bit although a step was sent): a camera that repeated a frame — the
 //!   step after a repeated frame starts from an old observation, so it is stale too;
 //! - `contact_change`: a contact change happened between the two observations, or T moved by
-//!   more than [`TRIANGLE_JUMP`] (the contacts moved on the object);
+//!   more than [`TRIANGLE_JUMP`] (the contacts moved on the object), or the log's `mode` calls
+//!   the step a slip;
 //! - `regrasp`: any other event between the two observations (a regrasp, a mode change);
 //! - `drop`: the grasp moved by more than [`MAX_STEP_MOTION`] in one step (a drop or a tracking
 //!   jump), or the step is the last of a goal that ended because the grasp was lost or the hand or
-//!   tracker failed (its observation may be of the object falling), or anything after a `drop`
-//!   event;
+//!   tracker failed or the object dropped (its observation may be of the object falling), or
+//!   anything from a `drop` event or an iteration whose `mode` is `drop` on;
 //! - `no_step`: nothing was sent (every component of ȧ is 0).
 
 use grasp_frame::{ContactTriangle, FEATURE_COUNT, GraspFrame, Twist, features};
@@ -306,6 +307,16 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
             Some(_) => {}
         }
         let skipped = &mut out.skipped;
+        // The executor's own reading of the step (the log's `mode`): the object dropped, or its
+        // contacts slid on it (T moved), is no action–reaction pair of this grasp.
+        match it.mode {
+            Some(pom_control::Mode::Drop) => dropped = true,
+            Some(pom_control::Mode::Slip) => {
+                skipped.contact_change += 1;
+                continue;
+            }
+            _ => {}
+        }
         if dropped {
             skipped.drop += 1;
             continue;
@@ -362,6 +373,7 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
             ends.get(&it.goal),
             Some(
                 TerminationKind::GraspLost
+                    | TerminationKind::Dropped
                     | TerminationKind::HandFault
                     | TerminationKind::TrackerFailure
             )
