@@ -179,8 +179,7 @@ fn every_subcommand_survives_a_closed_or_full_stdout() {
     .collect();
     // The commands are independent processes: they run on a few threads at once (the ones on
     // the emulator's port one after another, on one thread, as one bus has one master).
-    let (on_bus, others): (Vec<_>, Vec<_>) =
-        commands.iter().partition(|c| c.iter().any(|a| *a == port));
+    let (on_bus, others): (Vec<_>, Vec<_>) = commands.iter().partition(|c| c.contains(&port));
     let next = std::sync::atomic::AtomicUsize::new(0);
     std::thread::scope(|scope| {
         scope.spawn(|| on_bus.iter().for_each(|c| check(c)));
