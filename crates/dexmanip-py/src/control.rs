@@ -24,7 +24,7 @@ use pom_control::sim::{
 };
 use pom_control::{
     ActuatorLimits, ControllerParams, Hand, LearnedMap as RustLearnedMap, LearnedOrExact,
-    Observation, Outcome, PomController as RustController, Tracker,
+    ModeParams, Observation, Outcome, PomController as RustController, Tracker,
 };
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -549,6 +549,7 @@ fn outcome<'py>(py: Python<'py>, o: &Outcome) -> PyResult<Bound<'py, PyDict>> {
             _ => None,
         });
     d.set_item("exception", exception)?;
+    d.set_item("modes", to_py(py, &o.modes)?)?;
     Ok(d)
 }
 
@@ -560,13 +561,17 @@ impl PomController {
     /// parameters (`pom_control::ControllerParams`); `None` is the Rust default
     /// (`rust_defaults()["PomController"]`); `stall=(window, min_progress)` ends a goal whose
     /// distance has not come down by `min_progress` (m) in `window` iterations as unreachable
-    /// (off by default). `planner` chooses each step: `"greedy"` (Alg. 1),
+    /// (off by default); `modes` is a dict of `pom_control::ModeParams` fields (`slip_drift`,
+    /// `drop_jump`, m; `stuck_fraction`, `stuck_window`, `stuck_min_step`, rad; `react`): every
+    /// iteration's manipulation mode is classified and counted in the outcome's `modes`, and
+    /// with `react=True` a slip restarts the planner, stuck ends the goal unreachable and a drop
+    /// ends it (docs/executor.md). `planner` chooses each step: `"greedy"` (Alg. 1),
     /// `"mpc"` (over the learned map's feasibility model, or the simulation's exact one with
     /// `map="model"`; its parameters `horizon`, `min_survival`, `risk_weight` (m), `patience`,
     /// `min_progress` and `planner_seed`, `pom_control::MpcParams`) or `"graph"` (a path through
     /// the reachable set of a `Simulation` given as the hand: the oracle bound).
     #[new]
-    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, stall = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, stall = None, modes = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         hand: &Bound<'_, PyAny>,
@@ -580,6 +585,7 @@ impl PomController {
         land: Option<bool>,
         tracker_retries: Option<usize>,
         stall: Option<(usize, f64)>,
+        modes: Option<&Bound<'_, PyAny>>,
         planner: &str,
         horizon: Option<usize>,
         min_survival: Option<f64>,
@@ -664,6 +670,10 @@ impl PomController {
             Some((window, min_progress)) => params.stall(window, min_progress),
             None => params,
         };
+        let params = match modes {
+            Some(m) => params.modes(mode_params(m)?),
+            None => params,
+        };
         let inner = RustController::new(hand, tracker, map, params)
             .map_err(value_error)?
             .with_planner(planner);
@@ -677,7 +687,8 @@ impl PomController {
     }
 
     /// Alg. 1 for one goal position (palm frame, m): a record with the final distance `error`
-    /// (m), `iterations`, `traveled` (m), `reached`, `termination`, `failure` and `exception`.
+    /// (m), `iterations`, `traveled` (m), `reached`, `termination`, `failure`, `exception` and
+    /// `modes` (the iterations of each manipulation mode).
     /// A `KeyboardInterrupt` or `SystemExit` from the hand or tracker ends the run and is
     /// raised.
     fn reach<'py>(&mut self, py: Python<'py>, goal: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
@@ -867,4 +878,32 @@ fn rust_defaults<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
             },
         }),
     )
+}
+
+/// The manipulation modes' parameters from a dict of `pom_control::ModeParams`'s fields (a field
+/// left out keeps its default; an unknown one is a `ValueError`, as a value out of range is when
+/// the controller checks its parameters).
+fn mode_params(m: &Bound<'_, PyAny>) -> PyResult<ModeParams> {
+    let text: String = m
+        .py()
+        .import("json")?
+        .call_method1("dumps", (m,))?
+        .extract()?;
+    let given: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(&text).map_err(|e| value_error(format!("modes: {e}")))?;
+    let known = serde_json::to_value(ModeParams::default()).map_err(failed)?;
+    if let Some(key) = given.keys().find(|k| known.get(k.as_str()).is_none()) {
+        return Err(value_error(format!(
+            "modes: no parameter {key:?} (pom_control::ModeParams has {:?})",
+            known.as_object().map(|o| o.keys().collect::<Vec<_>>())
+        )));
+    }
+    // Field by field first, so that a value of the wrong type is named by its field.
+    for (key, value) in &given {
+        let one = serde_json::Map::from_iter([(key.clone(), value.clone())]);
+        serde_json::from_value::<ModeParams>(serde_json::Value::Object(one))
+            .map_err(|e| value_error(format!("modes: {key}: {e}")))?;
+    }
+    serde_json::from_value(serde_json::Value::Object(given))
+        .map_err(|e| value_error(format!("modes: {e}")))
 }

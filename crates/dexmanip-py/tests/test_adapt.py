@@ -27,7 +27,7 @@ def test_train_adapted_records_the_observed_pairs(files):
     a = m.info()["adapted"]
     assert (a["sim_pairs"], a["real_weight"], len(a["logs"])) == (1160, 3, 1)
     assert a["real_pairs"] > 0 and m.info()["pairs"] == 1160 + a["real_pairs"]
-    assert a["hands"] == ["twin of Yale OpenHand Model O"]
+    assert a["hands"] == ["twin of Yale OpenHand Model O, reality nominal"]
 
 
 def test_refit_keeps_the_maps_forest_and_checks_its_pairs(files):

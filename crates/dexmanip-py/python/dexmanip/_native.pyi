@@ -174,6 +174,7 @@ class PomController:
         land: Optional[bool] = None,
         tracker_retries: Optional[int] = None,
         stall: Optional[tuple[int, float]] = None,
+        modes: Optional[dict[str, Any]] = None,
         planner: str = ...,
         horizon: Optional[int] = None,
         min_survival: Optional[float] = None,

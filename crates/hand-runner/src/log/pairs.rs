@@ -130,8 +130,8 @@ pub enum PairsError {
 /// physics, and the map that drove it (from its [`Header`]).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct LogSource {
-    /// The hand: `twin of <plant hand>` (with its plant file and reality, when the header names
-    /// them) or `physical Model O` with its calibration.
+    /// The hand: `twin of <plant hand>` (with its plant file and its reality's name, when the
+    /// header names them: `…, reality nominal`) or `physical Model O` with its calibration.
     pub hand: String,
     /// The rule of the hand's physics by name: the twin plant's; for a physical hand the rule of
     /// the map that drove it (`None`: the header records none).
@@ -157,10 +157,16 @@ impl LogSource {
             .or_else(|| info["rule"]["name"].as_str().map(str::to_owned));
         let (hand, rule) = if h["kind"].as_str() == Some("twin") {
             let mut hand = format!("twin of {}", text(&h["plant_hand"]));
-            for key in ["plant_file", "reality"] {
-                if !h[key].is_null() {
-                    hand.push_str(&format!(", {key} {}", text(&h[key])));
-                }
+            if !h["plant_file"].is_null() {
+                hand.push_str(&format!(", plant_file {}", text(&h["plant_file"])));
+            }
+            // The twin's reality by its name (a preset's, or its file's), else as written.
+            match &h["reality"] {
+                serde_json::Value::Null => {}
+                r => hand.push_str(&format!(
+                    ", reality {}",
+                    r["name"].as_str().map_or_else(|| text(r), str::to_owned)
+                )),
             }
             (hand, h["rule"].as_str().map(str::to_owned))
         } else {
