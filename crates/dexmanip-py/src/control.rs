@@ -565,13 +565,16 @@ impl PomController {
     /// `drop_jump`, m; `stuck_fraction`, `stuck_window`, `stuck_min_step`, rad; `react`): every
     /// iteration's manipulation mode is classified and counted in the outcome's `modes`, and
     /// with `react=True` a slip restarts the planner, stuck ends the goal unreachable and a drop
-    /// ends it (docs/executor.md). `planner` chooses each step: `"greedy"` (Alg. 1),
+    /// ends it (docs/executor.md). `latency` is how many frames old each observation is (the
+    /// cameras' latency): above 0 each step is planned from the observation moved by the
+    /// motions planned for the last `latency` frames (a Smith predictor; docs/executor.md).
+    /// `planner` chooses each step: `"greedy"` (Alg. 1),
     /// `"mpc"` (over the learned map's feasibility model, or the simulation's exact one with
     /// `map="model"`; its parameters `horizon`, `min_survival`, `risk_weight` (m), `patience`,
     /// `min_progress` and `planner_seed`, `pom_control::MpcParams`) or `"graph"` (a path through
     /// the reachable set of a `Simulation` given as the hand: the oracle bound).
     #[new]
-    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, stall = None, modes = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
+    #[pyo3(signature = (hand, tracker, map, *, tolerance = None, max_iterations = None, speed = None, slow_radius = None, min_fraction = None, land = None, tracker_retries = None, stall = None, modes = None, latency = None, planner = "greedy", horizon = None, min_survival = None, risk_weight = None, patience = None, min_progress = None, planner_seed = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         hand: &Bound<'_, PyAny>,
@@ -586,6 +589,7 @@ impl PomController {
         tracker_retries: Option<usize>,
         stall: Option<(usize, f64)>,
         modes: Option<&Bound<'_, PyAny>>,
+        latency: Option<usize>,
         planner: &str,
         horizon: Option<usize>,
         min_survival: Option<f64>,
@@ -665,7 +669,8 @@ impl PomController {
             .slow_radius(slow_radius.unwrap_or(d.slow_radius))
             .min_fraction(min_fraction.unwrap_or(d.min_fraction))
             .land(land.unwrap_or(d.land))
-            .tracker_retries(tracker_retries.unwrap_or(d.tracker_retries));
+            .tracker_retries(tracker_retries.unwrap_or(d.tracker_retries))
+            .latency(latency.unwrap_or(d.latency));
         let params = match stall {
             Some((window, min_progress)) => params.stall(window, min_progress),
             None => params,

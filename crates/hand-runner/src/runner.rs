@@ -279,6 +279,8 @@ impl<'a> Runner<'a> {
                         OperatorError::Failed(source) => RunError::Operator { k: changes, source },
                     })?;
                 controller.tracker_mut().regrasped();
+                // Nothing sent before the change is in flight for the new contacts.
+                controller.forget_in_flight();
                 changes += 1;
                 // As Alg. 1 lines 10–12 after a change: T and t come from the next observation;
                 // the rest of the segment goes on in the palm-parallel plane through the new POM.

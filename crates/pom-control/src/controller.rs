@@ -7,6 +7,7 @@ use nalgebra::{Isometry3, Point3};
 
 use crate::error::{ControlError, Result};
 use crate::hand::Hand;
+use crate::latency::{InFlight, MAX_LATENCY};
 use crate::map::TransitionMap;
 use crate::modes::{Mode, ModeClassifier, ModeCounts, ModeObservation, ModeParams};
 #[cfg(doc)]
@@ -73,6 +74,14 @@ pub struct ControllerParams {
     /// field existed).
     #[serde(default)]
     pub modes: ModeParams,
+    /// How many frames old each observation is (the cameras' latency, in iterations): above 0,
+    /// each step is planned from the observed grasp frame moved by the motions planned for the
+    /// last `latency` frames, a Smith predictor ([`crate::latency`]); ε, the reached test, the
+    /// modes and the stall detection stay the observation's. 0, the default (and in parameters
+    /// serialised before the field existed), is Alg. 1 as written. At most
+    /// [`MAX_LATENCY`](crate::MAX_LATENCY).
+    #[serde(default)]
+    pub latency: usize,
 }
 
 /// No-progress detection: a goal whose ε has not come down by `min_progress` in `window`
@@ -108,6 +117,7 @@ impl Default for ControllerParams {
             goal: GoalMode::Pivot,
             stall: None,
             modes: ModeParams::default(),
+            latency: 0,
         }
     }
 }
@@ -211,6 +221,14 @@ impl ControllerParams {
         self
     }
 
+    /// Sets how many frames old each observation is, and so how many planned motions the executor
+    /// adds to it (see the field; checked by [`ControllerParams::validate`]).
+    #[must_use]
+    pub fn latency(mut self, frames: usize) -> Self {
+        self.latency = frames;
+        self
+    }
+
     /// Sets the tolerated consecutive tracker failures.
     #[must_use]
     pub fn tracker_retries(mut self, n: usize) -> Self {
@@ -242,6 +260,13 @@ impl ControllerParams {
                 name: "min_fraction",
                 value: self.min_fraction,
                 reason: "must lie in (0, 1]",
+            });
+        }
+        if self.latency > MAX_LATENCY {
+            return Err(ControlError::InvalidParameter {
+                name: "latency",
+                value: self.latency as f64,
+                reason: "must be at most 30 frames (MAX_LATENCY)",
             });
         }
         if self.max_iterations == 0 {
@@ -318,6 +343,7 @@ pub struct PomController<H, T, M, P = Greedy> {
     requested: Vec<f64>,
     step: Vec<f64>,
     modes: ModeClassifier,
+    in_flight: InFlight,
 }
 
 enum Seen {
@@ -352,6 +378,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap> PomController<H, T, M> {
             requested: vec![0.0; n],
             step: vec![0.0; n],
             modes: ModeClassifier::new(params.modes),
+            in_flight: InFlight::new(params.latency),
         })
     }
 }
@@ -370,6 +397,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P> PomController<H, T, M, P> {
             requested: self.requested,
             step: self.step,
             modes: self.modes,
+            in_flight: self.in_flight,
         }
     }
 
@@ -387,7 +415,17 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P> PomController<H, T, M, P> {
         params.validate()?;
         self.params = params;
         self.modes.set_params(params.modes);
+        self.in_flight.set_latency(params.latency);
         Ok(())
+    }
+
+    /// Forgets the motions in flight ([`ControllerParams::latency`]): call it when the grasp was
+    /// formed again or the hand held still for longer than the latency between two goals (a
+    /// contact change, a regrasp), so that no step of the old grasp is added to the new one's
+    /// observations. Between goals run back to back nothing needs it: each goal's first
+    /// observation counts as a frame with nothing sent.
+    pub fn forget_in_flight(&mut self) {
+        self.in_flight.clear();
     }
 
     /// The hand.
@@ -446,6 +484,8 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 Ok(o) => return Seen::Ok(o),
                 Err(e) => {
                     attempt += 1;
+                    // The hand held still for that frame: nothing more is in flight.
+                    self.in_flight.frame(Twist::zero());
                     if attempt > self.params.tracker_retries {
                         return Seen::Failed(Failure::new(e));
                     }
@@ -491,7 +531,9 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
         };
         self.planner.begin(m_goal);
         let mut timings = Timings::default();
-        // 1–3: T ← Camera.calcT(); M ← Camera.readPOM(); t ← calcTrans(T, M)
+        // 1–3: T ← Camera.calcT(); M ← Camera.readPOM(); t ← calcTrans(T, M) — a frame with
+        // nothing sent since the last goal's last one.
+        self.in_flight.frame(Twist::zero());
         let mut seen = match self.observe(0, observer, &mut timings) {
             Seen::Ok(o) => o,
             Seen::Failed(e) => return end(Termination::TrackerFailure(e), observer),
@@ -538,13 +580,22 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
             for i in 1..=self.params.max_iterations {
                 iterations = i;
                 let mut timings = Timings::default();
-                // 6: X ← invTrans(M, t)
+                // 6: X ← invTrans(M, t) — moved by the motions still in flight when the
+                // observations are late (`ControllerParams::latency`); the planner's ε is then
+                // the predicted POM's.
                 let x = match t.inv_trans(&m) {
                     Ok(x) => x,
                     Err(e) => {
                         termination = Termination::TrackerFailure(Failure::new(e));
                         break;
                     }
+                };
+                let (x, plan_distance) = if self.in_flight.active() {
+                    let predicted = self.in_flight.predict(&x);
+                    let d = (t.pom_position(&predicted) - m_goal).norm();
+                    (predicted, d)
+                } else {
+                    (x, epsilon)
                 };
                 // 4 (repeated, see the type's docs): X_g ← invTrans(M_g, t)
                 let x_goal = match self.params.goal_frame(&t, m_goal, &x) {
@@ -586,7 +637,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                     grasp: &x,
                     goal: m_goal,
                     goal_frame: &x_goal,
-                    distance: epsilon,
+                    distance: plan_distance,
                     params: &self.params,
                 };
                 let t0 = Instant::now();
@@ -621,6 +672,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                 // to the POM, scaled by how much of the requested step is sent.
                 let planned =
                     planned_pom_motion(&reference, &x, &pos(&m), &self.requested, &self.step);
+                let sent_fraction = sent_fraction(&self.requested, &self.step);
                 let command = Command {
                     iteration: i,
                     goal_frame: x_goal,
@@ -648,6 +700,7 @@ impl<H: Hand, T: Tracker, M: TransitionMap, P: Planner<M>> PomController<H, T, M
                     termination = hand_failure::<H>(e);
                     break;
                 }
+                self.in_flight.frame(reference.scaled(sent_fraction));
                 // 10–12: T ← calcT(); M ← readPOM(); t ← calcTrans(T, M)
                 seen = match self.observe(i, observer, &mut timings) {
                     Seen::Ok(o) => o,
@@ -818,10 +871,21 @@ fn planned_pom_motion(
 ) -> f64 {
     let lever = pom - x.origin();
     let motion = (reference.translation + reference.rotation.cross(&lever)).norm();
+    let fraction = sent_fraction(requested, sent);
+    if fraction > 0.0 {
+        motion * fraction
+    } else {
+        0.0
+    }
+}
+
+/// How much of the requested step was sent: |sent| / |requested|, at most 1; 0 when nothing (or
+/// nothing finite) was requested.
+fn sent_fraction(requested: &[f64], sent: &[f64]) -> f64 {
     let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
     let asked = norm(requested);
     if asked > 0.0 && asked.is_finite() {
-        motion * (norm(sent) / asked).min(1.0)
+        (norm(sent) / asked).min(1.0)
     } else {
         0.0
     }

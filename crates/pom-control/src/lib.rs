@@ -7,6 +7,7 @@ mod error;
 mod exact_feasibility;
 mod feasibility;
 mod hand;
+pub mod latency;
 pub mod letters;
 mod map;
 mod modes;
@@ -48,6 +49,7 @@ pub use feasibility_model::{
 #[cfg(feature = "sim")]
 pub use graph::{GraphParams, GraphPlanner};
 pub use hand::{ActuatorLimits, Hand};
+pub use latency::MAX_LATENCY;
 #[cfg(feature = "learned")]
 pub use learned::{LearnedMap, LearnedMapError, MapInfo, STEP_LEVER, step_size};
 #[cfg(all(feature = "learned", feature = "sim"))]
