@@ -284,9 +284,18 @@ impl<'a> Runner<'a> {
                 changes += 1;
                 // As Alg. 1 lines 10–12 after a change: T and t come from the next observation;
                 // the rest of the segment goes on in the palm-parallel plane through the new POM.
-                pacer.pace();
-                let seen = controller.tracker_mut().observe();
-                pacer.add_sim(controller.tracker_mut().take_sim_time());
+                // With cameras `latency` frames late, the first `latency` frames after the change
+                // still show the object before it: they are read and set aside.
+                let mut set_aside = self.settings.control.latency;
+                let seen = loop {
+                    pacer.pace();
+                    let frame = controller.tracker_mut().observe();
+                    pacer.add_sim(controller.tracker_mut().take_sim_time());
+                    if set_aside == 0 {
+                        break frame;
+                    }
+                    set_aside -= 1;
+                };
                 let seen = seen.map_err(|e| {
                     self.stop_or(
                         Phase::ContactChange,
