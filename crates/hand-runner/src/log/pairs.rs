@@ -6,22 +6,39 @@
 //! (`x`, `triangle`); iteration i − 1 logs the observation before it. A pair is therefore
 //! `features::encode(X_{i−1}, Twist::between(X_{i−1}, X_i), T_{i−1}) → ȧ_i`, exactly as
 //! `underactuated_energy::collect` encodes `Grasp::step`'s twist from the grasp before the step
-//! (`Twist::between`, palm frame: the one definition of Ẋ). A step is skipped, and counted by
-//! why ([`Skipped`]), when its observations are not what the pair says they are:
+//! (`Twist::between`, palm frame: the one definition of Ẋ).
 //!
-//! - `missing`: the observation before it is not logged (the first iteration of a goal has
-//!   nothing before it in the goal; a cut log), or a value is not finite;
-//! - `stale`: either observation is not newer than the one before it (the same frame time, or
-//!   the same pose bit for bit although a step was sent): a camera that repeated a frame — the
+//! # Lag
+//!
+//! That holds only when an observation shows the plant as it is at its iteration. A camera that
+//! delivers frames L iterations old (the twin's `latency_frames`, any real rig) shows the effect
+//! of step i between the observations of iterations i − 1 + L and i + L, so the pair at lag L
+//! ([`Lag::Fixed`]) is `features::encode(X_{i−1+L}, Twist::between(X_{i−1+L}, X_{i+L}),
+//! T_{i−1+L}) → ȧ_i`. Lag 0 is the pair above ([`pairs`]). [`Lag::Auto`] estimates L from the
+//! log itself ([`LagEstimate`]: the lag whose pairs a linear model Ẋ ≈ A·ȧ + b fits best).
+//!
+//! # Skipped steps
+//!
+//! A step is skipped, and counted by why ([`Skipped`]), when its observations are not what the
+//! pair says they are. "The window" of step i is its iterations i − 1 … i + L, which must all be
+//! logged, one after another, in the step's goal; "the observations used" are those of
+//! iterations i − 1 + L and i + L (at lag 0: i − 1 and i).
+//!
+//! - `missing`: the window is not all logged (the first iteration of a goal has nothing before
+//!   it in the goal; a cut log; at lag L the last L steps of a goal, whose effect is seen after the
+//!   goal ended), or a value is not finite;
+//! - `stale`: either observation used is not newer than the one before it (the same frame time,
+//!   or the same pose bit for bit although a step was sent): a camera that repeated a frame — the
 //!   step after a repeated frame starts from an old observation, so it is stale too;
-//! - `contact_change`: a contact change happened between the two observations, or T moved by
-//!   more than [`TRIANGLE_JUMP`] (the contacts moved on the object), or the log's `mode` calls
-//!   the step a slip;
-//! - `regrasp`: any other event between the two observations (a regrasp, a mode change);
-//! - `drop`: the grasp moved by more than [`MAX_STEP_MOTION`] in one step (a drop or a tracking
-//!   jump), or the step is the last of a goal that ended because the grasp was lost or the hand or
-//!   tracker failed or the object dropped (its observation may be of the object falling), or
-//!   anything from a `drop` event or an iteration whose `mode` is `drop` on;
+//! - `contact_change`: a contact change happened anywhere in the window (from the observation
+//!   before the step to the last observation used), or T moved by more than [`TRIANGLE_JUMP`]
+//!   between the observations used (the contacts moved on the object), or the log's `mode` of
+//!   the last observation used calls it a slip;
+//! - `regrasp`: any other event in the window (a regrasp, a mode change);
+//! - `drop`: the grasp moved by more than [`MAX_STEP_MOTION`] between the observations used (a
+//!   drop or a tracking jump), or the last observation used is the last of a goal that ended
+//!   because the grasp was lost or the hand or tracker failed or the object dropped (it may be of
+//!   the object falling), or it is at or after a `drop` event or a step whose `mode` is `drop`;
 //! - `no_step`: nothing was sent (every component of ȧ is 0).
 
 use grasp_frame::{ContactTriangle, FEATURE_COUNT, GraspFrame, Twist, features};
@@ -30,6 +47,12 @@ use pom_control::TerminationKind;
 use serde::Serialize;
 
 use super::{Header, Iteration, Record, RunEvent, RunLog};
+
+mod lag;
+#[cfg(test)]
+mod tests;
+
+pub use lag::{LagEstimate, LagFit, MIN_FIT_PAIRS, SHARP_MARGIN};
 
 /// The largest change of a side of T between two observations that still counts as the same
 /// contacts, m. The contacts of a rigid object are fixed, so T is constant up to tracking noise
@@ -98,6 +121,11 @@ pub struct LogPairs {
     pub skipped: Skipped,
     /// The number of actuators of the log's steps (`None`: no step was logged).
     pub actuators: Option<usize>,
+    /// The lag the pairs were made at, iterations of the log (one observation, a camera frame at
+    /// the loop rate, each): given, or estimated.
+    pub lag: usize,
+    /// How the lag was estimated ([`Lag::Auto`]); `None` when it was given.
+    pub estimate: Option<LagEstimate>,
 }
 
 impl LogPairs {
@@ -123,6 +151,35 @@ pub enum PairsError {
         expected: usize,
         /// Its count.
         found: usize,
+    },
+    /// A lag above [`MAX_LAG`].
+    #[error("a lag of {lag} frames: at most {max} (a third of a second at 30 Hz)")]
+    LagTooLarge {
+        /// The lag asked for.
+        lag: usize,
+        /// [`MAX_LAG`].
+        max: usize,
+    },
+    /// A lag that is neither `auto` nor a whole number.
+    #[error("lag {given:?}: give `auto` or a whole number of frames from 0 to {max}")]
+    NotALag {
+        /// What was given.
+        given: String,
+        /// [`MAX_LAG`].
+        max: usize,
+    },
+    /// Too few usable steps at every lag to estimate one ([`Lag::Auto`]).
+    #[error(
+        "too few usable steps to estimate the camera lag: at most {most} pairs at any lag of 0 to \
+         {max_lag}, {needed} needed; give the lag (--lag N)"
+    )]
+    TooShortToEstimate {
+        /// The most pairs any lag gave.
+        most: usize,
+        /// [`MIN_FIT_PAIRS`].
+        needed: usize,
+        /// [`MAX_LAG`].
+        max_lag: usize,
     },
 }
 
@@ -256,26 +313,92 @@ fn goal_ends(log: &RunLog) -> std::collections::HashMap<usize, TerminationKind> 
         .collect()
 }
 
-/// The action–reaction pairs of a run log (see the module docs for what is kept).
+/// The largest lag [`Lag::Auto`] tries and [`Lag::Fixed`] accepts, iterations: 10, a third of a
+/// second at 30 Hz. The twin's `realistic` cameras are 2 frames late; a real rig's USB cameras and
+/// detection are 1–4 frames late at 30 Hz.
+pub const MAX_LAG: usize = 10;
+
+/// How many iterations the observations of a log lag behind the steps that caused them.
 ///
-/// # Errors
-/// [`PairsError::Actuators`] for steps of different lengths.
-pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
-    let ends = goal_ends(log);
-    let mut out = LogPairs::default();
-    // The last iteration seen, and what happened since it.
-    let mut previous: Option<&Iteration> = None;
-    let mut event_since: Option<bool> = None; // Some(true): a contact change; Some(false): other
-    let mut dropped = false;
-    // Whether the last iteration's observation repeated the one before it.
-    let mut last_stale = false;
-    let mut last = std::collections::HashMap::new();
-    for (k, r) in log.records.iter().enumerate() {
-        if let Record::Iteration(it) = r {
-            last.insert(it.goal, k);
+/// # Example
+/// ```
+/// use hand_runner::log::pairs::{Lag, PairsError};
+///
+/// assert_eq!("auto".parse::<Lag>(), Ok(Lag::Auto));
+/// assert_eq!("2".parse::<Lag>(), Ok(Lag::Fixed(2)));
+/// assert_eq!(
+///     "11".parse::<Lag>(),
+///     Err(PairsError::LagTooLarge { lag: 11, max: 10 })
+/// );
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lag {
+    /// This many iterations, 0 to [`MAX_LAG`]: step i is paired with the observations of
+    /// iterations i − 1 + L and i + L.
+    Fixed(usize),
+    /// Estimated from the log: the lag of 0 to [`MAX_LAG`] whose pairs a linear model fits best
+    /// ([`LagEstimate`]).
+    Auto,
+}
+
+impl std::str::FromStr for Lag {
+    type Err = PairsError;
+
+    /// `auto`, or a whole number of frames from 0 to [`MAX_LAG`].
+    fn from_str(s: &str) -> Result<Self, PairsError> {
+        let s = s.trim();
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(Self::Auto);
+        }
+        let lag: usize = s.parse().map_err(|_| PairsError::NotALag {
+            given: s.to_owned(),
+            max: MAX_LAG,
+        })?;
+        if lag > MAX_LAG {
+            return Err(PairsError::LagTooLarge { lag, max: MAX_LAG });
+        }
+        Ok(Self::Fixed(lag))
+    }
+}
+
+impl std::fmt::Display for Lag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Fixed(l) => write!(f, "{l}"),
+            Self::Auto => f.write_str("auto"),
         }
     }
-    for (k, record) in log.records.iter().enumerate() {
+}
+
+/// One iteration of a log, with what its pairing needs from the records before it.
+#[derive(Debug)]
+struct Seen<'a> {
+    it: &'a Iteration,
+    /// Its observation repeats the one of the iteration record before it (same goal).
+    repeated: bool,
+    /// The events between the iteration record before it and it: `Some(true)` when one of them
+    /// is a contact change, `Some(false)` for others only.
+    events: Option<bool>,
+    /// At or after a `drop` event, or a step whose mode is `drop`.
+    dropped: bool,
+    /// The last iteration of its goal.
+    last_of_goal: bool,
+}
+
+/// A log read once for pairing at any lag.
+#[derive(Debug)]
+struct Prepared<'a> {
+    seen: Vec<Seen<'a>>,
+    actuators: Option<usize>,
+    ends: std::collections::HashMap<usize, TerminationKind>,
+}
+
+fn prepare(log: &RunLog) -> Result<Prepared<'_>, PairsError> {
+    let mut seen: Vec<Seen<'_>> = Vec::new();
+    let mut actuators = None;
+    let mut events: Option<bool> = None;
+    let mut dropped = false;
+    for record in &log.records {
         let it = match record {
             Record::Iteration(it) => it,
             Record::Event(e) => {
@@ -286,52 +409,102 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
                 if matches!(&e.event, RunEvent::Other { what, .. } if what == "drop") {
                     dropped = true;
                 }
-                event_since = Some(event_since == Some(true) || change);
+                events = Some(events == Some(true) || change);
                 continue;
             }
             _ => continue,
         };
-        let before = previous.replace(it);
-        let since = event_since.take();
+        let before = seen.last().map(|s| s.it);
         // Bit for bit: a repeated frame gives the very same numbers.
         let same_pose = |b: &Iteration| it.x.map(f64::to_bits) == b.x.map(f64::to_bits);
         let repeated = before.is_some_and(|b| b.goal == it.goal && (it.t <= b.t || same_pose(b)));
-        let before_stale = std::mem::replace(&mut last_stale, repeated);
+        if let Some(sent) = &it.a_dot_sent {
+            match actuators {
+                None => actuators = Some(sent.len()),
+                Some(n) if n != sent.len() => {
+                    return Err(PairsError::Actuators {
+                        goal: it.goal,
+                        i: it.i,
+                        expected: n,
+                        found: sent.len(),
+                    });
+                }
+                Some(_) => {}
+            }
+            // The executor's own reading of the step: from a drop on, nothing is a pair.
+            if it.mode == Some(pom_control::Mode::Drop) {
+                dropped = true;
+            }
+        }
+        seen.push(Seen {
+            it,
+            repeated,
+            events: events.take(),
+            dropped,
+            last_of_goal: false,
+        });
+    }
+    // The last iteration of each goal: the goal's last iteration record (goals may repeat their
+    // index only in a damaged log; the last record of the index counts then, as it always did).
+    let mut last = std::collections::HashMap::new();
+    for (k, s) in seen.iter().enumerate() {
+        last.insert(s.it.goal, k);
+    }
+    for (k, s) in seen.iter_mut().enumerate() {
+        s.last_of_goal = last.get(&s.it.goal) == Some(&k);
+    }
+    Ok(Prepared {
+        seen,
+        actuators,
+        ends: goal_ends(log),
+    })
+}
+
+/// The pairs of a prepared log at lag `lag`.
+fn pair_at(prep: &Prepared<'_>, lag: usize) -> LogPairs {
+    let seen = &prep.seen;
+    let mut out = LogPairs {
+        actuators: prep.actuators,
+        lag,
+        ..LogPairs::default()
+    };
+    for (e, s) in seen.iter().enumerate() {
+        let it = s.it;
         let Some(sent) = &it.a_dot_sent else {
             continue;
         };
-        match out.actuators {
-            None => out.actuators = Some(sent.len()),
-            Some(n) if n != sent.len() => {
-                return Err(PairsError::Actuators {
-                    goal: it.goal,
-                    i: it.i,
-                    expected: n,
-                    found: sent.len(),
-                });
-            }
-            Some(_) => {}
-        }
         let skipped = &mut out.skipped;
-        // The executor's own reading of the step (the log's `mode`): the object dropped, or its
-        // contacts slid on it (T moved), is no action–reaction pair of this grasp.
-        match it.mode {
-            Some(pom_control::Mode::Drop) => dropped = true,
-            Some(pom_control::Mode::Slip) => {
-                skipped.contact_change += 1;
-                continue;
-            }
-            _ => {}
+        // The window after the step: iterations i … i + L of its goal, one after another.
+        let in_goal = |k: usize, i: Option<usize>| {
+            seen.get(k)
+                .is_some_and(|w| w.it.goal == it.goal && Some(w.it.i) == i)
+        };
+        if !(1..=lag).all(|m| in_goal(e + m, it.i.checked_add(m))) {
+            skipped.missing += 1;
+            continue;
         }
-        if dropped {
+        let last = &seen[e + lag];
+        // The executor's own reading of the observation (the log's `mode`): the contacts slid on
+        // the object (T moved), or it dropped, is no action–reaction pair of this grasp.
+        if last.it.mode == Some(pom_control::Mode::Slip) {
+            skipped.contact_change += 1;
+            continue;
+        }
+        if last.dropped {
             skipped.drop += 1;
             continue;
         }
-        let Some(before) = before.filter(|b| b.goal == it.goal && b.i + 1 == it.i) else {
+        // The observation before the step, and the first used (the same at lag 0).
+        if e == 0 || !in_goal(e - 1, it.i.checked_sub(1)) {
             skipped.missing += 1;
             continue;
-        };
-        match since {
+        }
+        let first = &seen[e - 1 + lag];
+        match seen[e..=e + lag]
+            .iter()
+            .filter_map(|w| w.events)
+            .reduce(|a, b| a || b)
+        {
             Some(true) => {
                 skipped.contact_change += 1;
                 continue;
@@ -350,16 +523,17 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
             skipped.no_step += 1;
             continue;
         }
+        let (b, a) = (first.it, last.it);
         let (Some(x0), Some(x1), Ok(t0), Ok(t1)) = (
-            pose(&before.x),
-            pose(&it.x),
-            ContactTriangle::from_sides(before.triangle[0], before.triangle[1], before.triangle[2]),
-            ContactTriangle::from_sides(it.triangle[0], it.triangle[1], it.triangle[2]),
+            pose(&b.x),
+            pose(&a.x),
+            ContactTriangle::from_sides(b.triangle[0], b.triangle[1], b.triangle[2]),
+            ContactTriangle::from_sides(a.triangle[0], a.triangle[1], a.triangle[2]),
         ) else {
             skipped.missing += 1;
             continue;
         };
-        if repeated || before_stale {
+        if last.repeated || first.repeated {
             skipped.stale += 1;
             continue;
         }
@@ -374,9 +548,8 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
             continue;
         }
         let step = Twist::between(x0.pose(), x1.pose());
-        let last_of_goal = last.get(&it.goal) == Some(&k);
         let lost = matches!(
-            ends.get(&it.goal),
+            prep.ends.get(&it.goal),
             Some(
                 TerminationKind::GraspLost
                     | TerminationKind::Dropped
@@ -384,12 +557,74 @@ pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
                     | TerminationKind::TrackerFailure
             )
         );
-        if motion(&step) > MAX_STEP_MOTION || (last_of_goal && lost) {
+        if motion(&step) > MAX_STEP_MOTION || (last.last_of_goal && lost) {
             skipped.drop += 1;
             continue;
         }
         out.features.push(features::encode(&x0, &step, &t0));
         out.targets.push(sent.clone());
     }
-    Ok(out)
+    out
+}
+
+/// The action–reaction pairs of a run log at lag 0: each step with the observations of its own
+/// iteration and the one before (see the module docs for what is kept). The same as
+/// [`pairs_with_lag`]`(log, Lag::Fixed(0))`, and what this function gave before lags existed.
+///
+/// # Errors
+/// [`PairsError::Actuators`] for steps of different lengths.
+pub fn pairs(log: &RunLog) -> Result<LogPairs, PairsError> {
+    Ok(pair_at(&prepare(log)?, 0))
+}
+
+/// The action–reaction pairs of a run log at a lag: given, or estimated from the log
+/// ([`Lag::Auto`]; the estimate and the fit of every lag tried are in [`LogPairs::estimate`]).
+///
+/// # Errors
+/// [`PairsError::Actuators`] for steps of different lengths; [`PairsError::LagTooLarge`] for a
+/// lag above [`MAX_LAG`]; [`PairsError::TooShortToEstimate`] when no lag gives
+/// [`MIN_FIT_PAIRS`] pairs to estimate from.
+pub fn pairs_with_lag(log: &RunLog, lag: Lag) -> Result<LogPairs, PairsError> {
+    if let Lag::Fixed(l) = lag
+        && l > MAX_LAG
+    {
+        return Err(PairsError::LagTooLarge {
+            lag: l,
+            max: MAX_LAG,
+        });
+    }
+    let prep = prepare(log)?;
+    match lag {
+        Lag::Fixed(l) => Ok(pair_at(&prep, l)),
+        Lag::Auto => {
+            let mut best: Option<LogPairs> = None;
+            let mut fits = Vec::with_capacity(MAX_LAG + 1);
+            for l in 0..=MAX_LAG {
+                let p = pair_at(&prep, l);
+                let fit = LagFit::of(&p);
+                let better = match (&best, fit.r2) {
+                    (_, None) => false,
+                    (None, Some(_)) => true,
+                    (Some(b), Some(r2)) => fits
+                        .get(b.lag)
+                        .and_then(|f: &LagFit| f.r2)
+                        .is_none_or(|br2| r2 > br2),
+                };
+                fits.push(fit);
+                if better {
+                    best = Some(p);
+                }
+            }
+            let mut best = best.ok_or(PairsError::TooShortToEstimate {
+                most: fits.iter().map(|f| f.pairs).max().unwrap_or(0),
+                needed: MIN_FIT_PAIRS,
+                max_lag: MAX_LAG,
+            })?;
+            best.estimate = Some(LagEstimate {
+                lag: best.lag,
+                fits,
+            });
+            Ok(best)
+        }
+    }
 }
