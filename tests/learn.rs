@@ -155,6 +155,77 @@ fn walk(n: usize) -> Walk {
     w
 }
 
+/// A walk of `n` steps as `run explore` takes them (directions uniform on the sphere, sizes
+/// 0.01–0.03 rad; a component that would carry its actuator more than 0.1 rad from the start is
+/// turned back), seeded.
+fn random_walk(n: usize, seed: u64) -> Walk {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let plant = Plant::with_rule(ValidityRule::paper());
+    let t = triangle([0.075, 0.08, 0.078]).unwrap();
+    let mut g = start_grasp(&plant, &t).unwrap();
+    let mut solver = Solver::new();
+    let mut w = Walk {
+        steps: Vec::new(),
+        twists: Vec::new(),
+        frames: vec![x_of(&g.frame())],
+        triangle: g.triangle().sides(),
+    };
+    let mut offset = [0.0f64; 3];
+    let mut tries = 0;
+    while w.steps.len() < n {
+        tries += 1;
+        assert!(tries < 10 * n, "the walk keeps failing");
+        let d: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        let norm = d.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-9);
+        let size = rng.random_range(0.01..0.03);
+        let mut da = d.map(|v| v / norm * size);
+        for k in 0..3 {
+            if (offset[k] + da[k]).abs() > 0.1 {
+                da[k] = -da[k];
+            }
+        }
+        let Ok((next, twist)) = g.step(&da, &mut solver) else {
+            continue;
+        };
+        for k in 0..3 {
+            offset[k] += da[k];
+        }
+        w.steps.push(da);
+        w.twists.push(twist);
+        w.frames.push(x_of(&next.frame()));
+        g = next;
+    }
+    w
+}
+
+/// The log of a walk seen through cameras `lag` frames late: iteration j observes the plant
+/// after walk step j, and sends walk step j − 1 + lag (the walk began `lag` steps before the
+/// log's first step), so step i's effect is seen between iterations i − 1 + lag and i + lag.
+fn late_records(w: &Walk, lag: usize) -> Vec<Record> {
+    let mut r = vec![Record::Event(Event {
+        t: 0.0,
+        event: RunEvent::Goals(vec![Goal {
+            segment: "explore".into(),
+            index: 0,
+            position: [0.0, 0.0, 0.3],
+            change_before: false,
+        }]),
+    })];
+    r.push(iteration(0, 0, 0.0, w.frames[0], w.triangle, None));
+    for i in 1..=w.steps.len() - lag {
+        r.push(iteration(
+            0,
+            i,
+            i as f64 / 30.0,
+            w.frames[i],
+            w.triangle,
+            Some(w.steps[i - 1 + lag]),
+        ));
+    }
+    r
+}
+
 fn write_log(path: &Path, header: Header, records: &[Record]) {
     let mut log = LogWriter::create(path).unwrap();
     log.write(&Record::Header(header)).unwrap();
@@ -216,10 +287,15 @@ fn pairs_from_a_log_reproduce_the_models_exact_steps() {
         &walk_records(&w),
     );
     let out = dir.path().join("real.bin");
-    let o = pairs_cmd(&[&log], &out, &[]);
+    // Lag 0: a camera with no latency (the walk's observations are its own).
+    let o = pairs_cmd(&[&log], &out, &["--lag", "0"]);
     ok(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("12 pairs kept of 12 steps"), "{stdout}");
+    assert!(
+        stdout.contains("walk.jsonl: lag 0 frames (--lag)"),
+        "{stdout}"
+    );
     let p = Pairs::load(&out).unwrap();
     assert_eq!(p.len(), 12);
     for k in 0..12 {
@@ -242,7 +318,10 @@ fn pairs_from_a_log_reproduce_the_models_exact_steps() {
         assert_eq!(&f[15..18], w.triangle.as_slice());
     }
     let prov = p.provenance().unwrap();
-    assert_eq!(prov.hand, "observed: twin of Yale OpenHand Model O");
+    assert_eq!(
+        prov.hand,
+        "observed: twin of Yale OpenHand Model O; lag 0 frames (given)"
+    );
     assert_eq!(prov.rule, ValidityRule::paper());
     let obs = p.observed().unwrap();
     assert_eq!(
@@ -272,7 +351,7 @@ fn steps_across_events_stale_frames_and_drops_are_skipped_and_counted() {
     let log = dir.path().join("log.jsonl");
     write_log(&log, header("Yale OpenHand Model O", "paper"), &r);
     let out = dir.path().join("real.bin");
-    let o = pairs_cmd(&[&log], &out, &[]);
+    let o = pairs_cmd(&[&log], &out, &["--lag", "0"]);
     ok(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     // Step 3's observation is stale, and so is step 4's start (the repeated frame); step 6 is
@@ -301,7 +380,7 @@ fn steps_the_log_calls_a_slip_or_a_drop_are_skipped() {
     let log = dir.path().join("log.jsonl");
     write_log(&log, header("Yale OpenHand Model O", "paper"), &r);
     let out = dir.path().join("real.bin");
-    let o = pairs_cmd(&[&log], &out, &[]);
+    let o = pairs_cmd(&[&log], &out, &["--lag", "0"]);
     ok(&o);
     let stdout = String::from_utf8_lossy(&o.stdout);
     // Step 2 slid; steps 6, 7 and 8 are from the drop on.
@@ -336,7 +415,7 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
     let out = dir.path().join("real.bin");
     // Another hand, another rule.
     for (other, what) in [(&b, "hand"), (&c, "rule")] {
-        let o = pairs_cmd(&[&a, other], &out, &[]);
+        let o = pairs_cmd(&[&a, other], &out, &["--lag", "0"]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         assert!(
             stderr(&o).contains(&format!("of the {what}")),
@@ -346,7 +425,11 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
         assert!(!out.exists());
     }
     // Allowed on purpose: the warning is in the file.
-    ok(&pairs_cmd(&[&a, &b], &out, &["--allow-mixed"]));
+    ok(&pairs_cmd(
+        &[&a, &b],
+        &out,
+        &["--allow-mixed", "--lag", "0"],
+    ));
     let mixed = Pairs::load(&out).unwrap();
     assert!(
         mixed
@@ -371,7 +454,7 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
         .map(|g| iteration(g, 0, g as f64, w.frames[0], w.triangle, None))
         .collect();
     write_log(&empty, header("Yale OpenHand Model O", "paper"), &r);
-    let o = pairs_cmd(&[&empty], &out, &[]);
+    let o = pairs_cmd(&[&empty], &out, &["--lag", "0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no usable pairs"), "{}", stderr(&o));
     assert!(!out.exists());
@@ -382,7 +465,7 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
         it.a_dot_sent = Some(vec![0.01; 4]);
     }
     write_log(&four, header("Yale OpenHand Model O", "paper"), &r);
-    let o = pairs_cmd(&[&four], &out, &[]);
+    let o = pairs_cmd(&[&four], &out, &["--lag", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(!out.exists());
     // The output over an input.
@@ -397,6 +480,127 @@ fn bad_logs_are_refused_with_exit_2_and_nothing_written() {
     assert!(!out.exists());
 }
 
+#[test]
+fn pairs_of_late_cameras_are_aligned_at_the_lag_estimated_from_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let w = random_walk(62, 4);
+    let late = dir.path().join("late.jsonl");
+    write_log(
+        &late,
+        header("Yale OpenHand Model O", "paper"),
+        &late_records(&w, 2),
+    );
+    let out = dir.path().join("real.bin");
+    // `--lag auto` is the default.
+    let o = pairs_cmd(&[&late], &out, &[]);
+    ok(&o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("late.jsonl: lag 2 frames (R² ")
+            && stdout.contains("estimated from this log"),
+        "{stdout}"
+    );
+    // 60 steps; the last 2 see their effect after the log ends.
+    assert!(
+        stdout.contains("58 pairs kept of 60 steps (2 missing"),
+        "{stdout}"
+    );
+    let p = Pairs::load(&out).unwrap();
+    assert_eq!(p.len(), 58);
+    for k in 0..58 {
+        // Pair k is log step k + 1: walk step k + 2, with the state before it and its own twist.
+        let (f, t) = p.row(k).unwrap();
+        assert_eq!(t, w.steps[k + 2].as_slice());
+        let exact = w.twists[k + 2].to_array();
+        for c in 0..6 {
+            assert!(
+                (f[9 + c] - exact[c]).abs() < 1e-9,
+                "pair {k}: {:?} vs {exact:?}",
+                &f[9..15]
+            );
+        }
+        assert!((f[0] - w.frames[k + 2][0]).abs() < 1e-12);
+    }
+    assert_eq!(
+        p.provenance().unwrap().hand,
+        "observed: twin of Yale OpenHand Model O; lag 2 frames (estimated)"
+    );
+    std::fs::remove_file(&out).unwrap();
+
+    // At lag 0 the same log pairs each step with the motion of the step two before it.
+    let o = pairs_cmd(&[&late], &out, &["--lag", "0"]);
+    ok(&o);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("late.jsonl: lag 0 frames (--lag)"));
+    let p = Pairs::load(&out).unwrap();
+    let (f, t) = p.row(10).unwrap();
+    assert_eq!(t, w.steps[12].as_slice());
+    assert!((f[9] - w.twists[12].to_array()[0]).abs() > 1e-6);
+    std::fs::remove_file(&out).unwrap();
+
+    // Each log's lag is its own; logs that disagree are warned of, and the file lists each.
+    let on_time = dir.path().join("on-time.jsonl");
+    write_log(
+        &on_time,
+        header("Yale OpenHand Model O", "paper"),
+        &late_records(&random_walk(40, 5), 0),
+    );
+    let o = pairs_cmd(&[&late, &on_time], &out, &[]);
+    ok(&o);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("on-time.jsonl: lag 0 frames (R² "),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(
+        stderr(&o).contains("the logs' lags differ (2, 0)"),
+        "{}",
+        stderr(&o)
+    );
+    let p = Pairs::load(&out).unwrap();
+    assert_eq!(p.len(), 58 + 40);
+    assert_eq!(
+        p.provenance().unwrap().hand,
+        "observed: twin of Yale OpenHand Model O; lags 2, 0 frames (estimated per log, in order)"
+    );
+}
+
+#[test]
+fn bad_lags_and_logs_too_short_to_estimate_are_refused_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("walk.jsonl");
+    write_log(
+        &log,
+        header("Yale OpenHand Model O", "paper"),
+        &walk_records(&walk(12)),
+    );
+    let out = dir.path().join("real.bin");
+    for (lag, want) in [
+        ("11", "a lag of 11 frames: at most 10"),
+        (
+            "two",
+            "give `auto` or a whole number of frames from 0 to 10",
+        ),
+        ("", "give `auto`"),
+    ] {
+        let o = pairs_cmd(&[&log], &out, &["--lag", lag]);
+        assert_eq!(o.status.code(), Some(2), "{lag}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{lag}: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+    // 12 steps cannot tell a lag: the error says to give one, and giving one works.
+    let o = pairs_cmd(&[&log], &out, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("too few usable steps to estimate the camera lag: at most 12 pairs")
+            && stderr(&o).contains("(--lag N)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+    ok(&pairs_cmd(&[&log], &out, &["--lag", "1"]));
+    assert_eq!(Pairs::load(&out).unwrap().len(), 11);
+}
+
 fn real_pairs(dir: &Path, rule: &str) -> PathBuf {
     let log = dir.join(format!("walk-{rule}.jsonl"));
     write_log(
@@ -405,7 +609,7 @@ fn real_pairs(dir: &Path, rule: &str) -> PathBuf {
         &walk_records(&walk(40)),
     );
     let out = dir.join(format!("real-{rule}.bin"));
-    ok(&pairs_cmd(&[&log], &out, &[]));
+    ok(&pairs_cmd(&[&log], &out, &["--lag", "0"]));
     out
 }
 
@@ -565,6 +769,13 @@ fn explore_on_the_twin_stays_within_the_limits_and_gives_pairs() {
     let out = dir.path().join("real.bin");
     let o = pairs_cmd(&[&log], &out, &[]);
     ok(&o);
+    // The ideal camera is on time: the estimate is lag 0, sharp.
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("explore.jsonl: lag 0 frames (R² "),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(!stderr(&o).contains("flat"), "{}", stderr(&o));
     let p = Pairs::load(&out).unwrap();
     // Every step makes a pair unless a frame repeated (stale, with the step after it): 2–11 %
     // of the steps on a shared 2-core machine (docs/transfer.md), more under CI's two busy
@@ -574,6 +785,49 @@ fn explore_on_the_twin_stays_within_the_limits_and_gives_pairs() {
         "{} pairs\n{}",
         p.len(),
         String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+/// The twin's cameras two frames late (`latency_frames` alone, as `realistic` has it): the
+/// estimate finds the two frames from the log, sharply.
+#[test]
+fn explore_on_a_twin_with_late_cameras_gives_pairs_at_their_lag() {
+    let (_, _, map) = sim();
+    let dir = tempfile::tempdir().unwrap();
+    let reality = dir.path().join("late.json");
+    std::fs::write(&reality, r#"{"latency_frames": 2}"#).unwrap();
+    let log = dir.path().join("explore.jsonl");
+    let o = Command::new(bin())
+        .args([
+            "run", "explore", "--steps", "150", "--seed", "5", "--hand", "twin",
+        ])
+        .args(["--camera", "ideal", "--twin-reality"])
+        .arg(&reality)
+        .arg("--map")
+        .arg(map)
+        .arg("--log")
+        .arg(&log)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    ok(&o);
+    let out = dir.path().join("real.bin");
+    let o = pairs_cmd(&[&log], &out, &[]);
+    ok(&o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("explore.jsonl: lag 2 frames (R² "),
+        "{stdout}"
+    );
+    assert!(!stderr(&o).contains("flat"), "{}", stderr(&o));
+    assert!(
+        Pairs::load(&out)
+            .unwrap()
+            .provenance()
+            .unwrap()
+            .hand
+            .ends_with("late.json; lag 2 frames (estimated)"),
+        "{stdout}"
     );
 }
 

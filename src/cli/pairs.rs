@@ -1,10 +1,13 @@
-//! `dexmanip pairs LOG… --out real.bin`: action–reaction pairs observed on a hand, read from its
-//! run logs (`hand_runner::log::pairs`), written as a dataset marked observed
-//! (`underactuated_energy::Observed`) for `dexmanip train --real` and `dexmanip refit`.
+//! `dexmanip pairs LOG… --out real.bin [--lag N|auto]`: action–reaction pairs observed on a hand,
+//! read from its run logs (`hand_runner::log::pairs`) at the cameras' lag (given, or estimated from
+//! each log), written as a dataset marked observed (`underactuated_energy::Observed`) for
+//! `dexmanip train --real` and `dexmanip refit`.
 
 use std::path::{Path, PathBuf};
 
-use hand_runner::log::pairs::{LogSource, pairs, same_source};
+use hand_runner::log::pairs::{
+    Lag, LogPairs, LogSource, SHARP_MARGIN, pairs_with_lag, same_source,
+};
 use underactuated_energy::dataset::TARGET_COUNT;
 use underactuated_energy::{Observed, ObservedLog, Pairs, Provenance, ValidityRule};
 
@@ -25,6 +28,18 @@ pub struct PairsArgs {
     /// written into the pairs (and repeated by every `train --real` that reads them).
     #[arg(long)]
     pub allow_mixed: bool,
+    /// How many frames (iterations of the log) the observations lag behind the steps that
+    /// caused them: a whole number from 0 to 10 (the twin's `realistic` cameras: 2), or `auto`
+    /// to estimate it from each log (the lag whose pairs a linear model of Ẋ from ȧ fits best;
+    /// docs/transfer.md). Logs of a run on a camera with no latency pair at 0.
+    #[arg(long, default_value = "auto", value_parser = parse_lag)]
+    pub lag: Lag,
+}
+
+/// Parses `--lag`.
+fn parse_lag(s: &str) -> Result<Lag, String> {
+    s.parse()
+        .map_err(|e: hand_runner::log::pairs::PairsError| e.to_string())
 }
 
 fn bad(e: impl std::fmt::Display) -> CliError {
@@ -35,17 +50,17 @@ fn bad(e: impl std::fmt::Display) -> CliError {
 struct Read {
     path: PathBuf,
     source: LogSource,
-    pairs: hand_runner::log::pairs::LogPairs,
+    pairs: LogPairs,
     seconds: f64,
 }
 
-fn read(path: &Path) -> Result<Read, CliError> {
+fn read(path: &Path, lag: Lag) -> Result<Read, CliError> {
     let (log, damage) = RunLog::read_to_damage(path).map_err(bad)?;
     if let Some(d) = damage {
         eprintln!("warning: {}: {d}", path.display());
     }
     let source = LogSource::of(&log.header);
-    let made = pairs(&log).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    let made = pairs_with_lag(&log, lag).map_err(|e| bad(format!("{}: {e}", path.display())))?;
     if let Some(n) = made.actuators
         && n != TARGET_COUNT
     {
@@ -76,19 +91,44 @@ fn rule_of(source: &LogSource, path: &Path) -> Result<ValidityRule, CliError> {
     super::args::parse_rule(name).map_err(|e| bad(format!("{}: {e}", path.display())))
 }
 
+/// The lag the pairs were made at, as the file's provenance records it: `lag 2 frames
+/// (estimated)`, or each log's in order when they differ.
+fn lag_text(lags: &[usize], lag: Lag) -> String {
+    let how = match lag {
+        Lag::Auto => "estimated",
+        Lag::Fixed(_) => "given",
+    };
+    match lags {
+        [first, rest @ ..] if rest.iter().all(|l| l == first) => {
+            format!(
+                "lag {first} frame{} ({how})",
+                if *first == 1 { "" } else { "s" }
+            )
+        }
+        _ => format!(
+            "lags {} frames ({how} per log, in order)",
+            lags.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 /// Runs `dexmanip pairs`.
 ///
 /// # Errors
 /// [`CliError::BadInput`] (exit 2) for an unreadable log, logs of different hands or rules
-/// (without `--allow-mixed`), steps of another actuator count, a log with no usable pairs, or an
-/// output that is an input; nothing is written then.
+/// (without `--allow-mixed`), steps of another actuator count, a log too short to estimate its
+/// lag (`--lag auto`), a log with no usable pairs, or an output that is an input; nothing is
+/// written then.
 pub fn run(args: &PairsArgs) -> Result<(), CliError> {
     let inputs: Vec<(&str, &Path)> = args.logs.iter().map(|p| ("LOG", p.as_path())).collect();
     check_outputs(&inputs, &[("--out", &args.out)])?;
     let reads = args
         .logs
         .iter()
-        .map(|p| read(p))
+        .map(|p| read(p, args.lag))
         .collect::<Result<Vec<_>, _>>()?;
     let sources: Vec<LogSource> = reads.iter().map(|r| r.source.clone()).collect();
     let warning = match same_source(&sources) {
@@ -119,6 +159,30 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
                 0.0
             }
         );
+        match &p.estimate {
+            Some(e) => {
+                println!("{}: {e}, estimated from this log", r.path.display());
+                if !e.is_sharp() {
+                    eprintln!(
+                        "warning: {}: the fit's peak at lag {} is flat (R² {:.3}, {} above the \
+                         next lag's; {SHARP_MARGIN} makes it sharp): the steps change too little \
+                         from one iteration to the next to tell the lag (a write run?); estimate \
+                         it on an explore run of the same cameras and give --lag",
+                        r.path.display(),
+                        e.lag,
+                        e.r2(),
+                        e.margin()
+                            .map_or_else(|| "no other lag".to_owned(), |m| format!("{m:.3}"))
+                    );
+                }
+            }
+            None => println!(
+                "{}: lag {} frame{} (--lag)",
+                r.path.display(),
+                p.lag,
+                if p.lag == 1 { "" } else { "s" }
+            ),
+        }
         if p.kept() == 0 {
             return Err(bad(format!(
                 "{}: no usable pairs ({} steps: {}); nothing written",
@@ -147,6 +211,17 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
             skipped: p.skipped.total() as u64,
         });
     }
+    let lags: Vec<usize> = reads.iter().map(|r| r.pairs.lag).collect();
+    if lags.iter().any(|l| *l != lags[0]) {
+        eprintln!(
+            "warning: the logs' lags differ ({}): logs of one hand and cameras should agree; \
+             give --lag N to pair them all at one",
+            lags.iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let hand = if warning.is_some() {
         let mut hands: Vec<&str> = Vec::new();
         for s in &sources {
@@ -158,6 +233,7 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
     } else {
         format!("observed: {}", sources[0].hand)
     };
+    let hand = format!("{hand}; {}", lag_text(&lags, args.lag));
     let out = out
         .with_provenance(Some(Provenance { hand, rule }))
         .with_observed(Some(Observed { logs, warning }));

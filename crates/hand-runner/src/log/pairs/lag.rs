@@ -104,7 +104,7 @@ impl LagEstimate {
 }
 
 impl std::fmt::Display for LagEstimate {
-    /// `lag 2 frames (R² 0.930; lag 0: 0.410, lag 1: 0.620, …)`.
+    /// `lag 2 frames (R² 0.930; lag 0: 0.410, lag 1: 0.620, …, lag 9: too few pairs (12))`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
@@ -117,7 +117,10 @@ impl std::fmt::Display for LagEstimate {
         for fit in self.fits.iter().filter(|x| x.lag != self.lag) {
             match fit.r2 {
                 Some(r2) => write!(f, "{sep}lag {}: {r2:.3}", fit.lag)?,
-                None => write!(f, "{sep}lag {}: {} pairs, too few", fit.lag, fit.pairs)?,
+                None if fit.pairs < MIN_FIT_PAIRS => {
+                    write!(f, "{sep}lag {}: too few pairs ({})", fit.lag, fit.pairs)?;
+                }
+                None => write!(f, "{sep}lag {}: no motion to fit", fit.lag)?,
             }
             sep = ", ";
         }

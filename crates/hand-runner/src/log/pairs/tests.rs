@@ -743,7 +743,7 @@ fn the_estimate_reads_as_the_cli_prints_it() {
     };
     assert_eq!(
         e.to_string(),
-        "lag 2 frames (R² 0.930; lag 0: 0.410, lag 1: 0.620, lag 3: 12 pairs, too few)"
+        "lag 2 frames (R² 0.930; lag 0: 0.410, lag 1: 0.620, lag 3: too few pairs (12))"
     );
     assert!((e.margin().unwrap() - 0.31).abs() < 1e-12);
     assert!(e.is_sharp());
