@@ -601,6 +601,25 @@ fn bad_lags_and_logs_too_short_to_estimate_are_refused_with_exit_2() {
     assert_eq!(Pairs::load(&out).unwrap().len(), 11);
 }
 
+/// The exact walk's steps follow a smooth curve: every lag fits about as well, and the estimate
+/// says so (the pairs are still written).
+#[test]
+fn a_log_of_smooth_steps_is_paired_with_a_warning_that_its_lag_is_unsure() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("smooth.jsonl");
+    write_log(
+        &log,
+        header("Yale OpenHand Model O", "paper"),
+        &walk_records(&walk(60)),
+    );
+    let out = dir.path().join("real.bin");
+    let o = pairs_cmd(&[&log], &out, &[]);
+    ok(&o);
+    assert!(stderr(&o).contains("is flat"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("give --lag"), "{}", stderr(&o));
+    assert!(out.exists());
+}
+
 fn real_pairs(dir: &Path, rule: &str) -> PathBuf {
     let log = dir.join(format!("walk-{rule}.jsonl"));
     write_log(

@@ -164,15 +164,16 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
                 println!("{}: {e}, estimated from this log", r.path.display());
                 if !e.is_sharp() {
                     eprintln!(
-                        "warning: {}: the fit's peak at lag {} is flat (R² {:.3}, {} above the \
-                         next lag's; {SHARP_MARGIN} makes it sharp): the steps change too little \
-                         from one iteration to the next to tell the lag (a write run?); estimate \
-                         it on an explore run of the same cameras and give --lag",
+                        "warning: {}: the fit's peak at lag {} is flat: its R² ({:.3}) is {} \
+                         above the next best lag's, less than the {SHARP_MARGIN} of a sharp \
+                         peak. The steps change too little from one iteration to the next to \
+                         tell the lag (a write run?): estimate it on an explore run of the same \
+                         cameras and give --lag",
                         r.path.display(),
                         e.lag,
                         e.r2(),
                         e.margin()
-                            .map_or_else(|| "no other lag".to_owned(), |m| format!("{m:.3}"))
+                            .map_or_else(|| "alone".to_owned(), |m| format!("{m:.4}"))
                     );
                 }
             }
