@@ -337,7 +337,7 @@ pub enum Lag {
     /// iterations i − 1 + L and i + L.
     Fixed(usize),
     /// Estimated from the log: the lag of 0 to [`MAX_LAG`] whose pairs a linear model fits best
-    /// ([`LagEstimate`]).
+    /// ([`LagEstimate`]; of equal fits, the smaller lag).
     Auto,
 }
 
