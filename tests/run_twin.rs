@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use dexmanip::run::twin::{Twin, TwinCamera, TwinSettings};
 use dexmanip::run::{
-    End, EndKind, FormedGrasp, RunEvent, RunLog, RunSettings, Runner, StopFlag, Task,
+    End, EndKind, FormedGrasp, Record, RunEvent, RunLog, RunSettings, Runner, StopFlag, Task,
 };
 use pom_control::LearnedMap;
 use pom_control::TerminationKind;
@@ -918,4 +918,63 @@ fn a_bad_twin_reality_is_refused_before_anything_starts() {
         assert!(stderr(&out).contains(word), "{word}: {}", stderr(&out));
         assert!(!log.exists(), "no log for a run that never started");
     }
+}
+
+/// Cameras two frames late, the executor told so (`--camera-latency 2`): the contact-change C
+/// reaches every waypoint, and after each change the segment's goals are put at the height of
+/// the object *after* the push — the frames that still show it before are set aside — so the
+/// event's POM height is the one the next iterations observe.
+#[test]
+fn late_cameras_told_to_the_executor_follow_the_contact_change() {
+    let dir = tempfile::tempdir().unwrap();
+    let reality = dir.path().join("late.json");
+    std::fs::write(&reality, r#"{"latency_frames": 2}"#).unwrap();
+    let (out, log) = run_cli(
+        dir.path(),
+        &[
+            "contact-change",
+            "--camera",
+            "ideal",
+            "--twin-reality",
+            reality.to_str().unwrap(),
+            "--camera-latency",
+            "2",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let end = end_of(&log);
+    assert_eq!((end.reached, end.attempted), (4, 4), "{end:?}");
+    let parsed = RunLog::read(&log).unwrap();
+    assert_eq!(parsed.header.settings["control"]["latency"], 2);
+    let mut changed_to = None;
+    let mut checked = 0;
+    for r in &parsed.records {
+        match r {
+            Record::Event(e) => {
+                if let RunEvent::ContactChanged { pom_z, .. } = e.event {
+                    changed_to = Some(pom_z);
+                }
+            }
+            Record::Iteration(it) if it.i == 0 => {
+                if let Some(z) = changed_to.take() {
+                    assert!(
+                        (it.pom[2] - z).abs() < 1e-3,
+                        "goals at {z}, POM seen at {}",
+                        it.pom[2]
+                    );
+                    checked += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(checked, 2);
+    // A latency above the largest is bad input.
+    std::fs::create_dir(dir.path().join("x")).unwrap();
+    let (out, _) = run_cli(
+        &dir.path().join("x"),
+        &["write", "C", "--camera", "ideal", "--camera-latency", "31"],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("latency"), "{}", stderr(&out));
 }

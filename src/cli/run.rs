@@ -23,8 +23,8 @@ mod hand;
 mod report;
 mod units;
 
-pub use report::{ReportArgs, report};
 use hand::{calibration_json, limits_json, start_hand};
+pub use report::{ReportArgs, report};
 use units::metres;
 /// Arguments of `dexmanip run`.
 #[derive(Debug, clap::Args)]

@@ -9,12 +9,12 @@ use std::collections::VecDeque;
 
 use grasp_frame::ContactTriangle;
 use nalgebra::Point3;
+use pom_control::experiments::{Plant, start_grasp};
 use pom_control::sim::{ExactMap, SimError, SimHand, SimTracker, Simulation};
 use pom_control::{
     ControlError, ControllerParams, MAX_LATENCY, Observation, PomController, Termination, Tracker,
     random_waypoints,
 };
-use pom_control::experiments::{Plant, start_grasp};
 use underactuated_energy::ValidityRule;
 
 /// The simulated cameras `frames` frames late: every call captures the plant now and returns the
@@ -115,7 +115,13 @@ fn a_latency_above_the_largest_is_refused_by_name() {
         .validate()
         .expect_err("too late");
     assert!(
-        matches!(e, ControlError::InvalidParameter { name: "latency", .. }),
+        matches!(
+            e,
+            ControlError::InvalidParameter {
+                name: "latency",
+                ..
+            }
+        ),
         "{e:?}"
     );
     ControllerParams::new()
