@@ -166,9 +166,11 @@ pub fn run(args: &PairsArgs) -> Result<(), CliError> {
                     eprintln!(
                         "warning: {}: the fit's peak at lag {} is flat: its R² ({:.3}) is {} \
                          above the next best lag's, less than the {SHARP_MARGIN} of a sharp \
-                         peak. The steps change too little from one iteration to the next to \
-                         tell the lag (a write run?): estimate it on an explore run of the same \
-                         cameras and give --lag",
+                         peak. Either the steps change too little from one iteration to the \
+                         next to tell the lag (a write run?), or a linear fit explains little of \
+                         what the hand does with them (a low R²: backlash, friction, noise): \
+                         estimate it on an explore run of the same cameras, or measure it, and \
+                         give --lag",
                         r.path.display(),
                         e.lag,
                         e.r2(),
