@@ -198,13 +198,11 @@ impl SerialTransport {
             Err(e) => Err(self.device_error(e)),
         }
     }
-}
 
-impl Transport for SerialTransport {
-    fn send(&mut self, packet: &[u8]) -> Result<()> {
-        self.port
-            .clear(ClearBuffer::Input)
-            .map_err(|e| self.device_error(e))?;
+    /// Writes `packet` whole and drains it to the line, without discarding pending input first
+    /// (what [`Transport::send`] does): for a client that counts every byte it reads
+    /// (`emulator::PtyTransport`), whose pending input may still be owed to it.
+    pub(crate) fn write_packet(&mut self, packet: &[u8]) -> Result<()> {
         let mut written = self.port.write(packet).map_err(|e| self.device_error(e))?;
         // A tty accepts a whole small packet at once; finish a partial write all the same.
         while written < packet.len() {
@@ -213,7 +211,16 @@ impl Transport for SerialTransport {
                 .write(&packet[written..])
                 .map_err(|e| self.device_error(e))?;
         }
-        self.port.flush().map_err(|e| self.device_error(e))?;
+        self.port.flush().map_err(|e| self.device_error(e))
+    }
+}
+
+impl Transport for SerialTransport {
+    fn send(&mut self, packet: &[u8]) -> Result<()> {
+        self.port
+            .clear(ClearBuffer::Input)
+            .map_err(|e| self.device_error(e))?;
+        self.write_packet(packet)?;
         if self.config.echo {
             let deadline = Instant::now() + self.reply_timeout(packet.len());
             let mut echo = std::mem::take(&mut self.echo_buf);

@@ -292,3 +292,96 @@ fn the_ptys_transport_waits_on_the_emulators_time_not_the_schedulers() {
         Err(Error::InvalidConfig { .. })
     ));
 }
+
+/// A wait past [`PTY_STALL_LIMIT`] (on a loaded machine the emulator's thread was found blocked
+/// in its read for seconds, once 18.7 s, 2026-12-20, while the kernel worker that moves a
+/// pseudo-terminal's bytes stood runnable but unrun) is a timeout, and leaves the transport in step
+/// with the emulator: the request the emulator had not taken up still counts as sent, so the
+/// transactions after it wait on the emulator's time as before. (Taking the counts afresh from
+/// the emulator's, as the transport once did, left them a request apart for the rest of the run:
+/// each request then counted as taken up the moment it was sent, and any later delay of the
+/// emulator's thread was a timeout at the deadline; a twin's forming failed with "no reply
+/// within 6760 µs (0 bytes received)".)
+///
+/// [`PTY_STALL_LIMIT`]: model_o::emulator::PTY_STALL_LIMIT
+#[test]
+fn a_stall_past_the_limit_leaves_the_pty_transport_in_step() {
+    use model_o::emulator::PTY_STALL_LIMIT;
+    use std::sync::mpsc::channel;
+    use std::time::Instant;
+
+    let pty = PtyEmulator::spawn(Emulator::new(&[1, 2])).unwrap();
+    let config = SerialConfig::new(1_000_000)
+        .latency(Duration::from_millis(1))
+        .return_delay(Duration::ZERO);
+    let mut bus = Bus::new(pty.transport(config).unwrap());
+    let read = |bus: &mut Bus<model_o::emulator::PtyTransport>, ids: &[u8]| {
+        bus.sync_read(ct::PRESENT_POSITION.address, 4, ids).unwrap()
+    };
+    assert!(read(&mut bus, &[1, 2]).iter().all(Result::is_ok));
+    let transactions = || pty.with(|e| e.fault_counts().transactions);
+    let before = transactions();
+
+    // The emulator held past the hang guard (its thread has the request, or has not read it
+    // yet: either way it has not answered): a timeout for every servo, then let go.
+    std::thread::scope(|s| {
+        let (held, is_held) = channel();
+        let (release, until) = channel::<()>();
+        let pty = &pty;
+        s.spawn(move || {
+            pty.with(|_| {
+                held.send(()).unwrap();
+                until.recv().unwrap();
+            });
+        });
+        is_held.recv().unwrap();
+        let t = Instant::now();
+        let stalled = read(&mut bus, &[1, 2]);
+        release.send(()).unwrap();
+        assert!(t.elapsed() >= PTY_STALL_LIMIT, "{:?}", t.elapsed());
+        assert!(
+            stalled
+                .iter()
+                .all(|r| matches!(r, Err(Error::Timeout { .. }))),
+            "{stalled:?}"
+        );
+    });
+    assert_eq!(bus.transport().stalls(), 1);
+    // The emulator answers the stalled request once let go (a late reply).
+    while transactions() == before {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // The bus resynchronises the servos that timed out (a fence each) before it reads them.
+    let replies = read(&mut bus, &[1, 2]);
+    assert!(replies.iter().all(Result::is_ok), "{replies:?}");
+
+    // Held again, for less than the hang guard: the transport waits for it.
+    std::thread::scope(|s| {
+        let (held, is_held) = channel();
+        let pty = &pty;
+        let staller = s.spawn(move || {
+            pty.with(|_| {
+                held.send(()).unwrap();
+                std::thread::sleep(Duration::from_millis(300));
+                Instant::now()
+            })
+        });
+        is_held.recv().unwrap();
+        let replies = read(&mut bus, &[1, 2]);
+        let replied = Instant::now();
+        let released = staller.join().unwrap();
+        assert!(
+            replies.iter().all(Result::is_ok),
+            "the replies come when the emulator does: {replies:?}"
+        );
+        assert!(replied >= released);
+    });
+    assert_eq!(bus.transport().stalls(), 1);
+    // A servo that is not there is still a timeout as soon as the emulator has had the request.
+    let t = Instant::now();
+    let replies = read(&mut bus, &[1, 3]);
+    assert!(replies[0].is_ok(), "{replies:?}");
+    assert!(matches!(replies[1], Err(Error::Timeout { id: 3, .. })));
+    assert!(t.elapsed() < PTY_STALL_LIMIT, "{:?}", t.elapsed());
+    assert_eq!(bus.transport().stalls(), 1);
+}

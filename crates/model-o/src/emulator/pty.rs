@@ -14,7 +14,10 @@ use crate::{Error, Result, SerialConfig, SerialTransport, Transport};
 /// How long a [`PtyTransport`] waits at most for the emulator to take up a request or for its
 /// reply to come through the pseudo-terminal before it gives up (a hang guard, not a timing
 /// model: on a loaded machine the emulator's thread may wait far longer than a reply's time on
-/// the wire before it is scheduled, and that wait is not the bus's).
+/// the wire before it is scheduled, and that wait is not the bus's). A wait past it is a timeout
+/// and nothing else: the transport's counts stay the emulator's, so the request the emulator had
+/// not yet taken up, and its late reply, are waited for (and the reply dropped) before the next
+/// request is sent.
 pub const PTY_STALL_LIMIT: Duration = Duration::from_secs(2);
 
 /// What the serving thread has done, in bytes since it started: the twin of a wire's state.
@@ -303,7 +306,11 @@ pub struct PtyTransport {
 
 impl PtyTransport {
     /// How many waits ran into [`PTY_STALL_LIMIT`] (the emulator did not keep up); each was then
-    /// treated as a timeout and the counts taken afresh from the emulator's.
+    /// treated as a timeout. The counts of bytes sent and received stay exact through a stall:
+    /// taking them afresh from the emulator's, while a request was still in the pseudo-terminal
+    /// on its way to it, would count that request as taken up before it was and every later one
+    /// as soon as it was sent, and a reply the emulator's thread was merely slow to write would
+    /// then be a timeout at the deadline.
     #[must_use]
     pub fn stalls(&self) -> u64 {
         self.stalls
@@ -329,14 +336,6 @@ impl PtyTransport {
                 (Some(_), None) => false,
             }
     }
-
-    /// Takes the counts afresh from the emulator's after a stall.
-    fn resync(&mut self) {
-        let p = *lock(&self.progress);
-        self.stalls += 1;
-        self.sent = p.consumed;
-        self.received = p.written;
-    }
 }
 
 /// How long one read waits before the emulator's progress is looked at again.
@@ -348,15 +347,24 @@ impl Transport for PtyTransport {
         // until the emulator is done with the previous transaction (late replies included).
         let limit = Instant::now() + PTY_STALL_LIMIT;
         let mut scratch = [0u8; 256];
+        let mut settled = true;
         while !self.settled(None) {
             if Instant::now() >= limit {
-                self.resync();
+                self.stalls += 1;
+                settled = false;
                 break;
             }
             let n = self.inner.read_until(&mut scratch, Instant::now() + POLL)?;
             self.received += n as u64;
         }
-        self.inner.send(packet)?;
+        if settled {
+            // Nothing is owed to this client: whatever is pending is an earlier client's.
+            self.inner.send(packet)?;
+        } else {
+            // Replies still owed to it are read and counted later (the bus drops late ones as
+            // on a real bus), not flushed unseen: the counts stay the emulator's.
+            self.inner.write_packet(packet)?;
+        }
         self.sent += packet.len() as u64;
         self.sent_at = Instant::now();
         Ok(())
@@ -384,7 +392,7 @@ impl Transport for PtyTransport {
                 return Ok(0);
             }
             if now >= limit {
-                self.resync();
+                self.stalls += 1;
                 return Ok(0);
             }
         }
