@@ -20,7 +20,7 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_dexmanip")
 }
 
-/// A tiny map, trained once per test binary: these tests must be refused before a map matters,
+/// A tiny map, trained once per test process: these tests must be refused before a map matters,
 /// but a real map makes sure that nothing else refuses them first.
 fn map() -> &'static Path {
     static MAP: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();

@@ -1,6 +1,6 @@
 //! `dexmanip train`, `eval` and `write` as a user runs them, at small sizes.
 
-mod common;
+use crate::common;
 
 use common::dexmanip;
 

@@ -1,6 +1,6 @@
 //! `dexmanip grasp`, `--help` and `--version` as a user runs them.
 
-mod common;
+use crate::common;
 
 use common::dexmanip;
 

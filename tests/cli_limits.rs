@@ -2,7 +2,7 @@
 //! machine cannot hold, step ranges that cannot produce pairs, empty inputs, binary files, and
 //! messages that used to mislead.
 
-mod common;
+use crate::common;
 
 use common::{dexmanip, s, text};
 

@@ -1,7 +1,7 @@
 //! Outputs are written atomically, never over an input or another output, and their paths are
 //! checked before the work starts.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -2,7 +2,7 @@
 //! exact map, greedy loses the letter C at a joint stop while `mpc` (the plant's exact
 //! feasibility) and `graph` write it; the JSON says which planner ran; bad planner input exits 2.
 
-mod common;
+use crate::common;
 
 use common::{dexmanip, ok, s, text};
 

@@ -3,7 +3,7 @@
 //! with other pulleys changes the run, the JSON names both hands, and a bad plant file is refused
 //! with exit code 2 before anything is written.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

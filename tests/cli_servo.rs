@@ -2,7 +2,7 @@
 //! taken for the next command's reply, hardware alerts are shown, ID changes are checked, nothing
 //! is dropped silently, and bad input exits 2.
 
-mod common;
+use crate::common;
 
 use common::dexmanip;
 use model_o::control_table as ct;

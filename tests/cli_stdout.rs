@@ -5,7 +5,7 @@ use std::process::{Command, Stdio};
 
 use model_o::emulator::{Emulator, PtyEmulator};
 
-mod common;
+use crate::common;
 
 use common::{fixtures, s};
 

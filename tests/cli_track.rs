@@ -1,7 +1,7 @@
 //! `dexmanip track`, `track render` and `track calibrate-rig` as a user runs them, and their bad
 //! input (exit code 2).
 
-mod common;
+use crate::common;
 
 use common::{dexmanip, s, text};
 use serde_json::Value;

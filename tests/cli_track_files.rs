@@ -3,7 +3,7 @@
 //! missing directory, camera directories with different frame counts, and truth.json's labelled
 //! rotations.
 
-mod common;
+use crate::common;
 
 use common::{dexmanip, s, text};
 use serde_json::Value;

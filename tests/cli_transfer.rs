@@ -3,7 +3,7 @@
 //! code 2 and nothing written; a one-hand run's JSON names both hands and its fields agree with
 //! one another and with the Markdown table.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -1,7 +1,7 @@
 //! Runs every example of the workspace's root package (built by `cargo test` before the tests
 //! run) and checks what it prints, so the examples users start from keep working.
 //!
-//! `cargo test --test examples` alone does not build the examples: it runs whatever binaries an
+//! `cargo test --test it -- examples::` alone does not build the examples: it runs whatever binaries an
 //! earlier build left (`cargo build --examples` builds them).
 
 use std::path::PathBuf;
@@ -24,7 +24,7 @@ fn run(name: &str) -> String {
     let path = example(name);
     let output = Command::new(&path).output().unwrap_or_else(|e| {
         panic!(
-            "running {}: {e} (`cargo test` builds the examples; with `--test examples` alone \
+            "running {}: {e} (`cargo test` builds the examples; with `--test it` alone \
                  it does not: `cargo build --examples` does)",
             path.display()
         )

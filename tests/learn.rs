@@ -34,7 +34,7 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Simulated pairs and a small map trained on them, once per test binary (as `run_twin.rs`).
+/// Simulated pairs and a small map trained on them, once per test process (as `run_twin.rs`).
 fn sim() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
     static SIM: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
     SIM.get_or_init(|| {

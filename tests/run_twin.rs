@@ -33,7 +33,7 @@ fn bin() -> &'static str {
     env!("CARGO_BIN_EXE_dexmanip")
 }
 
-/// A small map trained once per test binary (5,800 pairs under the paper's rule, 50 trees), as
+/// A small map trained once per test process (5,800 pairs under the paper's rule, 50 trees), as
 /// `examples/python/learn_and_write.py` trains.
 fn map() -> &'static Path {
     static MAP: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();

@@ -11,7 +11,7 @@ pub(crate) fn dexmanip(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
-// Each test binary compiles this module whole and uses part of it.
+// Each test file uses part of this module.
 
 /// A path as the `&str` a command line takes.
 #[allow(dead_code)]

@@ -2,7 +2,7 @@
 //! tendons, a hand that faults, a tracker that fails, a stop mid-goal logged as `interrupted`,
 //! an operator that fails, grasps that cannot be formed; and no checked setting panics.
 
-mod doubles;
+use crate::doubles;
 
 use std::time::Duration;
 

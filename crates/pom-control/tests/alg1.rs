@@ -1,6 +1,6 @@
 //! Alg. 1 against test doubles of `Hand`, `Tracker` and `TransitionMap` (`common`).
 
-mod common;
+use crate::common;
 
 use common::*;
 use grasp_frame::{ContactTriangle, GraspFrame};

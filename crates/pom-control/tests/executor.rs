@@ -1,7 +1,7 @@
 //! Alg. 1 as an executor: the observer sees each iteration whole, paces it and may stop it; the
 //! planner seam; typed errors through it all. Test doubles in `common` (a linear plant).
 
-mod common;
+use crate::common;
 
 use common::*;
 use grasp_frame::{ContactTriangle, GraspFrame};

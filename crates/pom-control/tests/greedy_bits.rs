@@ -4,7 +4,7 @@
 //!
 //! `tests/data/greedy-v1.txt` was recorded by this file at commit "pom-control: record the greedy
 //! Alg. 1 path", *before* Alg. 1 became an executor with a planner seam, with
-//! `POM_CONTROL_RECORD=1 cargo test -p pom-control --test greedy_bits`. Re-recording it proves
+//! `POM_CONTROL_RECORD=1 cargo test -p pom-control --test it -- greedy_bits::`. Re-recording it proves
 //! nothing: it is the old code path's output, kept so that the new one is held to it.
 #![cfg(feature = "sim")]
 

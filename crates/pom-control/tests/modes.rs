@@ -3,7 +3,7 @@
 //! outcome, and each reaction — slip restarts the planner, stuck ends the goal as unreachable, a
 //! drop ends it as dropped — on with `ModeParams::react` and absent without it.
 
-mod common;
+use crate::common;
 
 use std::convert::Infallible;
 

@@ -2,7 +2,7 @@
 //! greedy walks into, gives up a goal inside that region without losing the grasp (and a sequence
 //! goes on), is greedy bit for bit where every step is safe, and is deterministic.
 
-mod common;
+use crate::common;
 
 use common::*;
 use grasp_frame::{ContactTriangle, GraspFrame};

@@ -1,7 +1,7 @@
 //! The control path allocates nothing: a whole goal through the executor, with an observer that
 //! paces and reads every iteration, counted by a global allocator on this thread alone.
 
-mod common;
+use crate::common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -2,7 +2,7 @@
 //! own figures (each waypoint's final ε and path length, the commands), so the score of a
 //! simulation and the score of a run log agree with the controller. Test doubles in `common`.
 
-mod common;
+use crate::common;
 
 use std::time::Duration;
 

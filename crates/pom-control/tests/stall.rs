@@ -3,7 +3,7 @@
 //! sequence goes on to the next waypoint, and the letter's score counts the waypoints reached.
 //! Test doubles in `common` (a linear plant).
 
-mod common;
+use crate::common;
 
 use common::*;
 use nalgebra::{Point3, Vector3};

@@ -1,6 +1,6 @@
 //! End-to-end tests of the energy model: grasps, solves, transition maps, errors.
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use underactuated_energy::Solver;

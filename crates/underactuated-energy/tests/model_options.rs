@@ -1,7 +1,7 @@
 //! The model options beyond the paper's rigid hand: elastic tendons (`tendon_stiffness`) and
 //! the object's contact normals (`object_normals`).
 
-mod common;
+use crate::common;
 
 use std::sync::Arc;
 use underactuated_energy::Solver;
