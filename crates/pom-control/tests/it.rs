@@ -11,6 +11,7 @@ mod feasibility;
 mod fidelity;
 mod graph;
 mod greedy_bits;
+mod latency;
 mod modes;
 mod mpc;
 mod mpc_sim;
