@@ -175,6 +175,7 @@ class PomController:
         tracker_retries: Optional[int] = None,
         stall: Optional[tuple[int, float]] = None,
         modes: Optional[dict[str, Any]] = None,
+        latency: Optional[int] = None,
         planner: str = ...,
         horizon: Optional[int] = None,
         min_survival: Optional[float] = None,
